@@ -1,0 +1,616 @@
+"""Numba kernels for the task-space model, written as scalar loops over the six legs.
+
+These compute exactly what the NumPy reference computes (:mod:`stewart.kinematics.legs`,
+:mod:`stewart.dynamics.model`, :mod:`stewart.dynamics.solve`), with the same equations, and agree
+with it to rounding (the tests hold them to 1e-12 relative). They do no input checking: shapes and
+dtypes are the caller's business (:mod:`stewart.fast` does it). Every ``*_into`` kernel fills the
+outputs it is given and allocates only a few small scratch arrays; the ``*_batch_into`` kernels
+allocate their scratch once and loop over the rows of (N, 6) inputs.
+
+Packed model
+------------
+A :class:`~stewart.platform.Platform` is flattened by :func:`pack` into one contiguous float64
+array of length :data:`MODEL_SIZE` (the kernels read it through the index constants below):
+
+=========================  ======  ==========================================================
+slice                      length  content
+=========================  ======  ==========================================================
+``BASE : BASE + 18``       18      base joints ``b_i``, row-major (6, 3), world frame [m]
+``TOP : TOP + 18``         18      top joints ``r_i``, row-major (6, 3), platform frame [m]
+``HOME_HEIGHT``            1       ``h0``: z of the platform's centre of mass at home [m]
+``M_TOP``                  1       ``m_top`` [kg]
+``I_TOP : I_TOP + 9``      9       ``I_c``, row-major (3, 3), platform frame [kg m^2]
+``M_LOWER``                1       ``m_d`` [kg]
+``L_LOWER``                1       ``l_d``, lower-body c.o.m. distance from the base joint [m]
+``IT_LOWER``               1       ``I_td``, lower-body transverse inertia [kg m^2]
+``M_UPPER``                1       ``m_u`` [kg]
+``L_UPPER``                1       ``l_u``, upper-body c.o.m. distance from the top joint [m]
+``IT_UPPER``               1       ``I_tu``, upper-body transverse inertia [kg m^2]
+``GRAVITY``                1       ``g`` (acts along -z) [m/s^2]
+``K_LEG``                  1       derived: ``m_d l_d^2 + I_td + I_tu`` [kg m^2]
+``IT_SUM``                 1       derived: ``I_td + I_tu`` [kg m^2]
+=========================  ======  ==========================================================
+
+``MODEL_SIZE = 56``. The axial leg inertias are not packed: the task-space model neglects them.
+
+Notation (as in the reference): ``q = [X, Y, Z, beta, gamma, delta]``,
+``R = Ry(gamma) Rx(beta) Rz(delta)``, ``omega = E theta'``, ``a_i = R r_i``,
+``s_i = p + a_i - b_i``, ``L_i = |s_i|``, ``u_i = s_i / L_i``, ``P_i = I - u_i u_i^T``, and the
+top-vertex Jacobian ``J_s,i = [I_3, -[a_i]x E]`` (``s_i' = J_s,i q'``).
+"""
+
+from __future__ import annotations
+
+from math import cos, sin, sqrt
+
+import numpy as np
+from numba import njit
+
+__all__ = [
+    "MODEL_SIZE", "pack",
+    "jacobian_into", "mass_matrix_into", "bias_forces_into", "gravity_regressor_into",
+    "gravity_into", "terms_into", "forward_dynamics_into",
+    "jacobian_batch_into", "mass_matrix_batch_into", "bias_forces_batch_into",
+    "gravity_regressor_batch_into", "gravity_batch_into", "terms_batch_into",
+    "forward_dynamics_batch_into",
+]
+
+# -- packed layout (see the module docstring) -------------------------------------------------
+BASE = 0
+TOP = 18
+HOME_HEIGHT = 36
+M_TOP = 37
+I_TOP = 38
+M_LOWER = 47
+L_LOWER = 48
+IT_LOWER = 49
+M_UPPER = 50
+L_UPPER = 51
+IT_UPPER = 52
+GRAVITY = 53
+K_LEG = 54
+IT_SUM = 55
+MODEL_SIZE = 56
+
+
+def pack(platform) -> np.ndarray:
+    """Flatten a platform into the packed model array the kernels read.
+
+    Parameters
+    ----------
+    platform : Platform
+
+    Returns
+    -------
+    model : ndarray, shape (MODEL_SIZE,) [mixed SI units, see the module docstring]
+        Read-only, C-contiguous float64.
+    """
+    lo, up = platform.lower_leg, platform.upper_leg
+    model = np.zeros(MODEL_SIZE)
+    model[BASE:BASE + 18] = np.asarray(platform.base_points, dtype=float).ravel()
+    model[TOP:TOP + 18] = np.asarray(platform.top_points, dtype=float).ravel()
+    model[HOME_HEIGHT] = platform.home_height
+    model[M_TOP] = platform.top.mass
+    model[I_TOP:I_TOP + 9] = np.asarray(platform.top.inertia, dtype=float).ravel()
+    model[M_LOWER] = lo.mass
+    model[L_LOWER] = lo.com_distance
+    model[IT_LOWER] = lo.inertia_transverse
+    model[M_UPPER] = up.mass
+    model[L_UPPER] = up.com_distance
+    model[IT_UPPER] = up.inertia_transverse
+    model[GRAVITY] = platform.gravity
+    model[K_LEG] = lo.mass * lo.com_distance**2 + lo.inertia_transverse + up.inertia_transverse
+    model[IT_SUM] = lo.inertia_transverse + up.inertia_transverse
+    model.setflags(write=False)
+    return model
+
+
+# =============================================================================================
+# Building blocks (all compiled; called from the public kernels below)
+# =============================================================================================
+
+@njit(cache=True, fastmath=False)
+def _cross(ax, ay, az, bx, by, bz):
+    """``a x b`` as a 3-tuple."""
+    return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+
+
+@njit(cache=True, fastmath=False)
+def _workspace():
+    """Scratch for one state: R, E, Iw, S (3, 3), a, u (6, 3), L (6,), J, M, C (6, 6),
+    Y (6, 3), h, G, rhs (6,)."""
+    return (np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)),
+            np.empty((6, 3)), np.empty((6, 3)), np.empty(6),
+            np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6)),
+            np.empty((6, 3)), np.empty(6), np.empty(6), np.empty(6))
+
+
+@njit(cache=True, fastmath=False)
+def _pose_geometry(model, q, R, E, a, L, u, J):
+    """Orientation, leg geometry and the Jacobian at pose q (kinematics.legs.leg_geometry and
+    kinematics.legs.jacobian). Fills R, E (3, 3), a, u (6, 3), L (6,), J (6, 6)."""
+    cb, sb = cos(q[3]), sin(q[3])
+    cg, sg = cos(q[4]), sin(q[4])
+    cd, sd = cos(q[5]), sin(q[5])
+    # R = Ry(gamma) Rx(beta) Rz(delta)   (rotation.rotation, (A7)-(A15)), multiplied out.
+    R[0, 0] = cg * cd + sg * sb * sd
+    R[0, 1] = sg * sb * cd - cg * sd
+    R[0, 2] = sg * cb
+    R[1, 0] = cb * sd
+    R[1, 1] = cb * cd
+    R[1, 2] = -sb
+    R[2, 0] = cg * sb * sd - sg * cd
+    R[2, 1] = sg * sd + cg * sb * cd
+    R[2, 2] = cg * cb
+    # E: omega = E theta', columns Ry e_x, e_y, Ry Rx e_z   (rotation.euler_rate_matrix)
+    E[0, 0], E[0, 1], E[0, 2] = cg, 0.0, sg * cb
+    E[1, 0], E[1, 1], E[1, 2] = 0.0, 1.0, -sb
+    E[2, 0], E[2, 1], E[2, 2] = -sg, 0.0, cg * cb
+    # p = (X, Y, h0 + Z)   (legs.pose_position)
+    px, py, pz = q[0], q[1], q[2] + model[HOME_HEIGHT]
+    for i in range(6):
+        rx, ry, rz = model[TOP + 3 * i], model[TOP + 3 * i + 1], model[TOP + 3 * i + 2]
+        # a_i = R r_i
+        for k in range(3):
+            a[i, k] = R[k, 0] * rx + R[k, 1] * ry + R[k, 2] * rz
+        # s_i = p + a_i - b_i,  L_i = |s_i|,  u_i = s_i / L_i
+        sx = (px + a[i, 0]) - model[BASE + 3 * i]
+        sy = (py + a[i, 1]) - model[BASE + 3 * i + 1]
+        sz = (pz + a[i, 2]) - model[BASE + 3 * i + 2]
+        Li = sqrt(sx * sx + sy * sy + sz * sz)
+        L[i] = Li
+        u[i, 0], u[i, 1], u[i, 2] = sx / Li, sy / Li, sz / Li
+        # Row i of J = dL/dq: [u_i^T, (a_i x u_i)^T E]   (legs.jacobian, (A25) with erratum 2)
+        cx, cy, cz = _cross(a[i, 0], a[i, 1], a[i, 2], u[i, 0], u[i, 1], u[i, 2])
+        J[i, 0], J[i, 1], J[i, 2] = u[i, 0], u[i, 1], u[i, 2]
+        for k in range(3):
+            J[i, 3 + k] = cx * E[0, k] + cy * E[1, k] + cz * E[2, k]
+
+
+@njit(cache=True, fastmath=False)
+def _world_inertia(model, R, Iw):
+    """``I_w = R I_c R^T``, the platform's inertia in the world frame   (model._platform_inertia_world)."""
+    for r in range(3):
+        for c in range(3):
+            acc = 0.0
+            for k in range(3):
+                for m in range(3):
+                    acc += R[r, k] * model[I_TOP + 3 * k + m] * R[c, m]
+            Iw[r, c] = acc
+
+
+@njit(cache=True, fastmath=False)
+def _mass_from_geometry(model, E, a, L, u, J, Iw, S, M):
+    """M(q) from the pose geometry   (model.mass_matrix).
+
+    M = M_top + sum_i J_s,i^T M_s,i J_s,i with M_s,i = m_u u_i u_i^T + k_i / L_i^2 P_i and
+    k_i = m_d l_d^2 + m_u (L_i - l_u)^2 + I_td + I_tu. Writing c2_i = k_i / L_i^2 and
+    c1_i = m_u - c2_i, M_s,i = c1_i u_i u_i^T + c2_i I, and since u_i^T J_s,i = J_i (row i of the
+    Jacobian),
+
+        J_s,i^T M_s,i J_s,i = c1_i J_i^T J_i + c2_i J_s,i^T J_s,i.
+
+    The second term is a point mass c2_i at top vertex i: with J_s,i = [I, -[a_i]x E] it is
+    [[c2 I, -c2 [a_i]x E], [., c2 E^T (|a_i|^2 I - a_i a_i^T) E]], so the legs' point masses sum
+    to a mass sum(c2_i), a first moment w = sum(c2_i a_i) and an inertia
+    S = sum c2_i (|a_i|^2 I - a_i a_i^T) about the centre of mass, added to the platform's.
+    Uses scratch S (3, 3); Iw must hold R I_c R^T.
+    """
+    m_u, l_u, k0 = model[M_UPPER], model[L_UPPER], model[K_LEG]
+    for r in range(6):
+        for c in range(6):
+            M[r, c] = 0.0
+    for r in range(3):
+        for c in range(3):
+            S[r, c] = 0.0
+    c2_sum, wx, wy, wz = 0.0, 0.0, 0.0, 0.0
+    for i in range(6):
+        Li = L[i]
+        d = Li - l_u
+        c2 = (k0 + m_u * d * d) / (Li * Li)  # k_i / L_i^2
+        c1 = m_u - c2
+        # rank-one part along the leg: c1_i J_i^T J_i (upper triangle)
+        for r in range(6):
+            cr = c1 * J[i, r]
+            for c in range(r, 6):
+                M[r, c] += cr * J[i, c]
+        # point mass c2_i at a_i
+        c2_sum += c2
+        wx += c2 * a[i, 0]
+        wy += c2 * a[i, 1]
+        wz += c2 * a[i, 2]
+        aa = a[i, 0] * a[i, 0] + a[i, 1] * a[i, 1] + a[i, 2] * a[i, 2]
+        for r in range(3):
+            S[r, r] += c2 * aa
+            for c in range(3):
+                S[r, c] -= c2 * a[i, r] * a[i, c]
+    # translation: (m_top + sum c2_i) I
+    mt = model[M_TOP] + c2_sum
+    for r in range(3):
+        M[r, r] += mt
+    # coupling: sum_i -c2_i [a_i]x E = -[w]x E; column k is E[:, k] x w
+    for k in range(3):
+        cx, cy, cz = _cross(E[0, k], E[1, k], E[2, k], wx, wy, wz)
+        M[0, 3 + k] += cx
+        M[1, 3 + k] += cy
+        M[2, 3 + k] += cz
+    # rotation: E^T (R I_c R^T + S) E
+    for r in range(3):
+        for c in range(r, 3):
+            acc = 0.0
+            for k in range(3):
+                for m in range(3):
+                    acc += E[k, r] * (Iw[k, m] + S[k, m]) * E[m, c]
+            M[3 + r, 3 + c] += acc
+    # mirror the upper triangle
+    for r in range(6):
+        for c in range(r):
+            M[r, c] = M[c, r]
+
+
+@njit(cache=True, fastmath=False)
+def _bias_from_geometry(model, qdot, q, E, a, L, u, Iw, h):
+    """h(q, q') = C(q, q') q' in Kane's form   (model.leg_rates and model.bias_forces).
+
+    For each leg, with q'' = 0: s_i' = p' + omega x a_i, s_i''0 = alpha0 x a_i + omega x (omega x a_i),
+    L_i' = u_i . s_i', u_i' = P_i s_i' / L_i, L_i''0 = |P_i s_i'|^2 / L_i + u_i . s_i''0,
+    u_i''0 = (s_i''0 - L_i''0 u_i - 2 L_i' u_i') / L_i. The centres of mass accelerate by
+    x_d''0 = l_d u_i''0 and x_u''0 = L_i''0 u_i + 2 L_i' u_i' + (L_i - l_u) u_i''0; mapped back
+    through their Jacobians (l_d/L) P J_s and (u u^T + (L - l_u)/L P) J_s, with the transverse
+    inertias as point masses I_t at u (Jacobian P J_s / L), the top-vertex force is
+
+        f_i = P_i [m_d l_d / L x_d''0 + m_u (L - l_u) / L x_u''0 + (I_td + I_tu) / L u''0]
+              + m_u u_i (u_i . x_u''0),
+
+    and h = sum_i J_s,i^T f_i + [0; E^T (I_w alpha0 + omega x I_w omega)]. Iw must hold R I_c R^T.
+    """
+    m_d, l_d = model[M_LOWER], model[L_LOWER]
+    m_u, l_u = model[M_UPPER], model[L_UPPER]
+    it = model[IT_SUM]
+    vx, vy, vz = qdot[0], qdot[1], qdot[2]
+    bd, gd, dd = qdot[3], qdot[4], qdot[5]
+    # omega = E theta'
+    wx = E[0, 0] * bd + E[0, 1] * gd + E[0, 2] * dd
+    wy = E[1, 0] * bd + E[1, 1] * gd + E[1, 2] * dd
+    wz = E[2, 0] * bd + E[2, 1] * gd + E[2, 2] * dd
+    # alpha0 = Edot theta'   (rotation.euler_rate_matrix_dot)
+    cb, sb = cos(q[3]), sin(q[3])
+    cg, sg = cos(q[4]), sin(q[4])
+    ax0 = -sg * gd * bd + (-sb * sg * bd + cb * cg * gd) * dd
+    ay0 = -cb * bd * dd
+    az0 = -cg * gd * bd + (-sb * cg * bd - cb * sg * gd) * dd
+    fx_sum, fy_sum, fz_sum = 0.0, 0.0, 0.0
+    tx, ty, tz = 0.0, 0.0, 0.0  # sum_i a_i x f_i
+    for i in range(6):
+        aix, aiy, aiz = a[i, 0], a[i, 1], a[i, 2]
+        ux, uy, uz = u[i, 0], u[i, 1], u[i, 2]
+        Li = L[i]
+        # s_i' = p' + omega x a_i
+        cx, cy, cz = _cross(wx, wy, wz, aix, aiy, aiz)
+        sdx, sdy, sdz = vx + cx, vy + cy, vz + cz
+        # s_i''0 = alpha0 x a_i + omega x (omega x a_i)
+        ex, ey, ez = _cross(ax0, ay0, az0, aix, aiy, aiz)
+        gx, gy, gz = _cross(wx, wy, wz, cx, cy, cz)
+        sddx, sddy, sddz = ex + gx, ey + gy, ez + gz
+        # L_i', u_i' = P s_i' / L_i
+        Ld = ux * sdx + uy * sdy + uz * sdz
+        perpx, perpy, perpz = sdx - ux * Ld, sdy - uy * Ld, sdz - uz * Ld
+        udx, udy, udz = perpx / Li, perpy / Li, perpz / Li
+        # L_i''0 and u_i''0
+        Ldd = (perpx * perpx + perpy * perpy + perpz * perpz) / Li + (ux * sddx + uy * sddy + uz * sddz)
+        uddx = (sddx - ux * Ldd - 2.0 * udx * Ld) / Li
+        uddy = (sddy - uy * Ldd - 2.0 * udy * Ld) / Li
+        uddz = (sddz - uz * Ldd - 2.0 * udz * Ld) / Li
+        # velocity-product accelerations of the two centres of mass
+        dl = Li - l_u
+        xdx, xdy, xdz = l_d * uddx, l_d * uddy, l_d * uddz
+        xux = Ldd * ux + 2.0 * Ld * udx + dl * uddx
+        xuy = Ldd * uy + 2.0 * Ld * udy + dl * uddy
+        xuz = Ldd * uz + 2.0 * Ld * udz + dl * uddz
+        # f_i = P [ ... ] + m_u u (u . x_u''0)
+        kd, ku, kt = m_d * l_d / Li, m_u * dl / Li, it / Li
+        fx = kd * xdx + ku * xux + kt * uddx
+        fy = kd * xdy + ku * xuy + kt * uddy
+        fz = kd * xdz + ku * xuz + kt * uddz
+        uf = ux * fx + uy * fy + uz * fz
+        ux_up = m_u * (ux * xux + uy * xuy + uz * xuz)
+        fx = fx - ux * uf + ux * ux_up
+        fy = fy - uy * uf + uy * ux_up
+        fz = fz - uz * uf + uz * ux_up
+        # J_s,i^T f_i = [f_i; E^T (a_i x f_i)]
+        fx_sum += fx
+        fy_sum += fy
+        fz_sum += fz
+        mx, my, mz = _cross(aix, aiy, aiz, fx, fy, fz)
+        tx += mx
+        ty += my
+        tz += mz
+    # platform: I_w alpha0 + omega x I_w omega
+    Iwx = Iw[0, 0] * wx + Iw[0, 1] * wy + Iw[0, 2] * wz
+    Iwy = Iw[1, 0] * wx + Iw[1, 1] * wy + Iw[1, 2] * wz
+    Iwz = Iw[2, 0] * wx + Iw[2, 1] * wy + Iw[2, 2] * wz
+    gx, gy, gz = _cross(wx, wy, wz, Iwx, Iwy, Iwz)
+    tx += Iw[0, 0] * ax0 + Iw[0, 1] * ay0 + Iw[0, 2] * az0 + gx
+    ty += Iw[1, 0] * ax0 + Iw[1, 1] * ay0 + Iw[1, 2] * az0 + gy
+    tz += Iw[2, 0] * ax0 + Iw[2, 1] * ay0 + Iw[2, 2] * az0 + gz
+    h[0], h[1], h[2] = fx_sum, fy_sum, fz_sum
+    for k in range(3):
+        h[3 + k] = E[0, k] * tx + E[1, k] * ty + E[2, k] * tz
+
+
+@njit(cache=True, fastmath=False)
+def _regressor_from_geometry(model, E, a, L, u, Y):
+    """Y(q), G = Y phi with phi = [m_top, m_lower, m_upper]   (model.gravity_regressor).
+
+    Column 1: g at the platform's z. Columns 2 and 3: the gradients of g l_d u_z,i and
+    g (L_i - l_u) u_z,i, i.e. top-vertex forces g l_d P_i e_z / L_i and g (e_z - l_u P_i e_z / L_i),
+    projected by sum_i J_s,i^T.
+    """
+    g, l_d, l_u = model[GRAVITY], model[L_LOWER], model[L_UPPER]
+    f1x, f1y, f1z, t1x, t1y, t1z = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    f2x, f2y, f2z, t2x, t2y, t2z = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    for i in range(6):
+        ux, uy, uz = u[i, 0], u[i, 1], u[i, 2]
+        # P_i e_z = e_z - u_i u_z,i
+        pex, pey, pez = -ux * uz, -uy * uz, 1.0 - uz * uz
+        c1 = g * l_d / L[i]
+        c2 = g * l_u / L[i]
+        ax, ay, az = c1 * pex, c1 * pey, c1 * pez
+        bx, by, bz = -c2 * pex, -c2 * pey, g - c2 * pez
+        f1x += ax
+        f1y += ay
+        f1z += az
+        f2x += bx
+        f2y += by
+        f2z += bz
+        mx, my, mz = _cross(a[i, 0], a[i, 1], a[i, 2], ax, ay, az)
+        t1x += mx
+        t1y += my
+        t1z += mz
+        mx, my, mz = _cross(a[i, 0], a[i, 1], a[i, 2], bx, by, bz)
+        t2x += mx
+        t2y += my
+        t2z += mz
+    for r in range(6):
+        Y[r, 0] = 0.0
+    Y[2, 0] = g
+    Y[0, 1], Y[1, 1], Y[2, 1] = f1x, f1y, f1z
+    Y[0, 2], Y[1, 2], Y[2, 2] = f2x, f2y, f2z
+    for k in range(3):
+        Y[3 + k, 1] = E[0, k] * t1x + E[1, k] * t1y + E[2, k] * t1z
+        Y[3 + k, 2] = E[0, k] * t2x + E[1, k] * t2y + E[2, k] * t2z
+
+
+@njit(cache=True, fastmath=False)
+def _gravity_from_regressor(model, Y, G):
+    """G = Y phi   (model.gravity)."""
+    m0, m1, m2 = model[M_TOP], model[M_LOWER], model[M_UPPER]
+    for r in range(6):
+        G[r] = Y[r, 0] * m0 + Y[r, 1] * m1 + Y[r, 2] * m2
+
+
+@njit(cache=True, fastmath=False)
+def _cholesky_solve_6(M, b, C, x):
+    """Solve M x = b for the 6x6 SPD mass matrix by Cholesky, M = C C^T (C lower, in scratch).
+
+    Why not np.linalg.solve: inside numba it copies M into a Fortran-ordered buffer, allocates the
+    pivot and result arrays and goes through the LAPACK dgesv wrapper; at 6x6 that fixed overhead
+    is several times the ~100 flops of the factorisation itself (see benchmarks/bench_model.py,
+    which times both). M is symmetric positive definite wherever E is regular, so Cholesky needs
+    no pivoting and is backward stable.
+
+    Returns False (and fills x with NaN) when a pivot is not positive, i.e. M is not numerically
+    positive definite (beta = +-pi/2, where E is singular, or NaN input).
+    """
+    n = 6
+    for j in range(n):
+        d = M[j, j]
+        for k in range(j):
+            d -= C[j, k] * C[j, k]
+        if not d > 0.0:
+            for r in range(n):
+                x[r] = np.nan
+            return False
+        cjj = sqrt(d)
+        C[j, j] = cjj
+        for i in range(j + 1, n):
+            acc = M[i, j]
+            for k in range(j):
+                acc -= C[i, k] * C[j, k]
+            C[i, j] = acc / cjj
+    # C y = b
+    for i in range(n):
+        acc = b[i]
+        for k in range(i):
+            acc -= C[i, k] * x[k]
+        x[i] = acc / C[i, i]
+    # C^T x = y
+    for i in range(n - 1, -1, -1):
+        acc = x[i]
+        for k in range(i + 1, n):
+            acc -= C[k, i] * x[k]
+        x[i] = acc / C[i, i]
+    return True
+
+
+@njit(cache=True, fastmath=False)
+def _rhs(J, tau, h, G, rhs):
+    """``J^T tau - h - G``   (solve.forward_dynamics)."""
+    for c in range(6):
+        acc = 0.0
+        for r in range(6):
+            acc += J[r, c] * tau[r]
+        rhs[c] = acc - h[c] - G[c]
+
+
+@njit(cache=True, fastmath=False)
+def _forward_dynamics_ws(model, q, qdot, tau, qddot, R, E, Iw, S, a, u, L, J, M, C, Y, h, G, rhs):
+    _pose_geometry(model, q, R, E, a, L, u, J)
+    _world_inertia(model, R, Iw)
+    _mass_from_geometry(model, E, a, L, u, J, Iw, S, M)
+    _bias_from_geometry(model, qdot, q, E, a, L, u, Iw, h)
+    _regressor_from_geometry(model, E, a, L, u, Y)
+    _gravity_from_regressor(model, Y, G)
+    _rhs(J, tau, h, G, rhs)
+    return _cholesky_solve_6(M, rhs, C, qddot)
+
+
+# =============================================================================================
+# Single-state kernels: q, qdot, tau are (6,) float64; outputs are preallocated.
+# =============================================================================================
+
+@njit(cache=True, fastmath=False)
+def jacobian_into(model, q, J):
+    """J(q) = dL/dq into J (6, 6)."""
+    R, E, Iw, S, a, u, L, _J, M, C, Y, h, G, rhs = _workspace()
+    _pose_geometry(model, q, R, E, a, L, u, J)
+
+
+@njit(cache=True, fastmath=False)
+def mass_matrix_into(model, q, M):
+    """M(q) into M (6, 6) [kg, kg m, kg m^2]."""
+    R, E, Iw, S, a, u, L, J, _M, C, Y, h, G, rhs = _workspace()
+    _pose_geometry(model, q, R, E, a, L, u, J)
+    _world_inertia(model, R, Iw)
+    _mass_from_geometry(model, E, a, L, u, J, Iw, S, M)
+
+
+@njit(cache=True, fastmath=False)
+def bias_forces_into(model, q, qdot, h):
+    """h(q, q') = C q' into h (6,) [N, N m]."""
+    R, E, Iw, S, a, u, L, J, M, C, Y, _h, G, rhs = _workspace()
+    _pose_geometry(model, q, R, E, a, L, u, J)
+    _world_inertia(model, R, Iw)
+    _bias_from_geometry(model, qdot, q, E, a, L, u, Iw, h)
+
+
+@njit(cache=True, fastmath=False)
+def gravity_regressor_into(model, q, Y):
+    """Y(q) into Y (6, 3) [N/kg]."""
+    R, E, Iw, S, a, u, L, J, M, C, _Y, h, G, rhs = _workspace()
+    _pose_geometry(model, q, R, E, a, L, u, J)
+    _regressor_from_geometry(model, E, a, L, u, Y)
+
+
+@njit(cache=True, fastmath=False)
+def gravity_into(model, q, G):
+    """G(q) = Y(q) phi into G (6,) [N, N m]."""
+    R, E, Iw, S, a, u, L, J, M, C, Y, h, _G, rhs = _workspace()
+    _pose_geometry(model, q, R, E, a, L, u, J)
+    _regressor_from_geometry(model, E, a, L, u, Y)
+    _gravity_from_regressor(model, Y, G)
+
+
+@njit(cache=True, fastmath=False)
+def terms_into(model, q, qdot, J, M, h, G, Y):
+    """J, M, h, G and Y at one state in one pass sharing the geometry."""
+    R, E, Iw, S, a, u, L, _J, _M, C, _Y, _h, _G, rhs = _workspace()
+    _pose_geometry(model, q, R, E, a, L, u, J)
+    _world_inertia(model, R, Iw)
+    _mass_from_geometry(model, E, a, L, u, J, Iw, S, M)
+    _bias_from_geometry(model, qdot, q, E, a, L, u, Iw, h)
+    _regressor_from_geometry(model, E, a, L, u, Y)
+    _gravity_from_regressor(model, Y, G)
+
+
+@njit(cache=True, fastmath=False)
+def forward_dynamics_into(model, q, qdot, tau, qddot):
+    """q'' from ``M q'' = J^T tau - h - G`` into qddot (6,) [m/s^2, rad/s^2].
+
+    Returns True on success, False (qddot = NaN) when M is not numerically positive definite.
+    """
+    R, E, Iw, S, a, u, L, J, M, C, Y, h, G, rhs = _workspace()
+    return _forward_dynamics_ws(model, q, qdot, tau, qddot, R, E, Iw, S, a, u, L, J, M, C, Y, h, G, rhs)
+
+
+@njit(cache=True, fastmath=False)
+def _forward_dynamics_lapack_into(model, q, qdot, tau, qddot):
+    """Same as :func:`forward_dynamics_into` but solving with np.linalg.solve (LAPACK dgesv).
+    Kept only so that benchmarks/bench_model.py can show why the Cholesky is used."""
+    R, E, Iw, S, a, u, L, J, M, C, Y, h, G, rhs = _workspace()
+    _pose_geometry(model, q, R, E, a, L, u, J)
+    _world_inertia(model, R, Iw)
+    _mass_from_geometry(model, E, a, L, u, J, Iw, S, M)
+    _bias_from_geometry(model, qdot, q, E, a, L, u, Iw, h)
+    _regressor_from_geometry(model, E, a, L, u, Y)
+    _gravity_from_regressor(model, Y, G)
+    _rhs(J, tau, h, G, rhs)
+    qddot[:] = np.linalg.solve(M, rhs)
+
+
+# =============================================================================================
+# Batched kernels: Q, Qdot, Tau are (N, 6); outputs have a leading N axis.
+# =============================================================================================
+
+@njit(cache=True, fastmath=False)
+def jacobian_batch_into(model, Q, J):
+    """J(q_n) into J (N, 6, 6)."""
+    R, E, Iw, S, a, u, L, _J, M, C, Y, h, G, rhs = _workspace()
+    for n in range(Q.shape[0]):
+        _pose_geometry(model, Q[n], R, E, a, L, u, J[n])
+
+
+@njit(cache=True, fastmath=False)
+def mass_matrix_batch_into(model, Q, M):
+    """M(q_n) into M (N, 6, 6)."""
+    R, E, Iw, S, a, u, L, J, _M, C, Y, h, G, rhs = _workspace()
+    for n in range(Q.shape[0]):
+        _pose_geometry(model, Q[n], R, E, a, L, u, J)
+        _world_inertia(model, R, Iw)
+        _mass_from_geometry(model, E, a, L, u, J, Iw, S, M[n])
+
+
+@njit(cache=True, fastmath=False)
+def bias_forces_batch_into(model, Q, Qdot, h):
+    """h(q_n, q'_n) into h (N, 6)."""
+    R, E, Iw, S, a, u, L, J, M, C, Y, _h, G, rhs = _workspace()
+    for n in range(Q.shape[0]):
+        _pose_geometry(model, Q[n], R, E, a, L, u, J)
+        _world_inertia(model, R, Iw)
+        _bias_from_geometry(model, Qdot[n], Q[n], E, a, L, u, Iw, h[n])
+
+
+@njit(cache=True, fastmath=False)
+def gravity_regressor_batch_into(model, Q, Y):
+    """Y(q_n) into Y (N, 6, 3)."""
+    R, E, Iw, S, a, u, L, J, M, C, _Y, h, G, rhs = _workspace()
+    for n in range(Q.shape[0]):
+        _pose_geometry(model, Q[n], R, E, a, L, u, J)
+        _regressor_from_geometry(model, E, a, L, u, Y[n])
+
+
+@njit(cache=True, fastmath=False)
+def gravity_batch_into(model, Q, G):
+    """G(q_n) into G (N, 6)."""
+    R, E, Iw, S, a, u, L, J, M, C, Y, h, _G, rhs = _workspace()
+    for n in range(Q.shape[0]):
+        _pose_geometry(model, Q[n], R, E, a, L, u, J)
+        _regressor_from_geometry(model, E, a, L, u, Y)
+        _gravity_from_regressor(model, Y, G[n])
+
+
+@njit(cache=True, fastmath=False)
+def terms_batch_into(model, Q, Qdot, J, M, h, G, Y):
+    """J, M, h, G, Y at every state, into (N, 6, 6), (N, 6, 6), (N, 6), (N, 6), (N, 6, 3)."""
+    R, E, Iw, S, a, u, L, _J, _M, C, _Y, _h, _G, rhs = _workspace()
+    for n in range(Q.shape[0]):
+        _pose_geometry(model, Q[n], R, E, a, L, u, J[n])
+        _world_inertia(model, R, Iw)
+        _mass_from_geometry(model, E, a, L, u, J[n], Iw, S, M[n])
+        _bias_from_geometry(model, Qdot[n], Q[n], E, a, L, u, Iw, h[n])
+        _regressor_from_geometry(model, E, a, L, u, Y[n])
+        _gravity_from_regressor(model, Y[n], G[n])
+
+
+@njit(cache=True, fastmath=False)
+def forward_dynamics_batch_into(model, Q, Qdot, Tau, Qddot):
+    """q''_n into Qddot (N, 6). Returns the index of the first state whose M is not numerically
+    positive definite (its row is NaN, the others are still computed), or -1."""
+    R, E, Iw, S, a, u, L, J, M, C, Y, h, G, rhs = _workspace()
+    first_bad = -1
+    for n in range(Q.shape[0]):
+        ok = _forward_dynamics_ws(model, Q[n], Qdot[n], Tau[n], Qddot[n],
+                                  R, E, Iw, S, a, u, L, J, M, C, Y, h, G, rhs)
+        if not ok and first_bad < 0:
+            first_bad = n
+    return first_bad

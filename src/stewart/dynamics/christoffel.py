@@ -1,0 +1,49 @@
+"""C(q, q') from the Christoffel symbols of M, so that M' - 2C is skew-symmetric (Property 5).
+
+    c_ijk = 1/2 (dM_kj/dq_i + dM_ki/dq_j - dM_ij/dq_k),   C_kj = sum_i c_ijk q'_i,
+
+which with ``A[:, j] = (dM/dq_j) q'`` is ``C = 1/2 (M' + A - A^T)``, and so
+``M' - 2C = A^T - A``.
+
+The partial derivatives dM/dq_j are taken by complex step, ``Im M(q + i h e_j) / h``
+(Squire and Trapp 1998): no subtraction, so they are exact to rounding for h = 1e-30. The mass
+matrix is written with analytic operations only, which is what makes this valid.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..platform import Platform
+from .model import mass_matrix
+
+__all__ = ["mass_matrix_partials", "coriolis_matrix"]
+
+_COMPLEX_STEP = 1e-30
+
+
+def mass_matrix_partials(platform: Platform, q) -> np.ndarray:
+    """dM/dq_j for j = 0..5, shape (6, 6, 6): ``out[j] = dM/dq_j``."""
+    q = np.asarray(q, dtype=float)
+    out = np.empty((6, 6, 6))
+    for j in range(6):
+        qc = q.astype(complex)
+        qc[j] += 1j * _COMPLEX_STEP
+        out[j] = mass_matrix(platform, qc).imag / _COMPLEX_STEP
+    return out
+
+
+def coriolis_matrix(platform: Platform, q, qdot) -> np.ndarray:
+    """C(q, q') built from Christoffel symbols of M, shape (6, 6).
+
+    Parameters
+    ----------
+    platform : Platform
+    q : array_like, shape (6,) [m, rad]
+    qdot : array_like, shape (6,) [m/s, rad/s]
+    """
+    qdot = np.asarray(qdot, dtype=float)
+    dM = mass_matrix_partials(platform, q)
+    M_dot = np.tensordot(qdot, dM, axes=1)  # sum_i q'_i dM/dq_i
+    A = np.einsum("jkl,l->kj", dM, qdot)  # A[:, j] = dM/dq_j q'
+    return 0.5 * (M_dot + A - A.T)

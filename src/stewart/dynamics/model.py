@@ -1,0 +1,185 @@
+"""Task-space dynamics M(q) q'' + C(q, q') q' + G(q) = J(q)^T tau, body by body (Lagrange).
+
+The bodies are the platform and, for each leg, a lower and an upper body (13 bodies).
+
+Kinetic energy, with ``s_i' = p' + omega x a_i`` the velocity of top vertex i:
+
+* platform: ``1/2 m_top |p'|^2 + 1/2 omega^T (R I_c R^T) omega``, ``omega = E theta'``;
+* lower body: centre of mass ``b_i + l_d u_i``; its angular velocity perpendicular to the leg is
+  ``u_i x u_i'``, so it carries ``1/2 (m_d l_d^2 + I_td) |u_i'|^2``;
+* upper body: centre of mass ``b_i + (L_i - l_u) u_i``, same rotation as the lower body:
+  ``1/2 m_u (L_i'^2 + (L_i - l_u)^2 |u_i'|^2) + 1/2 I_tu |u_i'|^2``.
+
+The one approximation: the legs' spin about their own axis (axial inertia I_a) is left out.
+Without it every leg term is a function of ``(u_i, L_i)`` and their rates only, i.e. of point
+masses moving on holonomic paths, so the model is an exact Lagrangian system (energy is
+conserved exactly) and each leg's inertia reduces to a 3x3 matrix in top-vertex velocity space:
+
+    M_s,i = m_u u_i u_i^T + k_i / L_i^2 (I - u_i u_i^T),
+    k_i   = m_d l_d^2 + m_u (L_i - l_u)^2 + I_td + I_tu.
+
+With ``J_s,i = [I_3, -[a_i]x E]`` (so ``s_i' = J_s,i q'``): ``M = M_top + sum_i J_s,i^T M_s,i J_s,i``.
+The bias forces ``h = C q'`` are ``sum_b J_b^T m_b x_b''|_{q''=0}`` plus the platform's gyroscopic
+term (Kane's form); :mod:`.christoffel` builds C itself from Christoffel symbols of M and the tests
+check ``C q' = h``.
+
+Every function accepts complex ``q`` (for complex-step derivatives): no abs, no norms.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ..kinematics import euler_rate_matrix_dot, leg_geometry
+from ..platform import Platform
+
+__all__ = ["mass_matrix", "bias_forces", "gravity", "gravity_regressor", "kinetic_energy",
+           "potential_energy", "total_energy", "LegRates", "leg_rates"]
+
+_EZ = np.array([0.0, 0.0, 1.0])
+
+
+def _skew_times(a: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``[a]x B`` for a stack of vectors a (n, 3) and one matrix B (3, 3): shape (n, 3, 3)."""
+    return np.cross(a[:, :, None], B[None, :, :], axis=1)
+
+
+def _top_vertex_jacobians(a: np.ndarray, E: np.ndarray) -> np.ndarray:
+    """``J_s,i = [I_3, -[a_i]x E]``, shape (6, 3, 6): ``s_i' = J_s,i q'``."""
+    Js = np.zeros((6, 3, 6), dtype=np.result_type(a, E))
+    Js[:, :, :3] = np.eye(3)
+    Js[:, :, 3:] = -_skew_times(a, E)
+    return Js
+
+
+def _leg_inertia_coefficient(platform: Platform, L: np.ndarray) -> np.ndarray:
+    lo, up = platform.lower_leg, platform.upper_leg
+    return (lo.mass * lo.com_distance**2 + up.mass * (L - up.com_distance) ** 2
+            + lo.inertia_transverse + up.inertia_transverse)
+
+
+def _platform_inertia_world(platform: Platform, R: np.ndarray) -> np.ndarray:
+    return R @ platform.top.inertia @ R.T
+
+
+def mass_matrix(platform: Platform, q) -> np.ndarray:
+    """M(q), the task-space inertia matrix, shape (6, 6) [kg, kg m, kg m^2].
+
+    Symmetric positive definite wherever E is regular (cos(beta) != 0).
+    """
+    g = leg_geometry(platform, q)
+    P = np.eye(3) - g.u[:, :, None] * g.u[:, None, :]
+    k = _leg_inertia_coefficient(platform, g.L)
+    Ms = platform.upper_leg.mass * (g.u[:, :, None] * g.u[:, None, :]) + (k / g.L**2)[:, None, None] * P
+    Js = _top_vertex_jacobians(g.a, g.E)
+    M = np.einsum("nai,nab,nbj->ij", Js, Ms, Js)
+    M[:3, :3] += platform.top.mass * np.eye(3)
+    M[3:, 3:] += g.E.T @ _platform_inertia_world(platform, g.R) @ g.E
+    return M
+
+
+class LegRates(NamedTuple):
+    """Leg velocities and velocity-product accelerations (the part of each acceleration that
+    does not depend on q''), shapes for six legs."""
+
+    omega: np.ndarray  #: (3,) platform angular velocity, world frame [rad/s]
+    s_dot: np.ndarray  #: (6, 3) top-vertex velocities [m/s]
+    L_dot: np.ndarray  #: (6,) leg extension rates [m/s]
+    u_dot: np.ndarray  #: (6, 3) rates of the unit leg vectors [1/s]
+    L_ddot0: np.ndarray  #: (6,) [m/s^2]
+    u_ddot0: np.ndarray  #: (6, 3) [1/s^2]
+
+
+def leg_rates(platform: Platform, q, qdot, geometry=None) -> LegRates:
+    """Leg rates at state (q, q'), from ``s = p + a - b`` differentiated twice with q'' = 0."""
+    g = leg_geometry(platform, q) if geometry is None else geometry
+    qdot = np.asarray(qdot)
+    theta_dot = qdot[3:]
+    omega = g.E @ theta_dot
+    alpha0 = euler_rate_matrix_dot(np.asarray(q)[3:], theta_dot) @ theta_dot
+    s_dot = qdot[:3] + np.cross(omega, g.a)
+    s_ddot0 = np.cross(alpha0, g.a) + np.cross(omega, np.cross(omega, g.a))
+    L_dot = np.sum(g.u * s_dot, axis=1)
+    u_dot = (s_dot - g.u * L_dot[:, None]) / g.L[:, None]
+    perp = s_dot - g.u * L_dot[:, None]
+    L_ddot0 = np.sum(perp * perp, axis=1) / g.L + np.sum(g.u * s_ddot0, axis=1)
+    u_ddot0 = (s_ddot0 - g.u * L_ddot0[:, None] - 2 * u_dot * L_dot[:, None]) / g.L[:, None]
+    return LegRates(omega, s_dot, L_dot, u_dot, L_ddot0, u_ddot0)
+
+
+def _project_to_task(g, f: np.ndarray) -> np.ndarray:
+    """``sum_i J_s,i^T f_i`` for top-vertex forces f (6, 3): shape (6,)."""
+    return np.concatenate([f.sum(axis=0), g.E.T @ np.cross(g.a, f).sum(axis=0)])
+
+
+def bias_forces(platform: Platform, q, qdot) -> np.ndarray:
+    """Coriolis and centrifugal forces ``h(q, q') = C(q, q') q'``, shape (6,) [N, N m].
+
+    Kane's form: each body's mass times its velocity-product acceleration, mapped back through
+    its velocity Jacobian, plus the platform's ``E^T (I_w alpha0 + omega x I_w omega)``.
+    """
+    g = leg_geometry(platform, q)
+    r = leg_rates(platform, q, qdot, g)
+    lo, up = platform.lower_leg, platform.upper_leg
+    L, u = g.L[:, None], g.u
+    P = np.eye(3) - u[:, :, None] * u[:, None, :]
+    # Velocity-product accelerations of the two centres of mass.
+    x_lower0 = lo.com_distance * r.u_ddot0
+    x_upper0 = (r.L_ddot0[:, None] * u + 2 * r.L_dot[:, None] * r.u_dot
+                + (L - up.com_distance) * r.u_ddot0)
+    # Their velocity Jacobians are (l_d/L) P J_s and (u u^T + (L - l_u)/L P) J_s; the transverse
+    # inertias act like point "masses" I_t at u, whose Jacobian is P J_s / L.
+    f = (lo.mass * lo.com_distance / L * x_lower0
+         + up.mass * (L - up.com_distance) / L * x_upper0
+         + (lo.inertia_transverse + up.inertia_transverse) / L * r.u_ddot0)
+    f = np.einsum("nab,nb->na", P, f) + up.mass * u * np.sum(u * x_upper0, axis=1)[:, None]
+    h = _project_to_task(g, f)
+    Iw = _platform_inertia_world(platform, g.R)
+    alpha0 = euler_rate_matrix_dot(np.asarray(q)[3:], np.asarray(qdot)[3:]) @ np.asarray(qdot)[3:]
+    h[3:] += g.E.T @ (Iw @ alpha0 + np.cross(r.omega, Iw @ r.omega))
+    return h
+
+
+def gravity_regressor(platform: Platform, q) -> np.ndarray:
+    """Y(q) with G(q) = Y(q) phi, phi = [m_top, m_lower, m_upper]: shape (6, 3) [N/kg].
+
+    Property 6 / (3). Column 1: the platform's weight acts at its centre of mass. Columns 2, 3: the
+    gradient of ``g l_d u_z`` and ``g (L - l_u) u_z``, summed over legs, with
+    ``d u_z / d s = P e_z / L`` and ``d (L u_z) / d s = e_z``.
+    """
+    g_ = leg_geometry(platform, q)
+    grav = platform.gravity
+    Pez = _EZ[None, :] - g_.u * g_.u[:, 2:3]  # P e_z for every leg
+    Y = np.zeros((6, 3), dtype=g_.s.dtype)
+    Y[2, 0] = grav
+    Y[:, 1] = _project_to_task(g_, grav * platform.lower_leg.com_distance * Pez / g_.L[:, None])
+    Y[:, 2] = _project_to_task(g_, grav * (_EZ[None, :] - platform.upper_leg.com_distance * Pez / g_.L[:, None]))
+    return Y
+
+
+def gravity(platform: Platform, q) -> np.ndarray:
+    """G(q) = Y(q) phi, shape (6,) [N, N m]."""
+    return gravity_regressor(platform, q) @ platform.phi
+
+
+def kinetic_energy(platform: Platform, q, qdot) -> float:
+    """``T = 1/2 q'^T M(q) q'`` [J]."""
+    qdot = np.asarray(qdot)
+    return 0.5 * qdot @ mass_matrix(platform, q) @ qdot
+
+
+def potential_energy(platform: Platform, q) -> float:
+    """Gravitational potential energy of the 13 bodies, zero at z = 0 [J]."""
+    g = leg_geometry(platform, q)
+    lo, up = platform.lower_leg, platform.upper_leg
+    z_lower = platform.base_points[:, 2] + lo.com_distance * g.u[:, 2]
+    z_upper = platform.base_points[:, 2] + (g.L - up.com_distance) * g.u[:, 2]
+    z_top = platform.home_height + np.asarray(q)[2]
+    return platform.gravity * (platform.top.mass * z_top + lo.mass * z_lower.sum() + up.mass * z_upper.sum())
+
+
+def total_energy(platform: Platform, q, qdot) -> float:
+    """``T + V`` [J]."""
+    return kinetic_energy(platform, q, qdot) + potential_energy(platform, q)

@@ -1,0 +1,88 @@
+"""How close a pose, or a straight path of poses, comes to a singularity of J."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..platform import Platform
+from .legs import jacobian
+
+__all__ = ["SingularityMeasures", "singularity_measures", "PathScan", "scan_path"]
+
+
+class SingularityMeasures(NamedTuple):
+    cond: float  #: 2-norm condition number of J (inf when singular)
+    sigma_min: float  #: smallest singular value of J [m/m or m/rad, mixed units]
+    det: float  #: det J (its sign change marks a crossing)
+
+
+def singularity_measures(platform: Platform, q) -> SingularityMeasures:
+    """cond(J), its smallest singular value and det J at pose ``q`` (shape (6,) [m, rad])."""
+    J = jacobian(platform, q)
+    sv = np.linalg.svd(J, compute_uv=False)
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
+    return SingularityMeasures(cond, float(sv[-1]), float(np.linalg.det(J)))
+
+
+class PathScan(NamedTuple):
+    """Worst conditioning along ``q(s) = q_start + s (q_end - q_start)``, s in [0, 1]."""
+
+    s: np.ndarray  #: (n,) sample parameters
+    cond: np.ndarray  #: (n,) cond(J) at each sample
+    sigma_min: np.ndarray  #: (n,) smallest singular value at each sample
+    worst_s: float  #: where the smallest singular value is smallest
+    worst_q: np.ndarray  #: (6,) the pose there
+    worst_cond: float  #: cond(J) there (inf at an exact crossing)
+    crossings: tuple[float, ...]  #: s at which det J changes sign: the path crosses a singularity
+
+    @property
+    def crosses_singularity(self) -> bool:
+        return len(self.crossings) > 0
+
+
+def scan_path(platform: Platform, q_start, q_end, samples: int = 1001) -> PathScan:
+    """Scan a straight line in task space for singularities.
+
+    The line is sampled uniformly; a sign change of det J between samples is located to machine
+    precision by Brent's method (a crossing, reported with cond = inf), otherwise the worst sample
+    is refined by a bounded scalar minimisation of the smallest singular value.
+
+    Parameters
+    ----------
+    platform : Platform
+    q_start, q_end : array_like, shape (6,) [m, rad]
+    samples : int
+        Number of uniform samples, >= 2.
+    """
+    q0 = np.asarray(q_start, dtype=float)
+    dq = np.asarray(q_end, dtype=float) - q0
+    s = np.linspace(0.0, 1.0, max(int(samples), 2))
+    measures = [singularity_measures(platform, q0 + si * dq) for si in s]
+    cond = np.array([m.cond for m in measures])
+    sigma = np.array([m.sigma_min for m in measures])
+    det = np.array([m.det for m in measures])
+
+    det_at = lambda x: np.linalg.det(jacobian(platform, q0 + x * dq))  # noqa: E731
+    crossings = []
+    for k in np.flatnonzero(np.sign(det[:-1]) * np.sign(det[1:]) <= 0):
+        if det[k] == 0:
+            crossings.append(float(s[k]))
+        elif det[k + 1] != 0:
+            crossings.append(float(brentq(det_at, s[k], s[k + 1], xtol=1e-14)))
+    crossings = sorted(set(crossings))
+
+    if crossings:
+        worst_s = crossings[0]
+        worst_cond = float("inf")
+    else:
+        from scipy.optimize import minimize_scalar
+        k = int(np.argmin(sigma))
+        lo, hi = s[max(k - 1, 0)], s[min(k + 1, len(s) - 1)]
+        res = minimize_scalar(lambda x: singularity_measures(platform, q0 + x * dq).sigma_min,
+                              bounds=(lo, hi), method="bounded", options={"xatol": 1e-12})
+        worst_s = float(res.x) if res.fun < sigma[k] else float(s[k])
+        worst_cond = singularity_measures(platform, q0 + worst_s * dq).cond
+    return PathScan(s, cond, sigma, worst_s, q0 + worst_s * dq, worst_cond, tuple(crossings))

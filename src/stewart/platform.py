@@ -1,0 +1,279 @@
+"""The fixed description of a Stewart platform: attachment points, bodies, limits.
+
+A :class:`Platform` is frozen and validated once, when it is built. Everything downstream
+(kinematics, dynamics, controllers) trusts it and never re-checks.
+
+Frames and conventions (see SPEC.md)
+------------------------------------
+* World frame: base joints ``b_i``, z up, gravity ``-g e_z``.
+* Platform frame: origin at the platform's centre of mass, axes aligned with the world at home.
+  Top joints ``r_i`` are given in this frame, so top vertex i sits at ``p + R r_i``.
+* Home: ``p = (0, 0, home_height)``, ``R = I``. Task coordinates ``q`` are displacements from home.
+
+Leg model
+---------
+Each leg is a lower body on a universal joint at ``b_i`` and an upper body sliding along it, joined
+to the platform by a spherical joint at the top vertex. Both bodies are axisymmetric about the leg
+axis (transverse and axial inertia about their own centre of mass). The lower body's centre of mass
+sits ``lower_leg.com_distance`` from the base joint, the upper body's ``upper_leg.com_distance`` from
+the top joint. All six legs are alike, so the gravity regressor has three parameters
+``phi = [m_top, m_lower, m_upper]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import ValidationError
+
+__all__ = ["RigidBody", "LegBody", "Platform", "GRAVITY"]
+
+#: Standard gravity used by SPEC [m/s^2].
+GRAVITY = 9.81
+
+# Relative tolerance under which two attachment points count as the same point.
+_COINCIDENT_RTOL = 1e-9
+# A platform whose Jacobian at home is this ill-conditioned is refused as singular at home.
+HOME_COND_LIMIT = 1e8
+
+
+def _frozen_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValidationError(name, value, f"a numeric array of shape {shape}") from None
+    if arr.shape != shape:
+        raise ValidationError(name, value, f"an array of shape {shape}, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValidationError(name, value, "finite numbers (no NaN or inf)")
+    arr.setflags(write=False)
+    return arr
+
+
+def _finite_scalar(name: str, value, *, positive: bool = False, nonnegative: bool = False) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValidationError(name, value, "a real number") from None
+    if not np.isfinite(x):
+        raise ValidationError(name, value, "a finite number")
+    if positive and not x > 0:
+        raise ValidationError(name, value, "a number > 0")
+    if nonnegative and not x >= 0:
+        raise ValidationError(name, value, "a number >= 0")
+    return x
+
+
+@dataclass(frozen=True, eq=False)
+class RigidBody:
+    """The moving platform as a rigid body.
+
+    Parameters
+    ----------
+    mass : float [kg]
+        Must be > 0.
+    inertia : array_like, shape (3, 3) [kg m^2]
+        Inertia tensor about the centre of mass, in the platform frame. Symmetric positive
+        definite and physically realisable (each principal moment at most the sum of the others).
+    """
+
+    mass: float
+    inertia: np.ndarray
+
+    def __post_init__(self):
+        object.__setattr__(self, "mass", _finite_scalar("top.mass", self.mass, positive=True))
+        inertia = _frozen_array("top.inertia", self.inertia, (3, 3))
+        if not np.allclose(inertia, inertia.T, rtol=1e-12, atol=1e-12 * np.abs(inertia).max()):
+            raise ValidationError("top.inertia", inertia, "a symmetric 3x3 matrix")
+        principal = np.linalg.eigvalsh(inertia)
+        if principal[0] <= 0:
+            raise ValidationError("top.inertia", inertia, f"positive definite (eigenvalues {principal.tolist()})")
+        if principal[2] > principal[0] + principal[1] * (1 + 1e-12):
+            raise ValidationError(
+                "top.inertia", inertia,
+                f"physically realisable: largest principal moment {principal[2]:g} exceeds the sum "
+                f"of the other two {principal[0] + principal[1]:g}",
+            )
+        object.__setattr__(self, "inertia", inertia)
+
+
+@dataclass(frozen=True, eq=False)
+class LegBody:
+    """One of the two bodies of a leg (all six legs alike).
+
+    Parameters
+    ----------
+    mass : float [kg]
+        Must be >= 0.
+    inertia_transverse : float [kg m^2]
+        Moment of inertia about an axis through its centre of mass, perpendicular to the leg.
+    inertia_axial : float [kg m^2]
+        Moment of inertia about the leg axis. The task-space model neglects the spin it carries
+        (see docs/model.md); it is kept for the MuJoCo plant.
+    com_distance : float [m]
+        Distance of its centre of mass from its own joint, along the leg: from the base joint
+        for the lower body, from the top joint for the upper body.
+    """
+
+    mass: float
+    inertia_transverse: float
+    inertia_axial: float
+    com_distance: float
+    name: str = field(default="leg", compare=False)
+
+    def __post_init__(self):
+        n = self.name
+        object.__setattr__(self, "mass", _finite_scalar(f"{n}.mass", self.mass, nonnegative=True))
+        object.__setattr__(self, "inertia_transverse",
+                           _finite_scalar(f"{n}.inertia_transverse", self.inertia_transverse, nonnegative=True))
+        object.__setattr__(self, "inertia_axial",
+                           _finite_scalar(f"{n}.inertia_axial", self.inertia_axial, nonnegative=True))
+        object.__setattr__(self, "com_distance",
+                           _finite_scalar(f"{n}.com_distance", self.com_distance, nonnegative=True))
+        if self.inertia_axial > 2 * self.inertia_transverse * (1 + 1e-12):
+            raise ValidationError(
+                f"{n}.inertia_axial", self.inertia_axial,
+                f"at most twice inertia_transverse ({2 * self.inertia_transverse:g}) for an axisymmetric body",
+            )
+
+
+@dataclass(frozen=True, eq=False)
+class Platform:
+    """A validated Stewart platform.
+
+    Parameters
+    ----------
+    base_points : array_like, shape (6, 3) [m]
+        Base joint centres ``b_i`` in the world frame.
+    top_points : array_like, shape (6, 3) [m]
+        Top joint centres ``r_i`` in the platform frame (origin at the platform's centre of mass).
+    home_height : float [m]
+        Height of the platform's centre of mass at home, above the world origin.
+    top : RigidBody
+        The moving platform.
+    lower_leg, upper_leg : LegBody
+        The two bodies of each leg.
+    force_limit : float [N]
+        Actuator limit: ``|tau_i| <= force_limit``.
+    stroke : tuple of float or None [m]
+        Optional ``(L_min, L_max)`` leg-length limits; home must lie inside them.
+    gravity : float [m/s^2]
+        Magnitude of gravity along ``-z``.
+    name : str
+        A label for reports.
+    """
+
+    base_points: np.ndarray
+    top_points: np.ndarray
+    home_height: float
+    top: RigidBody
+    lower_leg: LegBody
+    upper_leg: LegBody
+    force_limit: float
+    stroke: tuple[float, float] | None = None
+    gravity: float = GRAVITY
+    name: str = "custom"
+
+    def __post_init__(self):
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
+        set_("base_points", _frozen_array("base_points", self.base_points, (6, 3)))
+        set_("top_points", _frozen_array("top_points", self.top_points, (6, 3)))
+        set_("home_height", _finite_scalar("home_height", self.home_height, positive=True))
+        set_("force_limit", _finite_scalar("force_limit", self.force_limit, positive=True))
+        set_("gravity", _finite_scalar("gravity", self.gravity, nonnegative=True))
+        for key, cls in (("top", RigidBody), ("lower_leg", LegBody), ("upper_leg", LegBody)):
+            if not isinstance(getattr(self, key), cls):
+                raise ValidationError(key, getattr(self, key), f"a {cls.__name__}")
+        _check_points("base_points", self.base_points)
+        _check_points("top_points", self.top_points)
+        _check_no_duplicate_leg(self.base_points, self.top_points)
+        lengths = self.home_leg_lengths
+        if np.any(lengths <= 0):
+            raise ValidationError("home_height", self.home_height, "a height at which every leg has positive length")
+        if self.stroke is not None:
+            stroke = tuple(_finite_scalar("stroke", s, positive=True) for s in np.ravel(self.stroke))
+            if len(stroke) != 2 or not stroke[0] < stroke[1]:
+                raise ValidationError("stroke", self.stroke, "a pair (L_min, L_max) with 0 < L_min < L_max")
+            if np.any(lengths < stroke[0]) or np.any(lengths > stroke[1]):
+                raise ValidationError("stroke", stroke, f"limits containing the home leg lengths {lengths.tolist()}")
+            set_("stroke", stroke)
+        jac = self.home_jacobian
+        sv = np.linalg.svd(jac, compute_uv=False)
+        if sv[-1] <= sv[0] / HOME_COND_LIMIT:
+            raise ValidationError(
+                "top_points", self.top_points,
+                f"a geometry that is not singular at home (cond(J) = {sv[0] / max(sv[-1], 1e-300):.3g}, "
+                f"limit {HOME_COND_LIMIT:.0e})",
+            )
+
+    # -- derived quantities (all cheap, computed on demand) ------------------------------------
+    @property
+    def home_position(self) -> np.ndarray:
+        """Platform centre of mass at home, shape (3,) [m]."""
+        return np.array([0.0, 0.0, self.home_height])
+
+    @property
+    def home_leg_vectors(self) -> np.ndarray:
+        """Leg vectors ``s_i = p0 + r_i - b_i`` at home, shape (6, 3) [m]."""
+        return self.home_position + self.top_points - self.base_points
+
+    @property
+    def home_leg_lengths(self) -> np.ndarray:
+        """Leg lengths at home, shape (6,) [m]."""
+        return np.sqrt(np.sum(self.home_leg_vectors**2, axis=1))
+
+    @property
+    def home_jacobian(self) -> np.ndarray:
+        """J = dL/dq at home, shape (6, 6). At home R = I and the Euler-rate map is I,
+        so row i is ``[u_i, r_i x u_i]`` (the general form lives in :mod:`stewart.kinematics`)."""
+        u = self.home_leg_vectors / self.home_leg_lengths[:, None]
+        return np.hstack([u, np.cross(self.top_points, u)])
+
+    @property
+    def phi(self) -> np.ndarray:
+        """True gravity parameters ``[m_top, m_lower, m_upper]``, shape (3,) [kg]."""
+        return np.array([self.top.mass, self.lower_leg.mass, self.upper_leg.mass])
+
+    @property
+    def total_mass(self) -> float:
+        """Platform plus the twelve leg bodies [kg]."""
+        return self.top.mass + 6 * (self.lower_leg.mass + self.upper_leg.mass)
+
+    def with_masses(self, m_top: float | None = None, m_lower: float | None = None,
+                    m_upper: float | None = None) -> "Platform":
+        """A copy with other body masses (inertias unchanged): a payload or a mismatched plant."""
+        from dataclasses import replace
+        top = self.top if m_top is None else RigidBody(m_top, self.top.inertia)
+        lower = self.lower_leg if m_lower is None else replace(self.lower_leg, mass=m_lower)
+        upper = self.upper_leg if m_upper is None else replace(self.upper_leg, mass=m_upper)
+        return replace(self, top=top, lower_leg=lower, upper_leg=upper)
+
+
+def _check_points(name: str, points: np.ndarray) -> None:
+    """Refuse sets of attachment points that cannot carry a platform: fewer than three distinct
+    points, or all of them on one line."""
+    scale = max(np.abs(points).max(), 1.0)
+    distinct: list[np.ndarray] = []
+    for p in points:
+        if all(np.linalg.norm(p - d) > _COINCIDENT_RTOL * scale for d in distinct):
+            distinct.append(p)
+    if len(distinct) < 3:
+        raise ValidationError(name, points, f"at least three distinct attachment points, got {len(distinct)}")
+    centred = np.array(distinct) - np.mean(distinct, axis=0)
+    sv = np.linalg.svd(centred, compute_uv=False)
+    if sv[1] <= _COINCIDENT_RTOL * scale:
+        raise ValidationError(name, points, "attachment points that are not all collinear")
+
+
+def _check_no_duplicate_leg(base: np.ndarray, top: np.ndarray) -> None:
+    scale = max(np.abs(base).max(), np.abs(top).max(), 1.0)
+    tol = _COINCIDENT_RTOL * scale
+    for i in range(6):
+        for j in range(i + 1, 6):
+            if np.linalg.norm(base[i] - base[j]) <= tol and np.linalg.norm(top[i] - top[j]) <= tol:
+                raise ValidationError(
+                    "base_points", base,
+                    f"six distinct legs: legs {i + 1} and {j + 1} join the same base and top points",
+                )

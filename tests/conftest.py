@@ -1,0 +1,34 @@
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import stewart as st
+
+sys.path.insert(0, str(Path(__file__).parent))  # for the appendix transcription helper
+
+PRESET_FACTORIES = {"mathworks": st.presets.mathworks, "liu-6-3": st.presets.liu_6_3}
+
+
+@pytest.fixture(params=sorted(PRESET_FACTORIES))
+def platform(request):
+    return PRESET_FACTORIES[request.param]()
+
+
+def random_poses(n, seed, trans=0.3, rot=0.3):
+    """Seeded poses in the box +-trans [m], +-rot [rad] about home, shape (n, 6)."""
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-1, 1, (n, 6)) * np.array([trans] * 3 + [rot] * 3)
+
+
+def random_states(n, seed, vel=1.0):
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-1, 1, (n, 6)) * 0.3
+    qdot = rng.uniform(-vel, vel, (n, 6))
+    return q, qdot
+
+
+def rel_err(a, b):
+    """max |a - b| / max |b|: the relative error measure used throughout the tests."""
+    return float(np.max(np.abs(np.asarray(a) - np.asarray(b))) / np.max(np.abs(b)))
