@@ -28,6 +28,12 @@ def _fail(err: Exception) -> None:
     raise typer.Exit(code=2)
 
 
+def _wide_console() -> Console:
+    """Tables need about 100 columns; without a terminal rich would assume 80."""
+    import shutil
+    return Console(soft_wrap=True, width=max(110, shutil.get_terminal_size((110, 24)).columns))
+
+
 def _platform(spec: str) -> Platform:
     """A preset name, or a path to a platform TOML file."""
     from .platform_io import load_platform
@@ -68,6 +74,67 @@ def model(platform: str = typer.Argument(..., help="Preset name (mathworks, liu-
         from .platform_io import save_platform
         save_platform(plat, save)
         out.print(f"wrote {save}")
+
+
+@app.command()
+def run(scenario: Path = typer.Argument(..., help="Scenario TOML file."),
+        out: Path = typer.Option(..., "--out", help="Output folder (written atomically)."),
+        fmt: str = typer.Option("csv", "--format", help="Table format: csv, parquet or mat."),
+        controller: list[str] | None = typer.Option(None, "--controller", help="Run only these (repeatable)."),
+        no_disturbance: bool = typer.Option(False, "--no-disturbance", help="Drop the scenario's disturbances."),
+        integrator: str | None = typer.Option(None, help="Override: rk4 or dop853.")) -> None:
+    """Simulate a scenario: DIR/<controller>.csv, DIR/summary.json and a figure."""
+    from .runner import RunOptions, run_scenario
+    try:
+        opts = RunOptions(fmt=fmt, controllers=tuple(controller or ()), no_disturbance=no_disturbance,
+                          integrator=integrator)
+        summary = run_scenario(scenario, out, opts, console=_wide_console())
+    except StewartError as err:
+        _fail(err)
+    if any(r["status"] != "completed" for r in summary["runs"].values()):
+        raise typer.Exit(code=1)
+
+
+@app.command()
+def check(scenario: Path = typer.Argument(..., help="Scenario TOML file."),
+          samples: int = typer.Option(2000, help="Samples for the sampled maxima (m_bar, xi_chi, box bounds)."),
+          seed: int = typer.Option(0, help="Seed of those samples.")) -> None:
+    """Before simulating: the path's singularities, the a-priori force bounds, Theorem 1's conditions."""
+    from .checks import check_scenario
+    from .simulation import load_scenario
+    try:
+        sc = load_scenario(scenario)
+        rep = check_scenario(sc, samples=samples, seed=seed)
+    except StewartError as err:
+        _fail(err)
+    out = Console(soft_wrap=True)
+    p = rep["path"]
+    out.print(f"[bold]{rep['scenario']}[/]: straight path q0 -> q_d")
+    if p["crosses_singularity"]:
+        for s, q in zip(p["crossings_s"], p["crossings_q"]):
+            out.print(f"  [red]crosses a singularity[/] (det J = 0) at s = {s:.4f}, q = "
+                      + "[" + ", ".join(f"{x:.4f}" for x in q) + "]")
+    else:
+        out.print(f"  no singular crossing; worst cond(J) = {p['worst_cond']:.4g} at s = {p['worst_s']:.3f}")
+    limit = rep["force_limit"]
+    for name, c in rep["controllers"].items():
+        out.print(f"[bold]{name}[/] ({c['type']})")
+        if "bounds" not in c:
+            out.print("  not of the bounded family (17): no a-priori bound, no Theorem 1")
+            continue
+        b = c["bounds"]
+        flag = lambda v: "[red]exceeds[/]" if v > limit else "[green]within[/]"  # noqa: E731
+        out.print(f"  commanded force at t = 0: max |tau| = {c['tau_at_t0_max']:.4g} N, {flag(c['tau_at_t0_max'])} the limit {limit:.4g} N")
+        out.print(f"  bound (39) at q0 {b['at_q0_bound39']:.4g} N, row-wise {b['at_q0_rowwise_max']:.4g} N")
+        out.print(f"  along the path: (39) {b['path_bound39_max']:.4g} N {flag(b['path_bound39_max'])}, "
+                  f"row-wise {b['path_rowwise_max']:.4g} N {flag(b['path_rowwise_max'])} the limit")
+        bx = b["box"]
+        out.print(f"  over the region box: (39) {bx['bound39_max']:.4g} N, row-wise {bx['rowwise_max']:.4g} N "
+                  f"(sampled: a lower estimate of the box maximum)")
+        for cond in c.get("theorem1", []):
+            colour = {"satisfied": "green", "violated": "red"}.get(cond["status"], "yellow")
+            out.print(f"  {cond['name']}: [{colour}]{cond['status']}[/]  lhs = {cond['lhs']:.4g}, rhs = {cond['rhs']:.4g}")
+            out.print(f"      {cond['how']}")
 
 
 def main() -> None:

@@ -3,9 +3,11 @@
 These compute exactly what the NumPy reference computes (:mod:`stewart.kinematics.legs`,
 :mod:`stewart.dynamics.model`, :mod:`stewart.dynamics.solve`), with the same equations, and agree
 with it to rounding (the tests hold them to 1e-12 relative). They do no input checking: shapes and
-dtypes are the caller's business (:mod:`stewart.fast` does it). Every ``*_into`` kernel fills the
-outputs it is given and allocates only a few small scratch arrays; the ``*_batch_into`` kernels
-allocate their scratch once and loop over the rows of (N, 6) inputs.
+dtypes are the caller's business (:mod:`stewart.fast` does it); arrays that are not float64 and
+C-contiguous work but make numba compile another specialisation. Every ``*_into`` kernel fills
+the outputs it is given and allocates one small scratch buffer; the ``*_batch_into`` kernels
+allocate it once and loop over the rows of (N, 6) inputs. Forward dynamics solves the 6x6
+system with a hand-written Cholesky (see :func:`_cholesky_solve_6` for why not LAPACK).
 
 Packed model
 ------------
@@ -106,32 +108,48 @@ def pack(platform) -> np.ndarray:
 
 
 # =============================================================================================
-# Building blocks (all compiled; called from the public kernels below)
+# Building blocks. They are inlined into the public kernels at numba-IR level
+# (inline='always'): called as separate functions, passing their many array arguments made
+# forward dynamics about a third slower at this size.
 # =============================================================================================
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline='always')
 def _cross(ax, ay, az, bx, by, bz):
     """``a x b`` as a 3-tuple."""
     return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline='always')
 def _workspace():
-    """Scratch for one state: R, E, Iw, S (3, 3), a, u (6, 3), L (6,), J, M, C (6, 6),
-    Y (6, 3), h, G, rhs (6,)."""
-    return (np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)),
-            np.empty((6, 3)), np.empty((6, 3)), np.empty(6),
-            np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6)),
-            np.empty((6, 3)), np.empty(6), np.empty(6), np.empty(6))
+    """Scratch for one state, as views of a single (7, 6, 6) buffer.
+
+    One allocation: at this size each np.empty costs about as much as a leg's arithmetic (and
+    reshaping slices of a flat buffer goes through a C helper, which is worse).
+
+    ======  ===========================================================
+    w[0]    R = [:3, :3], E = [3:, 3:], Iw = [:3, 3:], S = [3:, :3]
+    w[1]    a = [:, :3], u = [:, 3:]
+    w[2]    rows L, trig = [cb, sb, cg, sg, cd, sd], c1, h, G, rhs
+    w[3]    J       w[4]  M       w[5]  C (Cholesky factor)
+    w[6]    Y = [:, :3]
+    ======  ===========================================================
+    """
+    w = np.empty((7, 6, 6))
+    return (w[0, :3, :3], w[0, 3:, 3:], w[0, :3, 3:], w[0, 3:, :3],  # R, E, Iw, S
+            w[1, :, :3], w[1, :, 3:],  # a, u
+            w[2, 0], w[2, 1], w[2, 2], w[2, 3], w[2, 4], w[2, 5],  # L, trig, c1, h, G, rhs
+            w[3], w[4], w[5], w[6, :, :3])  # J, M, C, Y
 
 
-@njit(cache=True, fastmath=False)
-def _pose_geometry(model, q, R, E, a, L, u, J):
+@njit(cache=True, fastmath=False, inline='always')
+def _pose_geometry(model, q, R, E, trig, a, L, u, J):
     """Orientation, leg geometry and the Jacobian at pose q (kinematics.legs.leg_geometry and
-    kinematics.legs.jacobian). Fills R, E (3, 3), a, u (6, 3), L (6,), J (6, 6)."""
+    kinematics.legs.jacobian). Fills R, E (3, 3), trig (6,) = [cb, sb, cg, sg, cd, sd],
+    a, u (6, 3), L (6,), J (6, 6)."""
     cb, sb = cos(q[3]), sin(q[3])
     cg, sg = cos(q[4]), sin(q[4])
     cd, sd = cos(q[5]), sin(q[5])
+    trig[0], trig[1], trig[2], trig[3], trig[4], trig[5] = cb, sb, cg, sg, cd, sd
     # R = Ry(gamma) Rx(beta) Rz(delta)   (rotation.rotation, (A7)-(A15)), multiplied out.
     R[0, 0] = cg * cd + sg * sb * sd
     R[0, 1] = sg * sb * cd - cg * sd
@@ -151,36 +169,41 @@ def _pose_geometry(model, q, R, E, a, L, u, J):
     for i in range(6):
         rx, ry, rz = model[TOP + 3 * i], model[TOP + 3 * i + 1], model[TOP + 3 * i + 2]
         # a_i = R r_i
-        for k in range(3):
-            a[i, k] = R[k, 0] * rx + R[k, 1] * ry + R[k, 2] * rz
+        aix = R[0, 0] * rx + R[0, 1] * ry + R[0, 2] * rz
+        aiy = R[1, 0] * rx + R[1, 1] * ry + R[1, 2] * rz
+        aiz = R[2, 0] * rx + R[2, 1] * ry + R[2, 2] * rz
+        a[i, 0], a[i, 1], a[i, 2] = aix, aiy, aiz
         # s_i = p + a_i - b_i,  L_i = |s_i|,  u_i = s_i / L_i
-        sx = (px + a[i, 0]) - model[BASE + 3 * i]
-        sy = (py + a[i, 1]) - model[BASE + 3 * i + 1]
-        sz = (pz + a[i, 2]) - model[BASE + 3 * i + 2]
+        sx = (px + aix) - model[BASE + 3 * i]
+        sy = (py + aiy) - model[BASE + 3 * i + 1]
+        sz = (pz + aiz) - model[BASE + 3 * i + 2]
         Li = sqrt(sx * sx + sy * sy + sz * sz)
+        ux, uy, uz = sx / Li, sy / Li, sz / Li
         L[i] = Li
-        u[i, 0], u[i, 1], u[i, 2] = sx / Li, sy / Li, sz / Li
+        u[i, 0], u[i, 1], u[i, 2] = ux, uy, uz
         # Row i of J = dL/dq: [u_i^T, (a_i x u_i)^T E]   (legs.jacobian, (A25) with erratum 2)
-        cx, cy, cz = _cross(a[i, 0], a[i, 1], a[i, 2], u[i, 0], u[i, 1], u[i, 2])
-        J[i, 0], J[i, 1], J[i, 2] = u[i, 0], u[i, 1], u[i, 2]
-        for k in range(3):
-            J[i, 3 + k] = cx * E[0, k] + cy * E[1, k] + cz * E[2, k]
+        cx, cy, cz = _cross(aix, aiy, aiz, ux, uy, uz)
+        J[i, 0], J[i, 1], J[i, 2] = ux, uy, uz
+        J[i, 3] = cx * E[0, 0] + cy * E[1, 0] + cz * E[2, 0]
+        J[i, 4] = cx * E[0, 1] + cy * E[1, 1] + cz * E[2, 1]
+        J[i, 5] = cx * E[0, 2] + cy * E[1, 2] + cz * E[2, 2]
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline='always')
 def _world_inertia(model, R, Iw):
-    """``I_w = R I_c R^T``, the platform's inertia in the world frame   (model._platform_inertia_world)."""
+    """``I_w = R I_c R^T``, the platform's inertia in the world frame
+    (model._platform_inertia_world)."""
     for r in range(3):
         for c in range(3):
             acc = 0.0
             for k in range(3):
-                for m in range(3):
-                    acc += R[r, k] * model[I_TOP + 3 * k + m] * R[c, m]
+                acc += R[r, k] * (model[I_TOP + 3 * k] * R[c, 0] + model[I_TOP + 3 * k + 1] * R[c, 1]
+                                  + model[I_TOP + 3 * k + 2] * R[c, 2])
             Iw[r, c] = acc
 
 
-@njit(cache=True, fastmath=False)
-def _mass_from_geometry(model, E, a, L, u, J, Iw, S, M):
+@njit(cache=True, fastmath=False, inline='always')
+def _mass_from_geometry(model, E, a, L, J, Iw, S, c1, M):
     """M(q) from the pose geometry   (model.mass_matrix).
 
     M = M_top + sum_i J_s,i^T M_s,i J_s,i with M_s,i = m_u u_i u_i^T + k_i / L_i^2 P_i and
@@ -190,16 +213,13 @@ def _mass_from_geometry(model, E, a, L, u, J, Iw, S, M):
 
         J_s,i^T M_s,i J_s,i = c1_i J_i^T J_i + c2_i J_s,i^T J_s,i.
 
-    The second term is a point mass c2_i at top vertex i: with J_s,i = [I, -[a_i]x E] it is
-    [[c2 I, -c2 [a_i]x E], [., c2 E^T (|a_i|^2 I - a_i a_i^T) E]], so the legs' point masses sum
-    to a mass sum(c2_i), a first moment w = sum(c2_i a_i) and an inertia
-    S = sum c2_i (|a_i|^2 I - a_i a_i^T) about the centre of mass, added to the platform's.
-    Uses scratch S (3, 3); Iw must hold R I_c R^T.
+    The first terms sum to J^T diag(c1) J. The second is a point mass c2_i at top vertex i: with
+    J_s,i = [I, -[a_i]x E] it is [[c2 I, -c2 [a_i]x E], [., c2 E^T (|a_i|^2 I - a_i a_i^T) E]], so
+    the legs' point masses add a mass sum(c2_i), a first moment w = sum(c2_i a_i) and an inertia
+    S = sum c2_i (|a_i|^2 I - a_i a_i^T) about the centre of mass to the platform's.
+    Iw must hold R I_c R^T; S (3, 3) and c1 (6,) are scratch.
     """
     m_u, l_u, k0 = model[M_UPPER], model[L_UPPER], model[K_LEG]
-    for r in range(6):
-        for c in range(6):
-            M[r, c] = 0.0
     for r in range(3):
         for c in range(3):
             S[r, c] = 0.0
@@ -208,22 +228,27 @@ def _mass_from_geometry(model, E, a, L, u, J, Iw, S, M):
         Li = L[i]
         d = Li - l_u
         c2 = (k0 + m_u * d * d) / (Li * Li)  # k_i / L_i^2
-        c1 = m_u - c2
-        # rank-one part along the leg: c1_i J_i^T J_i (upper triangle)
-        for r in range(6):
-            cr = c1 * J[i, r]
-            for c in range(r, 6):
-                M[r, c] += cr * J[i, c]
+        c1[i] = m_u - c2
         # point mass c2_i at a_i
+        aix, aiy, aiz = a[i, 0], a[i, 1], a[i, 2]
         c2_sum += c2
-        wx += c2 * a[i, 0]
-        wy += c2 * a[i, 1]
-        wz += c2 * a[i, 2]
-        aa = a[i, 0] * a[i, 0] + a[i, 1] * a[i, 1] + a[i, 2] * a[i, 2]
-        for r in range(3):
-            S[r, r] += c2 * aa
-            for c in range(3):
-                S[r, c] -= c2 * a[i, r] * a[i, c]
+        wx += c2 * aix
+        wy += c2 * aiy
+        wz += c2 * aiz
+        S[0, 0] += c2 * (aiy * aiy + aiz * aiz)
+        S[1, 1] += c2 * (aix * aix + aiz * aiz)
+        S[2, 2] += c2 * (aix * aix + aiy * aiy)
+        S[0, 1] -= c2 * aix * aiy
+        S[0, 2] -= c2 * aix * aiz
+        S[1, 2] -= c2 * aiy * aiz
+    S[1, 0], S[2, 0], S[2, 1] = S[0, 1], S[0, 2], S[1, 2]
+    # rank-one parts along the legs: J^T diag(c1) J (upper triangle)
+    for r in range(6):
+        for c in range(r, 6):
+            acc = 0.0
+            for i in range(6):
+                acc += c1[i] * J[i, r] * J[i, c]
+            M[r, c] = acc
     # translation: (m_top + sum c2_i) I
     mt = model[M_TOP] + c2_sum
     for r in range(3):
@@ -239,8 +264,8 @@ def _mass_from_geometry(model, E, a, L, u, J, Iw, S, M):
         for c in range(r, 3):
             acc = 0.0
             for k in range(3):
-                for m in range(3):
-                    acc += E[k, r] * (Iw[k, m] + S[k, m]) * E[m, c]
+                acc += E[k, r] * ((Iw[k, 0] + S[k, 0]) * E[0, c] + (Iw[k, 1] + S[k, 1]) * E[1, c]
+                                  + (Iw[k, 2] + S[k, 2]) * E[2, c])
             M[3 + r, 3 + c] += acc
     # mirror the upper triangle
     for r in range(6):
@@ -248,8 +273,8 @@ def _mass_from_geometry(model, E, a, L, u, J, Iw, S, M):
             M[r, c] = M[c, r]
 
 
-@njit(cache=True, fastmath=False)
-def _bias_from_geometry(model, qdot, q, E, a, L, u, Iw, h):
+@njit(cache=True, fastmath=False, inline='always')
+def _bias_from_geometry(model, qdot, E, trig, a, L, u, Iw, h):
     """h(q, q') = C(q, q') q' in Kane's form   (model.leg_rates and model.bias_forces).
 
     For each leg, with q'' = 0: s_i' = p' + omega x a_i, s_i''0 = alpha0 x a_i + omega x (omega x a_i),
@@ -262,7 +287,8 @@ def _bias_from_geometry(model, qdot, q, E, a, L, u, Iw, h):
         f_i = P_i [m_d l_d / L x_d''0 + m_u (L - l_u) / L x_u''0 + (I_td + I_tu) / L u''0]
               + m_u u_i (u_i . x_u''0),
 
-    and h = sum_i J_s,i^T f_i + [0; E^T (I_w alpha0 + omega x I_w omega)]. Iw must hold R I_c R^T.
+    and h = sum_i J_s,i^T f_i + [0; E^T (I_w alpha0 + omega x I_w omega)], with
+    J_s,i^T f = [f; E^T (a_i x f)]. Iw must hold R I_c R^T.
     """
     m_d, l_d = model[M_LOWER], model[L_LOWER]
     m_u, l_u = model[M_UPPER], model[L_UPPER]
@@ -274,8 +300,7 @@ def _bias_from_geometry(model, qdot, q, E, a, L, u, Iw, h):
     wy = E[1, 0] * bd + E[1, 1] * gd + E[1, 2] * dd
     wz = E[2, 0] * bd + E[2, 1] * gd + E[2, 2] * dd
     # alpha0 = Edot theta'   (rotation.euler_rate_matrix_dot)
-    cb, sb = cos(q[3]), sin(q[3])
-    cg, sg = cos(q[4]), sin(q[4])
+    cb, sb, cg, sg = trig[0], trig[1], trig[2], trig[3]
     ax0 = -sg * gd * bd + (-sb * sg * bd + cb * cg * gd) * dd
     ay0 = -cb * bd * dd
     az0 = -cg * gd * bd + (-sb * cg * bd - cb * sg * gd) * dd
@@ -285,6 +310,7 @@ def _bias_from_geometry(model, qdot, q, E, a, L, u, Iw, h):
         aix, aiy, aiz = a[i, 0], a[i, 1], a[i, 2]
         ux, uy, uz = u[i, 0], u[i, 1], u[i, 2]
         Li = L[i]
+        iL = 1.0 / Li  # one division per leg; the rest are multiplications
         # s_i' = p' + omega x a_i
         cx, cy, cz = _cross(wx, wy, wz, aix, aiy, aiz)
         sdx, sdy, sdz = vx + cx, vy + cy, vz + cz
@@ -292,23 +318,23 @@ def _bias_from_geometry(model, qdot, q, E, a, L, u, Iw, h):
         ex, ey, ez = _cross(ax0, ay0, az0, aix, aiy, aiz)
         gx, gy, gz = _cross(wx, wy, wz, cx, cy, cz)
         sddx, sddy, sddz = ex + gx, ey + gy, ez + gz
-        # L_i', u_i' = P s_i' / L_i
+        # L_i' = u_i . s_i',  u_i' = P_i s_i' / L_i
         Ld = ux * sdx + uy * sdy + uz * sdz
         perpx, perpy, perpz = sdx - ux * Ld, sdy - uy * Ld, sdz - uz * Ld
-        udx, udy, udz = perpx / Li, perpy / Li, perpz / Li
+        udx, udy, udz = perpx * iL, perpy * iL, perpz * iL
         # L_i''0 and u_i''0
-        Ldd = (perpx * perpx + perpy * perpy + perpz * perpz) / Li + (ux * sddx + uy * sddy + uz * sddz)
-        uddx = (sddx - ux * Ldd - 2.0 * udx * Ld) / Li
-        uddy = (sddy - uy * Ldd - 2.0 * udy * Ld) / Li
-        uddz = (sddz - uz * Ldd - 2.0 * udz * Ld) / Li
+        Ldd = (perpx * perpx + perpy * perpy + perpz * perpz) * iL + (ux * sddx + uy * sddy + uz * sddz)
+        uddx = (sddx - ux * Ldd - 2.0 * udx * Ld) * iL
+        uddy = (sddy - uy * Ldd - 2.0 * udy * Ld) * iL
+        uddz = (sddz - uz * Ldd - 2.0 * udz * Ld) * iL
         # velocity-product accelerations of the two centres of mass
         dl = Li - l_u
         xdx, xdy, xdz = l_d * uddx, l_d * uddy, l_d * uddz
         xux = Ldd * ux + 2.0 * Ld * udx + dl * uddx
         xuy = Ldd * uy + 2.0 * Ld * udy + dl * uddy
         xuz = Ldd * uz + 2.0 * Ld * udz + dl * uddz
-        # f_i = P [ ... ] + m_u u (u . x_u''0)
-        kd, ku, kt = m_d * l_d / Li, m_u * dl / Li, it / Li
+        # f_i = P_i [ ... ] + m_u u_i (u_i . x_u''0)
+        kd, ku, kt = m_d * l_d * iL, m_u * dl * iL, it * iL
         fx = kd * xdx + ku * xux + kt * uddx
         fy = kd * xdy + ku * xuy + kt * uddy
         fz = kd * xdz + ku * xuz + kt * uddz
@@ -334,11 +360,12 @@ def _bias_from_geometry(model, qdot, q, E, a, L, u, Iw, h):
     ty += Iw[1, 0] * ax0 + Iw[1, 1] * ay0 + Iw[1, 2] * az0 + gy
     tz += Iw[2, 0] * ax0 + Iw[2, 1] * ay0 + Iw[2, 2] * az0 + gz
     h[0], h[1], h[2] = fx_sum, fy_sum, fz_sum
-    for k in range(3):
-        h[3 + k] = E[0, k] * tx + E[1, k] * ty + E[2, k] * tz
+    h[3] = E[0, 0] * tx + E[1, 0] * ty + E[2, 0] * tz
+    h[4] = E[0, 1] * tx + E[1, 1] * ty + E[2, 1] * tz
+    h[5] = E[0, 2] * tx + E[1, 2] * ty + E[2, 2] * tz
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline='always')
 def _regressor_from_geometry(model, E, a, L, u, Y):
     """Y(q), G = Y phi with phi = [m_top, m_lower, m_upper]   (model.gravity_regressor).
 
@@ -351,10 +378,13 @@ def _regressor_from_geometry(model, E, a, L, u, Y):
     f2x, f2y, f2z, t2x, t2y, t2z = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     for i in range(6):
         ux, uy, uz = u[i, 0], u[i, 1], u[i, 2]
+        aix, aiy, aiz = a[i, 0], a[i, 1], a[i, 2]
         # P_i e_z = e_z - u_i u_z,i
         pex, pey, pez = -ux * uz, -uy * uz, 1.0 - uz * uz
-        c1 = g * l_d / L[i]
-        c2 = g * l_u / L[i]
+        iL = 1.0 / L[i]
+        c1 = g * l_d * iL
+        c2 = g * l_u * iL
+        # lower bodies: g l_d P e_z / L;  upper bodies: g (e_z - l_u P e_z / L)
         ax, ay, az = c1 * pex, c1 * pey, c1 * pez
         bx, by, bz = -c2 * pex, -c2 * pey, g - c2 * pez
         f1x += ax
@@ -363,11 +393,11 @@ def _regressor_from_geometry(model, E, a, L, u, Y):
         f2x += bx
         f2y += by
         f2z += bz
-        mx, my, mz = _cross(a[i, 0], a[i, 1], a[i, 2], ax, ay, az)
+        mx, my, mz = _cross(aix, aiy, aiz, ax, ay, az)
         t1x += mx
         t1y += my
         t1z += mz
-        mx, my, mz = _cross(a[i, 0], a[i, 1], a[i, 2], bx, by, bz)
+        mx, my, mz = _cross(aix, aiy, aiz, bx, by, bz)
         t2x += mx
         t2y += my
         t2z += mz
@@ -381,7 +411,7 @@ def _regressor_from_geometry(model, E, a, L, u, Y):
         Y[3 + k, 2] = E[0, k] * t2x + E[1, k] * t2y + E[2, k] * t2z
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline='always')
 def _gravity_from_regressor(model, Y, G):
     """G = Y phi   (model.gravity)."""
     m0, m1, m2 = model[M_TOP], model[M_LOWER], model[M_UPPER]
@@ -389,53 +419,56 @@ def _gravity_from_regressor(model, Y, G):
         G[r] = Y[r, 0] * m0 + Y[r, 1] * m1 + Y[r, 2] * m2
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline='always')
 def _cholesky_solve_6(M, b, C, x):
-    """Solve M x = b for the 6x6 SPD mass matrix by Cholesky, M = C C^T (C lower, in scratch).
+    """Solve M x = b for the 6x6 SPD mass matrix by Cholesky, M = C C^T (C lower, scratch; its
+    diagonal holds 1 / C_jj).
 
-    Why not np.linalg.solve: inside numba it copies M into a Fortran-ordered buffer, allocates the
-    pivot and result arrays and goes through the LAPACK dgesv wrapper; at 6x6 that fixed overhead
-    is several times the ~100 flops of the factorisation itself (see benchmarks/bench_model.py,
-    which times both). M is symmetric positive definite wherever E is regular, so Cholesky needs
-    no pivoting and is backward stable.
+    Why not np.linalg.solve: inside numba it copies M into a new Fortran-ordered array, allocates
+    the pivot and result arrays and calls LAPACK dgesv through a wrapper; at 6x6 that fixed
+    overhead is several times the ~130 flops of the factorisation and solves themselves, and it
+    alone kept forward dynamics above 3 us per state (benchmarks/bench_model.py times both).
+    M is symmetric positive definite wherever E is regular, so Cholesky needs no pivoting and is
+    backward stable.
 
-    Returns False (and fills x with NaN) when a pivot is not positive, i.e. M is not numerically
-    positive definite (beta = +-pi/2, where E is singular, or NaN input).
+    Returns False (x = NaN) when a pivot is not positive, i.e. M is not numerically positive
+    definite (cos(beta) = 0, where E is singular, or non-finite input).
     """
-    n = 6
-    for j in range(n):
+    # The diagonal of C is stored inverted (it is only ever divided by), so that the factorisation
+    # and the two triangular solves take six divisions in all.
+    for j in range(6):
         d = M[j, j]
         for k in range(j):
             d -= C[j, k] * C[j, k]
         if not d > 0.0:
-            for r in range(n):
+            for r in range(6):
                 x[r] = np.nan
             return False
-        cjj = sqrt(d)
-        C[j, j] = cjj
-        for i in range(j + 1, n):
+        inv = 1.0 / sqrt(d)
+        C[j, j] = inv
+        for i in range(j + 1, 6):
             acc = M[i, j]
             for k in range(j):
                 acc -= C[i, k] * C[j, k]
-            C[i, j] = acc / cjj
+            C[i, j] = acc * inv
     # C y = b
-    for i in range(n):
+    for i in range(6):
         acc = b[i]
         for k in range(i):
             acc -= C[i, k] * x[k]
-        x[i] = acc / C[i, i]
+        x[i] = acc * C[i, i]
     # C^T x = y
-    for i in range(n - 1, -1, -1):
+    for i in range(5, -1, -1):
         acc = x[i]
-        for k in range(i + 1, n):
+        for k in range(i + 1, 6):
             acc -= C[k, i] * x[k]
-        x[i] = acc / C[i, i]
+        x[i] = acc * C[i, i]
     return True
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline='always')
 def _rhs(J, tau, h, G, rhs):
-    """``J^T tau - h - G``   (solve.forward_dynamics)."""
+    """``J^T tau - h - G``   (solve.forward_dynamics, erratum 1: J^T)."""
     for c in range(6):
         acc = 0.0
         for r in range(6):
@@ -443,14 +476,24 @@ def _rhs(J, tau, h, G, rhs):
         rhs[c] = acc - h[c] - G[c]
 
 
-@njit(cache=True, fastmath=False)
-def _forward_dynamics_ws(model, q, qdot, tau, qddot, R, E, Iw, S, a, u, L, J, M, C, Y, h, G, rhs):
-    _pose_geometry(model, q, R, E, a, L, u, J)
+@njit(cache=True, fastmath=False, inline='always')
+def _terms(model, q, qdot, ws, J, M, h, G, Y):
+    """Everything at one state, sharing the geometry; outputs J, M, h, G, Y, scratch ws."""
+    R, E, Iw, S, a, u, L, trig, c1 = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[6], ws[7], ws[8]
+    _pose_geometry(model, q, R, E, trig, a, L, u, J)
     _world_inertia(model, R, Iw)
-    _mass_from_geometry(model, E, a, L, u, J, Iw, S, M)
-    _bias_from_geometry(model, qdot, q, E, a, L, u, Iw, h)
+    _mass_from_geometry(model, E, a, L, J, Iw, S, c1, M)
+    _bias_from_geometry(model, qdot, E, trig, a, L, u, Iw, h)
     _regressor_from_geometry(model, E, a, L, u, Y)
     _gravity_from_regressor(model, Y, G)
+
+
+@njit(cache=True, fastmath=False, inline='always')
+def _forward_dynamics(model, q, qdot, tau, ws, qddot):
+    """q'' at one state into qddot with scratch ws; False if M is not positive definite."""
+    h, G, rhs, J, M, C, Y = ws[9], ws[10], ws[11], ws[12], ws[13], ws[14], ws[15]
+    _terms(model, q, qdot, ws, J, M, h, G, Y)
+    # M q'' = J^T tau - h - G
     _rhs(J, tau, h, G, rhs)
     return _cholesky_solve_6(M, rhs, C, qddot)
 
@@ -461,56 +504,55 @@ def _forward_dynamics_ws(model, q, qdot, tau, qddot, R, E, Iw, S, a, u, L, J, M,
 
 @njit(cache=True, fastmath=False)
 def jacobian_into(model, q, J):
-    """J(q) = dL/dq into J (6, 6)."""
-    R, E, Iw, S, a, u, L, _J, M, C, Y, h, G, rhs = _workspace()
-    _pose_geometry(model, q, R, E, a, L, u, J)
+    """J(q) = dL/dq into J (6, 6) [m/m, m/rad]."""
+    ws = _workspace()
+    _pose_geometry(model, q, ws[0], ws[1], ws[7], ws[4], ws[6], ws[5], J)
 
 
 @njit(cache=True, fastmath=False)
 def mass_matrix_into(model, q, M):
     """M(q) into M (6, 6) [kg, kg m, kg m^2]."""
-    R, E, Iw, S, a, u, L, J, _M, C, Y, h, G, rhs = _workspace()
-    _pose_geometry(model, q, R, E, a, L, u, J)
+    ws = _workspace()
+    R, E, Iw, S, a, u, L, trig, c1, J = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[6], ws[7], ws[8], ws[12]
+    _pose_geometry(model, q, R, E, trig, a, L, u, J)
     _world_inertia(model, R, Iw)
-    _mass_from_geometry(model, E, a, L, u, J, Iw, S, M)
+    _mass_from_geometry(model, E, a, L, J, Iw, S, c1, M)
 
 
 @njit(cache=True, fastmath=False)
 def bias_forces_into(model, q, qdot, h):
-    """h(q, q') = C q' into h (6,) [N, N m]."""
-    R, E, Iw, S, a, u, L, J, M, C, Y, _h, G, rhs = _workspace()
-    _pose_geometry(model, q, R, E, a, L, u, J)
+    """h(q, q') = C(q, q') q' into h (6,) [N, N m]."""
+    ws = _workspace()
+    R, E, Iw, a, u, L, trig, J = ws[0], ws[1], ws[2], ws[4], ws[5], ws[6], ws[7], ws[12]
+    _pose_geometry(model, q, R, E, trig, a, L, u, J)
     _world_inertia(model, R, Iw)
-    _bias_from_geometry(model, qdot, q, E, a, L, u, Iw, h)
+    _bias_from_geometry(model, qdot, E, trig, a, L, u, Iw, h)
 
 
 @njit(cache=True, fastmath=False)
 def gravity_regressor_into(model, q, Y):
     """Y(q) into Y (6, 3) [N/kg]."""
-    R, E, Iw, S, a, u, L, J, M, C, _Y, h, G, rhs = _workspace()
-    _pose_geometry(model, q, R, E, a, L, u, J)
+    ws = _workspace()
+    R, E, a, u, L, trig, J = ws[0], ws[1], ws[4], ws[5], ws[6], ws[7], ws[12]
+    _pose_geometry(model, q, R, E, trig, a, L, u, J)
     _regressor_from_geometry(model, E, a, L, u, Y)
 
 
 @njit(cache=True, fastmath=False)
 def gravity_into(model, q, G):
     """G(q) = Y(q) phi into G (6,) [N, N m]."""
-    R, E, Iw, S, a, u, L, J, M, C, Y, h, _G, rhs = _workspace()
-    _pose_geometry(model, q, R, E, a, L, u, J)
+    ws = _workspace()
+    R, E, a, u, L, trig, J, Y = ws[0], ws[1], ws[4], ws[5], ws[6], ws[7], ws[12], ws[15]
+    _pose_geometry(model, q, R, E, trig, a, L, u, J)
     _regressor_from_geometry(model, E, a, L, u, Y)
     _gravity_from_regressor(model, Y, G)
 
 
 @njit(cache=True, fastmath=False)
 def terms_into(model, q, qdot, J, M, h, G, Y):
-    """J, M, h, G and Y at one state in one pass sharing the geometry."""
-    R, E, Iw, S, a, u, L, _J, _M, C, _Y, _h, _G, rhs = _workspace()
-    _pose_geometry(model, q, R, E, a, L, u, J)
-    _world_inertia(model, R, Iw)
-    _mass_from_geometry(model, E, a, L, u, J, Iw, S, M)
-    _bias_from_geometry(model, qdot, q, E, a, L, u, Iw, h)
-    _regressor_from_geometry(model, E, a, L, u, Y)
-    _gravity_from_regressor(model, Y, G)
+    """J (6, 6), M (6, 6), h (6,), G (6,) and Y (6, 3) at one state, in one pass sharing the
+    geometry."""
+    _terms(model, q, qdot, _workspace(), J, M, h, G, Y)
 
 
 @njit(cache=True, fastmath=False)
@@ -519,72 +561,74 @@ def forward_dynamics_into(model, q, qdot, tau, qddot):
 
     Returns True on success, False (qddot = NaN) when M is not numerically positive definite.
     """
-    R, E, Iw, S, a, u, L, J, M, C, Y, h, G, rhs = _workspace()
-    return _forward_dynamics_ws(model, q, qdot, tau, qddot, R, E, Iw, S, a, u, L, J, M, C, Y, h, G, rhs)
+    return _forward_dynamics(model, q, qdot, tau, _workspace(), qddot)
 
 
 @njit(cache=True, fastmath=False)
 def _forward_dynamics_lapack_into(model, q, qdot, tau, qddot):
-    """Same as :func:`forward_dynamics_into` but solving with np.linalg.solve (LAPACK dgesv).
-    Kept only so that benchmarks/bench_model.py can show why the Cholesky is used."""
-    R, E, Iw, S, a, u, L, J, M, C, Y, h, G, rhs = _workspace()
-    _pose_geometry(model, q, R, E, a, L, u, J)
-    _world_inertia(model, R, Iw)
-    _mass_from_geometry(model, E, a, L, u, J, Iw, S, M)
-    _bias_from_geometry(model, qdot, q, E, a, L, u, Iw, h)
-    _regressor_from_geometry(model, E, a, L, u, Y)
-    _gravity_from_regressor(model, Y, G)
+    """:func:`forward_dynamics_into` solving with np.linalg.solve (LAPACK dgesv) instead of the
+    Cholesky. Not used by the package: kept so that benchmarks/bench_model.py can show the cost
+    that motivated :func:`_cholesky_solve_6`."""
+    ws = _workspace()
+    h, G, rhs, J, M, Y = ws[9], ws[10], ws[11], ws[12], ws[13], ws[15]
+    _terms(model, q, qdot, ws, J, M, h, G, Y)
     _rhs(J, tau, h, G, rhs)
     qddot[:] = np.linalg.solve(M, rhs)
+    return True
 
 
 # =============================================================================================
-# Batched kernels: Q, Qdot, Tau are (N, 6); outputs have a leading N axis.
+# Batched kernels: Q, Qdot, Tau are (N, 6); outputs have a leading N axis. Scratch is
+# allocated once per call; the states are independent and evaluated in order.
 # =============================================================================================
 
 @njit(cache=True, fastmath=False)
 def jacobian_batch_into(model, Q, J):
     """J(q_n) into J (N, 6, 6)."""
-    R, E, Iw, S, a, u, L, _J, M, C, Y, h, G, rhs = _workspace()
+    ws = _workspace()
     for n in range(Q.shape[0]):
-        _pose_geometry(model, Q[n], R, E, a, L, u, J[n])
+        _pose_geometry(model, Q[n], ws[0], ws[1], ws[7], ws[4], ws[6], ws[5], J[n])
 
 
 @njit(cache=True, fastmath=False)
 def mass_matrix_batch_into(model, Q, M):
     """M(q_n) into M (N, 6, 6)."""
-    R, E, Iw, S, a, u, L, J, _M, C, Y, h, G, rhs = _workspace()
+    ws = _workspace()
+    R, E, Iw, S, a, u, L, trig, c1, J = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[6], ws[7], ws[8], ws[12]
     for n in range(Q.shape[0]):
-        _pose_geometry(model, Q[n], R, E, a, L, u, J)
+        _pose_geometry(model, Q[n], R, E, trig, a, L, u, J)
         _world_inertia(model, R, Iw)
-        _mass_from_geometry(model, E, a, L, u, J, Iw, S, M[n])
+        _mass_from_geometry(model, E, a, L, J, Iw, S, c1, M[n])
 
 
 @njit(cache=True, fastmath=False)
 def bias_forces_batch_into(model, Q, Qdot, h):
     """h(q_n, q'_n) into h (N, 6)."""
-    R, E, Iw, S, a, u, L, J, M, C, Y, _h, G, rhs = _workspace()
+    ws = _workspace()
+    R, E, Iw, a, u, L, trig, J = ws[0], ws[1], ws[2], ws[4], ws[5], ws[6], ws[7], ws[12]
     for n in range(Q.shape[0]):
-        _pose_geometry(model, Q[n], R, E, a, L, u, J)
+        _pose_geometry(model, Q[n], R, E, trig, a, L, u, J)
         _world_inertia(model, R, Iw)
-        _bias_from_geometry(model, Qdot[n], Q[n], E, a, L, u, Iw, h[n])
+        _bias_from_geometry(model, Qdot[n], E, trig, a, L, u, Iw, h[n])
 
 
 @njit(cache=True, fastmath=False)
 def gravity_regressor_batch_into(model, Q, Y):
     """Y(q_n) into Y (N, 6, 3)."""
-    R, E, Iw, S, a, u, L, J, M, C, _Y, h, G, rhs = _workspace()
+    ws = _workspace()
+    R, E, a, u, L, trig, J = ws[0], ws[1], ws[4], ws[5], ws[6], ws[7], ws[12]
     for n in range(Q.shape[0]):
-        _pose_geometry(model, Q[n], R, E, a, L, u, J)
+        _pose_geometry(model, Q[n], R, E, trig, a, L, u, J)
         _regressor_from_geometry(model, E, a, L, u, Y[n])
 
 
 @njit(cache=True, fastmath=False)
 def gravity_batch_into(model, Q, G):
     """G(q_n) into G (N, 6)."""
-    R, E, Iw, S, a, u, L, J, M, C, Y, h, _G, rhs = _workspace()
+    ws = _workspace()
+    R, E, a, u, L, trig, J, Y = ws[0], ws[1], ws[4], ws[5], ws[6], ws[7], ws[12], ws[15]
     for n in range(Q.shape[0]):
-        _pose_geometry(model, Q[n], R, E, a, L, u, J)
+        _pose_geometry(model, Q[n], R, E, trig, a, L, u, J)
         _regressor_from_geometry(model, E, a, L, u, Y)
         _gravity_from_regressor(model, Y, G[n])
 
@@ -592,25 +636,18 @@ def gravity_batch_into(model, Q, G):
 @njit(cache=True, fastmath=False)
 def terms_batch_into(model, Q, Qdot, J, M, h, G, Y):
     """J, M, h, G, Y at every state, into (N, 6, 6), (N, 6, 6), (N, 6), (N, 6), (N, 6, 3)."""
-    R, E, Iw, S, a, u, L, _J, _M, C, _Y, _h, _G, rhs = _workspace()
+    ws = _workspace()
     for n in range(Q.shape[0]):
-        _pose_geometry(model, Q[n], R, E, a, L, u, J[n])
-        _world_inertia(model, R, Iw)
-        _mass_from_geometry(model, E, a, L, u, J[n], Iw, S, M[n])
-        _bias_from_geometry(model, Qdot[n], Q[n], E, a, L, u, Iw, h[n])
-        _regressor_from_geometry(model, E, a, L, u, Y[n])
-        _gravity_from_regressor(model, Y[n], G[n])
+        _terms(model, Q[n], Qdot[n], ws, J[n], M[n], h[n], G[n], Y[n])
 
 
 @njit(cache=True, fastmath=False)
 def forward_dynamics_batch_into(model, Q, Qdot, Tau, Qddot):
     """q''_n into Qddot (N, 6). Returns the index of the first state whose M is not numerically
-    positive definite (its row is NaN, the others are still computed), or -1."""
-    R, E, Iw, S, a, u, L, J, M, C, Y, h, G, rhs = _workspace()
+    positive definite (its row is NaN; the other rows are still computed), or -1."""
+    ws = _workspace()
     first_bad = -1
     for n in range(Q.shape[0]):
-        ok = _forward_dynamics_ws(model, Q[n], Qdot[n], Tau[n], Qddot[n],
-                                  R, E, Iw, S, a, u, L, J, M, C, Y, h, G, rhs)
-        if not ok and first_bad < 0:
+        if not _forward_dynamics(model, Q[n], Qdot[n], Tau[n], ws, Qddot[n]) and first_bad < 0:
             first_bad = n
     return first_bad

@@ -1,0 +1,69 @@
+"""What `stewart check` reports before anything is simulated: the path's singularities, the
+a-priori force bounds against the limit, and Theorem 1's conditions, for each controller."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .analysis import default_region, force_bound, force_bound_along, force_bound_over_box, theorem1_conditions
+from .control import BoundedController
+from .kinematics import scan_path
+from .simulation import Scenario, build_controller
+
+__all__ = ["check_scenario"]
+
+
+def check_scenario(sc: Scenario, samples: int = 2000, seed: int = 0) -> dict:
+    """Pre-flight checks of a scenario.
+
+    Returns
+    -------
+    dict
+        ``path``: the straight-line scan from q0 to q_d (worst cond(J), where, crossings);
+        ``controllers``: for each bounded-family controller, the bounds at q0, along the path and
+        over the region box, whether they exceed the limit, and Theorem 1's three conditions.
+    """
+    scan = scan_path(sc.model, sc.q0, sc.qd)
+    out = {
+        "scenario": sc.name,
+        "force_limit": sc.force_limit,
+        "path": {
+            "crosses_singularity": scan.crosses_singularity,
+            "crossings_s": list(scan.crossings),
+            "crossings_q": [(sc.q0 + s * (sc.qd - sc.q0)).tolist() for s in scan.crossings],
+            "worst_cond": scan.worst_cond,
+            "worst_s": scan.worst_s,
+            "worst_q": scan.worst_q.tolist(),
+        },
+        "controllers": {},
+    }
+    lower, upper = default_region(sc.q0, sc.qd)
+    path_q = sc.q0 + np.linspace(0, 1, 201)[:, None] * (sc.qd - sc.q0)
+    for spec in sc.controllers:
+        ctrl = build_controller(spec)
+        entry = {"type": spec.type}
+        if isinstance(ctrl, BoundedController):
+            g = ctrl.gains
+            at_q0 = force_bound(sc.model, sc.q0, g)
+            along = force_bound_along(sc.model, path_q, g)
+            box = force_bound_over_box(sc.model, 0.5 * (lower + upper), 0.5 * (upper - lower), g,
+                                       samples=samples, seed=seed)
+            entry["bounds"] = {
+                "at_q0_bound39": float(at_q0.bound39),
+                "at_q0_rowwise_max": float(np.max(at_q0.rowwise)),
+                "path_bound39_max": float(np.max(along.bound39)),
+                "path_rowwise_max": float(np.max(along.rowwise)),
+                "box": box,
+            }
+            entry["bounds"]["exceeds_limit"] = {
+                k: bool(v > sc.force_limit) for k, v in entry["bounds"].items() if isinstance(v, float)
+            }
+            # the force the law commands at t = 0 (q' = 0, phi_hat = phi0): a fact, not a bound
+            ctrl.reset(sc.model, sc.q0, sc.qd, sc.control_period)
+            tau0 = ctrl.step(0.0, sc.q0, np.zeros(6))
+            entry["tau_at_t0_max"] = float(np.max(np.abs(tau0)))
+            if ctrl.adaptive:
+                entry["theorem1"] = theorem1_conditions(sc.model, g, sc.q0, sc.qd, phi_true=sc.plant.phi,
+                                                        samples=samples, seed=seed)
+        out["controllers"][spec.name] = entry
+    return out

@@ -1,0 +1,86 @@
+"""Result files. A run writes into a temporary sibling folder that is renamed into place only when
+everything is written, so that an interrupted run never leaves a folder that looks complete."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["FORMATS", "write_table", "write_summary", "atomic_output_dir"]
+
+FORMATS = ("csv", "parquet", "mat")
+
+
+def write_table(table: dict[str, np.ndarray], path: Path, fmt: str = "csv") -> Path:
+    """Write a result table (column name -> 1-D array) as CSV, Parquet or a MATLAB .mat file.
+
+    CSV uses ``repr``-exact floats (17 significant digits), so a re-read gives the same numbers and
+    the same inputs give the same bytes.
+    """
+    path = Path(path)
+    cols = list(table)
+    if fmt == "csv":
+        data = np.column_stack([np.asarray(table[c], dtype=float) for c in cols])
+        with open(path, "w", newline="") as fh:
+            fh.write(",".join(cols) + "\n")
+            np.savetxt(fh, data, delimiter=",", fmt="%.17g")
+    elif fmt == "parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+        pq.write_table(pa.table({c: np.asarray(table[c]) for c in cols}), path)
+    elif fmt == "mat":
+        from scipy.io import savemat
+        savemat(path, {c: np.asarray(table[c]).reshape(-1, 1) for c in cols} | {"columns": np.array(cols, dtype=object)},
+                do_compression=True, oned_as="column")
+    else:
+        raise ValueError(f"format = {fmt!r}: one of {FORMATS}")
+    return path
+
+
+def write_summary(summary: dict, path: Path) -> Path:
+    """Write a JSON summary; NaN and inf become null (JSON has neither)."""
+    def clean(x):
+        if isinstance(x, dict):
+            return {str(k): clean(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [clean(v) for v in x]
+        if isinstance(x, np.ndarray):
+            return clean(x.tolist())
+        if isinstance(x, (np.floating, float)):
+            return float(x) if np.isfinite(x) else None
+        if isinstance(x, np.integer):
+            return int(x)
+        if isinstance(x, np.bool_):
+            return bool(x)
+        return x
+    Path(path).write_text(json.dumps(clean(summary), indent=2, sort_keys=False) + "\n")
+    return Path(path)
+
+
+@contextlib.contextmanager
+def atomic_output_dir(target: Path):
+    """Yield a temporary folder beside ``target``; on success, replace ``target`` with it.
+
+    On any exception the temporary folder is removed and ``target`` is left as it was.
+    """
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent))
+    try:
+        yield tmp
+        if target.exists():
+            old = target.with_name(f".{target.name}.old-{os.getpid()}")
+            target.rename(old)
+            tmp.rename(target)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            tmp.rename(target)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise

@@ -1,0 +1,335 @@
+"""Scenario files (TOML): the plant, the task, disturbances and the controllers to compare.
+
+Layout (SPEC "Contracts")::
+
+    name = "paper"
+    [plant]
+    preset = "mathworks"            # or file = "my_plant.toml"
+    # overrides of the nominal model (both the controllers' model and the plant):
+    # m_top, m_lower, m_upper, home_height
+    [plant.actual]                  # optional mismatch: the plant's true masses differ
+    m_top = 1416.9
+    [task]
+    q0 = [0.6, 0.4, 1.2, 0.4, 1.0, 0.0]
+    qd = [0.3, 0.2, 0.6, 0.2, 0.5, 1.0]
+    duration = 4.0
+    control_period = 5e-4
+    force_limit = 5e5
+    [simulation]                    # optional
+    integrator = "rk4"              # or "dop853" (adaptive reference, one interval at a time)
+    substeps = 2
+    singular_cond = 1e6
+    [sensor]                        # optional, seeded
+    noise_q = 0.0                   # std of additive noise on q [m, rad], scalar or six numbers
+    noise_qdot = 0.0
+    seed = 0
+    [[disturbance]]
+    start = 2.0
+    stop = 2.01
+    force = [5e4, 5e4, 5e4, 5e4, 5e4, 5e4]
+    [[controller]]
+    name = "TCAC"
+    type = "tcac"                   # tcac | ac | tpd | pd | pid
+    LP1 = 5e4 ...
+
+A scalar gain means that value times the identity, a list of 6 (or 3 for Gamma) a diagonal.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import ValidationError as PydanticValidationError
+
+from ..control import BoundedController, BoundedGains, Controller, LegPID, LinearPD
+from ..errors import ValidationError
+from ..platform import Platform
+from ..platform_io import load_platform, raise_from_pydantic
+
+__all__ = ["Scenario", "Disturbance", "ControllerSpec", "load_scenario", "scenario_from_dict",
+           "build_controller"]
+
+Vec6 = Annotated[list[float], Field(min_length=6, max_length=6)]
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Gain6 = float | Vec6
+Gain3 = float | Vec3
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class _Masses(_Strict):
+    m_top: float | None = Field(None, gt=0)
+    m_lower: float | None = Field(None, ge=0)
+    m_upper: float | None = Field(None, ge=0)
+
+
+class _Plant(_Masses):
+    preset: str | None = None
+    file: str | None = None
+    engine: Literal["analytic"] = "analytic"
+    actual: _Masses | None = None
+
+    @model_validator(mode="after")
+    def _one_source(self):
+        if (self.preset is None) == (self.file is None):
+            raise ValueError("give exactly one of 'preset' or 'file'")
+        return self
+
+
+class _Task(_Strict):
+    q0: Vec6
+    qd: Vec6
+    duration: float = Field(gt=0)
+    control_period: float = Field(gt=0)
+    force_limit: float | None = Field(None, gt=0)
+
+
+class _Simulation(_Strict):
+    integrator: Literal["rk4", "dop853"] = "rk4"
+    substeps: int = Field(1, ge=1, le=1000)
+    rtol: float = Field(1e-10, gt=0)
+    atol: float = Field(1e-12, gt=0)
+    singular_cond: float = Field(1e6, gt=1)
+
+
+class _Sensor(_Strict):
+    noise_q: Gain6 = 0.0
+    noise_qdot: Gain6 = 0.0
+    seed: int = 0
+
+
+class _Disturbance(_Strict):
+    start: float = Field(ge=0)
+    stop: float
+    force: Vec6
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if not self.stop > self.start:
+            raise ValueError(f"stop ({self.stop}) must be after start ({self.start})")
+        return self
+
+
+class _Controller(_Strict):
+    name: str = Field(min_length=1)
+    type: Literal["tcac", "ac", "tpd", "pd", "pid"]
+    LP1: Gain6 | None = None
+    LP2: Gain6 | None = None
+    LP: Gain6 | None = None
+    LD: Gain6 | None = None
+    KP1: Gain6 | None = None
+    KP2: Gain6 | None = None
+    KP: Gain6 | None = None
+    KD: Gain6 | None = None
+    alpha: float | None = None
+    Gamma: Gain3 | None = None
+    epsilon: float | None = None
+    phi_min: Vec3 | None = None
+    phi_max: Vec3 | None = None
+    phi0: Vec3 | None = None
+    Kp: float | None = None
+    Ki: float | None = None
+    Kd: float | None = None
+
+
+class _ScenarioFile(_Strict):
+    name: str = "scenario"
+    plant: _Plant
+    task: _Task
+    simulation: _Simulation = _Simulation()
+    sensor: _Sensor = _Sensor()
+    disturbance: list[_Disturbance] = []
+    controller: list[_Controller] = Field(min_length=1)
+
+
+# Keys each controller type accepts, and what the others mean for it.
+_REQUIRED = {
+    "tcac": ("LP1", "LP2", "LD", "alpha", "Gamma", "epsilon", "phi_min", "phi_max"),
+    "ac": ("LP", "LD", "Gamma", "epsilon", "phi_min", "phi_max"),
+    "tpd": ("LP1", "LP2", "LD", "alpha"),
+    "pd": ("KP", "KD"),
+    "pid": (),
+}
+_OPTIONAL = {
+    "tcac": ("KP1", "KP2", "KD", "phi0"),
+    "ac": ("KP", "KD", "phi0"),
+    "tpd": ("KP1", "KP2", "KD"),
+    "pd": (),
+    "pid": ("Kp", "Ki", "Kd"),
+}
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """Force added to the actuators, after the clip, for ``start <= t < stop``."""
+
+    start: float  #: [s]
+    stop: float  #: [s]
+    force: np.ndarray  #: (6,) [N]
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """A controller as the scenario names it; :func:`build_controller` makes a fresh instance."""
+
+    name: str
+    type: str
+    params: dict[str, Any]
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """A validated scenario. ``model`` is what the controllers know; ``plant`` is what is simulated
+    (they differ only in masses, when ``[plant.actual]`` is given)."""
+
+    name: str
+    model: Platform
+    plant: Platform
+    q0: np.ndarray
+    qd: np.ndarray
+    duration: float
+    control_period: float
+    force_limit: float
+    disturbances: tuple[Disturbance, ...]
+    controllers: tuple[ControllerSpec, ...]
+    integrator: str = "rk4"
+    substeps: int = 1
+    rtol: float = 1e-10
+    atol: float = 1e-12
+    singular_cond: float = 1e6
+    noise_q: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    noise_qdot: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    seed: int = 0
+    source: str | None = None
+
+    @property
+    def n_steps(self) -> int:
+        """Number of control periods in the run."""
+        return int(round(self.duration / self.control_period))
+
+    def controller(self, name: str) -> ControllerSpec:
+        for spec in self.controllers:
+            if spec.name == name:
+                return spec
+        names = [c.name for c in self.controllers]
+        raise ValidationError("controller", name, f"one of {names}", self.source)
+
+    def without_disturbances(self) -> "Scenario":
+        from dataclasses import replace
+        return replace(self, disturbances=())
+
+
+def build_controller(spec: ControllerSpec) -> Controller:
+    """A fresh controller from its spec (gains are validated here, so errors name the key)."""
+    p, t = spec.params, spec.type
+    if t == "pid":
+        return LegPID(spec.name, **{k: p[k] for k in ("Kp", "Ki", "Kd") if k in p})
+    if t == "pd":
+        return LinearPD(spec.name, KP=p["KP"], KD=p["KD"])
+    if t == "ac":  # (22): AC is the family (17) with LP2 = 0
+        gains = dict(LP1=p["LP"], LP2=0.0, KP1=p.get("KP", 1.0), KP2=1.0, alpha=1.0)
+    else:
+        gains = dict(LP1=p["LP1"], LP2=p["LP2"], KP1=p.get("KP1", 1.0), KP2=p.get("KP2", 1.0), alpha=p["alpha"])
+    adaptive = t != "tpd"
+    gains.update(
+        LD=p["LD"], KD=p.get("KD", 1.0),
+        Gamma=p["Gamma"] if adaptive else 0.0,
+        epsilon=p["epsilon"] if adaptive else 0.0,
+        phi_min=p["phi_min"] if adaptive else [1.0, 1.0, 1.0],
+        phi_max=p["phi_max"] if adaptive else [1.0, 1.0, 1.0],
+    )
+    gains["phi0"] = p.get("phi0", gains["phi_min"])
+    return BoundedController(spec.name, BoundedGains(**gains), adaptive=adaptive, type=t)
+
+
+def _check_controller_keys(c: _Controller, index: int, source: str | None) -> ControllerSpec:
+    given = {k: v for k, v in c.model_dump().items() if v is not None and k not in ("name", "type")}
+    key = f"controller[{index}]"
+    for k in _REQUIRED[c.type]:
+        if k not in given:
+            raise ValidationError(f"{key}.{k}", "<missing>", f"required for type {c.type!r}", source)
+    allowed = set(_REQUIRED[c.type]) | set(_OPTIONAL[c.type])
+    for k in given:
+        if k not in allowed:
+            raise ValidationError(f"{key}.{k}", given[k], f"not a gain of type {c.type!r}; "
+                                  f"allowed: {', '.join(sorted(allowed)) or 'none'}", source)
+    spec = ControllerSpec(c.name, c.type, given)
+    try:
+        build_controller(spec)
+    except ValidationError as err:
+        raise ValidationError(f"{key}.{err.field}", err.value, err.allowed, source) from None
+    return spec
+
+
+def scenario_from_dict(data: dict[str, Any], source: str | None = None, base_dir: Path | None = None) -> Scenario:
+    """Validate a parsed scenario mapping. Errors are :class:`ValidationError` naming the key."""
+    try:
+        f = _ScenarioFile.model_validate(data)
+    except PydanticValidationError as err:
+        raise_from_pydantic(err, _ScenarioFile, source)
+    from ..presets import by_name
+    try:
+        if f.plant.preset is not None:
+            model = by_name(f.plant.preset)
+        else:
+            path = Path(f.plant.file)
+            model = load_platform(path if path.is_absolute() or base_dir is None else base_dir / path)
+    except ValidationError as err:
+        raise ValidationError(f"plant.{err.field}", err.value, err.allowed, source) from None
+    model = model.with_masses(f.plant.m_top, f.plant.m_lower, f.plant.m_upper)
+    actual = f.plant.actual or _Masses()
+    plant = model.with_masses(actual.m_top, actual.m_lower, actual.m_upper)
+
+    T, Tc = f.task.duration, f.task.control_period
+    if Tc > T:
+        raise ValidationError("task.control_period", Tc, f"at most task.duration = {T}", source)
+    n = T / Tc
+    if abs(n - round(n)) > 1e-9 * n:
+        raise ValidationError("task.control_period", Tc, f"a divisor of task.duration = {T} (got {n:.6g} periods)", source)
+    for i, d in enumerate(f.disturbance):
+        if d.start >= T:
+            raise ValidationError(f"disturbance[{i}].start", d.start, f"before the end of the run ({T} s)", source)
+    names = [c.name for c in f.controller]
+    dup = {n for n in names if names.count(n) > 1}
+    if dup:
+        raise ValidationError("controller.name", sorted(dup)[0], "unique controller names", source)
+    specs = tuple(_check_controller_keys(c, i, source) for i, c in enumerate(f.controller))
+    noise = lambda k, v: np.broadcast_to(np.asarray(v, float), (6,)).copy()  # noqa: E731
+    for k in ("noise_q", "noise_qdot"):
+        if np.any(np.asarray(getattr(f.sensor, k)) < 0):
+            raise ValidationError(f"sensor.{k}", getattr(f.sensor, k), "standard deviations >= 0", source)
+    return Scenario(
+        name=f.name, model=model, plant=plant,
+        q0=np.array(f.task.q0), qd=np.array(f.task.qd), duration=T, control_period=Tc,
+        force_limit=f.task.force_limit or model.force_limit,
+        disturbances=tuple(Disturbance(d.start, d.stop, np.array(d.force)) for d in f.disturbance),
+        controllers=specs, integrator=f.simulation.integrator, substeps=f.simulation.substeps,
+        rtol=f.simulation.rtol, atol=f.simulation.atol, singular_cond=f.simulation.singular_cond,
+        noise_q=noise("noise_q", f.sensor.noise_q), noise_qdot=noise("noise_qdot", f.sensor.noise_qdot),
+        seed=f.sensor.seed, source=source,
+    )
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file.
+
+    Raises
+    ------
+    ValidationError
+        Naming the file, the key, the value and what is allowed.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ValidationError("path", str(path), "an existing scenario file") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ValidationError("toml", str(err), "valid TOML", str(path)) from None
+    return scenario_from_dict(data, source=str(path), base_dir=path.parent)

@@ -1,0 +1,154 @@
+"""Run a scenario for one controller: the sampled-data semantics of SPEC.
+
+At t_k = k T_c the controller reads q, q' (plus seeded sensor noise, if any) and computes a force.
+The force is clipped to the actuator limit and held for T_c (zero-order hold). The disturbance is
+added after the clip. The adaptive law is integrated over the period and projected. The plant is
+integrated over each interval by fixed-step RK4 (``substeps`` per interval, and per piece where a
+disturbance edge splits it), or by scipy's DOP853 one interval at a time (``integrator =
+"dop853"``, the reference mode). No step ever crosses a corner of the controller.
+
+A run ends with a status:
+
+* ``completed``: the whole duration ran;
+* ``singular``: cond_F(J) = ||J||_F ||J^-1||_F at a sample went above ``singular_cond`` (1e6 by
+  default). cond_F bounds the 2-norm condition number: cond_2 <= cond_F <= 6 cond_2. Past it,
+  J^-T amplifies any model error by more than a million;
+* ``diverged``: a non-finite state or force, or a leg outside its stroke.
+
+Every status keeps the rows up to the stop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._jit import pack
+from .._jit.closed_loop import STATUS_COMPLETED, STATUS_DIVERGED, STATUS_SINGULAR, control_step, run_rk4
+from ..control import Controller
+from .scenario import Scenario, build_controller
+
+__all__ = ["SimResult", "simulate", "AXES", "table_columns"]
+
+AXES = ("X", "Y", "Z", "beta", "gamma", "delta")
+_STATUS = {STATUS_COMPLETED: "completed", STATUS_SINGULAR: "singular", STATUS_DIVERGED: "diverged"}
+
+
+def table_columns() -> list[str]:
+    """Column order of a result table: SPEC's columns first, then the extras."""
+    cols = ["t"] + [f"e_{a}" for a in AXES] + [f"tau_{i}" for i in range(1, 7)] + [f"phi_hat_{i}" for i in range(1, 4)]
+    cols += [f"q_{a}" for a in AXES] + [f"qdot_{a}" for a in AXES]
+    cols += [f"tau_cmd_{i}" for i in range(1, 7)] + ["cond_J"]
+    return cols
+
+
+@dataclass
+class SimResult:
+    """Outcome of :func:`simulate`.
+
+    Attributes
+    ----------
+    status : str
+        "completed", "singular" or "diverged".
+    table : dict of str to ndarray, each shape (rows,)
+        One row per control period (see :func:`table_columns`). ``e_*`` = q - q_d [m, rad];
+        ``tau_*`` applied forces after the clip, before the disturbance [N]; ``tau_cmd_*`` the
+        controller's forces before the clip [N]; ``cond_J`` is cond_F(J) at the sampled pose.
+    controller : str
+    message : str
+    """
+
+    status: str
+    table: dict[str, np.ndarray]
+    controller: str
+    message: str = ""
+    scenario: str = ""
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def rows(self) -> int:
+        return len(self.table["t"])
+
+
+def _noise(scenario: Scenario, n_rows: int) -> np.ndarray:
+    sigma = np.concatenate([scenario.noise_q, scenario.noise_qdot])
+    if not np.any(sigma > 0):
+        return np.zeros((n_rows, 12))
+    rng = np.random.default_rng(scenario.seed)
+    return rng.standard_normal((n_rows, 12)) * sigma
+
+
+def _disturbance_arrays(scenario: Scenario):
+    d = scenario.disturbances
+    start = np.array([x.start for x in d], dtype=float)
+    stop = np.array([x.stop for x in d], dtype=float)
+    force = np.array([x.force for x in d], dtype=float).reshape(len(d), 6)
+    edges = np.unique(np.concatenate([start, stop])) if d else np.zeros(0)
+    return start, stop, force, edges
+
+
+def simulate(scenario: Scenario, controller: str | Controller) -> SimResult:
+    """Run ``scenario`` with one of its controllers (by ``name``) or a Controller instance.
+
+    Returns
+    -------
+    SimResult
+        ``.status`` and ``.table`` (columns of :func:`table_columns`, one row per period).
+    """
+    ctrl = build_controller(scenario.controller(controller)) if isinstance(controller, str) else controller
+    ctrl.reset(scenario.model, scenario.q0, scenario.qd, scenario.control_period)
+    kind, params, state = ctrl.kernel_spec()
+    n = scenario.n_steps
+    rows = n + 2  # one spare for the row that records a stroke violation
+    T, COND = np.zeros(rows), np.zeros(rows)
+    Q, QD, TAU_CMD, TAU = (np.zeros((rows, 6)) for _ in range(4))
+    PHI = np.zeros((rows, 3))
+    x0 = np.concatenate([scenario.q0, np.zeros(6)])
+    L_min, L_max = scenario.plant.stroke or (-np.inf, np.inf)
+    d_start, d_stop, d_force, edges = _disturbance_arrays(scenario)
+    noise = _noise(scenario, rows)
+    args = (pack(scenario.model), pack(scenario.plant), kind, params, state, x0, scenario.qd,
+            scenario.control_period, n, scenario.substeps, scenario.force_limit,
+            d_start, d_stop, d_force, edges, noise, scenario.singular_cond, L_min, L_max,
+            T, Q, QD, TAU_CMD, TAU, PHI, COND)
+    if scenario.integrator == "rk4":
+        code, used = run_rk4(*args)
+    else:
+        from .reference import run_dop853
+        code, used = run_dop853(*args, rtol=scenario.rtol, atol=scenario.atol)
+    table = _table(T, Q, QD, TAU_CMD, TAU, PHI, COND, scenario.qd, used)
+    status = _STATUS[code]
+    message = {"completed": f"ran {scenario.duration:g} s",
+               "singular": f"stopped at t = {T[used - 1]:.6g} s: cond_F(J) = {COND[used - 1]:.3g} > {scenario.singular_cond:.3g}",
+               "diverged": f"stopped at t = {T[used - 1]:.6g} s: non-finite state or force, or a leg outside its stroke"}[status]
+    return SimResult(status, table, ctrl.name, message, scenario.name,
+                     meta={"type": ctrl.type, "integrator": scenario.integrator})
+
+
+def _table(T, Q, QD, TAU_CMD, TAU, PHI, COND, qd, used) -> dict[str, np.ndarray]:
+    out = {"t": T[:used].copy()}
+    E = Q[:used] - qd
+    for j, a in enumerate(AXES):
+        out[f"e_{a}"] = E[:, j].copy()
+    for i in range(6):
+        out[f"tau_{i + 1}"] = TAU[:used, i].copy()
+    for i in range(3):
+        out[f"phi_hat_{i + 1}"] = PHI[:used, i].copy()
+    for j, a in enumerate(AXES):
+        out[f"q_{a}"] = Q[:used, j].copy()
+    for j, a in enumerate(AXES):
+        out[f"qdot_{a}"] = QD[:used, j].copy()
+    for i in range(6):
+        out[f"tau_cmd_{i + 1}"] = TAU_CMD[:used, i].copy()
+    out["cond_J"] = COND[:used].copy()
+    return out
+
+
+def step_controller_compiled(ctrl: Controller, model, q, qdot, qd, dt):
+    """One compiled control step outside the loop (for tests and the DOP853 driver)."""
+    kind, params, state = ctrl.kernel_spec()
+    tau = np.empty(6)
+    cond = control_step(kind, params, state, model, np.asarray(q, float), np.asarray(qdot, float),
+                        np.asarray(qd, float), dt, tau)
+    return tau, state, cond
