@@ -32,3 +32,17 @@ def random_states(n, seed, vel=1.0):
 def rel_err(a, b):
     """max |a - b| / max |b|: the relative error measure used throughout the tests."""
     return float(np.max(np.abs(np.asarray(a) - np.asarray(b))) / np.max(np.abs(b)))
+
+
+#: The paper's Section 4 poses (with the twist error mirrored, as in the `paper` scenario).
+PAPER_Q0 = np.array([0.6, 0.4, 1.2, 0.4, 1.0, 0.0])
+PAPER_QD = np.array([0.3, 0.2, 0.6, 0.2, 0.5, 1.0])
+
+
+def table1_gains(**overrides):
+    """The paper's Table 1 TCAC gains as BoundedGains, with optional overrides."""
+    from stewart.control.gains import BoundedGains
+    base = dict(LP1=1e6, LP2=1e6, LD=4.5e4, KP1=1, KP2=1, KD=1, alpha=0.6, Gamma=5, epsilon=500,
+                phi_min=[1000, 62, 31], phi_max=[1300, 108, 72], phi0=[1000, 62, 31])
+    base.update(overrides)
+    return BoundedGains(**base)

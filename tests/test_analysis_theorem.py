@@ -9,18 +9,14 @@ import stewart as st
 from stewart.analysis.theorem import (V_M, chi, chi_matrix, default_region, mass_bounds,
                                       theorem1_conditions, xi_chi_estimate)
 from stewart.control.functions import ln_cosh, tanh_sig_integral
-from stewart.control.gains import BoundedGains
+from conftest import PAPER_Q0, PAPER_QD, table1_gains
 
-Q0 = np.array([0.6, 0.4, 1.2, 0.4, 1.0, 0.0])
-QD = np.array([0.3, 0.2, 0.6, 0.2, 0.5, 1.0])
+Q0, QD = PAPER_Q0, PAPER_QD
 FAST = dict(samples=400, chi_samples=80, seed=0)  # enough for these decisions, and quick
 
 
 def _table1(**kw):
-    base = dict(LP1=1e6, LP2=1e6, LD=4.5e4, KP1=1, KP2=1, KD=1, alpha=0.6, Gamma=5, epsilon=500,
-                phi_min=[1000, 62, 31], phi_max=[1300, 108, 72], phi0=[1000, 62, 31])
-    base.update(kw)
-    return BoundedGains(**base)
+    return table1_gains(**kw)
 
 
 @pytest.fixture(scope="module")

@@ -10,6 +10,7 @@ from .errors import ForwardKinematicsError, SingularPoseError, StewartError, Val
 from .kinematics import (euler_rate_matrix, forward_kinematics, jacobian, leg_lengths,
                          leg_unit_vectors, leg_vectors, rotation, scan_path, singularity_measures)
 from .platform import LegBody, Platform, RigidBody
+from .simulation import SimResult, load_scenario, simulate
 
 __version__ = "0.1.0"
 
@@ -20,4 +21,5 @@ __all__ = [
     "mass_matrix", "coriolis_matrix", "bias_forces", "gravity", "gravity_regressor",
     "forward_dynamics", "inverse_dynamics", "kinetic_energy", "potential_energy", "total_energy",
     "StewartError", "ValidationError", "ForwardKinematicsError", "SingularPoseError",
+    "load_scenario", "simulate", "SimResult",
 ]

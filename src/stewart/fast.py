@@ -74,6 +74,19 @@ def _like(q: np.ndarray, x: np.ndarray, name: str, raw) -> None:
         raise ValidationError(name, raw, f"an array of the shape of q, {q.shape}, got shape {np.shape(raw)}")
 
 
+def _pose_kernel(platform: Platform, q, single, batch, shape: tuple[int, ...]) -> np.ndarray:
+    """Run a kernel of the pose alone on one state (``single``) or a batch (``batch``)."""
+    model = packed(platform)
+    q_ = np.ascontiguousarray(q, dtype=float)
+    if q_.shape == _ONE:
+        out = np.empty(shape)
+        single(model, q_, out)
+        return out
+    out = np.empty((_batch(q_, q),) + shape)
+    batch(model, q_, out)
+    return out
+
+
 def jacobian(platform: Platform, q) -> np.ndarray:
     """J = dL/dq, row i ``[u_i^T, (a_i x u_i)^T E]``: ``L' = J q'``.
 
@@ -87,12 +100,7 @@ def jacobian(platform: Platform, q) -> np.ndarray:
     -------
     J : ndarray, shape (6, 6) or (N, 6, 6) [m/m, m/rad]
     """
-    model = packed(platform)
-    q = np.ascontiguousarray(q, dtype=float)
-    if q.shape == _ONE:
-        out = np.empty((6, 6))
-        _k.jacobian_into(model, q, out)
-        return out
+    return _pose_kernel(platform, q, _k.jacobian_into, _k.jacobian_batch_into, (6, 6))
     out = np.empty((_batch(q, q), 6, 6))
     _k.jacobian_batch_into(model, q, out)
     return out
@@ -110,12 +118,7 @@ def mass_matrix(platform: Platform, q) -> np.ndarray:
     -------
     M : ndarray, shape (6, 6) or (N, 6, 6) [kg, kg m, kg m^2]
     """
-    model = packed(platform)
-    q = np.ascontiguousarray(q, dtype=float)
-    if q.shape == _ONE:
-        out = np.empty((6, 6))
-        _k.mass_matrix_into(model, q, out)
-        return out
+    return _pose_kernel(platform, q, _k.mass_matrix_into, _k.mass_matrix_batch_into, (6, 6))
     out = np.empty((_batch(q, q), 6, 6))
     _k.mass_matrix_batch_into(model, q, out)
     return out
@@ -160,12 +163,7 @@ def gravity(platform: Platform, q) -> np.ndarray:
     -------
     G : ndarray, shape (6,) or (N, 6) [N, N m]
     """
-    model = packed(platform)
-    q = np.ascontiguousarray(q, dtype=float)
-    if q.shape == _ONE:
-        out = np.empty(6)
-        _k.gravity_into(model, q, out)
-        return out
+    return _pose_kernel(platform, q, _k.gravity_into, _k.gravity_batch_into, (6,))
     out = np.empty((_batch(q, q), 6))
     _k.gravity_batch_into(model, q, out)
     return out
@@ -183,12 +181,7 @@ def gravity_regressor(platform: Platform, q) -> np.ndarray:
     -------
     Y : ndarray, shape (6, 3) or (N, 6, 3) [N/kg]
     """
-    model = packed(platform)
-    q = np.ascontiguousarray(q, dtype=float)
-    if q.shape == _ONE:
-        out = np.empty((6, 3))
-        _k.gravity_regressor_into(model, q, out)
-        return out
+    return _pose_kernel(platform, q, _k.gravity_regressor_into, _k.gravity_regressor_batch_into, (6, 3))
     out = np.empty((_batch(q, q), 6, 3))
     _k.gravity_regressor_batch_into(model, q, out)
     return out

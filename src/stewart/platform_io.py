@@ -43,7 +43,7 @@ from .errors import ValidationError
 from .platform import GRAVITY, LegBody, Platform, RigidBody
 
 __all__ = ["load_platform", "save_platform", "platform_from_dict", "platform_to_dict",
-           "raise_from_pydantic"]
+           "raise_from_pydantic", "read_toml"]
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Points = Annotated[list[Vec3], Field(min_length=6, max_length=6)]
@@ -153,13 +153,17 @@ def platform_to_dict(platform: Platform) -> dict[str, Any]:
 def load_platform(path: str | Path) -> Platform:
     """Read a platform TOML file. Raises :class:`ValidationError` naming the file and key."""
     path = Path(path)
+    return platform_from_dict(read_toml(path, "platform"), source=str(path))
+
+
+def read_toml(path: Path, what: str) -> dict[str, Any]:
+    """Parse a TOML file; a missing file or bad syntax is a :class:`ValidationError`."""
     try:
-        data = tomllib.loads(path.read_text())
+        return tomllib.loads(Path(path).read_text())
     except FileNotFoundError:
-        raise ValidationError("path", str(path), "an existing platform file") from None
+        raise ValidationError("path", str(path), f"an existing {what} file") from None
     except tomllib.TOMLDecodeError as err:
         raise ValidationError("toml", str(err), "valid TOML", str(path)) from None
-    return platform_from_dict(data, source=str(path))
 
 
 def save_platform(platform: Platform, path: str | Path) -> None:

@@ -13,7 +13,8 @@ adaptive]``, ``state`` = ``phi_hat(3)``.
 ``kind`` 2, linear PD with exact gravity; ``params`` = ``[KP(6), KD(6)]``, ``state`` = ``phi(3)``.
 
 Status codes: 0 completed, 1 singular (cond_F(J) above the threshold at a sample),
-2 diverged (a non-finite state or force, or a leg outside its stroke).
+2 diverged (a non-finite state or force, or a leg outside its stroke), 3 stopped (the stop
+condition: max |q - q_d| above ``stop_error`` at a sample).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from numba import njit
 from .kernels import (_forward_dynamics, _gravity_from_regressor, _pose_geometry,
                       _regressor_from_geometry, _workspace)
 
-STATUS_COMPLETED, STATUS_SINGULAR, STATUS_DIVERGED = 0, 1, 2
+STATUS_COMPLETED, STATUS_SINGULAR, STATUS_DIVERGED, STATUS_STOPPED = 0, 1, 2, 3
 
 
 @njit(cache=True)
@@ -169,7 +170,7 @@ def _rk4_segment(model, x, force, t0, t1, n, ws, k1, k2, k3, k4, xt):
 
 @njit(cache=True)
 def run_rk4(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps, substeps, force_limit,
-            d_start, d_stop, d_force, edges, noise, singular_cond, L_min, L_max,
+            d_start, d_stop, d_force, edges, noise, singular_cond, L_min, L_max, stop_error,
             T, Q, QD, TAU_CMD, TAU, PHI, COND):
     """Run the sampled-data loop; fill rows 0..n of the output arrays. Returns (status, rows).
 
@@ -203,6 +204,11 @@ def run_rk4(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps, s
             return STATUS_SINGULAR, k + 1
         if not finite:
             return STATUS_DIVERGED, k + 1
+        err = 0.0
+        for i in range(6):
+            err = max(err, abs(x[i] - qd[i]))
+        if err > stop_error:
+            return STATUS_STOPPED, k + 1
         if k == n_steps:
             break
         # Integrate [t, t + Tc] with the held force, splitting at disturbance edges so that no

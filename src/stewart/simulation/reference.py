@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .._jit.closed_loop import (STATUS_COMPLETED, STATUS_DIVERGED, STATUS_SINGULAR, control_step,
+from .._jit.closed_loop import (STATUS_COMPLETED, STATUS_DIVERGED, STATUS_SINGULAR, STATUS_STOPPED, control_step,
                                 leg_lengths_into)
 from .._jit.kernels import forward_dynamics_into
 
@@ -15,7 +15,7 @@ __all__ = ["run_dop853"]
 
 
 def run_dop853(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps, substeps, force_limit,
-               d_start, d_stop, d_force, edges, noise, singular_cond, L_min, L_max,
+               d_start, d_stop, d_force, edges, noise, singular_cond, L_min, L_max, stop_error,
                T, Q, QD, TAU_CMD, TAU, PHI, COND, *, rtol=1e-10, atol=1e-12):
     """Same contract as :func:`stewart._jit.closed_loop.run_rk4` (``substeps`` is unused)."""
     x = np.array(x0, dtype=float)
@@ -37,6 +37,8 @@ def run_dop853(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps
             return STATUS_SINGULAR, k + 1
         if not np.all(np.isfinite(tau)):
             return STATUS_DIVERGED, k + 1
+        if np.max(np.abs(x[:6] - qd)) > stop_error:
+            return STATUS_STOPPED, k + 1
         if k == n_steps:
             break
         t_end = (k + 1) * Tc

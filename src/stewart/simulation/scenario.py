@@ -19,6 +19,7 @@ Layout (SPEC "Contracts")::
     integrator = "rk4"              # or "dop853" (adaptive reference, one interval at a time)
     substeps = 2
     singular_cond = 1e6
+    stop_error = 10.0               # optional stop condition on max |q - q_d| [m or rad]
     [sensor]                        # optional, seeded
     noise_q = 0.0                   # std of additive noise on q [m, rad], scalar or six numbers
     noise_qdot = 0.0
@@ -37,7 +38,6 @@ A scalar gain means that value times the identity, a list of 6 (or 3 for Gamma) 
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -49,7 +49,7 @@ from pydantic import ValidationError as PydanticValidationError
 from ..control import BoundedController, BoundedGains, Controller, LegPID, LinearPD
 from ..errors import ValidationError
 from ..platform import Platform
-from ..platform_io import load_platform, raise_from_pydantic
+from ..platform_io import load_platform, raise_from_pydantic, read_toml
 
 __all__ = ["Scenario", "Disturbance", "ControllerSpec", "load_scenario", "scenario_from_dict",
            "build_controller"]
@@ -97,6 +97,7 @@ class _Simulation(_Strict):
     rtol: float = Field(1e-10, gt=0)
     atol: float = Field(1e-12, gt=0)
     singular_cond: float = Field(1e6, gt=1)
+    stop_error: float | None = Field(None, gt=0)
 
 
 class _Sensor(_Strict):
@@ -204,6 +205,7 @@ class Scenario:
     rtol: float = 1e-10
     atol: float = 1e-12
     singular_cond: float = 1e6
+    stop_error: float = np.inf
     noise_q: np.ndarray = field(default_factory=lambda: np.zeros(6))
     noise_qdot: np.ndarray = field(default_factory=lambda: np.zeros(6))
     seed: int = 0
@@ -312,6 +314,7 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None, base_dir
         disturbances=tuple(Disturbance(d.start, d.stop, np.array(d.force)) for d in f.disturbance),
         controllers=specs, integrator=f.simulation.integrator, substeps=f.simulation.substeps,
         rtol=f.simulation.rtol, atol=f.simulation.atol, singular_cond=f.simulation.singular_cond,
+        stop_error=f.simulation.stop_error or np.inf,
         noise_q=noise("noise_q", f.sensor.noise_q), noise_qdot=noise("noise_qdot", f.sensor.noise_qdot),
         seed=f.sensor.seed, source=source,
     )
@@ -326,10 +329,4 @@ def load_scenario(path: str | Path) -> Scenario:
         Naming the file, the key, the value and what is allowed.
     """
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ValidationError("path", str(path), "an existing scenario file") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ValidationError("toml", str(err), "valid TOML", str(path)) from None
-    return scenario_from_dict(data, source=str(path), base_dir=path.parent)
+    return scenario_from_dict(read_toml(path, "scenario"), source=str(path), base_dir=path.parent)

@@ -13,7 +13,9 @@ A run ends with a status:
 * ``singular``: cond_F(J) = ||J||_F ||J^-1||_F at a sample went above ``singular_cond`` (1e6 by
   default). cond_F bounds the 2-norm condition number: cond_2 <= cond_F <= 6 cond_2. Past it,
   J^-T amplifies any model error by more than a million;
-* ``diverged``: a non-finite state or force, or a leg outside its stroke.
+* ``diverged``: a non-finite state or force, or a leg outside its stroke;
+* ``stopped``: the stop condition, max_j |q_j - q_d,j| > ``stop_error`` at a sample (off unless
+  the scenario sets ``[simulation] stop_error``).
 
 Every status keeps the rows up to the stop.
 """
@@ -25,14 +27,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._jit import pack
-from .._jit.closed_loop import STATUS_COMPLETED, STATUS_DIVERGED, STATUS_SINGULAR, control_step, run_rk4
+from .._jit.closed_loop import (STATUS_COMPLETED, STATUS_DIVERGED, STATUS_SINGULAR, STATUS_STOPPED,
+                                control_step, run_rk4)
 from ..control import Controller
 from .scenario import Scenario, build_controller
 
 __all__ = ["SimResult", "simulate", "AXES", "table_columns"]
 
 AXES = ("X", "Y", "Z", "beta", "gamma", "delta")
-_STATUS = {STATUS_COMPLETED: "completed", STATUS_SINGULAR: "singular", STATUS_DIVERGED: "diverged"}
+_STATUS = {STATUS_COMPLETED: "completed", STATUS_SINGULAR: "singular", STATUS_DIVERGED: "diverged",
+           STATUS_STOPPED: "stopped"}
 
 
 def table_columns() -> list[str]:
@@ -110,7 +114,7 @@ def simulate(scenario: Scenario, controller: str | Controller) -> SimResult:
     noise = _noise(scenario, rows)
     args = (pack(scenario.model), pack(scenario.plant), kind, params, state, x0, scenario.qd,
             scenario.control_period, n, scenario.substeps, scenario.force_limit,
-            d_start, d_stop, d_force, edges, noise, scenario.singular_cond, L_min, L_max,
+            d_start, d_stop, d_force, edges, noise, scenario.singular_cond, L_min, L_max, scenario.stop_error,
             T, Q, QD, TAU_CMD, TAU, PHI, COND)
     if scenario.integrator == "rk4":
         code, used = run_rk4(*args)
@@ -121,7 +125,8 @@ def simulate(scenario: Scenario, controller: str | Controller) -> SimResult:
     status = _STATUS[code]
     message = {"completed": f"ran {scenario.duration:g} s",
                "singular": f"stopped at t = {T[used - 1]:.6g} s: cond_F(J) = {COND[used - 1]:.3g} > {scenario.singular_cond:.3g}",
-               "diverged": f"stopped at t = {T[used - 1]:.6g} s: non-finite state or force, or a leg outside its stroke"}[status]
+               "diverged": f"stopped at t = {T[used - 1]:.6g} s: non-finite state or force, or a leg outside its stroke",
+               "stopped": f"stopped at t = {T[used - 1]:.6g} s: max |q - q_d| > stop_error = {scenario.stop_error:g}"}[status]
     return SimResult(status, table, ctrl.name, message, scenario.name,
                      meta={"type": ctrl.type, "integrator": scenario.integrator})
 
