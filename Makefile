@@ -23,7 +23,7 @@ test-quick: $(STAMP)
 	$(PY) -m pytest -q -m 'not slow'
 
 reproduce: $(STAMP)
-	$(VENV)/bin/stewart model mathworks
+	$(VENV)/bin/stewart reproduce --out results
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_model.py

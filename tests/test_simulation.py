@@ -162,6 +162,7 @@ def test_singular_status_on_paper_literal_keeps_rows():
     assert res.status in ("singular", "diverged")
     assert res.rows > 10 and res.table["t"][-1] < lit.duration
     _check_invariants(res, lit, "AC")
+    assert np.all(np.isnan(_forces(res.table)[-1]))  # the stop row's force is never applied
 
 
 def test_scenario_errors_name_the_key():

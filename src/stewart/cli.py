@@ -82,12 +82,13 @@ def run(scenario: Path = typer.Argument(..., help="Scenario TOML file."),
         fmt: str = typer.Option("csv", "--format", help="Table format: csv, parquet or mat."),
         controller: list[str] | None = typer.Option(None, "--controller", help="Run only these (repeatable)."),
         no_disturbance: bool = typer.Option(False, "--no-disturbance", help="Drop the scenario's disturbances."),
-        integrator: str | None = typer.Option(None, help="Override: rk4 or dop853.")) -> None:
+        integrator: str | None = typer.Option(None, help="Override: rk4 or dop853."),
+        plant: str | None = typer.Option(None, "--plant", help="Override the plant: analytic or mujoco.")) -> None:
     """Simulate a scenario: DIR/<controller>.csv, DIR/summary.json and a figure."""
     from .runner import RunOptions, run_scenario
     try:
         opts = RunOptions(fmt=fmt, controllers=tuple(controller or ()), no_disturbance=no_disturbance,
-                          integrator=integrator)
+                          integrator=integrator, plant=plant)
         summary = run_scenario(scenario, out, opts, console=_wide_console())
     except StewartError as err:
         _fail(err)
@@ -135,6 +136,38 @@ def check(scenario: Path = typer.Argument(..., help="Scenario TOML file."),
             colour = {"satisfied": "green", "violated": "red"}.get(cond["status"], "yellow")
             out.print(f"  {cond['name']}: [{colour}]{cond['status']}[/]  lhs = {cond['lhs']:.4g}, rhs = {cond['rhs']:.4g}")
             out.print(f"      {cond['how']}")
+
+
+@app.command()
+def reproduce(out: Path = typer.Option(Path("results"), "--out", help="Output folder (written atomically)."),
+              scenarios: Path | None = typer.Option(None, help="Folder with paper.toml and paper-literal.toml."),
+              mujoco: bool = typer.Option(False, "--mujoco/--no-mujoco", help="Also run `paper` on the MuJoCo plant.")) -> None:
+    """Reproduce the paper: all runs, Figs. 2-6 analogues, report.md and report.html with verdicts."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from .reproduce import reproduce as run_reproduction
+    from .reproduce.runs import SCENARIO_DIR
+    console = _wide_console()
+    try:
+        with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                      console=console) as bar:
+            task = bar.add_task("compiling kernels (first run only) and running", total=None)
+
+            def progress(desc, advance, total=None):
+                if total is not None:
+                    bar.update(task, total=total)
+                bar.update(task, advance=advance, description=desc)
+            numbers = run_reproduction(out, scenarios or SCENARIO_DIR, ("mujoco",) if mujoco else (), progress)
+    except StewartError as err:
+        _fail(err)
+    from rich.table import Table
+    t = Table(title="Verdicts (details in report.md)")
+    for col in ("claim", "paper-literal", "paper"):
+        t.add_column(col)
+    for c, text in numbers["claims"].items():
+        t.add_row(f"{c} {text}", *(numbers["evidence"][b]["verdicts"][c]["verdict"] for b in ("paper-literal", "paper")))
+    console.print(t)
+    console.print(f"wrote {out}/report.md, {out}/report.html, figures and runs/")
 
 
 def main() -> None:

@@ -25,12 +25,15 @@ class RunOptions:
     controllers: tuple[str, ...] = ()
     no_disturbance: bool = False
     integrator: str | None = None
+    plant: str | None = None
 
     def __post_init__(self):
         if self.fmt not in FORMATS:
             raise ValidationError("--format", self.fmt, f"one of {', '.join(FORMATS)}")
         if self.integrator not in (None, "rk4", "dop853"):
             raise ValidationError("--integrator", self.integrator, "rk4 or dop853")
+        if self.plant not in (None, "analytic", "mujoco"):
+            raise ValidationError("--plant", self.plant, "analytic or mujoco")
 
 
 def run_scenario(path: Path, out: Path, opts: RunOptions = RunOptions(), console: Console | None = None) -> dict:
@@ -43,11 +46,13 @@ def run_scenario(path: Path, out: Path, opts: RunOptions = RunOptions(), console
         sc = sc.without_disturbances()
     if opts.integrator:
         sc = replace(sc, integrator=opts.integrator)
+    if opts.plant:
+        sc = replace(sc, engine=opts.plant)
     names = list(opts.controllers) or [c.name for c in sc.controllers]
     for n in names:
         sc.controller(n)  # a clear error for an unknown name, before anything runs
     results, summary = [], {"scenario": sc.name, "source": str(path), "version": __version__,
-                            "integrator": sc.integrator, "control_period": sc.control_period,
+                            "integrator": sc.integrator, "engine": sc.engine, "control_period": sc.control_period,
                             "duration": sc.duration, "force_limit": sc.force_limit, "runs": {}}
     with atomic_output_dir(out) as tmp, Progress(TextColumn("{task.description}"), BarColumn(),
                                                   TimeElapsedColumn(), console=console, transient=True) as bar:
@@ -62,6 +67,8 @@ def run_scenario(path: Path, out: Path, opts: RunOptions = RunOptions(), console
             summary["runs"][name] = {"status": res.status, "message": res.message, "type": res.meta["type"],
                                      "rows": res.rows, "wall_time_s": wall,
                                      "metrics": run_metrics(res.table, sc.force_limit)}
+            if "worst_constraint_violation" in res.meta:
+                summary["runs"][name]["worst_constraint_violation"] = res.meta["worst_constraint_violation"]
             bar.advance(task)
         spec = next((c.params for c in sc.controllers if "phi_min" in c.params), None)
         bounds = (spec["phi_min"], spec["phi_max"]) if spec else None

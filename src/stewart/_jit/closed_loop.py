@@ -13,7 +13,7 @@ adaptive]``, ``state`` = ``phi_hat(3)``.
 ``kind`` 2, linear PD with exact gravity; ``params`` = ``[KP(6), KD(6)]``, ``state`` = ``phi(3)``.
 
 Status codes: 0 completed, 1 singular (cond_F(J) above the threshold at a sample),
-2 diverged (a non-finite state or force, or a leg outside its stroke), 3 stopped (the stop
+2 diverged (a non-finite state or force, a rate above RUNAWAY_RATE, or a leg outside its stroke), 3 stopped (the stop
 condition: max |q - q_d| above ``stop_error`` at a sample).
 """
 
@@ -122,6 +122,22 @@ def _cond_frobenius(J):
     return _cond_frobenius_inv(J, Jinv)
 
 
+#: Rates above this [m/s, rad/s] mean the integration has run away (no platform moves at 1 km/s):
+#: the state after such an interval is not recorded and the run ends as diverged.
+RUNAWAY_RATE = 1e3
+
+
+@njit(cache=True)
+def _runaway(x):
+    for i in range(12):
+        if not np.isfinite(x[i]):
+            return True
+    for i in range(6, 12):
+        if abs(x[i]) > RUNAWAY_RATE:
+            return True
+    return False
+
+
 @njit(cache=True)
 def leg_lengths_into(model, q, L):
     """Leg lengths at pose q into L (6,) [m]."""
@@ -200,15 +216,20 @@ def run_rk4(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps, s
             TAU_CMD[k, i] = tau[i]
             TAU[k, i] = min(max(tau[i], -force_limit), force_limit)  # the actuator limit
             finite &= np.isfinite(tau[i])
-        if cond > singular_cond:
-            return STATUS_SINGULAR, k + 1
-        if not finite:
-            return STATUS_DIVERGED, k + 1
+        status = STATUS_COMPLETED
         err = 0.0
         for i in range(6):
             err = max(err, abs(x[i] - qd[i]))
-        if err > stop_error:
-            return STATUS_STOPPED, k + 1
+        if cond > singular_cond:
+            status = STATUS_SINGULAR
+        elif not finite:
+            status = STATUS_DIVERGED
+        elif err > stop_error:
+            status = STATUS_STOPPED
+        if status != STATUS_COMPLETED:
+            for i in range(6):
+                TAU[k, i] = np.nan  # a stop row's force is never applied
+            return status, k + 1
         if k == n_steps:
             break
         # Integrate [t, t + Tc] with the held force, splitting at disturbance edges so that no
@@ -227,9 +248,8 @@ def run_rk4(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps, s
             if not ok:
                 return STATUS_DIVERGED, k + 1
             seg0 = seg1
-        for i in range(12):
-            if not np.isfinite(x[i]):
-                return STATUS_DIVERGED, k + 1
+        if _runaway(x):
+            return STATUS_DIVERGED, k + 1
         _pose_geometry(model_plant, x[:6], R, E, trig, a, L, u, J)
         for i in range(6):
             if L[i] < L_min or L[i] > L_max:

@@ -116,8 +116,10 @@ def run_metrics(table: Mapping[str, np.ndarray], force_limit: float,
     itae = {a: float(trapezoid(s * absE[:, i], t)) for i, a in enumerate(AXES)}
 
     abs_tau = np.abs(tau)
-    peak = {f"tau_{i + 1}": float(abs_tau[:, i].max()) for i in range(6)}
-    peak["overall"] = float(abs_tau.max())
+    # nanmax: the row where a run stopped carries no applied force (NaN)
+    peak = {f"tau_{i + 1}": float(np.nanmax(abs_tau[:, i])) if np.any(np.isfinite(abs_tau[:, i])) else float("nan")
+            for i in range(6)}
+    peak["overall"] = float(np.nanmax(abs_tau)) if np.any(np.isfinite(abs_tau)) else float("nan")
 
     at_limit = abs_tau >= force_limit * (1.0 - LIMIT_RTOL)  # (N, 6)
     hold = hold_intervals(t)

@@ -8,7 +8,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .._jit.closed_loop import (STATUS_COMPLETED, STATUS_DIVERGED, STATUS_SINGULAR, STATUS_STOPPED, control_step,
-                                leg_lengths_into)
+                                RUNAWAY_RATE, leg_lengths_into)
 from .._jit.kernels import forward_dynamics_into
 
 __all__ = ["run_dop853"]
@@ -33,12 +33,12 @@ def run_dop853(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps
                                qd, Tc, tau)
         TAU_CMD[k] = tau
         TAU[k] = np.clip(tau, -force_limit, force_limit)
-        if COND[k] > singular_cond:
-            return STATUS_SINGULAR, k + 1
-        if not np.all(np.isfinite(tau)):
-            return STATUS_DIVERGED, k + 1
-        if np.max(np.abs(x[:6] - qd)) > stop_error:
-            return STATUS_STOPPED, k + 1
+        status = (STATUS_SINGULAR if COND[k] > singular_cond else
+                  STATUS_DIVERGED if not np.all(np.isfinite(tau)) else
+                  STATUS_STOPPED if np.max(np.abs(x[:6] - qd)) > stop_error else STATUS_COMPLETED)
+        if status != STATUS_COMPLETED:
+            TAU[k] = np.nan  # a stop row's force is never applied
+            return status, k + 1
         if k == n_steps:
             break
         t_end = (k + 1) * Tc
@@ -51,7 +51,7 @@ def run_dop853(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps
             if not sol.success:
                 return STATUS_DIVERGED, k + 1
             x = sol.y[:, -1].copy()
-        if not np.all(np.isfinite(x)):
+        if not np.all(np.isfinite(x)) or np.max(np.abs(x[6:])) > RUNAWAY_RATE:
             return STATUS_DIVERGED, k + 1
         L = np.empty(6)
         leg_lengths_into(model_plant, x[:6], L)

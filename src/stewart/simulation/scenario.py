@@ -73,7 +73,7 @@ class _Masses(_Strict):
 class _Plant(_Masses):
     preset: str | None = None
     file: str | None = None
-    engine: Literal["analytic"] = "analytic"
+    engine: Literal["analytic", "mujoco"] = "analytic"
     actual: _Masses | None = None
 
     @model_validator(mode="after")
@@ -210,6 +210,7 @@ class Scenario:
     noise_qdot: np.ndarray = field(default_factory=lambda: np.zeros(6))
     seed: int = 0
     source: str | None = None
+    engine: str = "analytic"
 
     @property
     def n_steps(self) -> int:
@@ -316,7 +317,7 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None, base_dir
         rtol=f.simulation.rtol, atol=f.simulation.atol, singular_cond=f.simulation.singular_cond,
         stop_error=f.simulation.stop_error or np.inf,
         noise_q=noise("noise_q", f.sensor.noise_q), noise_qdot=noise("noise_qdot", f.sensor.noise_qdot),
-        seed=f.sensor.seed, source=source,
+        seed=f.sensor.seed, source=source, engine=f.plant.engine,
     )
 
 

@@ -13,11 +13,12 @@ A run ends with a status:
 * ``singular``: cond_F(J) = ||J||_F ||J^-1||_F at a sample went above ``singular_cond`` (1e6 by
   default). cond_F bounds the 2-norm condition number: cond_2 <= cond_F <= 6 cond_2. Past it,
   J^-T amplifies any model error by more than a million;
-* ``diverged``: a non-finite state or force, or a leg outside its stroke;
+* ``diverged``: a non-finite state or force, a rate above 1e3 m/s or rad/s after an interval (the
+  integration ran away; that state is not recorded), or a leg outside its stroke;
 * ``stopped``: the stop condition, max_j |q_j - q_d,j| > ``stop_error`` at a sample (off unless
   the scenario sets ``[simulation] stop_error``).
 
-Every status keeps the rows up to the stop.
+Every status keeps the rows up to the stop. The stop row's applied force is NaN: it is never applied.
 """
 
 from __future__ import annotations
@@ -116,7 +117,11 @@ def simulate(scenario: Scenario, controller: str | Controller) -> SimResult:
             scenario.control_period, n, scenario.substeps, scenario.force_limit,
             d_start, d_stop, d_force, edges, noise, scenario.singular_cond, L_min, L_max, scenario.stop_error,
             T, Q, QD, TAU_CMD, TAU, PHI, COND)
-    if scenario.integrator == "rk4":
+    extra = {}
+    if scenario.engine == "mujoco":
+        from .mujoco_loop import run_mujoco
+        code, used = run_mujoco(*args, platform=scenario.plant, stats=extra)
+    elif scenario.integrator == "rk4":
         code, used = run_rk4(*args)
     else:
         from .reference import run_dop853
@@ -128,7 +133,8 @@ def simulate(scenario: Scenario, controller: str | Controller) -> SimResult:
                "diverged": f"stopped at t = {T[used - 1]:.6g} s: non-finite state or force, or a leg outside its stroke",
                "stopped": f"stopped at t = {T[used - 1]:.6g} s: max |q - q_d| > stop_error = {scenario.stop_error:g}"}[status]
     return SimResult(status, table, ctrl.name, message, scenario.name,
-                     meta={"type": ctrl.type, "integrator": scenario.integrator})
+                     meta={"type": ctrl.type, "integrator": scenario.integrator, "engine": scenario.engine,
+                           **extra})
 
 
 def _table(T, Q, QD, TAU_CMD, TAU, PHI, COND, qd, used) -> dict[str, np.ndarray]:

@@ -1,0 +1,146 @@
+"""The reproduction's figures, analogues of the paper's Figs. 2-6, each saved as PNG and SVG.
+
+As in the paper, AC is drawn solid and TCAC dashed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..plots import AXIS_LABELS  # noqa: E402
+from ..simulation import AXES  # noqa: E402
+
+__all__ = ["fig_errors", "fig_forces", "fig_estimates", "fig_literal", "fig_long"]
+
+_STYLE = {"AC": dict(ls="-", color="C0"), "TCAC": dict(ls="--", color="C3")}
+_ORDER = ("AC", "TCAC")
+
+
+def _save(fig, stem: Path) -> list[str]:
+    names = []
+    for ext in ("png", "svg"):
+        path = stem.with_suffix(f".{ext}")
+        fig.savefig(path, dpi=100)
+        names.append(path.name)
+    plt.close(fig)
+    return names
+
+
+def _maxabs_err(table) -> np.ndarray:
+    return np.max(np.abs(np.column_stack([table[f"e_{a}"] for a in AXES])), axis=1)
+
+
+def fig_errors(tables: dict, stem: Path, title: str, mark: float | None = None) -> list[str]:
+    """Fig. 2 / Fig. 5: the six tracking errors, and max |e| on a log scale (the terminal phase)."""
+    fig, axes = plt.subplots(2, 4, figsize=(15, 6.5), constrained_layout=True)
+    for name in _ORDER:
+        t = tables[name]
+        for j, a in enumerate(AXES):
+            axes.flat[j].plot(t["t"], t[f"e_{a}"], lw=1.1, label=name, **_STYLE[name])
+        axes.flat[6].semilogy(t["t"], np.maximum(_maxabs_err(t), 1e-12), lw=1.1, label=name, **_STYLE[name])
+    for j, label in enumerate(AXIS_LABELS):
+        axes.flat[j].set_title(f"error {label}")
+    axes.flat[6].set_title("max |error| (log scale)")
+    for tol in (1e-2, 1e-3, 1e-4):
+        axes.flat[6].axhline(tol, color="0.6", lw=0.6, ls=":")
+    axes.flat[7].axis("off")
+    for ax in axes.flat[:7]:
+        ax.grid(True, alpha=0.3)
+        ax.set_xlabel("t [s]")
+        if mark is not None:
+            ax.axvline(mark, color="0.4", lw=0.8, ls="-.")
+    axes.flat[0].legend()
+    fig.suptitle(title)
+    return _save(fig, stem)
+
+
+def fig_forces(tables: dict, limit: float, stem: Path, title: str) -> list[str]:
+    """Fig. 3 / Fig. 6: the six applied leg forces with the actuator limit."""
+    fig, axes = plt.subplots(2, 3, figsize=(14, 6.5), constrained_layout=True, sharex=True)
+    for name in _ORDER:
+        t = tables[name]
+        for i in range(6):
+            axes.flat[i].plot(t["t"], t[f"tau_{i + 1}"], lw=1.0, label=name, **_STYLE[name])
+    for i, ax in enumerate(axes.flat):
+        ax.axhline(limit, color="k", lw=0.8)
+        ax.axhline(-limit, color="k", lw=0.8)
+        ax.set_title(f"leg {i + 1} force [N] (limit +-{limit:.0e})")
+        ax.grid(True, alpha=0.3)
+        ax.set_xlabel("t [s]")
+    axes.flat[0].legend()
+    fig.suptitle(title)
+    return _save(fig, stem)
+
+
+def fig_estimates(tables: dict, phi_min, phi_max, phi_true, stem: Path, title: str) -> list[str]:
+    """Fig. 4: the gravity-parameter estimates with their bounds and the true masses."""
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4), constrained_layout=True)
+    names = ("m_top (platform)", "m_lower (leg lower body)", "m_upper (leg upper body)")
+    for name in _ORDER:
+        t = tables[name]
+        for k in range(3):
+            axes[k].plot(t["t"], t[f"phi_hat_{k + 1}"], lw=1.2, label=name, **_STYLE[name])
+    for k, ax in enumerate(axes):
+        ax.axhline(phi_true[k], color="k", lw=1.0, label="true")
+        ax.axhline(phi_min[k], color="0.5", lw=0.8, ls=":", label="bounds")
+        ax.axhline(phi_max[k], color="0.5", lw=0.8, ls=":")
+        ax.set_title(f"{names[k]} estimate [kg]")
+        ax.grid(True, alpha=0.3)
+        ax.set_xlabel("t [s]")
+    axes[0].legend()
+    fig.suptitle(title)
+    return _save(fig, stem)
+
+
+def fig_literal(tables: dict, statuses: dict, crossing_delta: float | None, stem: Path, title: str) -> list[str]:
+    """What happens on `paper-literal`: twist angle with the straight path's singular crossing,
+    cond_F(J) at the samples, and max |e|, with each run's stop marked."""
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2), constrained_layout=True)
+    for name in _ORDER:
+        t = tables[name]
+        axes[0].plot(t["t"], t["q_delta"], lw=1.1, label=name, **_STYLE[name])
+        axes[1].semilogy(t["t"], np.where(np.isfinite(t["cond_J"]), t["cond_J"], np.nan), lw=1.1, label=name, **_STYLE[name])
+        axes[2].semilogy(t["t"], np.maximum(_maxabs_err(t), 1e-12), lw=1.1, label=name, **_STYLE[name])
+        if statuses[name] != "completed":
+            for ax in axes:
+                ax.axvline(t["t"][-1], color=_STYLE[name]["color"], lw=0.8, ls=":")
+            axes[2].annotate(f"{name}: {statuses[name]}", (t["t"][-1], np.nanmax(_maxabs_err(t)[np.isfinite(_maxabs_err(t))])),
+                             fontsize=8, color=_STYLE[name]["color"])
+    if crossing_delta is not None:
+        axes[0].axhline(crossing_delta, color="k", lw=0.8, ls="--",
+                        label=f"straight path crosses det J = 0 at delta = {crossing_delta:.2f}")
+    axes[0].set_title("twist delta [rad]")
+    axes[1].set_title("cond_F(J) at the sampled pose")
+    axes[2].set_title("max |error|")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.set_xlabel("t [s]")
+    axes[0].legend(fontsize=8)
+    fig.suptitle(title)
+    return _save(fig, stem)
+
+
+def fig_long(tables: dict, phi_true, stem: Path, title: str) -> list[str]:
+    """The long horizon: where the terminal error and the estimates go."""
+    fig, axes = plt.subplots(1, 4, figsize=(17, 4), constrained_layout=True)
+    for name in _ORDER:
+        t = tables[name]
+        axes[0].semilogy(t["t"], np.maximum(_maxabs_err(t), 1e-12), lw=1.0, label=name, **_STYLE[name])
+        for k in range(3):
+            axes[k + 1].plot(t["t"], t[f"phi_hat_{k + 1}"], lw=1.0, label=name, **_STYLE[name])
+    axes[0].set_title("max |error| (log scale)")
+    for k, n in enumerate(("m_top", "m_lower", "m_upper")):
+        axes[k + 1].axhline(phi_true[k], color="k", lw=1.0, label="true")
+        axes[k + 1].set_title(f"{n} estimate [kg]")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.set_xlabel("t [s]")
+    axes[0].legend()
+    fig.suptitle(title)
+    return _save(fig, stem)

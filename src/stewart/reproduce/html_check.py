@@ -1,0 +1,77 @@
+"""Render report.html in headless Chromium: check that every figure decoded, take a screenshot.
+
+    python -m stewart.reproduce.html_check results/report.html [--screenshot shot.png]
+
+The page sets ``data-images-loaded="<loaded>/<total>"`` on <body> once it has loaded (see
+:mod:`stewart.reproduce.document`); Chromium's ``--dump-dom`` shows the DOM after that.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+__all__ = ["find_chromium", "check_html"]
+
+# Flags the workplace's probe found necessary as root on a closed network.
+_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+          "--disable-background-networking", "--disable-component-update", "--disable-sync",
+          "--hide-scrollbars", "--virtual-time-budget=5000"]
+
+
+def find_chromium() -> str | None:
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+def check_html(html: Path, screenshot: Path, width: int = 1280, height: int = 6000, timeout: float = 120) -> dict:
+    """Load ``html`` in headless Chromium; return the image counts and screenshot facts.
+
+    Raises
+    ------
+    RuntimeError
+        If Chromium is not installed or fails.
+    """
+    exe = find_chromium()
+    if exe is None:
+        raise RuntimeError("Chromium not found (Debian: apt-get install chromium)")
+    url = Path(html).resolve().as_uri()
+    with tempfile.TemporaryDirectory() as profile:
+        base = [exe, *_FLAGS, f"--user-data-dir={profile}"]
+        dom = subprocess.run(base + ["--dump-dom", url], capture_output=True, text=True, timeout=timeout)
+        if dom.returncode != 0:
+            raise RuntimeError(f"chromium --dump-dom failed: {dom.stderr[-500:]}")
+        m = re.search(r'data-images-loaded="(\d+)/(\d+)"', dom.stdout)
+        shot = subprocess.run(base + [f"--screenshot={Path(screenshot).resolve()}", f"--window-size={width},{height}", url],
+                              capture_output=True, text=True, timeout=timeout)
+        if shot.returncode != 0 or not Path(screenshot).exists():
+            raise RuntimeError(f"chromium --screenshot failed: {shot.stderr[-500:]}")
+    import matplotlib.image as mpimg
+    pixels = mpimg.imread(screenshot)
+    return {"images_loaded": int(m.group(1)) if m else 0, "images_total": int(m.group(2)) if m else -1,
+            "img_tags": dom.stdout.count("<img "), "screenshot": str(screenshot),
+            "screenshot_shape": list(pixels.shape), "screenshot_pixel_std": float(pixels.std())}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("html", type=Path)
+    ap.add_argument("--screenshot", type=Path, default=Path("report-screenshot.png"))
+    args = ap.parse_args()
+    res = check_html(args.html, args.screenshot)
+    print(res)
+    ok = res["images_total"] > 0 and res["images_loaded"] == res["images_total"] == res["img_tags"]
+    print("all images rendered" if ok else "MISSING IMAGES")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

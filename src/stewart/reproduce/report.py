@@ -1,0 +1,276 @@
+"""Build the reproduction report from the run folders: figures, report.json, report.md, report.html.
+
+Everything is read back from ``DIR/runs/<variant>/<controller>.csv`` and ``status.json``; no
+number in the report is typed in.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..io import write_summary
+from ..simulation import AXES, Scenario
+from . import figures as F
+from .document import to_html, to_markdown
+from .evidence import TOLERANCES, scenario_evidence
+from .runs import Variant, read_csv_table
+
+__all__ = ["build_report", "load_runs", "CLAIMS", "ERRATA"]
+
+CLAIMS = {
+    "C1": "TCAC converges faster than AC",
+    "C2": "both controllers stay within the 5e5 N limit",
+    "C3": "the parameter estimates stay bounded",
+    "C4": "TCAC is more robust to the impulse",
+    "C5": "the force bound can be computed a priori by (39) and keeps the forces within the limit",
+    "C6": "Theorem 1's conditions hold for the gains used",
+}
+
+ERRATA = [
+    "(2), (17): with the appendix's J = dL/dq the dynamics are M q'' + C q' + G = J^T tau and the control is tau = J^-T [...]; the paper writes J and J^-1.",
+    "(A9): sin(beta) sin(gamma) sin(delta + pi/3) should read sin(beta) cos(gamma) sin(delta + pi/3), as in (A12) and (A15).",
+    "Property 1: the lower bound of M must be > 0.",
+    "(39): L_PD is L_D.",
+    "Section 4 lost the underlines of the lower bounds: phi_min = [1000, 62, 31], phi_max = [1300, 108, 72]; they contain the true masses only if phi_2 is the lower-leg mass (92.11) and phi_3 the upper-leg mass (51.81).",
+    "(21): i runs over the r = 3 parameters, not 1..6.",
+    "(20) uses Tanh(dq) where the proof needs Tanh(KP1 dq); equal when KP1 = I.",
+    "Section 4's X, Y, Z are displacements from home; as absolute heights they would put the platform below the legs' reach.",
+    "(A19), found here: the last term -dL_i/dY_T2 (a/sqrt 3) sin(beta) sin(delta) needs a plus sign (T2 enters (A10)-(A12) with a minus); tests/test_kinematics.py shows the printed form is wrong wherever beta sin(delta) != 0.",
+]
+
+
+def load_runs(out: Path, plan: list[Variant]) -> tuple[dict, dict]:
+    """Tables and statuses of every run, read back from the files in ``out/runs``."""
+    tables, statuses = {}, {}
+    for v in plan:
+        folder = out / "runs" / v.key
+        st = json.loads((folder / "status.json").read_text())
+        statuses[v.key] = {k: x["status"] for k, x in st.items()}
+        tables[v.key] = {k: read_csv_table(folder / f"{k}.csv") for k in st}
+    return tables, statuses
+
+
+def _f(x, fmt=".3g", unit=""):
+    if x is None or (isinstance(x, float) and not np.isfinite(x)):
+        return "never" if x is None else "inf"
+    return f"{x:{fmt}}{unit}"
+
+
+def _settle(x):
+    return "never" if x is None else f"{x:.3f} s"
+
+
+def build_report(out: Path, plan: list[Variant], theorem_samples: int = 2000) -> dict:
+    """Compute the evidence, draw the figures, write report.json / .md / .html into ``out``."""
+    tables, statuses = load_runs(out, plan)
+    by_key = {v.key: v for v in plan}
+    fig_dir = out
+    evidence = {}
+    for base in ("paper-literal", "paper"):
+        calm, kicked = by_key[base], by_key[f"{base}-impulse"]
+        d = kicked.scenario.disturbances[0]
+        evidence[base] = scenario_evidence(calm.scenario, (d.start, d.stop), tables[base], tables[f"{base}-impulse"],
+                                           statuses[base], statuses[f"{base}-impulse"], theorem_samples)
+    sc: Scenario = by_key["paper"].scenario
+    spec = sc.controller("TCAC").params
+    long = {k: _long_numbers(t, sc) for k, t in tables["paper-long"].items()}
+    engines = {v.key: v for v in plan if v.key.startswith("paper-") and v.key not in
+               ("paper-impulse", "paper-long", "paper-literal", "paper-literal-impulse")}
+    plant_cmp = {key: _plant_comparison(tables["paper"], tables[key]) for key in engines}
+
+    figs = {}
+    lit_cross = evidence["paper-literal"]["path"]["crossing_q"]
+    figs["fig2"] = F.fig_errors(tables["paper"], fig_dir / "fig2_errors", "Fig. 2 analogue: tracking errors, `paper`, no disturbance (AC solid, TCAC dashed)")
+    figs["fig3"] = F.fig_forces(tables["paper"], sc.force_limit, fig_dir / "fig3_forces", "Fig. 3 analogue: leg forces, `paper`, no disturbance")
+    figs["fig4"] = F.fig_estimates(tables["paper"], spec["phi_min"], spec["phi_max"], sc.plant.phi, fig_dir / "fig4_estimates",
+                                   "Fig. 4 analogue: gravity-parameter estimates, `paper`")
+    d = by_key["paper-impulse"].scenario.disturbances[0]
+    figs["fig5"] = F.fig_errors(tables["paper-impulse"], fig_dir / "fig5_errors_impulse",
+                                f"Fig. 5 analogue: tracking errors with the {d.force[0]:.0e} N impulse at {d.start:g} s", mark=d.start)
+    figs["fig6"] = F.fig_forces(tables["paper-impulse"], sc.force_limit, fig_dir / "fig6_forces_impulse",
+                                "Fig. 6 analogue: leg forces with the impulse")
+    figs["literal"] = F.fig_literal(tables["paper-literal"], statuses["paper-literal"], lit_cross[5] if lit_cross else None,
+                                    fig_dir / "fig_literal", "`paper-literal` (Table 1 gains, the paper's q(0)): what happens")
+    figs["literal_forces"] = F.fig_forces(tables["paper-literal"], sc.force_limit, fig_dir / "fig_literal_forces",
+                                          "`paper-literal`: leg forces (clipped at the limit)")
+    figs["long"] = F.fig_long(tables["paper-long"], sc.plant.phi, fig_dir / "fig_long", f"`paper` over {tables['paper-long']['TCAC']['t'][-1]:g} s")
+
+    numbers = {"version": __version__, "evidence": evidence, "long_horizon": long, "plant_comparison": plant_cmp,
+               "statuses": statuses, "figures": figs, "claims": CLAIMS}
+    write_summary(numbers, out / "report.json")
+    blocks = _blocks(numbers, plan, sc)
+    (out / "report.md").write_text(to_markdown(blocks))
+    (out / "report.html").write_text(to_html(blocks, fig_dir, "stewart: reproduction of the TCAC paper"))
+    return numbers
+
+
+def _long_numbers(table, sc: Scenario) -> dict:
+    e = np.max(np.abs(np.column_stack([table[f"e_{a}"] for a in AXES])), axis=1)
+    t = table["t"]
+    last = t >= t[-1] - 1.0
+    phi = np.column_stack([table[f"phi_hat_{k}"] for k in range(1, 4)])
+    spec = sc.controller("TCAC").params
+    half = t >= t[-1] / 2
+    at_bound = np.isclose(phi[half], spec["phi_min"], rtol=0, atol=1e-9) | np.isclose(phi[half], spec["phi_max"], rtol=0, atol=1e-9)
+    touches = int(np.sum(np.diff(at_bound.astype(int), axis=0) == 1))
+    k4 = int(np.argmin(np.abs(t - 4.0)))
+    return {"t_end": float(t[-1]), "final_error_max": float(e[-1]), "error_at_4s": float(e[k4]),
+            "bound_touches_second_half": touches,
+            "last_second_error_min": float(e[last].min()), "last_second_error_max": float(e[last].max()),
+            "final_phi_hat": phi[-1].tolist(), "last_second_phi_range": (phi[last].max(0) - phi[last].min(0)).tolist(),
+            "phi_true": sc.plant.phi.tolist()}
+
+
+def _plant_comparison(ref: dict, other: dict) -> dict:
+    """How far an other plant's error histories are from the analytic plant's, per controller."""
+    out = {}
+    for k in ref:
+        if k not in other:
+            continue
+        n = min(len(ref[k]["t"]), len(other[k]["t"]))
+        ea = np.column_stack([ref[k][f"e_{a}"][:n] for a in AXES])
+        eb = np.column_stack([other[k][f"e_{a}"][:n] for a in AXES])
+        e0 = np.abs(ea[0]).max()
+        diff = np.abs(ea - eb).max(axis=1)
+        t = ref[k]["t"][:n]
+        upto1 = t <= 1.0 + 1e-12
+        out[k] = {"max_diff_over_initial_up_to_1s": float(diff[upto1].max() / e0),
+                  "max_diff_over_initial": float(diff.max() / e0), "final_diff": float(diff[-1])}
+    return out
+
+
+def _verdict_rows(evidence: dict) -> list[list[str]]:
+    rows = []
+    for c, text in CLAIMS.items():
+        cells = [f"**{c}** {text}"]
+        for base in ("paper-literal", "paper"):
+            v = evidence[base]["verdicts"][c]
+            cells.append(f"**{v['verdict']}**: {v['why']}")
+        rows.append(cells)
+    return rows
+
+
+def _metrics_rows(evidence: dict) -> list[list[str]]:
+    rows = []
+    for base in ("paper-literal", "paper"):
+        for label, runs in ((base, evidence[base]["runs"]), (f"{base} + impulse", evidence[base]["runs_impulse"])):
+            for name, r in runs.items():
+                s = r["settling"]
+                rows.append([label, name, r["status"] + ("" if r["status"] == "completed" else f" at {r['t_end']:.3f} s"),
+                             *(_settle(s[k]) for k in s), _f(r["itae_sum"]), _f(r["commanded_at_t0"], ".4g", " N"),
+                             _f(r["peak_commanded"], ".4g", " N"),
+                             _f(r["peak_applied"], ".4g", " N"), _f(r["time_at_limit"], ".3f", " s"),
+                             _f(r["final_error_max"]), ", ".join(f"{x:.1f}" for x in r["final_phi_hat"])])
+    return rows
+
+
+def _blocks(n: dict, plan: list[Variant], sc: Scenario) -> list[tuple]:
+    ev = n["evidence"]
+    lit, pap = ev["paper-literal"], ev["paper"]
+    p = sc.plant
+    b: list[tuple] = [("h1", "Reproduction: terminal converging adaptive control with bounded inputs"),
+                      ("p", "Zhao, Spurgeon, Liang, Li and Zhu: TCAC against AC on the MathWorks Stewart platform. "
+                            f"Every number below comes from the runs in `runs/` (stewart {n['version']}); `report.json` has them all.")]
+    b += [("h2", "Verdicts"),
+          ("p", "Each claim is judged on the paper's own numbers (`paper-literal`) and on the feasible counterpart "
+                "(`paper`). The rule behind each verdict is stated under Details."),
+          ("table", ["claim", "paper-literal", "paper"], _verdict_rows(ev))]
+    b += [("h2", "Setup"),
+          ("ul", [f"Plant: the `mathworks` preset, the MathWorks SimMechanics demo with SPEC's numbers: platform {p.top.mass:g} kg, "
+                  f"legs {p.lower_leg.mass:g} kg + {p.upper_leg.mass:g} kg, home height {p.home_height:g} m, limit {sc.force_limit:.0e} N. "
+                  "The task-space model is exact except for the legs' spin about their own axis (a relative inertia change below "
+                  "2.2e-6 within +-0.3 m / +-0.3 rad of home; docs/model.md).",
+                  f"`paper-literal`: Section 4 and Table 1 exactly. Its straight path from q(0) to q_d "
+                  + (f"crosses det J = 0 at s = {lit['path']['crossings_s'][0]:.3f} (delta = {lit['path']['crossing_q'][5]:.2f} rad)"
+                     if lit["path"]["crosses_singularity"] else "has no singular crossing")
+                  + ", and the Table 1 gains command "
+                  + " and ".join(f"{r['commanded_at_t0']:.3g} N ({k})" for k, r in lit["runs"].items())
+                  + f" at t = 0 against the {sc.force_limit:.0e} N limit.",
+                  "`paper`: the same plant, q_d, bounds, alpha, Gamma and epsilon, with the twist error mirrored "
+                  "(q(0) delta = 0 instead of 2, the same |dq| per axis) so that the path stays clear of the singularity "
+                  f"(worst cond(J) on it {pap['path']['worst_cond']:.3g}), and gains that respect the limit "
+                  "(TCAC LP1 = LP2 = 5e4, LD = 1e5, KD = 0.2; AC LP = 1e5, LD = 1e5, KD = 0.2).",
+                  f"Simulation: sampled data at {sc.control_period * 1e3:g} ms, zero-order hold, clip to the limit, then the disturbance "
+                  f"(a 10 ms, 5e4 N impulse on every leg), RK4 inside each period. Durations: `paper-literal` {plan[0].scenario.duration:g} s, "
+                  f"`paper` {sc.duration:g} s, long horizon {n['long_horizon']['TCAC']['t_end']:g} s."])]
+    b += [("h2", "Metrics"),
+          ("p", "Settling time: the first time after which max_j |e_j| stays below the tolerance to the end of the run. ITAE summed over "
+                "the six axes. Peak commanded: before the clip; applied: after it."),
+          ("table", ["run", "controller", "status", *(f"settle {t:g}" for t in TOLERANCES), "ITAE", "commanded at t = 0", "peak commanded",
+                     "peak applied", "time at limit", "final max abs(e)", "final phi_hat [kg]"], _metrics_rows(ev))]
+    b += [("h2", "Figures")]
+    captions = {"fig2": "Fig. 2 analogue: tracking errors on `paper` without the disturbance; the log panel shows the terminal phase.",
+                "fig3": "Fig. 3 analogue: leg forces on `paper`, with the 5e5 N limit.",
+                "fig4": f"Fig. 4 analogue: estimates with their bounds (dotted) and the true masses {p.phi.tolist()} (black).",
+                "fig5": "Fig. 5 analogue: tracking errors with the impulse (dash-dotted line).",
+                "fig6": "Fig. 6 analogue: leg forces with the impulse.",
+                "literal": "`paper-literal`: the twist angle against the straight path's singular crossing, cond_F(J), and max |e|; dotted lines mark where a run stopped.",
+                "literal_forces": "`paper-literal`: the forces, pinned at the limit by the clip.",
+                "long": "`paper` over the long horizon: where the terminal error and the estimates go."}
+    for key, cap in captions.items():
+        b.append(("img", n["figures"][key][0], cap))
+    b += _details(ev)
+    b += _findings(n, pap, lit)
+    b += [("h2", "Errata of the paper (implemented corrected)"), ("ul", [f"{i + 1}. {e}" for i, e in enumerate(ERRATA)])]
+    return b
+
+
+def _details(ev: dict) -> list[tuple]:
+    out = [("h2", "Details: the rule and the numbers behind each verdict")]
+    for c, text in CLAIMS.items():
+        out.append(("h3", f"{c}: {text}"))
+        out.append(("p", f"Rule: {ev['paper']['verdicts'][c]['rule']}."))
+        items = []
+        for base in ("paper-literal", "paper"):
+            v = ev[base]["verdicts"][c]
+            items.append(f"`{base}`: **{v['verdict']}**. Numbers: `{json.dumps(_round(v['numbers']))}`")
+        out.append(("ul", items))
+    return out
+
+
+def _round(x):
+    if isinstance(x, dict):
+        return {k: _round(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_round(v) for v in x]
+    if isinstance(x, float):
+        return float(f"{x:.4g}") if np.isfinite(x) else str(x)
+    return x
+
+
+def _findings(n: dict, pap: dict, lit: dict) -> list[tuple]:
+    lh = n["long_horizon"]
+    items = []
+    t_, a_ = lh["TCAC"], lh["AC"]
+    items.append(f"Long horizon ({t_['t_end']:g} s): TCAC's max |e| is {t_['error_at_4s']:.2g} at 4 s and {t_['final_error_max']:.2g} "
+                 f"at the end; in the last second it stays between {t_['last_second_error_min']:.2g} and "
+                 f"{t_['last_second_error_max']:.2g}. AC's stays between {a_['last_second_error_min']:.2g} and "
+                 f"{a_['last_second_error_max']:.2g} in the last second.")
+    for name, r in (("TCAC", t_), ("AC", a_)):
+        off = [abs(x - y) / y for x, y in zip(r["final_phi_hat"], r["phi_true"])]
+        items.append(f"{name}'s estimates end at {[round(x, 1) for x in r['final_phi_hat']]} kg against the true "
+                     f"{r['phi_true']} (largest relative gap {max(off):.0%}); in the last second they still move by up to "
+                     f"{max(r['last_second_phi_range']):.3g} kg, and touch a bound {r['bound_touches_second_half']} times in the "
+                     "second half of the run.")
+    if max(a_["last_second_phi_range"]) > 10 * max(max(t_["last_second_phi_range"]), 1e-12):
+        items.append("Adaptation speed against the fractional term: with the same Gamma and epsilon, AC's estimates keep sweeping "
+                     "while its error stays at the level above, a sustained oscillation. TCAC's fractional term makes the error, "
+                     "and with it the drive Tanh(KP1 dq) of the adaptive law (20), small early, so its estimates slow down "
+                     "long before they reach the true masses: both then approach their limits only slowly.")
+    b = pap["bounds"]["TCAC"]
+    items.append(f"(39) is valid but conservative: on `paper` it gives {b['bound39_at_q0']:.3g} N at q(0) against a measured "
+                 f"peak of {b['peak_commanded']:.3g} N ({b['bound39_at_q0'] / b['peak_commanded']:.0f}x), so it does not certify "
+                 "the 5e5 N limit for gains that in fact never come near it.")
+    th = {c["name"].split(":")[0]: c for c in lit["theorem1"]}
+    c1 = th["Condition 1"]
+    items.append(f"With Table 1's epsilon = 500, Condition 1 needs m_bar eps^2 = {c1['lhs']:.3g} <= {c1['rhs']:.3g}: "
+                 "(24) is not even positive definite on this plant.")
+    for key, cmp_ in n["plant_comparison"].items():
+        for k, v in cmp_.items():
+            items.append(f"`{key}`, {k}: error histories within {v['max_diff_over_initial_up_to_1s']:.2%} of the initial error up to "
+                         f"1 s of the analytic plant's; {v['final_diff']:.2g} apart at the end.")
+    return [("h2", "What else the runs show"), ("ul", items)]

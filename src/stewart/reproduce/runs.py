@@ -1,0 +1,60 @@
+"""The runs behind the reproduction: every scenario variant the report draws on.
+
+Each run is a scenario variant and a controller; the tables are written as CSV next to the report
+(``DIR/runs/<variant>/<controller>.csv``), and everything in the report is computed back from
+them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from ..simulation import Scenario, load_scenario
+
+__all__ = ["Variant", "variants", "read_csv_table", "SCENARIO_DIR", "LONG_HORIZON"]
+
+#: The shipped scenarios (repo checkout) .
+SCENARIO_DIR = Path(__file__).resolve().parents[3] / "scenarios"
+#: Length of the long-horizon run of `paper` [s].
+LONG_HORIZON = 20.0
+
+
+@dataclass(frozen=True)
+class Variant:
+    key: str  #: folder name, e.g. "paper-impulse"
+    title: str
+    scenario: Scenario
+    impulse: bool
+
+
+def _load(name: str, scenario_dir: Path) -> Scenario:
+    return load_scenario(scenario_dir / f"{name}.toml")
+
+
+def variants(scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, ...] = ()) -> list[Variant]:
+    """The run plan: `paper-literal` and `paper`, each without and with the impulse, and a
+    long-horizon `paper` without it. ``engines`` may add `paper` on other plants (e.g. "mujoco")."""
+    lit, pap = _load("paper-literal", scenario_dir), _load("paper", scenario_dir)
+    out = [
+        Variant("paper-literal", "paper-literal (Section 4, Table 1), no disturbance", lit.without_disturbances(), False),
+        Variant("paper-literal-impulse", "paper-literal with the 5e4 N impulse at 0.4 s", lit, True),
+        Variant("paper", "paper (feasible counterpart), no disturbance", pap.without_disturbances(), False),
+        Variant("paper-impulse", "paper with the 5e4 N impulse at 2.0 s", pap, True),
+        Variant("paper-long", f"paper over {LONG_HORIZON:g} s, no disturbance",
+                replace(pap.without_disturbances(), duration=LONG_HORIZON), False),
+    ]
+    for engine in engines:
+        out.append(Variant(f"paper-{engine}", f"paper on the {engine} plant, no disturbance",
+                           replace(pap.without_disturbances(), engine=engine), False))
+    return out
+
+
+def read_csv_table(path: Path) -> dict[str, np.ndarray]:
+    """Read back a table written by :func:`stewart.io.write_table` (CSV)."""
+    with open(path) as fh:
+        header = fh.readline().strip().split(",")
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return {c: data[:, i] for i, c in enumerate(header)}

@@ -1,0 +1,130 @@
+"""Verdicts on the paper's claims, each a pure function of measured numbers with a stated rule.
+
+Every verdict is "holds", "fails" or "cannot be decided"; ``rule`` says how the numbers decide it
+and ``numbers`` are the measurements it used. The report prints all three, so a reader can
+re-derive each verdict, and the tests flip each one by changing the numbers.
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["HOLDS", "FAILS", "UNDECIDED", "verdict_c1", "verdict_c2", "verdict_c3", "verdict_c4",
+           "verdict_c5", "verdict_c6"]
+
+HOLDS, FAILS, UNDECIDED = "holds", "fails", "cannot be decided"
+
+
+def _t(x) -> float:
+    """A settling time, with 'never settled' (None or NaN) as +inf."""
+    return math.inf if x is None or (isinstance(x, float) and math.isnan(x)) else float(x)
+
+
+def _v(verdict, rule, numbers, why):
+    return {"verdict": verdict, "rule": rule, "numbers": numbers, "why": why}
+
+
+def verdict_c1(settle_tcac: dict, settle_ac: dict, completed: bool) -> dict:
+    """C1, TCAC converges faster than AC.
+
+    ``settle_*`` map a tolerance label ("0.01", ...) to the overall settling time [s] (None if the
+    run never settles to it). Rule: with both runs completed, holds if TCAC settles no later than
+    AC at every tolerance and strictly earlier at one at least; fails if AC settles strictly
+    earlier at any tolerance; cannot be decided if the runs did not complete, or neither settles.
+    """
+    rule = ("both runs complete; TCAC's overall settling time <= AC's at every tolerance and < at one "
+            "at least -> holds; AC strictly earlier at any tolerance -> fails")
+    nums = {"TCAC": settle_tcac, "AC": settle_ac}
+    if not completed:
+        return _v(UNDECIDED, rule, nums, "a run did not complete, so neither converged")
+    pairs = [(k, _t(settle_tcac[k]), _t(settle_ac[k])) for k in settle_tcac]
+    if all(math.isinf(a) and math.isinf(b) for _, a, b in pairs):
+        return _v(UNDECIDED, rule, nums, "neither controller settled to any tolerance")
+    if any(b < a for _, a, b in pairs):
+        worse = [k for k, a, b in pairs if b < a]
+        return _v(FAILS, rule, nums, f"AC settles first to {', '.join(worse)}")
+    if any(a < b for _, a, b in pairs):
+        return _v(HOLDS, rule, nums, "TCAC settles first, or alone, to every tolerance it differs on")
+    return _v(UNDECIDED, rule, nums, "identical settling times")
+
+
+def verdict_c2(peak_cmd: dict, limit: float) -> dict:
+    """C2, both controllers stay within the limit without being clipped.
+
+    ``peak_cmd`` maps a controller to the peak |tau| it *commanded* (before the clip) [N]. The
+    paper's claim is that the control law itself never asks for more than the limit; a clipped
+    force is the model's actuator saturating. Rule: holds if every peak <= limit; fails otherwise.
+    """
+    rule = "every controller's peak commanded |tau| (before the clip) <= the limit"
+    over = {k: v for k, v in peak_cmd.items() if not v <= limit}
+    nums = {"peak_commanded": peak_cmd, "limit": limit}
+    if over:
+        return _v(FAILS, rule, nums, "commanded above the limit: " + ", ".join(f"{k} {v:.3g} N" for k, v in over.items()))
+    return _v(HOLDS, rule, nums, "no controller asked for more than the limit")
+
+
+def verdict_c3(phi_min_seen: dict, phi_max_seen: dict, phi_min, phi_max) -> dict:
+    """C3, the estimates stay bounded. Rule: holds if every phi_hat sample of every run lies in
+    [phi_min, phi_max] (the projection (21) guarantees it); fails otherwise."""
+    rule = "every phi_hat sample within [phi_min, phi_max]"
+    nums = {"min_seen": phi_min_seen, "max_seen": phi_max_seen, "phi_min": list(phi_min), "phi_max": list(phi_max)}
+    bad = [k for k in phi_min_seen
+           if any(lo < b for lo, b in zip(phi_min_seen[k], phi_min)) or any(hi > b for hi, b in zip(phi_max_seen[k], phi_max))]
+    if bad:
+        return _v(FAILS, rule, nums, f"outside the bounds in {', '.join(bad)}")
+    return _v(HOLDS, rule, nums, "the projection keeps every estimate inside its bounds")
+
+
+def verdict_c4(peak_dev: dict, recovery: dict, completed: bool) -> dict:
+    """C4, TCAC is more robust to the impulse.
+
+    ``peak_dev`` maps a controller to the largest deviation of max|e| from the undisturbed run
+    after the impulse starts; ``recovery`` to the time after the impulse ends until max|e| is back
+    below 1e-3 for good (None if never). Rule: holds if TCAC is no worse on both and better on one;
+    fails if TCAC is worse on both; cannot be decided if mixed or a run did not complete.
+    """
+    rule = ("after the impulse: TCAC's peak deviation and recovery time to 1e-3 both <= AC's, one < -> holds; "
+            "both > -> fails; mixed -> cannot be decided")
+    nums = {"peak_deviation": peak_dev, "recovery_time_1e-3": recovery}
+    if not completed:
+        return _v(UNDECIDED, rule, nums, "a run did not complete")
+    dev = (peak_dev["TCAC"], peak_dev["AC"])
+    rec = (_t(recovery["TCAC"]), _t(recovery["AC"]))
+    if dev[0] <= dev[1] and rec[0] <= rec[1] and (dev[0] < dev[1] or rec[0] < rec[1]):
+        return _v(HOLDS, rule, nums, "TCAC deviates less and/or recovers sooner, and is worse on neither")
+    if dev[0] > dev[1] and rec[0] > rec[1]:
+        return _v(FAILS, rule, nums, "TCAC deviates more and recovers later")
+    return _v(UNDECIDED, rule, nums, "mixed: better on one measure, worse on the other")
+
+
+def verdict_c5(bound_min_margin: float, bound_at_q0: float, peak_measured: float, limit: float) -> dict:
+    """C5, the force bound can be computed a priori by (39) and keeps the forces within the limit.
+
+    ``bound_min_margin``: the smallest ratio bound(39)/|tau_cmd| over every row of the runs (>= 1
+    means the bound was never beaten). Rule: holds if (39) is never below the commanded force AND
+    the a-priori bound at q0 is within the limit (it certifies the limit before running); fails if
+    the bound is ever beaten, or if it does not certify the limit. The ratio bound/peak says how
+    conservative it is.
+    """
+    rule = "(39) >= |tau| at every row, and (39) at q0 <= the limit (certifies it a priori)"
+    nums = {"min_ratio_bound_over_force": bound_min_margin, "bound39_at_q0": bound_at_q0,
+            "peak_measured": peak_measured, "limit": limit,
+            "conservatism": bound_at_q0 / peak_measured if peak_measured > 0 else math.inf}
+    if bound_min_margin < 1.0:
+        return _v(FAILS, rule, nums, "the measured force exceeded the bound (39)")
+    if bound_at_q0 > limit:
+        return _v(FAILS, rule, nums, f"(39) is a valid bound but at q0 it is {bound_at_q0:.3g} N > limit: it does not certify the limit")
+    return _v(HOLDS, rule, nums, "(39) is valid and certifies the limit")
+
+
+def verdict_c6(conditions: list[dict]) -> dict:
+    """C6, Theorem 1's conditions hold for the gains used. Rule: holds if all three are satisfied;
+    fails if any is violated; cannot be decided otherwise."""
+    rule = "Conditions 1-3 all satisfied -> holds; any violated -> fails"
+    nums = {c["name"].split(":")[0]: {"status": c["status"], "lhs": c["lhs"], "rhs": c["rhs"]} for c in conditions}
+    status = [c["status"] for c in conditions]
+    if "violated" in status:
+        return _v(FAILS, rule, nums, "violated: " + ", ".join(k for k, v in nums.items() if v["status"] == "violated"))
+    if all(s == "satisfied" for s in status):
+        return _v(HOLDS, rule, nums, "all three satisfied")
+    return _v(UNDECIDED, rule, nums, "a condition could not be decided from the estimates")

@@ -1,0 +1,113 @@
+"""The closed loop on the MuJoCo plant: the same sampled-data semantics as the compiled RK4 loop
+and the DOP853 reference mode, with the plant integrated by MuJoCo.
+
+The controller is the compiled ``control_step`` (exactly as :func:`.reference.run_dop853` calls
+it), so only the plant differs. Each control interval is split at disturbance edges; MuJoCo takes
+``substeps`` equal steps per interval (fewer, shorter-or-equal ones on a piece cut by an edge).
+The worst top-joint gap over the samples is recorded as a health metric.
+
+MuJoCo is imported only inside :mod:`stewart.mujoco_plant`, which this module loads lazily.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._jit.closed_loop import (STATUS_COMPLETED, STATUS_DIVERGED, STATUS_SINGULAR, STATUS_STOPPED,
+                                _disturbance_at, control_step, leg_lengths_into)
+
+__all__ = ["run_mujoco"]
+
+
+def run_mujoco(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps, substeps, force_limit,
+               d_start, d_stop, d_force, edges, noise, singular_cond, L_min, L_max, stop_error,
+               T, Q, QD, TAU_CMD, TAU, PHI, COND, *, platform=None, plant=None, integrator=None, stats=None):
+    """Same positional contract as :func:`stewart._jit.closed_loop.run_rk4` and
+    :func:`.reference.run_dop853`; the plant is MuJoCo.
+
+    Parameters
+    ----------
+    (positional) :
+        As ``run_rk4``: packed controller model and plant model (the latter is used for the
+        stroke check only), controller kind / params / state, initial state x0 (12,), q_d (6,),
+        control period Tc [s], number of periods, MuJoCo steps per period, the actuator limit [N],
+        disturbances, sensor noise (rows, 12), the singularity threshold, stroke limits [m], the
+        stop error, and the output arrays T, Q, QD, TAU_CMD, TAU, PHI, COND (filled in place).
+    platform : Platform
+        The plant to build the MuJoCo model from (required unless ``plant`` is given).
+    plant : MujocoPlant, optional
+        A ready plant (its control period and substeps are used as they are).
+    integrator : str, optional
+        MuJoCo integrator for a plant built here (see :mod:`stewart.mujoco_plant.mjcf`).
+    stats : dict, optional
+        Filled with ``worst_constraint_violation`` (largest top-joint gap over the samples [m]),
+        ``mujoco_bad_qacc_warnings`` (MuJoCo's count of bad accelerations; a completed run with any
+        is reported as diverged), ``mujoco_timestep`` [s], ``mujoco_integrator`` and
+        ``mujoco_version``.
+
+    Returns
+    -------
+    status : int
+        0 completed, 1 singular, 2 diverged, 3 stopped.
+    rows : int
+        Rows filled.
+    """
+    from ..mujoco_plant import MujocoPlant, mujoco_version
+    if plant is None:
+        if platform is None:
+            raise ValueError("run_mujoco needs the plant's Platform (platform=...) or a MujocoPlant (plant=...)")
+        kw = {} if integrator is None else {"integrator": integrator}
+        plant = MujocoPlant(platform, Tc, substeps, **kw)
+    stats = {} if stats is None else stats
+    stats.update(worst_constraint_violation=0.0, mujoco_timestep=plant.timestep,
+                 mujoco_integrator=plant.integrator, mujoco_version=mujoco_version())
+    x = np.array(x0, dtype=float)
+    tau, force, dist, L = np.empty(6), np.empty(6), np.empty(6), np.empty(6)
+    plant.set_state(x[:6], x[6:])
+    worst = plant.constraint_violation()
+    edge_list = [float(e) for e in edges]
+    check_stroke = np.isfinite(L_min) or np.isfinite(L_max)
+
+    def _done(code, rows):
+        stats["worst_constraint_violation"] = worst
+        stats["mujoco_bad_qacc_warnings"] = plant.bad_qacc_warnings()
+        if code == STATUS_COMPLETED and not plant.healthy():
+            code = STATUS_DIVERGED
+        return code, rows
+
+    for k in range(n_steps + 1):
+        t = k * Tc
+        T[k], Q[k], QD[k], PHI[k] = t, x[:6], x[6:], state[:3]
+        COND[k] = control_step(kind, params, state, model_ctrl, x[:6] + noise[k, :6], x[6:] + noise[k, 6:],
+                               qd, Tc, tau)
+        TAU_CMD[k] = tau
+        np.clip(tau, -force_limit, force_limit, out=TAU[k])
+        if COND[k] > singular_cond:
+            return _done(STATUS_SINGULAR, k + 1)
+        if not np.isfinite(tau).all():
+            return _done(STATUS_DIVERGED, k + 1)
+        if np.abs(x[:6] - qd).max() > stop_error:
+            return _done(STATUS_STOPPED, k + 1)
+        if k == n_steps:
+            break
+        # Integrate [t, t + Tc] with the held force, split at disturbance edges so that no MuJoCo
+        # step straddles a corner.
+        t_end = (k + 1) * Tc
+        cuts = [e for e in edge_list if t + 1e-12 * Tc < e < t_end - 1e-12 * Tc]
+        bounds = [t] + cuts + [t_end]
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            _disturbance_at(0.5 * (a + b), d_start, d_stop, d_force, dist)
+            np.add(TAU[k], dist, out=force)
+            plant.advance(force, None if not cuts else b - a)
+        plant.read_state_into(x)
+        if not np.isfinite(x).all():
+            return _done(STATUS_DIVERGED, k + 1)
+        worst = max(worst, plant.sampled_violation())
+        if check_stroke:
+            leg_lengths_into(model_plant, x[:6], L)
+            if np.any(L < L_min) or np.any(L > L_max):
+                T[k + 1], Q[k + 1], QD[k + 1], PHI[k + 1] = t_end, x[:6], x[6:], state[:3]
+                TAU_CMD[k + 1] = TAU[k + 1] = np.nan
+                COND[k + 1] = np.nan
+                return _done(STATUS_DIVERGED, k + 2)
+    return _done(STATUS_COMPLETED, n_steps + 1)
