@@ -22,16 +22,16 @@ Model layout (``nq = 25``, ``nv = 24``, 18 equality rows, 6 actuators)
 * actuators: one ``motor`` per slide, in leg order, gear 1 (ctrl = leg force [N], positive
   extends), no control or force range: the actuator limit is applied by our simulator.
 * contacts off, MuJoCo's automatic reset on instability off (a blown-up state must show, not
-  silently restart from home); masses and inertias only from ``<inertial>`` (``inertiafromgeom="false"``, and no
-  geoms at all).
+  silently restart from home); masses and inertias only from ``<inertial>``
+  (``inertiafromgeom="false"``, and no geoms at all).
 
 Constraint softness
 -------------------
 MuJoCo's constraints are soft. ``solref = (2 dt, 1)``: the time constant is tied to the timestep
 (2 dt is the smallest MuJoCo accepts without its "refsafe" clamp), critically damped.
-``solimp = (d, d, width, 0.5, 2)`` with d = 0.9999, the largest impedance MuJoCo allows: the
-constraint force reaches a fraction d of the exact one, which leaves a relative acceleration error
-of order ``1 - d`` (see docs/mujoco.md for the measured joint gap).
+``solimp = (d, d, width, 0.5, 2)`` with d = 0.9999, the largest impedance MuJoCo allows. It leaves
+a relative acceleration error of order ``1 - d`` and a joint gap that scales as dt^2 (about 1e-7 m
+in the `paper` runs at dt = 0.5 ms; docs/mujoco.md has the measurements and the error bound).
 """
 
 from __future__ import annotations
@@ -143,7 +143,8 @@ def build_mjcf(platform: Platform, timestep: float, *, integrator: str = DEFAULT
     out.append('  </worldbody>')
     out.append('  <equality>')
     for n in range(1, 7):
-        out.append(f'    <connect name="top_joint{n}" site1="tip{n}" site2="top{n}" solref="{solref}" solimp="{solimp}"/>')
+        out.append(f'    <connect name="top_joint{n}" site1="tip{n}" site2="top{n}"'
+                   f' solref="{solref}" solimp="{solimp}"/>')
     out.append('  </equality>')
     out.append('  <actuator>')
     for n in range(1, 7):

@@ -11,6 +11,7 @@ mass matrix, bias forces and constraint Jacobian.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -20,7 +21,7 @@ from .mjcf import DEFAULT_INTEGRATOR, SOLIMP_D, build_mjcf
 from .state import (LEG_QVEL, NQ, NV, max_gap, pose_to_qpos, qddot_from_qacc, qdot_from_qvel, qpos_to_pose,
                     qvel_free_from_qdot, read_task_state_into)
 
-__all__ = ["MujocoPlant", "AssemblyError", "ASSEMBLY_TOL"]
+__all__ = ["MujocoPlant", "AssemblyError", "ASSEMBLY_TOL", "AccelerationCheck", "acceleration_check", "spin_bias"]
 
 #: Largest top-joint gap accepted when a state is set [m]: the chain is assembled by inverse
 #: kinematics, so only rounding is left (about 1e-15 m on the presets).
@@ -250,3 +251,115 @@ class MujocoPlant:
         A = np.hstack([self._B, self.constraint_jacobian().T])
         x, *_ = np.linalg.lstsq(A, need, rcond=None)
         return x[:6]
+
+
+# -- the dynamic cross-check and its error bound ------------------------------------------------
+class AccelerationCheck(NamedTuple):
+    """MuJoCo's platform acceleration against our model's at one state, with the error bound.
+
+    All norms are the task-space energy norm ``||x||_M = sqrt(x^T M(q) x)`` of our model's M
+    [sqrt(kg) m/s^2]; the ``rel_*`` fields are divided by ``||qddot_model||_M``.
+    """
+
+    qddot_mujoco: np.ndarray  #: (6,) MuJoCo's (soft-constraint) acceleration, as q''
+    qddot_exact: np.ndarray  #: (6,) the hard-constraint acceleration rebuilt from MuJoCo's M, bias, J_c
+    qddot_model: np.ndarray  #: (6,) our forward dynamics
+    error: float  #: ||qddot_mujoco - qddot_model||_M
+    bound: float  #: bound_soft + bound_spin, which error must not exceed
+    bound_soft: float  #: c_map s / (1 + s) ||qacc* - qacc_smooth||_M24 (soft constraints)
+    bound_spin: float  #: (rho ||qddot_model||_M + ||h_spin||_M^-1) / (1 - rho) (neglected leg spin)
+    s: float  #: largest generalised eigenvalue of (R, J_c M24^-1 J_c^T), MuJoCo's softness
+    rho: float  #: largest generalised eigenvalue of (Delta M, M), the neglected spin inertia
+    c_map: float  #: operator norm of the map from MuJoCo's qacc (M24 norm) to q'' (M norm)
+    model_norm: float  #: ||qddot_model||_M
+    exact_error: float  #: ||qddot_exact - qddot_model||_M (the spin part alone)
+
+    @property
+    def rel_error(self) -> float:
+        """error / ||qddot_model||_M."""
+        return self.error / self.model_norm
+
+    @property
+    def rel_bound(self) -> float:
+        """bound / ||qddot_model||_M."""
+        return self.bound / self.model_norm
+
+
+def _m_norm(x, M) -> float:
+    return float(np.sqrt(x @ M @ x))
+
+
+def spin_bias(platform: Platform, q, qdot) -> np.ndarray:
+    """Velocity-product forces (6,) [N, N m] of the neglected leg spin: the Christoffel form of
+    ``Delta M`` (:func:`stewart.dynamics.spin.spin_inertia`), with its derivatives by complex step.
+
+    ``h_k = sum_ij (d_i DeltaM_kj - 1/2 d_k DeltaM_ij) q'_i q'_j``.
+    """
+    from ..dynamics.spin import spin_inertia
+    q, qdot = np.asarray(q, dtype=float), np.asarray(qdot, dtype=float)
+    step = 1e-30
+    dDM = np.array([spin_inertia(platform, q + 1j * step * e).imag / step for e in np.eye(6)])
+    return (np.einsum("ikj,i,j->k", dDM, qdot, qdot) - 0.5 * np.einsum("kij,i,j->k", dDM, qdot, qdot))
+
+
+def acceleration_check(plant: MujocoPlant, q, qdot, tau) -> AccelerationCheck:
+    """Compare MuJoCo's platform acceleration with our forward dynamics at ``(q, q', tau)``.
+
+    The bound (docs/mujoco.md) has two parts, each computed at the state:
+
+    * soft constraints. MuJoCo's acceleration minimises ``1/2 |a - a0|^2_M24 + 1/2 |J_c a - a_ref|^2_R^-1``
+      (Gauss's principle with a regulariser R). The exact one has R = 0. With ``A = J_c M24^-1 J_c^T``
+      and ``S = A^-1/2 R A^-1/2``, their difference is ``M24^-1 J_c^T (A + R)^-1 R lambda*``, whose
+      M24 norm is at most ``s / (1 + s) ||a* - a0||_M24``, ``s = lambda_max(S)``. ``a0`` is MuJoCo's
+      unconstrained acceleration (``qacc_smooth``). ``c_map`` carries it to q'' in our M norm.
+    * the leg spin our model neglects. MuJoCo's reduced dynamics is ``(M + Delta M) a = F - h_spin``
+      (the tests check this to rounding); ours is ``M a_m = F``. So
+      ``M (a_m - a) = Delta M a + h_spin`` and ``||a_m - a||_M <= (rho ||a_m||_M + ||h_spin||_M^-1) / (1 - rho)``,
+      ``rho = lambda_max(Delta M, M)``.
+
+    Parameters
+    ----------
+    plant : MujocoPlant
+    q : array_like, shape (6,) [m, rad]
+    qdot : array_like, shape (6,) [m/s, rad/s]
+    tau : array_like, shape (6,) [N]
+    """
+    from scipy.linalg import cholesky, eigh, solve_triangular
+
+    from ..dynamics import forward_dynamics, mass_matrix
+    from ..dynamics.spin import spin_inertia
+    from ..kinematics import euler_rate_matrix, rotation
+    p = plant.platform
+    q, qdot, tau = (np.asarray(x, dtype=float) for x in (q, qdot, tau))
+    plant.set_state(q, qdot)
+    m, d = plant.model, plant.data
+    qacc_exact = plant.exact_qacc(tau)          # also runs mj_forward with ctrl = tau
+    qacc_mj = d.qacc.copy()
+    qacc_smooth = d.qacc_smooth.copy()
+    R = d.efc_R[:18].copy()
+    M24 = np.empty((NV, NV))
+    mujoco.mj_fullM(m, d, M24)
+    Jc = plant.constraint_jacobian()
+    A = Jc @ np.linalg.solve(M24, Jc.T)
+    s = float(eigh(np.diag(R), A, eigvals_only=True)[-1])
+    dq_exact = qacc_exact - qacc_smooth
+    soft_24 = s / (1 + s) * _m_norm(dq_exact, M24)
+    # c_map = || Lt^T T P_f L24^-T ||_2, with M = Lt Lt^T, M24 = L24 L24^T
+    Mt = mass_matrix(p, q)
+    Lt = cholesky(Mt, lower=True)
+    L24 = cholesky(M24, lower=True)
+    Tmap = np.zeros((6, NV))
+    Tmap[:3, :3] = np.eye(3)
+    Tmap[3:, 3:6] = np.linalg.solve(euler_rate_matrix(q[3:]), rotation(q[3:]))
+    G = Lt.T @ solve_triangular(L24, Tmap.T, lower=True, trans="T").T
+    c_map = float(np.linalg.norm(G, 2))
+    a_model = forward_dynamics(p, q, qdot, tau)
+    DM = spin_inertia(p, q)
+    rho = float(eigh(DM, Mt, eigvals_only=True)[-1])
+    hs = spin_bias(p, q, qdot)
+    spin = (rho * _m_norm(a_model, Mt) + float(np.sqrt(hs @ np.linalg.solve(Mt, hs)))) / (1 - rho)
+    a_mj = qddot_from_qacc(q, qdot, qacc_mj)
+    a_ex = qddot_from_qacc(q, qdot, qacc_exact)
+    soft = c_map * soft_24
+    return AccelerationCheck(a_mj, a_ex, a_model, _m_norm(a_mj - a_model, Mt), soft + spin, soft, spin,
+                             s, rho, c_map, _m_norm(a_model, Mt), _m_norm(a_ex - a_model, Mt))

@@ -10,8 +10,8 @@
   and their velocities solve the constraint-Jacobian equations (``J_leg qvel_leg = -J_free qvel_free``),
   not finite differences (see :mod:`.plant`).
 
-This module is plain NumPy, with two compiled helpers for the closed loop (no MuJoCo import): index layout of qpos / qvel is fixed by
-:mod:`.mjcf` (free joint first, then leg i's ``u1, u2, slide``).
+This module is plain NumPy, with two compiled helpers for the closed loop (no MuJoCo import). The
+index layout of qpos / qvel is fixed by :mod:`.mjcf`: free joint first, then leg i's ``u1, u2, slide``.
 """
 
 from __future__ import annotations

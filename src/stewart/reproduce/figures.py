@@ -22,7 +22,35 @@ _STYLE = {"AC": dict(ls="-", color="C0"), "TCAC": dict(ls="--", color="C3")}
 _ORDER = ("AC", "TCAC")
 
 
+def _thin(t: np.ndarray, y: np.ndarray, buckets: int = 1200) -> tuple[np.ndarray, np.ndarray]:
+    """At most two points per bucket, the bucket's min and max: a 40 000-sample run draws as fast
+    as a short one and looks the same (every peak and every dip of the log plots is kept)."""
+    n = len(t)
+    if n <= 2 * buckets:
+        return t, y
+    edges = np.linspace(0, n, buckets + 1).astype(int)
+    keep = []
+    for a, b in zip(edges[:-1], edges[1:]):
+        seg = y[a:b]
+        finite = np.isfinite(seg)
+        if not finite.any():
+            keep.append(a)
+            continue
+        idx = np.flatnonzero(finite)
+        keep += [a + idx[np.argmin(seg[idx])], a + idx[np.argmax(seg[idx])]]
+    keep = np.unique(np.array(keep + [n - 1]))
+    return t[keep], y[keep]
+
+
+def _line(ax, t, y, *, log: bool = False, **kw):
+    tt, yy = _thin(np.asarray(t), np.asarray(y))
+    return (ax.semilogy if log else ax.plot)(tt, yy, **kw)
+
+
 def _save(fig, stem: Path) -> list[str]:
+    # Lay out once, then freeze it: otherwise each format re-runs the constrained layout.
+    fig.canvas.draw()
+    fig.set_layout_engine("none")
     names = []
     for ext in ("png", "svg"):
         path = stem.with_suffix(f".{ext}")
@@ -42,8 +70,8 @@ def fig_errors(tables: dict, stem: Path, title: str, mark: float | None = None) 
     for name in _ORDER:
         t = tables[name]
         for j, a in enumerate(AXES):
-            axes.flat[j].plot(t["t"], t[f"e_{a}"], lw=1.1, label=name, **_STYLE[name])
-        axes.flat[6].semilogy(t["t"], np.maximum(_maxabs_err(t), 1e-12), lw=1.1, label=name, **_STYLE[name])
+            _line(axes.flat[j], t["t"], t[f"e_{a}"], lw=1.1, label=name, **_STYLE[name])
+        _line(axes.flat[6], t["t"], np.maximum(_maxabs_err(t), 1e-12), log=True, lw=1.1, label=name, **_STYLE[name])
     for j, label in enumerate(AXIS_LABELS):
         axes.flat[j].set_title(f"error {label}")
     axes.flat[6].set_title("max |error| (log scale)")
@@ -66,11 +94,16 @@ def fig_forces(tables: dict, limit: float, stem: Path, title: str) -> list[str]:
     for name in _ORDER:
         t = tables[name]
         for i in range(6):
-            axes.flat[i].plot(t["t"], t[f"tau_{i + 1}"], lw=1.0, label=name, **_STYLE[name])
+            _line(axes.flat[i], t["t"], t[f"tau_{i + 1}"], lw=1.0, label=name, **_STYLE[name])
     for i, ax in enumerate(axes.flat):
         ax.axhline(limit, color="k", lw=0.8)
         ax.axhline(-limit, color="k", lw=0.8)
-        ax.set_title(f"leg {i + 1} force [N] (limit +-{limit:.0e})")
+        # symlog: the forces (1e3-1e5 N) and the limit (5e5 N) are both readable
+        ax.set_yscale("symlog", linthresh=limit / 100)
+        ax.set_ylim(-2 * limit, 2 * limit)
+        ticks = [-limit, -limit / 5, -limit / 50, 0.0, limit / 50, limit / 5, limit]
+        ax.set_yticks(ticks, [f"{x:.0e}" if x else "0" for x in ticks])
+        ax.set_title(f"leg {i + 1} force [N], limit +-{limit:.0e} (symlog)")
         ax.grid(True, alpha=0.3)
         ax.set_xlabel("t [s]")
     axes.flat[0].legend()
@@ -85,7 +118,7 @@ def fig_estimates(tables: dict, phi_min, phi_max, phi_true, stem: Path, title: s
     for name in _ORDER:
         t = tables[name]
         for k in range(3):
-            axes[k].plot(t["t"], t[f"phi_hat_{k + 1}"], lw=1.2, label=name, **_STYLE[name])
+            _line(axes[k], t["t"], t[f"phi_hat_{k + 1}"], lw=1.2, label=name, **_STYLE[name])
     for k, ax in enumerate(axes):
         ax.axhline(phi_true[k], color="k", lw=1.0, label="true")
         ax.axhline(phi_min[k], color="0.5", lw=0.8, ls=":", label="bounds")
@@ -104,9 +137,9 @@ def fig_literal(tables: dict, statuses: dict, crossing_delta: float | None, stem
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2), constrained_layout=True)
     for name in _ORDER:
         t = tables[name]
-        axes[0].plot(t["t"], t["q_delta"], lw=1.1, label=name, **_STYLE[name])
-        axes[1].semilogy(t["t"], np.where(np.isfinite(t["cond_J"]), t["cond_J"], np.nan), lw=1.1, label=name, **_STYLE[name])
-        axes[2].semilogy(t["t"], np.maximum(_maxabs_err(t), 1e-12), lw=1.1, label=name, **_STYLE[name])
+        _line(axes[0], t["t"], t["q_delta"], lw=1.1, label=name, **_STYLE[name])
+        _line(axes[1], t["t"], np.where(np.isfinite(t["cond_J"]), t["cond_J"], np.nan), log=True, lw=1.1, label=name, **_STYLE[name])
+        _line(axes[2], t["t"], np.maximum(_maxabs_err(t), 1e-12), log=True, lw=1.1, label=name, **_STYLE[name])
         if statuses[name] != "completed":
             for ax in axes:
                 ax.axvline(t["t"][-1], color=_STYLE[name]["color"], lw=0.8, ls=":")
@@ -131,9 +164,9 @@ def fig_long(tables: dict, phi_true, stem: Path, title: str) -> list[str]:
     fig, axes = plt.subplots(1, 4, figsize=(17, 4), constrained_layout=True)
     for name in _ORDER:
         t = tables[name]
-        axes[0].semilogy(t["t"], np.maximum(_maxabs_err(t), 1e-12), lw=1.0, label=name, **_STYLE[name])
+        _line(axes[0], t["t"], np.maximum(_maxabs_err(t), 1e-12), log=True, lw=1.0, label=name, **_STYLE[name])
         for k in range(3):
-            axes[k + 1].plot(t["t"], t[f"phi_hat_{k + 1}"], lw=1.0, label=name, **_STYLE[name])
+            _line(axes[k + 1], t["t"], t[f"phi_hat_{k + 1}"], lw=1.0, label=name, **_STYLE[name])
     axes[0].set_title("max |error| (log scale)")
     for k, n in enumerate(("m_top", "m_lower", "m_upper")):
         axes[k + 1].axhline(phi_true[k], color="k", lw=1.0, label="true")

@@ -82,22 +82,27 @@ def build_report(out: Path, plan: list[Variant], theorem_samples: int = 2000) ->
                ("paper-impulse", "paper-long", "paper-literal", "paper-literal-impulse")}
     plant_cmp = {key: _plant_comparison(tables["paper"], tables[key]) for key in engines}
 
-    figs = {}
-    lit_cross = evidence["paper-literal"]["path"]["crossing_q"]
-    figs["fig2"] = F.fig_errors(tables["paper"], fig_dir / "fig2_errors", "Fig. 2 analogue: tracking errors, `paper`, no disturbance (AC solid, TCAC dashed)")
-    figs["fig3"] = F.fig_forces(tables["paper"], sc.force_limit, fig_dir / "fig3_forces", "Fig. 3 analogue: leg forces, `paper`, no disturbance")
-    figs["fig4"] = F.fig_estimates(tables["paper"], spec["phi_min"], spec["phi_max"], sc.plant.phi, fig_dir / "fig4_estimates",
-                                   "Fig. 4 analogue: gravity-parameter estimates, `paper`")
     d = by_key["paper-impulse"].scenario.disturbances[0]
-    figs["fig5"] = F.fig_errors(tables["paper-impulse"], fig_dir / "fig5_errors_impulse",
-                                f"Fig. 5 analogue: tracking errors with the {d.force[0]:.0e} N impulse at {d.start:g} s", mark=d.start)
-    figs["fig6"] = F.fig_forces(tables["paper-impulse"], sc.force_limit, fig_dir / "fig6_forces_impulse",
-                                "Fig. 6 analogue: leg forces with the impulse")
-    figs["literal"] = F.fig_literal(tables["paper-literal"], statuses["paper-literal"], lit_cross[5] if lit_cross else None,
-                                    fig_dir / "fig_literal", "`paper-literal` (Table 1 gains, the paper's q(0)): what happens")
-    figs["literal_forces"] = F.fig_forces(tables["paper-literal"], sc.force_limit, fig_dir / "fig_literal_forces",
-                                          "`paper-literal`: leg forces (clipped at the limit)")
-    figs["long"] = F.fig_long(tables["paper-long"], sc.plant.phi, fig_dir / "fig_long", f"`paper` over {tables['paper-long']['TCAC']['t'][-1]:g} s")
+    lit_cross = evidence["paper-literal"]["path"]["crossing_q"]
+    jobs = {
+        "fig2": (F.fig_errors, tables["paper"], fig_dir / "fig2_errors",
+                 "Fig. 2 analogue: tracking errors, `paper`, no disturbance (AC solid, TCAC dashed)"),
+        "fig3": (F.fig_forces, tables["paper"], sc.force_limit, fig_dir / "fig3_forces",
+                 "Fig. 3 analogue: leg forces, `paper`, no disturbance"),
+        "fig4": (F.fig_estimates, tables["paper"], spec["phi_min"], spec["phi_max"], sc.plant.phi,
+                 fig_dir / "fig4_estimates", "Fig. 4 analogue: gravity-parameter estimates, `paper`"),
+        "fig5": (F.fig_errors, tables["paper-impulse"], fig_dir / "fig5_errors_impulse",
+                 f"Fig. 5 analogue: tracking errors with the {d.force[0]:.0e} N impulse at {d.start:g} s", d.start),
+        "fig6": (F.fig_forces, tables["paper-impulse"], sc.force_limit, fig_dir / "fig6_forces_impulse",
+                 "Fig. 6 analogue: leg forces with the impulse"),
+        "literal": (F.fig_literal, tables["paper-literal"], statuses["paper-literal"], lit_cross[5] if lit_cross else None,
+                    fig_dir / "fig_literal", "`paper-literal` (Table 1 gains, the paper's q(0)): what happens"),
+        "literal_forces": (F.fig_forces, tables["paper-literal"], sc.force_limit, fig_dir / "fig_literal_forces",
+                           "`paper-literal`: leg forces (clipped at the limit)"),
+        "long": (F.fig_long, tables["paper-long"], sc.plant.phi, fig_dir / "fig_long",
+                 f"`paper` over {tables['paper-long']['TCAC']['t'][-1]:g} s"),
+    }
+    figs = _draw_all(jobs)
 
     numbers = {"version": __version__, "evidence": evidence, "long_horizon": long, "plant_comparison": plant_cmp,
                "statuses": statuses, "figures": figs, "claims": CLAIMS}
@@ -106,6 +111,22 @@ def build_report(out: Path, plan: list[Variant], theorem_samples: int = 2000) ->
     (out / "report.md").write_text(to_markdown(blocks))
     (out / "report.html").write_text(to_html(blocks, fig_dir, "stewart: reproduction of the TCAC paper"))
     return numbers
+
+
+def _draw(job):
+    return job[0](*job[1:])
+
+
+def _draw_all(jobs: dict) -> dict:
+    """Draw the figures on every core (matplotlib is single-threaded; drawing dominates the report)."""
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+    workers = min(len(jobs), os.cpu_count() or 1)
+    if workers < 2:
+        return {k: _draw(j) for k, j in jobs.items()}
+    with ProcessPoolExecutor(workers) as pool:
+        futures = {k: pool.submit(_draw, j) for k, j in jobs.items()}
+        return {k: f.result() for k, f in futures.items()}
 
 
 def _long_numbers(table, sc: Scenario) -> dict:

@@ -54,7 +54,6 @@ def variants(scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, ...] = ()) -
 
 def read_csv_table(path: Path) -> dict[str, np.ndarray]:
     """Read back a table written by :func:`stewart.io.write_table` (CSV)."""
-    with open(path) as fh:
-        header = fh.readline().strip().split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return {c: data[:, i] for i, c in enumerate(header)}
+    import pyarrow.csv as pacsv
+    tab = pacsv.read_csv(path)
+    return {c: tab.column(c).to_numpy().astype(float) for c in tab.column_names}

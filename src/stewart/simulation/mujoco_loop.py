@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit.closed_loop import (STATUS_COMPLETED, STATUS_DIVERGED, STATUS_SINGULAR, STATUS_STOPPED,
+from .._jit.closed_loop import (RUNAWAY_RATE, STATUS_COMPLETED, STATUS_DIVERGED, STATUS_SINGULAR, STATUS_STOPPED,
                                 _disturbance_at, control_step, leg_lengths_into)
 
 __all__ = ["run_mujoco"]
@@ -48,7 +48,9 @@ def run_mujoco(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps
     Returns
     -------
     status : int
-        0 completed, 1 singular, 2 diverged, 3 stopped.
+        0 completed, 1 singular, 2 diverged (a non-finite state or force, a rate above
+        ``RUNAWAY_RATE``, a leg outside its stroke, or MuJoCo flagged a bad acceleration),
+        3 stopped. As in the other drivers, a stop row's applied force is NaN.
     rows : int
         Rows filled.
     """
@@ -82,12 +84,12 @@ def run_mujoco(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps
                                qd, Tc, tau)
         TAU_CMD[k] = tau
         np.clip(tau, -force_limit, force_limit, out=TAU[k])
-        if COND[k] > singular_cond:
-            return _done(STATUS_SINGULAR, k + 1)
-        if not np.isfinite(tau).all():
-            return _done(STATUS_DIVERGED, k + 1)
-        if np.abs(x[:6] - qd).max() > stop_error:
-            return _done(STATUS_STOPPED, k + 1)
+        status = (STATUS_SINGULAR if COND[k] > singular_cond else
+                  STATUS_DIVERGED if not np.isfinite(tau).all() else
+                  STATUS_STOPPED if np.abs(x[:6] - qd).max() > stop_error else STATUS_COMPLETED)
+        if status != STATUS_COMPLETED:
+            TAU[k] = np.nan  # a stop row's force is never applied
+            return _done(status, k + 1)
         if k == n_steps:
             break
         # Integrate [t, t + Tc] with the held force, split at disturbance edges so that no MuJoCo
@@ -100,7 +102,7 @@ def run_mujoco(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps
             np.add(TAU[k], dist, out=force)
             plant.advance(force, None if not cuts else b - a)
         plant.read_state_into(x)
-        if not np.isfinite(x).all():
+        if not np.isfinite(x).all() or np.abs(x[6:]).max() > RUNAWAY_RATE:
             return _done(STATUS_DIVERGED, k + 1)
         worst = max(worst, plant.sampled_violation())
         if check_stroke:
