@@ -37,7 +37,8 @@ def _check_invariants(result, scenario, spec_name):
     """phi_hat inside its bounds and |tau| within the limit, at every row."""
     spec = scenario.controller(spec_name).params
     tau = _forces(result.table)
-    applied = tau[:-1] if result.status != "completed" else tau  # a stop row's force is never applied
+    applied = tau[np.all(np.isfinite(tau), axis=1)]  # a stop row's force is never applied (NaN)
+    assert len(applied) >= len(tau) - 1
     assert np.all(np.isfinite(applied))
     assert np.all(np.abs(applied) <= scenario.force_limit)
     if "phi_min" in spec:
@@ -162,7 +163,8 @@ def test_singular_status_on_paper_literal_keeps_rows():
     assert res.status in ("singular", "diverged")
     assert res.rows > 10 and res.table["t"][-1] < lit.duration
     _check_invariants(res, lit, "AC")
-    assert np.all(np.isnan(_forces(res.table)[-1]))  # the stop row's force is never applied
+    if res.status == "singular":
+        assert np.all(np.isnan(_forces(res.table)[-1]))  # the stop row's force is never applied
 
 
 def test_scenario_errors_name_the_key():

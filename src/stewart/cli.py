@@ -172,3 +172,7 @@ def reproduce(out: Path = typer.Option(Path("results"), "--out", help="Output fo
 
 def main() -> None:
     app()
+
+
+if __name__ == "__main__":
+    main()

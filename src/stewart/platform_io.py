@@ -87,7 +87,8 @@ def raise_from_pydantic(err: PydanticValidationError, model: type[BaseModel], so
     # An unknown key explains the "missing" error it usually causes: report it first.
     first = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
     loc = [str(x) for x in first["loc"]]
-    key = prefix + ".".join(loc)
+    # list positions as [i], the way the rest of stewart names them: controller[0].LP1, task.q0[2]
+    key = prefix + "".join(f"[{x}]" if isinstance(x, int) else f".{x}" for x in first["loc"]).lstrip(".")
     if first["type"] == "extra_forbidden":
         known = _known_keys(model, first["loc"][:-1])
         hint = get_close_matches(loc[-1], known, n=1)

@@ -67,6 +67,9 @@ def run_scenario(path: Path, out: Path, opts: RunOptions = RunOptions(), console
             summary["runs"][name] = {"status": res.status, "message": res.message, "type": res.meta["type"],
                                      "rows": res.rows, "wall_time_s": wall,
                                      "metrics": run_metrics(res.table, sc.force_limit)}
+            summary["runs"][name]["warnings"] = res.meta.get("warnings", [])
+            for w in res.meta.get("warnings", []):
+                console.print(f"[yellow]warning[/] {name}: {w}")
             if "worst_constraint_violation" in res.meta:
                 summary["runs"][name]["worst_constraint_violation"] = res.meta["worst_constraint_violation"]
             bar.advance(task)

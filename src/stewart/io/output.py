@@ -67,6 +67,18 @@ def write_summary(summary: dict, path: Path) -> Path:
     return Path(path)
 
 
+def _remove_abandoned(target: Path) -> None:
+    """Delete temporary folders for ``target`` left by runs that were killed (their pid is gone)."""
+    for tmp in target.parent.glob(f".{target.name}.*.partial"):
+        try:
+            pid = int(tmp.name[len(target.name) + 2:].split(".")[0])
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            shutil.rmtree(tmp, ignore_errors=True)
+        except (ValueError, PermissionError):
+            continue
+
+
 @contextlib.contextmanager
 def atomic_output_dir(target: Path):
     """Yield a temporary folder beside ``target``; on success, replace ``target`` with it.
@@ -75,7 +87,8 @@ def atomic_output_dir(target: Path):
     """
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent))
+    _remove_abandoned(target)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.{os.getpid()}.", suffix=".partial", dir=target.parent))
     try:
         yield tmp
         if target.exists():

@@ -271,6 +271,21 @@ def _check_controller_keys(c: _Controller, index: int, source: str | None) -> Co
     return spec
 
 
+def _check_pose(platform: Platform, q: np.ndarray, key: str, singular_cond: float, source: str | None) -> None:
+    """A start or target pose must be reachable: legs inside the stroke, J far from singular."""
+    from ..kinematics import leg_lengths, singularity_measures
+    if abs(np.cos(q[3])) < 1e-6:
+        raise ValidationError(key, q.tolist(), "beta away from +-pi/2 (the Euler-angle singularity)", source)
+    L = leg_lengths(platform, q)
+    if platform.stroke is not None and (np.any(L < platform.stroke[0]) or np.any(L > platform.stroke[1])):
+        raise ValidationError(key, q.tolist(), f"a pose whose leg lengths {np.round(L, 4).tolist()} lie within the "
+                              f"stroke {list(platform.stroke)} m", source)
+    cond = singularity_measures(platform, q).cond
+    if not cond < singular_cond:
+        raise ValidationError(key, q.tolist(), f"a pose away from singularities: cond(J) = {cond:.3g} >= "
+                              f"simulation.singular_cond = {singular_cond:.3g}", source)
+
+
 def scenario_from_dict(data: dict[str, Any], source: str | None = None, base_dir: Path | None = None) -> Scenario:
     """Validate a parsed scenario mapping. Errors are :class:`ValidationError` naming the key."""
     try:
@@ -304,6 +319,8 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None, base_dir
     if dup:
         raise ValidationError("controller.name", sorted(dup)[0], "unique controller names", source)
     specs = tuple(_check_controller_keys(c, i, source) for i, c in enumerate(f.controller))
+    for key in ("q0", "qd"):
+        _check_pose(plant, np.array(getattr(f.task, key)), f"task.{key}", f.simulation.singular_cond, source)
     noise = lambda k, v: np.broadcast_to(np.asarray(v, float), (6,)).copy()  # noqa: E731
     for k in ("noise_q", "noise_qdot"):
         if np.any(np.asarray(getattr(f.sensor, k)) < 0):

@@ -134,7 +134,22 @@ def simulate(scenario: Scenario, controller: str | Controller) -> SimResult:
                "stopped": f"stopped at t = {T[used - 1]:.6g} s: max |q - q_d| > stop_error = {scenario.stop_error:g}"}[status]
     return SimResult(status, table, ctrl.name, message, scenario.name,
                      meta={"type": ctrl.type, "integrator": scenario.integrator, "engine": scenario.engine,
-                           **extra})
+                           "warnings": _warnings(table), **extra})
+
+
+#: cond_F(J) above which a run gets a warning (it stops at ``singular_cond``).
+SINGULAR_WARN = 1e3
+
+
+def _warnings(table: dict) -> list[str]:
+    """Warnings about the run: so far, passing close to a singularity."""
+    out = []
+    cond = table["cond_J"]
+    over = np.flatnonzero(cond > SINGULAR_WARN)
+    if over.size:
+        out.append(f"cond_F(J) went above {SINGULAR_WARN:g} at t = {table['t'][over[0]]:.4g} s "
+                   f"({over.size} samples, max {np.nanmax(cond):.3g}): forces near a singularity are unreliable")
+    return out
 
 
 def _table(T, Q, QD, TAU_CMD, TAU, PHI, COND, qd, used) -> dict[str, np.ndarray]:

@@ -1,0 +1,5 @@
+"""`python -m stewart` is the `stewart` command."""
+
+from .cli import main
+
+main()

@@ -1,0 +1,177 @@
+"""Campaign files (TOML): a base scenario plus axes of grids or seeded random draws.
+
+Layout::
+
+    name = "payload"                      # optional; default: the file's stem
+    base = "../scenarios/paper.toml"      # relative to the campaign file
+    controllers = ["TCAC", "AC"]          # optional; default: every controller of the base
+    seed = 0                              # campaign seed (random axes and per-draw sensor seeds)
+    samples = 100                         # optional: number of random draws (see below)
+    keep = "failed"                       # trajectories kept: "all" | "failed" | "none" (default)
+    batch_size = 16                       # optional: runs per task and per part file
+    tolerances = [1e-2, 1e-3, 1e-4]       # settling tolerances of the metrics [m or rad]
+
+    [set]                                 # optional fixed overrides of the base, by dotted path
+    "task.duration" = 2.0
+
+    [[axis]]                              # a grid axis
+    path = "plant.actual.m_top"
+    values = [900.0, 1000.0, 1100.0]
+
+    [[axis]]                              # a random axis
+    path = "task.q0.5"
+    distribution = "uniform"              # uniform: low, high | normal: mean, std | choice: choices (, p)
+    low = -0.1
+    high = 0.1
+    samples = 100
+
+Semantics
+---------
+* **Paths** address the base scenario's TOML mapping: table keys separated by dots; an integer
+  segment indexes a list (``task.q0.5`` is the twist delta of q(0), ``disturbance.0.start`` the first
+  disturbance's start); in a list of tables a non-integer segment selects the table whose ``name``
+  is that segment (``controller.TCAC.LP1``). Missing tables along the path are created
+  (``plant.actual.m_top`` works on a base without ``[plant.actual]``). A scalar value set at a path
+  that holds a list of numbers in the base replaces every element (``disturbance.0.force = 3e4``
+  sets all six legs). Every run's scenario is then validated by
+  :func:`stewart.simulation.scenario_from_dict`, so an unknown key or a bad value is refused before
+  anything runs.
+* **Grid axes** (``values``) combine as a Cartesian product, in file order.
+* **Random axes** (``distribution``) are not combined with each other: there are ``R`` draws
+  (``samples``, which every random axis and the campaign must agree on), and draw ``k`` gives each
+  random axis one value from ``numpy.random.default_rng([seed, k, crc32(path)])``. So a value
+  depends only on (seed, k, path): adding an axis, reordering axes or raising ``samples`` keeps the
+  earlier draws (and their run ids). Draws are the same at every grid point and for every
+  controller (common random numbers), so grid points and controllers are compared on the same draws.
+  Without random axes ``R = samples`` (default 1): replicates that differ only in their seed.
+* **Seeds**: draw ``k`` has the seed ``SeedSequence([seed, k])`` (a uint32), written into the run's
+  ``sensor.seed`` unless an axis or ``[set]`` gives ``sensor.seed``.
+* **Runs**: every (grid point, draw, controller). An axis on ``controller.<name>.*`` matters only to
+  that controller: for the others its column is null and equal runs are computed once.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import ValidationError as PydanticValidationError
+
+from ..errors import ValidationError
+from ..platform_io import raise_from_pydantic, read_toml
+
+__all__ = ["AxisSpec", "CampaignSpec", "load_campaign_spec", "campaign_spec_from_dict", "split_path"]
+
+KEEP = ("all", "failed", "none")
+_PARAMS = {"uniform": ("low", "high"), "normal": ("mean", "std"), "choice": ("choices",)}
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class AxisSpec(_Strict):
+    """One ``[[axis]]`` table: a grid (``values``) or a random distribution."""
+
+    path: str = Field(min_length=1)
+    values: list[Any] | None = Field(None, min_length=1)
+    distribution: Literal["uniform", "normal", "choice"] | None = None
+    low: float | None = None
+    high: float | None = None
+    mean: float | None = None
+    std: float | None = Field(None, ge=0)
+    choices: list[Any] | None = Field(None, min_length=1)
+    p: list[float] | None = None
+    samples: int | None = Field(None, ge=1)
+
+    @model_validator(mode="after")
+    def _grid_or_random(self):
+        if (self.values is None) == (self.distribution is None):
+            raise ValueError("give exactly one of 'values' (a grid) or 'distribution' (random draws)")
+        given = {k for k in ("low", "high", "mean", "std", "choices", "p") if getattr(self, k) is not None}
+        if self.values is not None:
+            if given or self.samples is not None:
+                raise ValueError(f"a grid axis takes only 'values', not {sorted(given | ({'samples'} if self.samples else set()))}")
+            if any(isinstance(v, dict) for v in self.values):
+                raise ValueError("values must be numbers, strings, booleans or lists, not tables")
+            keys = [repr(v) for v in self.values]
+            if len(set(keys)) != len(keys):
+                raise ValueError(f"values repeat: {self.values}")
+            return self
+        need = set(_PARAMS[self.distribution])
+        allowed = need | ({"p"} if self.distribution == "choice" else set())
+        if need - given or given - allowed:
+            raise ValueError(f"distribution {self.distribution!r} takes {', '.join(sorted(allowed))}; got {', '.join(sorted(given)) or 'none'}")
+        if self.distribution == "uniform" and not self.high > self.low:
+            raise ValueError(f"high ({self.high}) must be above low ({self.low})")
+        if self.p is not None and (len(self.p) != len(self.choices) or min(self.p) < 0 or abs(sum(self.p) - 1) > 1e-9):
+            raise ValueError("p must have one probability >= 0 per choice, summing to 1")
+        return self
+
+    @property
+    def is_grid(self) -> bool:
+        return self.values is not None
+
+
+class CampaignSpec(_Strict):
+    """The campaign file, validated (see the module docstring for the semantics)."""
+
+    name: str | None = None
+    base: str = Field(min_length=1)
+    controllers: list[str] | None = Field(None, min_length=1)
+    seed: int = Field(0, ge=0)
+    samples: int | None = Field(None, ge=1)
+    keep: Literal["all", "failed", "none"] = "none"
+    batch_size: int | None = Field(None, ge=1, le=10_000)
+    tolerances: list[float] = Field([1e-2, 1e-3, 1e-4], min_length=1)
+    set: dict[str, Any] = {}
+    axis: list[AxisSpec] = []
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        if any(t <= 0 for t in self.tolerances):
+            raise ValueError(f"tolerances must be > 0: {self.tolerances}")
+        paths = [a.path for a in self.axis] + list(self.set)
+        split = [tuple(split_path(p)) for p in paths]
+        for i, a in enumerate(split):
+            for b in split[i + 1:]:
+                n = min(len(a), len(b))
+                if a[:n] == b[:n]:
+                    raise ValueError(f"paths {'.'.join(a)!r} and {'.'.join(b)!r} overlap (each field may be set once)")
+        counts = {a.samples for a in self.axis if a.samples is not None} | ({self.samples} if self.samples else set())
+        if len(counts) > 1:
+            raise ValueError(f"random axes and the campaign disagree on 'samples': {sorted(counts)}")
+        if any(not a.is_grid for a in self.axis) and not counts:
+            raise ValueError("random axes need 'samples' (on the axis or the campaign)")
+        if self.controllers is not None and len(set(self.controllers)) != len(self.controllers):
+            raise ValueError(f"controllers repeat: {self.controllers}")
+        return self
+
+    @property
+    def draws(self) -> int:
+        """R, the number of random draws (1 without random axes and without ``samples``)."""
+        counts = [a.samples for a in self.axis if a.samples is not None] + [self.samples or 1]
+        return counts[0]
+
+
+def split_path(path: str) -> list[str]:
+    """``"controller.TCAC.LP1"`` -> ``["controller", "TCAC", "LP1"]`` (empty segments refused)."""
+    parts = path.split(".")
+    if any(p == "" for p in parts):
+        raise ValueError(f"path {path!r} has an empty segment")
+    return parts
+
+
+def campaign_spec_from_dict(data: dict[str, Any], source: str | None = None) -> CampaignSpec:
+    """Validate a parsed campaign mapping; errors are :class:`ValidationError` naming the key."""
+    try:
+        return CampaignSpec.model_validate(data)
+    except PydanticValidationError as err:
+        raise_from_pydantic(err, CampaignSpec, source)
+
+
+def load_campaign_spec(path: str | Path) -> CampaignSpec:
+    """Read and validate a campaign TOML file."""
+    path = Path(path)
+    return campaign_spec_from_dict(read_toml(path, "campaign"), source=str(path))
