@@ -170,6 +170,11 @@ def reproduce(out: Path = typer.Option(Path("results"), "--out", help="Output fo
     console.print(f"wrote {out}/report.md, {out}/report.html, figures and runs/")
 
 
+from .campaign.cli import sweep  # noqa: E402
+
+app.command()(sweep)
+
+
 def main() -> None:
     app()
 

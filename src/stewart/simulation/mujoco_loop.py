@@ -13,14 +13,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit.closed_loop import (RUNAWAY_RATE, STATUS_COMPLETED, STATUS_DIVERGED, STATUS_SINGULAR, STATUS_STOPPED,
-                                _disturbance_at, control_step, leg_lengths_into)
+from .._jit.closed_loop import STATUS_COMPLETED, STATUS_DIVERGED, disturbance_at
+from .._jit.sampling import leg_lengths_into, record_stroke_violation, runaway, sample_step
+from .reference import interval_pieces
 
 __all__ = ["run_mujoco"]
 
 
-def run_mujoco(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps, substeps, force_limit,
-               d_start, d_stop, d_force, edges, noise, singular_cond, L_min, L_max, stop_error,
+def run_mujoco(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps, substeps, TAU_LO, TAU_HI,
+               d_start, d_stop, d_force, edges, noise, SRC, legs_mode, singular_cond, L_min, L_max, stop_error,
                T, Q, QD, TAU_CMD, TAU, PHI, COND, *, platform=None, plant=None, integrator=None, stats=None):
     """Same positional contract as :func:`stewart._jit.closed_loop.run_rk4` and
     :func:`.reference.run_dop853`; the plant is MuJoCo.
@@ -30,9 +31,9 @@ def run_mujoco(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps
     (positional) :
         As ``run_rk4``: packed controller model and plant model (the latter is used for the
         stroke check only), controller kind / params / state, initial state x0 (12,), q_d (6,),
-        control period Tc [s], number of periods, MuJoCo steps per period, the actuator limit [N],
-        disturbances, sensor noise (rows, 12), the singularity threshold, stroke limits [m], the
-        stop error, and the output arrays T, Q, QD, TAU_CMD, TAU, PHI, COND (filled in place).
+        control period Tc [s], number of periods, MuJoCo steps per period, the applied-force
+        bounds TAU_LO, TAU_HI (rows, 6) [N], disturbances, the sensor (noise (rows, 12), SRC,
+        legs_mode), the singularity threshold, stroke limits [m], the stop error, and the output arrays T, Q, QD, TAU_CMD, TAU, PHI, COND (filled in place).
     platform : Platform
         The plant to build the MuJoCo model from (required unless ``plant`` is given).
     plant : MujocoPlant, optional
@@ -64,10 +65,10 @@ def run_mujoco(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps
     stats.update(worst_constraint_violation=0.0, mujoco_timestep=plant.timestep,
                  mujoco_integrator=plant.integrator, mujoco_version=mujoco_version())
     x = np.array(x0, dtype=float)
-    tau, force, dist, L = np.empty(6), np.empty(6), np.empty(6), np.empty(6)
+    guess = x[:6].copy()
+    dist, L = np.empty(6), np.empty(6)
     plant.set_state(x[:6], x[6:])
     worst = plant.constraint_violation()
-    edge_list = [float(e) for e in edges]
     check_stroke = np.isfinite(L_min) or np.isfinite(L_max)
 
     def _done(code, rows):
@@ -78,38 +79,25 @@ def run_mujoco(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps
         return code, rows
 
     for k in range(n_steps + 1):
-        t = k * Tc
-        T[k], Q[k], QD[k], PHI[k] = t, x[:6], x[6:], state[:3]
-        COND[k] = control_step(kind, params, state, model_ctrl, x[:6] + noise[k, :6], x[6:] + noise[k, 6:],
-                               qd, Tc, tau)
-        TAU_CMD[k] = tau
-        np.clip(tau, -force_limit, force_limit, out=TAU[k])
-        status = (STATUS_SINGULAR if COND[k] > singular_cond else
-                  STATUS_DIVERGED if not np.isfinite(tau).all() else
-                  STATUS_STOPPED if np.abs(x[:6] - qd).max() > stop_error else STATUS_COMPLETED)
+        status = sample_step(k, Tc, x, kind, params, state, model_ctrl, qd, noise, SRC, legs_mode, guess,
+                             TAU_LO, TAU_HI, singular_cond, stop_error, T, Q, QD, TAU_CMD, TAU, PHI, COND)
         if status != STATUS_COMPLETED:
-            TAU[k] = np.nan  # a stop row's force is never applied
             return _done(status, k + 1)
         if k == n_steps:
             break
         # Integrate [t, t + Tc] with the held force, split at disturbance edges so that no MuJoCo
         # step straddles a corner.
-        t_end = (k + 1) * Tc
-        cuts = [e for e in edge_list if t + 1e-12 * Tc < e < t_end - 1e-12 * Tc]
-        bounds = [t] + cuts + [t_end]
-        for a, b in zip(bounds[:-1], bounds[1:]):
-            _disturbance_at(0.5 * (a + b), d_start, d_stop, d_force, dist)
-            np.add(TAU[k], dist, out=force)
-            plant.advance(force, None if not cuts else b - a)
+        pieces = interval_pieces(k * Tc, (k + 1) * Tc, edges, Tc)
+        for a, b in pieces:
+            disturbance_at(0.5 * (a + b), d_start, d_stop, d_force, dist)
+            plant.advance(TAU[k] + dist, None if len(pieces) == 1 else b - a)
         plant.read_state_into(x)
-        if not np.isfinite(x).all() or np.abs(x[6:]).max() > RUNAWAY_RATE:
+        if runaway(x):
             return _done(STATUS_DIVERGED, k + 1)
         worst = max(worst, plant.sampled_violation())
         if check_stroke:
             leg_lengths_into(model_plant, x[:6], L)
             if np.any(L < L_min) or np.any(L > L_max):
-                T[k + 1], Q[k + 1], QD[k + 1], PHI[k + 1] = t_end, x[:6], x[6:], state[:3]
-                TAU_CMD[k + 1] = TAU[k + 1] = np.nan
-                COND[k + 1] = np.nan
+                record_stroke_violation(k + 1, Tc, x, state, T, Q, QD, TAU_CMD, TAU, PHI, COND)
                 return _done(STATUS_DIVERGED, k + 2)
     return _done(STATUS_COMPLETED, n_steps + 1)

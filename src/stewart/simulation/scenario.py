@@ -21,9 +21,20 @@ Layout (SPEC "Contracts")::
     singular_cond = 1e6
     stop_error = 10.0               # optional stop condition on max |q - q_d| [m or rad]
     [sensor]                        # optional, seeded
-    noise_q = 0.0                   # std of additive noise on q [m, rad], scalar or six numbers
-    noise_qdot = 0.0
+    measure = "pose"                # or "legs": leg lengths and rates, q by forward kinematics
+    noise_q = 0.0                   # std of additive noise on q [m, rad] (legs: on L [m]), scalar or six
+    noise_qdot = 0.0                # std on q' (legs: on L' [m/s])
+    bias_q = 0.0                    # constant offsets, same units
+    bias_qdot = 0.0
+    stale_start = 1.0               # from this time [s] the sensor repeats one sample ...
+    stale_periods = 20              # ... for this many control periods
     seed = 0
+    [[actuator_fault]]              # optional
+    leg = 1                         # 1..6
+    mode = "capped"                 # or "stuck": the leg gives value [N] whatever is commanded
+    value = 2e4                     # [N]; stuck within +-limit, capped in [0, limit)
+    start = 1.0                     # [s], default 0
+    stop = 3.0                      # [s], default the end of the run
     [[disturbance]]
     start = 2.0
     stop = 2.01
@@ -51,7 +62,7 @@ from ..errors import ValidationError
 from ..platform import Platform
 from ..platform_io import load_platform, raise_from_pydantic, read_toml
 
-__all__ = ["Scenario", "Disturbance", "ControllerSpec", "load_scenario", "scenario_from_dict",
+__all__ = ["Scenario", "Disturbance", "ActuatorFault", "ControllerSpec", "load_scenario", "scenario_from_dict",
            "build_controller"]
 
 Vec6 = Annotated[list[float], Field(min_length=6, max_length=6)]
@@ -101,9 +112,22 @@ class _Simulation(_Strict):
 
 
 class _Sensor(_Strict):
+    measure: Literal["pose", "legs"] = "pose"
     noise_q: Gain6 = 0.0
     noise_qdot: Gain6 = 0.0
+    bias_q: Gain6 = 0.0
+    bias_qdot: Gain6 = 0.0
+    stale_start: float | None = Field(None, ge=0)
+    stale_periods: int = Field(0, ge=0)
     seed: int = 0
+
+
+class _ActuatorFault(_Strict):
+    leg: int = Field(ge=1, le=6)
+    mode: Literal["stuck", "capped"]
+    value: float
+    start: float = Field(0.0, ge=0)
+    stop: float | None = None
 
 
 class _Disturbance(_Strict):
@@ -147,6 +171,7 @@ class _ScenarioFile(_Strict):
     simulation: _Simulation = _Simulation()
     sensor: _Sensor = _Sensor()
     disturbance: list[_Disturbance] = []
+    actuator_fault: list[_ActuatorFault] = []
     controller: list[_Controller] = Field(min_length=1)
 
 
@@ -174,6 +199,18 @@ class Disturbance:
     start: float  #: [s]
     stop: float  #: [s]
     force: np.ndarray  #: (6,) [N]
+
+
+@dataclass(frozen=True)
+class ActuatorFault:
+    """Leg ``leg`` (1-6) is ``stuck`` at ``value`` [N], or ``capped`` at ``|tau| <= value``, for
+    ``start <= t < stop``."""
+
+    leg: int
+    mode: str
+    value: float  #: [N]
+    start: float  #: [s]
+    stop: float  #: [s]
 
 
 @dataclass(frozen=True)
@@ -209,6 +246,12 @@ class Scenario:
     noise_q: np.ndarray = field(default_factory=lambda: np.zeros(6))
     noise_qdot: np.ndarray = field(default_factory=lambda: np.zeros(6))
     seed: int = 0
+    measure: str = "pose"  #: "pose": q, q' measured; "legs": L, L' measured, q by forward kinematics
+    bias_q: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    bias_qdot: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    stale_start: float | None = None  #: from here the sensor repeats one sample ...
+    stale_periods: int = 0  #: ... for this many periods
+    actuator_faults: tuple[ActuatorFault, ...] = ()
     source: str | None = None
     engine: str = "analytic"
 
@@ -271,6 +314,18 @@ def _check_controller_keys(c: _Controller, index: int, source: str | None) -> Co
     return spec
 
 
+def _actuator_fault(a: "_ActuatorFault", i: int, T: float, limit: float, source) -> ActuatorFault:
+    key = f"actuator_fault[{i}]"
+    stop = T if a.stop is None else a.stop
+    if not stop > a.start or a.start >= T:
+        raise ValidationError(f"{key}.start", a.start, f"a window start < stop = {stop} inside the run (< {T} s)", source)
+    if a.mode == "stuck" and not abs(a.value) <= limit:
+        raise ValidationError(f"{key}.value", a.value, f"a stuck force within the actuator limit +-{limit:g} N", source)
+    if a.mode == "capped" and not 0 <= a.value < limit:
+        raise ValidationError(f"{key}.value", a.value, f"a cap in [0, {limit:g}) N (below the actuator limit)", source)
+    return ActuatorFault(a.leg, a.mode, a.value, a.start, stop)
+
+
 def _check_pose(platform: Platform, q: np.ndarray, key: str, singular_cond: float, source: str | None) -> None:
     """A start or target pose must be reachable: legs inside the stroke, J far from singular."""
     from ..kinematics import leg_lengths, singularity_measures
@@ -325,6 +380,10 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None, base_dir
     for k in ("noise_q", "noise_qdot"):
         if np.any(np.asarray(getattr(f.sensor, k)) < 0):
             raise ValidationError(f"sensor.{k}", getattr(f.sensor, k), "standard deviations >= 0", source)
+    if f.sensor.stale_start is not None and f.sensor.stale_start >= T:
+        raise ValidationError("sensor.stale_start", f.sensor.stale_start, f"a time within the run (< {T} s)", source)
+    limit = f.task.force_limit or model.force_limit
+    faults = tuple(_actuator_fault(a, i, T, limit, source) for i, a in enumerate(f.actuator_fault))
     return Scenario(
         name=f.name, model=model, plant=plant,
         q0=np.array(f.task.q0), qd=np.array(f.task.qd), duration=T, control_period=Tc,
@@ -334,7 +393,9 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None, base_dir
         rtol=f.simulation.rtol, atol=f.simulation.atol, singular_cond=f.simulation.singular_cond,
         stop_error=f.simulation.stop_error or np.inf,
         noise_q=noise("noise_q", f.sensor.noise_q), noise_qdot=noise("noise_qdot", f.sensor.noise_qdot),
-        seed=f.sensor.seed, source=source, engine=f.plant.engine,
+        seed=f.sensor.seed, source=source, measure=f.sensor.measure,
+        bias_q=noise("bias_q", f.sensor.bias_q), bias_qdot=noise("bias_qdot", f.sensor.bias_qdot),
+        stale_start=f.sensor.stale_start, stale_periods=f.sensor.stale_periods, actuator_faults=faults, engine=f.plant.engine,
     )
 
 

@@ -28,16 +28,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._jit import pack
-from .._jit.closed_loop import (STATUS_COMPLETED, STATUS_DIVERGED, STATUS_SINGULAR, STATUS_STOPPED,
-                                control_step, run_rk4)
+from .._jit.closed_loop import STATUS_NAMES, control_step, run_rk4
 from ..control import Controller
 from .scenario import Scenario, build_controller
 
 __all__ = ["SimResult", "simulate", "AXES", "table_columns"]
 
 AXES = ("X", "Y", "Z", "beta", "gamma", "delta")
-_STATUS = {STATUS_COMPLETED: "completed", STATUS_SINGULAR: "singular", STATUS_DIVERGED: "diverged",
-           STATUS_STOPPED: "stopped"}
+_STATUS = STATUS_NAMES
 
 
 def table_columns() -> list[str]:
@@ -77,11 +75,38 @@ class SimResult:
 
 
 def _noise(scenario: Scenario, n_rows: int) -> np.ndarray:
+    """Seeded Gaussian noise plus the constant bias, per sample, shape (rows, 12)."""
     sigma = np.concatenate([scenario.noise_q, scenario.noise_qdot])
+    bias = np.concatenate([scenario.bias_q, scenario.bias_qdot])
     if not np.any(sigma > 0):
-        return np.zeros((n_rows, 12))
+        return np.zeros((n_rows, 12)) + bias
     rng = np.random.default_rng(scenario.seed)
-    return rng.standard_normal((n_rows, 12)) * sigma
+    return rng.standard_normal((n_rows, 12)) * sigma + bias
+
+
+def _sensor_source(scenario: Scenario, n_rows: int) -> np.ndarray:
+    """Which sample the sensor reports at each row: its own, or a stale one, shape (rows,)."""
+    src = np.arange(n_rows, dtype=np.int64)
+    if scenario.stale_start is not None and scenario.stale_periods > 0:
+        k0 = int(np.ceil(scenario.stale_start / scenario.control_period - 1e-9))
+        src[k0:k0 + scenario.stale_periods] = k0
+    return src
+
+
+def _force_bounds(scenario: Scenario, n_rows: int) -> tuple[np.ndarray, np.ndarray]:
+    """Applied-force bounds per row and leg: the actuator limit, with actuator faults folded in."""
+    lo = np.full((n_rows, 6), -scenario.force_limit)
+    hi = np.full((n_rows, 6), scenario.force_limit)
+    t = np.arange(n_rows) * scenario.control_period
+    for f in scenario.actuator_faults:
+        on = (t >= f.start - 1e-12) & (t < f.stop - 1e-12)
+        i = f.leg - 1
+        if f.mode == "stuck":
+            lo[on, i] = hi[on, i] = f.value
+        else:
+            lo[on, i] = np.maximum(lo[on, i], -f.value)
+            hi[on, i] = np.minimum(hi[on, i], f.value)
+    return lo, hi
 
 
 def _disturbance_arrays(scenario: Scenario):
@@ -114,8 +139,9 @@ def simulate(scenario: Scenario, controller: str | Controller) -> SimResult:
     d_start, d_stop, d_force, edges = _disturbance_arrays(scenario)
     noise = _noise(scenario, rows)
     args = (pack(scenario.model), pack(scenario.plant), kind, params, state, x0, scenario.qd,
-            scenario.control_period, n, scenario.substeps, scenario.force_limit,
-            d_start, d_stop, d_force, edges, noise, scenario.singular_cond, L_min, L_max, scenario.stop_error,
+            scenario.control_period, n, scenario.substeps, *_force_bounds(scenario, rows),
+            d_start, d_stop, d_force, edges, noise, _sensor_source(scenario, rows), scenario.measure == "legs",
+            scenario.singular_cond, L_min, L_max, scenario.stop_error,
             T, Q, QD, TAU_CMD, TAU, PHI, COND)
     extra = {}
     if scenario.engine == "mujoco":
@@ -131,7 +157,8 @@ def simulate(scenario: Scenario, controller: str | Controller) -> SimResult:
     message = {"completed": f"ran {scenario.duration:g} s",
                "singular": f"stopped at t = {T[used - 1]:.6g} s: cond_F(J) = {COND[used - 1]:.3g} > {scenario.singular_cond:.3g}",
                "diverged": f"stopped at t = {T[used - 1]:.6g} s: non-finite state or force, or a leg outside its stroke",
-               "stopped": f"stopped at t = {T[used - 1]:.6g} s: max |q - q_d| > stop_error = {scenario.stop_error:g}"}[status]
+               "stopped": f"stopped at t = {T[used - 1]:.6g} s: max |q - q_d| > stop_error = {scenario.stop_error:g}",
+               "fk_failed": f"stopped at t = {T[used - 1]:.6g} s: forward kinematics of the measured leg lengths did not converge"}[status]
     return SimResult(status, table, ctrl.name, message, scenario.name,
                      meta={"type": ctrl.type, "integrator": scenario.integrator, "engine": scenario.engine,
                            "warnings": _warnings(table), **extra})

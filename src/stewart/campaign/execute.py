@@ -1,0 +1,155 @@
+"""The run function that workers execute: one (scenario, controller) in, one flat row out.
+
+A row holds the run's identity (``run_id``, ``controller``, ``type``, one column per axis path,
+``draw``, ``seed``), its outcome (``status``, ``message``) and scalar metrics flattened from
+:func:`stewart.analysis.run_metrics`:
+
+==========================  ===========================================================  ======
+column                      meaning                                                      unit
+==========================  ===========================================================  ======
+``samples``, ``t_end``      rows of the run's table, time of its last row                -, s
+``settling_<tol>``          overall settling time to ``tol`` (e.g. ``settling_1e-3``);   s
+                            null if some axis never settles
+``iae_sum``, ``itae_sum``   IAE and ITAE summed over the six axes                        SI*s, SI*s^2
+``peak_abs_tau``            max_i,k |tau_i(t_k)| (applied, after the clip)               N
+``force_limit``             the run's actuator limit                                     N
+``time_at_limit``           time with some leg at the limit                              s
+``fraction_at_limit``       that time over the run's length                              -
+``final_error_max_abs``     max_j |q_j - q_d,j| at the last row                          m, rad
+``final_phi_hat_1..3``      the estimates at the last row                                kg
+``worst_cond_J``            max cond_F(J) over the run                                   -
+``bound39_q0``              bound (39) on ||tau||_inf at q(0) with the run's gains        N
+                            (adaptive bounded family, tcac and ac; null otherwise)
+``trajectory``              path of the kept table, relative to the output folder, or null
+==========================  ===========================================================  ======
+
+A run that raises is a row with status ``"error"``, the exception as its message and null metrics.
+NaN metrics are stored as null, so rows compare equal when the runs are equal.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import threading
+import time
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from ..simulation import Scenario, build_controller, simulate
+from .expand import RunSpec
+
+__all__ = ["run_one", "run_batch", "warm_up", "metric_names", "tol_name", "trajectory_path"]
+
+
+def tol_name(tol: float) -> str:
+    """Column name of a settling tolerance: ``1e-3`` -> ``"settling_1e-3"``."""
+    mant, exp = f"{tol:.6e}".split("e")
+    mant = mant.rstrip("0").rstrip(".")
+    return f"settling_{mant}e{int(exp)}"
+
+
+def metric_names(tolerances) -> list[str]:
+    """The float metric columns, in order."""
+    return (["t_end"] + [tol_name(t) for t in tolerances]
+            + ["iae_sum", "itae_sum", "peak_abs_tau", "force_limit", "time_at_limit", "fraction_at_limit",
+               "final_error_max_abs", "final_phi_hat_1", "final_phi_hat_2", "final_phi_hat_3",
+               "worst_cond_J", "bound39_q0"])
+
+
+def trajectory_path(run_id: str) -> str:
+    """Where a kept trajectory goes, relative to the campaign's output folder."""
+    return f"trajectories/{run_id}.parquet"
+
+
+def _clean(x):
+    if x is None:
+        return None
+    x = float(x)
+    return None if math.isnan(x) else x
+
+
+def _bound39(sc: Scenario, controller: str):
+    from ..analysis import force_bound
+    ctrl = build_controller(sc.controller(controller))
+    if not getattr(ctrl, "adaptive", False):
+        return None
+    return force_bound(sc.model, sc.q0, ctrl.gains).bound39
+
+
+def run_one(run: RunSpec, keep: str, tolerances) -> tuple[dict[str, Any], dict | None]:
+    """Simulate one run and flatten its metrics.
+
+    Parameters
+    ----------
+    run : RunSpec
+    keep : {"all", "failed", "none"}
+        Whether the table is returned: always, when the status is not ``completed``, or never.
+    tolerances : sequence of float [m or rad]
+
+    Returns
+    -------
+    row : dict
+        The columns of the module docstring (without the parameter columns, which the caller adds).
+    table : dict of str to ndarray, shape (samples,), or None
+        The run's table (:func:`stewart.simulation.table_columns`) if kept.
+    """
+    from ..analysis import run_metrics
+    row: dict[str, Any] = {"run_id": run.run_id, "controller": run.controller, "type": run.controller_type}
+    row.update(run.params)
+    row.update(draw=run.draw, seed=run.seed)
+    metrics = dict.fromkeys(metric_names(tolerances))
+    table = None
+    try:
+        res = simulate(run.scenario, run.controller)
+        status, message, table = res.status, res.message, res.table
+        m = run_metrics(table, run.scenario.force_limit, tolerances)
+        st = m["settling_time"]
+        metrics.update({tol_name(t): st[f"{t:g}"]["overall"] for t in tolerances})
+        phi = m["final_phi_hat"]
+        metrics.update(t_end=table["t"][-1], iae_sum=sum(m["iae"].values()), itae_sum=sum(m["itae"].values()),
+                       peak_abs_tau=m["peak_abs_tau"]["overall"], force_limit=m["force_limit"],
+                       time_at_limit=m["time_at_limit"]["any"], fraction_at_limit=m["fraction_at_limit_any"],
+                       final_error_max_abs=m["final_error_max_abs"], final_phi_hat_1=phi[0],
+                       final_phi_hat_2=phi[1], final_phi_hat_3=phi[2], worst_cond_J=m.get("worst_cond_J"),
+                       bound39_q0=_bound39(run.scenario, run.controller))
+        samples = int(table["t"].size)
+    except Exception as err:  # a run that raises is data, not the end of the campaign
+        status, message, samples, table = "error", f"{type(err).__name__}: {err}", 0, None
+    row.update(status=status, message=message, samples=samples)
+    row.update({k: _clean(v) for k, v in metrics.items()})
+    kept = table is not None and (keep == "all" or (keep == "failed" and status != "completed"))
+    row["trajectory"] = trajectory_path(run.run_id) if kept else None
+    return row, (table if kept else None)
+
+
+def run_batch(runs: list[RunSpec], keep: str, tolerances) -> list[tuple[dict, dict | None]]:
+    """:func:`run_one` over a batch: the unit of work a worker receives and a part file stores."""
+    return [run_one(r, keep, tolerances) for r in runs]
+
+
+def warm_up(scenario: Scenario | None, controllers=(), watch_parent: bool = False) -> None:
+    """Load (or compile) the simulation kernels in this process: a one-period run per controller.
+
+    With ``watch_parent``, also start a daemon thread that ends this process when its parent dies
+    (a pool worker whose campaign was killed with SIGKILL would otherwise wait forever).
+    """
+    if watch_parent:
+        parent = os.getppid()
+
+        def watch():
+            while os.getppid() == parent:
+                time.sleep(0.2)
+            os._exit(0)
+        threading.Thread(target=watch, daemon=True, name="stewart-parent-watch").start()
+    if scenario is None:
+        return
+    short = replace(scenario, duration=scenario.control_period, disturbances=(), noise_q=np.zeros(6),
+                    noise_qdot=np.zeros(6))
+    for name in controllers:
+        try:
+            simulate(short, name)
+        except Exception:  # warming up is best effort; the real run reports the error
+            pass

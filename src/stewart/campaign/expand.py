@@ -1,0 +1,267 @@
+"""Expand a campaign into run specs: parameter values applied onto a deep copy of the base
+scenario's TOML mapping, each run's scenario validated by :func:`scenario_from_dict`.
+
+A run is (parameter point, draw, controller). Its id is the sha256 of the canonical JSON of its
+parameters (only the axes that matter to its controller), the fixed ``[set]`` overrides, the
+controller, the draw's seed and the sha256 of the base file's bytes. Numbers are hashed as floats,
+so ``900`` and ``900.0`` give the same id. Files the base refers to (a ``plant.file``) are not
+hashed: change one and the campaign wants a new output folder.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ValidationError
+from ..simulation import Scenario, scenario_from_dict
+from .spec import AxisSpec, CampaignSpec, campaign_spec_from_dict, split_path
+
+__all__ = ["Axis", "Campaign", "RunSpec", "load_campaign", "expand", "apply_path", "draw_value",
+           "draw_seed", "canonical_json"]
+
+#: Errors of the scenario validator that mean "this key does not exist here".
+_UNKNOWN_KEY = ("not a known key", "not a gain of type")
+
+
+@dataclass(frozen=True)
+class Axis:
+    """A resolved axis: its column name, kind and, for ``controller.<name>.*``, its controller."""
+
+    index: int
+    path: str
+    parts: tuple[str, ...]
+    spec: AxisSpec
+    controller: str | None  #: the controller it matters to; None: every controller
+
+
+@dataclass(frozen=True, eq=False)
+class Campaign:
+    """A loaded campaign: the validated spec, the base mapping and what identifies them."""
+
+    spec: CampaignSpec
+    name: str
+    source: str
+    base_path: Path
+    base_data: dict
+    base_hash: str  #: sha256 of the base file's bytes
+    controllers: tuple[str, ...]
+    controller_types: dict
+    axes: tuple[Axis, ...]
+
+    @property
+    def digest(self) -> str:
+        """sha256 of everything that fixes the rows (not ``name`` nor ``batch_size``)."""
+        body = self.spec.model_dump(exclude={"name", "batch_size"})
+        body["controllers"] = list(self.controllers)
+        return hashlib.sha256(canonical_json({"base": self.base_hash, "spec": body}).encode()).hexdigest()
+
+
+@dataclass(frozen=True, eq=False)
+class RunSpec:
+    """One run: ``scenario`` simulated with ``controller``; ``params`` maps each axis path to its
+    value, or None where the axis does not matter to this controller."""
+
+    run_id: str
+    controller: str
+    controller_type: str
+    params: dict[str, Any]
+    draw: int
+    seed: int
+    scenario: Scenario
+
+
+def canonical_json(obj: Any) -> str:
+    """JSON with sorted keys, no spaces, ints (not bools) as floats; NaN refused."""
+    def norm(x):
+        if isinstance(x, dict):
+            return {str(k): norm(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [norm(v) for v in x]
+        if isinstance(x, (bool, np.bool_)):
+            return bool(x)
+        if isinstance(x, (int, float, np.integer, np.floating)):
+            return float(x)
+        return x
+    return json.dumps(norm(obj), sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _child(node, seg: str, path: str, where: str, source: str | None):
+    if isinstance(node, dict):
+        return node.setdefault(seg, {})
+    if isinstance(node, list):
+        if seg.lstrip("-").isdigit():
+            i = int(seg)
+            if not 0 <= i < len(node):
+                raise ValidationError(where, path, f"index {i} out of range (the list has {len(node)} items)", source)
+            return node[i]
+        named = [t for t in node if isinstance(t, dict) and t.get("name") == seg]
+        if not named:
+            names = [t.get("name") for t in node if isinstance(t, dict)]
+            raise ValidationError(where, path, f"no table named {seg!r} here; names: {names}", source)
+        return named[0]
+    raise ValidationError(where, path, f"segment {seg!r} walks into the value {node!r}", source)
+
+
+def apply_path(data: dict, path: str, value: Any, where: str = "path", source: str | None = None) -> None:
+    """Set ``value`` at dotted ``path`` in the mapping ``data`` (in place; see :mod:`.spec`)."""
+    parts = split_path(path)
+    node = data
+    for seg in parts[:-1]:
+        node = _child(node, seg, path, where, source)
+    last = parts[-1]
+    if isinstance(node, list):
+        if not last.lstrip("-").isdigit() or not 0 <= int(last) < len(node):
+            raise ValidationError(where, path, f"{last!r} is not an index of a list of {len(node)} items", source)
+        node[int(last)] = value
+        return
+    if not isinstance(node, dict):
+        raise ValidationError(where, path, f"the parent of {last!r} is the value {node!r}", source)
+    old = node.get(last)
+    if _is_number(value) and isinstance(old, list) and old and all(_is_number(v) for v in old):
+        value = [value] * len(old)  # a scalar over a list of numbers sets every element
+    node[last] = value
+
+
+def draw_seed(seed: int, k: int) -> int:
+    """The seed of draw ``k``: ``SeedSequence([seed, k])`` as one uint32."""
+    return int(np.random.SeedSequence([seed, k]).generate_state(1, dtype=np.uint32)[0])
+
+
+def draw_value(axis: AxisSpec, seed: int, k: int) -> Any:
+    """Draw ``k`` of a random axis, from ``default_rng([seed, k, crc32(path)])``."""
+    rng = np.random.default_rng([seed, k, zlib.crc32(axis.path.encode())])
+    if axis.distribution == "uniform":
+        return float(rng.uniform(axis.low, axis.high))
+    if axis.distribution == "normal":
+        return float(rng.normal(axis.mean, axis.std))
+    i = int(rng.choice(len(axis.choices), p=axis.p))
+    return axis.choices[i]
+
+
+def _axis_controller(parts, data, where, path, source) -> str | None:
+    if parts[0] != "controller" or len(parts) < 2:
+        return None
+    return _child(copy.deepcopy(data)["controller"], parts[1], path, where, source)["name"]
+
+
+def load_campaign(path: str | Path) -> Campaign:
+    """Read a campaign file and its base; check every path against the scenario schema.
+
+    Raises
+    ------
+    ValidationError
+        Naming the campaign file and the key (``axis[i].path`` for a path the scenario lacks).
+    """
+    from ..platform_io import read_toml
+    path = Path(path)
+    source = str(path)
+    spec = campaign_spec_from_dict(read_toml(path, "campaign"), source)
+    base_path = (path.parent / spec.base) if not Path(spec.base).is_absolute() else Path(spec.base)
+    if not base_path.is_file():
+        raise ValidationError("base", spec.base, f"an existing scenario file (looked for {base_path})", source)
+    raw = base_path.read_bytes()
+    base = read_toml(base_path, "scenario")
+    scenario_from_dict(copy.deepcopy(base), str(base_path), base_path.parent)  # the base itself must be valid
+    ctrl_list = base.get("controller", [])
+    types = {c["name"]: c["type"] for c in ctrl_list}
+    names = tuple(spec.controllers or types)
+    for n in names:
+        if n not in types:
+            raise ValidationError("controllers", n, f"a controller of the base: one of {list(types)}", source)
+    with_set = copy.deepcopy(base)
+    for p, v in spec.set.items():
+        apply_path(with_set, p, v, f"set.{p}", source)
+    _check_keys(with_set, "set", None, base_path, source)
+    axes = []
+    for i, a in enumerate(spec.axis):
+        where = f"axis[{i}].path"
+        owner = _axis_controller(split_path(a.path), base, where, a.path, source)
+        if owner is not None and owner not in names:
+            raise ValidationError(where, a.path, f"addresses controller {owner!r}, which the campaign does not run "
+                                                 f"(controllers: {list(names)})", source)
+        trial = copy.deepcopy(with_set)
+        apply_path(trial, a.path, a.values[0] if a.is_grid else draw_value(a, spec.seed, 0), where, source)
+        _check_keys(trial, where, a.path, base_path, source)
+        axes.append(Axis(i, a.path, tuple(split_path(a.path)), a, owner))
+    return Campaign(spec, spec.name or path.stem, source, base_path, base, hashlib.sha256(raw).hexdigest(),
+                    names, types, tuple(axes))
+
+
+def _check_keys(data, where, path, base_path, source) -> None:
+    """Validate; report an unknown key as the campaign's fault, ignore value errors (runs report them)."""
+    try:
+        scenario_from_dict(data, str(base_path), base_path.parent)
+    except ValidationError as err:
+        if any(s in str(err.allowed) for s in _UNKNOWN_KEY):
+            shown = path if path is not None else err.field
+            raise ValidationError(where, shown, f"not a field of the scenario ({err.field}: {err.allowed})", source) from None
+
+
+def expand(campaign: Campaign) -> list[RunSpec]:
+    """Every run of the campaign, in order: grid points (product in file order), draws, controllers.
+
+    Runs that are equal (same id: an axis of another controller changed) appear once.
+
+    Raises
+    ------
+    ValidationError
+        When a run's scenario is invalid; the message names the run's parameters.
+    """
+    spec, src = campaign.spec, campaign.source
+    grid = [a for a in campaign.axes if a.spec.is_grid]
+    rand = [a for a in campaign.axes if not a.spec.is_grid]
+    seeded = "sensor.seed" in spec.set or any(a.path == "sensor.seed" for a in campaign.axes)
+    with_set = copy.deepcopy(campaign.base_data)
+    for p, v in spec.set.items():
+        apply_path(with_set, p, v, f"set.{p}", src)
+    runs, seen = [], set()
+    for point in itertools.product(*(a.spec.values for a in grid)):
+        for k in range(spec.draws):
+            values = {a.path: v for a, v in zip(grid, point)}
+            values.update({a.path: draw_value(a.spec, spec.seed, k) for a in rand})
+            seed = draw_seed(spec.seed, k)
+            data = copy.deepcopy(with_set)
+            for a in campaign.axes:
+                apply_path(data, a.path, values[a.path], f"axis[{a.index}].path", src)
+            if not seeded:
+                apply_path(data, "sensor.seed", seed, "sensor.seed", src)
+            sc = None
+            for c in campaign.controllers:
+                params = {a.path: (values[a.path] if a.controller in (None, c) else None) for a in campaign.axes}
+                rid = run_id(campaign, c, params, seed)
+                if rid in seen:
+                    continue
+                if sc is None:
+                    sc = _validate(data, campaign, values)
+                seen.add(rid)
+                runs.append(RunSpec(rid, c, campaign.controller_types[c], params, k, seed, sc))
+    return runs
+
+
+def run_id(campaign: Campaign, controller: str, params: dict, seed: int) -> str:
+    """sha256 (hex) of the canonical JSON of the run's identity (see the module docstring)."""
+    body = {"base": campaign.base_hash, "set": campaign.spec.set, "controller": controller, "seed": seed,
+            "params": {k: v for k, v in params.items() if v is not None}}
+    return hashlib.sha256(canonical_json(body).encode()).hexdigest()
+
+
+def _validate(data, campaign: Campaign, values) -> Scenario:
+    try:
+        return scenario_from_dict(data, str(campaign.base_path), campaign.base_path.parent)
+    except ValidationError as err:
+        shown = ", ".join(f"{k} = {v!r}" for k, v in values.items())
+        raise ValidationError(err.field, err.value, f"{err.allowed} (in the run with {shown or 'no axes'})",
+                              campaign.source) from None

@@ -1,0 +1,208 @@
+"""What a campaign found: a table per controller and per axis, and figures.
+
+A run **succeeds** at tolerance ``tol`` when its status is ``completed`` and its overall settling
+time to ``tol`` exists (every axis ends inside ``|e| < tol``). The default ``tol`` is the
+campaign's loosest tolerance.
+
+Figures (``DIR/figures/``, PNG):
+
+* ``axis-<i>.png`` for each axis i: success rate (top) and settling time (bottom) against the
+  axis, one column per controller, side by side with shared y axes. Grid axes: per value, the
+  rate over every run at that value, and the median settling time with the runs as dots. Random
+  axes: the rate in quantile bins of the drawn values, and every run's settling time as a dot;
+* ``peak_force.png``: the distribution of peak |tau| per controller against the force limit
+  (the peak over the limit when runs have different limits).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only; never needs a display
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from rich.console import Console  # noqa: E402
+from rich.table import Table  # noqa: E402
+
+from ..errors import ValidationError  # noqa: E402
+from .execute import tol_name  # noqa: E402
+from .store import read_manifest, read_runs  # noqa: E402
+
+__all__ = ["summarize", "load_columns"]
+
+_BINS = 5
+
+
+def load_columns(root: Path) -> tuple[dict, dict[str, list]]:
+    """The manifest and the dataset of ``root`` as columns (name -> list, rows sorted by run_id)."""
+    return read_manifest(root), read_runs(root).to_pydict()
+
+
+def _f(values) -> np.ndarray:
+    return np.array([np.nan if v is None else float(v) for v in values])
+
+
+def _fmt(x, unit="", digits=3) -> str:
+    return "-" if x is None or not np.isfinite(x) else f"{x:.{digits}g}{unit}"
+
+
+def _numeric(values) -> bool:
+    return all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values if v is not None)
+
+
+def _groups(axis: dict, values: list) -> list[tuple[str, float, np.ndarray]]:
+    """(label, x position, row mask) per grid value or per quantile bin of a random axis."""
+    vals = np.array(values, dtype=object)
+    present = np.array([v is not None for v in values])
+    if axis["kind"] == "grid" or not _numeric(values):
+        uniq = []
+        for v in values:
+            if v is not None and repr(v) not in [repr(u) for u in uniq]:
+                uniq.append(v)
+        if _numeric(uniq):
+            uniq.sort()
+        return [(f"{u:g}" if _numeric([u]) else str(u), float(u) if _numeric([u]) else float(i),
+                 present & np.array([repr(v) == repr(u) for v in vals]))
+                for i, u in enumerate(uniq)]
+    x = _f(values)
+    edges = np.unique(np.nanquantile(x[present], np.linspace(0, 1, _BINS + 1)))
+    out = []
+    for i, (lo, hi) in enumerate(zip(edges[:-1], edges[1:])):
+        m = present & (x >= lo) & ((x <= hi) if i == len(edges) - 2 else (x < hi))
+        out.append((f"[{lo:.4g}, {hi:.4g}{']' if i == len(edges) - 2 else ')'}", 0.5 * (lo + hi), m))
+    return out
+
+
+def summarize(root: Path, console: Console | None = None, tol: float | None = None, figures: bool = True) -> dict:
+    """Print the summary tables of a campaign folder and write its figures.
+
+    Parameters
+    ----------
+    root : Path
+        A campaign output folder.
+    console : rich.console.Console, optional
+    tol : float, optional [m or rad]
+        The settling tolerance that defines success; one of the campaign's tolerances.
+    figures : bool
+        Write ``root/figures/*.png``.
+
+    Returns
+    -------
+    dict
+        ``per_controller[name]`` with ``runs``, ``completed``, ``succeeded``, ``settling_median``
+        [s], ``peak_median`` and ``peak_max`` [N]; ``figures``: the paths written.
+    """
+    console = console or Console(soft_wrap=True)
+    man, cols = load_columns(root)
+    tols = man["tolerances"]
+    tol = max(tols) if tol is None else tol
+    if not any(np.isclose(tol, t, rtol=1e-12, atol=0) for t in tols):
+        raise ValidationError("--tol", tol, f"one of the campaign's tolerances {tols}")
+    key = tol_name(next(t for t in tols if np.isclose(tol, t, rtol=1e-12, atol=0)))
+    ctrl = np.array(cols["controller"])
+    status = np.array(cols["status"])
+    settle = _f(cols[key])
+    success = (status == "completed") & np.isfinite(settle)
+    peak, limit = _f(cols["peak_abs_tau"]), _f(cols["force_limit"])
+    names = [c for c in man["controllers"] if np.any(ctrl == c)]
+
+    t = Table(title=f"{man['name']}: {len(ctrl)} runs of {man['runs']} (success = completed and settled to {tol:g})")
+    for c in ("controller", "runs", "completed", "success", "t_s median", "t_s p90", "peak|tau| median",
+              "peak|tau| max", "at limit", "bound (39) q0 median"):
+        t.add_column(c, justify="right", no_wrap=True)
+    per = {}
+    for c in names:
+        m = ctrl == c
+        s = settle[m & success]
+        b39 = _f(np.array(cols["bound39_q0"], dtype=object)[m])
+        per[c] = {"runs": int(m.sum()), "completed": int((status[m] == "completed").sum()),
+                  "succeeded": int(success[m].sum()),
+                  "settling_median": float(np.median(s)) if s.size else None,
+                  "peak_median": float(np.nanmedian(peak[m])) if np.isfinite(peak[m]).any() else None,
+                  "peak_max": float(np.nanmax(peak[m])) if np.isfinite(peak[m]).any() else None}
+        p = per[c]
+        t.add_row(c, str(p["runs"]), str(p["completed"]), f"{p['succeeded'] / p['runs']:.0%}",
+                  _fmt(p["settling_median"], " s"), _fmt(float(np.quantile(s, 0.9)) if s.size else None, " s"),
+                  _fmt(p["peak_median"], " N"), _fmt(p["peak_max"], " N"),
+                  str(int(np.sum(_f(np.array(cols["time_at_limit"], dtype=object)[m]) > 0))),
+                  _fmt(float(np.nanmedian(b39)) if np.isfinite(b39).any() else None, " N"))
+    console.print(t)
+    for i, axis in enumerate(man["axes"]):
+        at = Table(title=f"axis {i}: {axis['path']} ({axis['kind']})")
+        at.add_column(axis["path"], justify="right")
+        for c in names:
+            at.add_column(f"{c} success", justify="right")
+            at.add_column(f"{c} t_s median", justify="right")
+        for label, _, mask in _groups(axis, cols[axis["path"]]):
+            cells = []
+            for c in names:
+                m = mask & (ctrl == c)
+                s = settle[m & success]
+                cells += [f"{int(success[m].sum())}/{int(m.sum())}" if m.any() else "-",
+                          _fmt(float(np.median(s)) if s.size else None, " s")]
+            at.add_row(label, *cells)
+        console.print(at)
+    written = []
+    if figures:
+        fig_dir = Path(root) / "figures"
+        fig_dir.mkdir(exist_ok=True)
+        for i, axis in enumerate(man["axes"]):
+            written.append(_axis_figure(fig_dir / f"axis-{i}.png", axis, cols[axis["path"]], ctrl, names,
+                                        success, settle, tol))
+        written.append(_peak_figure(fig_dir / "peak_force.png", ctrl, names, peak, limit))
+        console.print(f"wrote {len(written)} figures in {fig_dir}")
+    return {"per_controller": per, "tol": tol, "figures": [str(p) for p in written]}
+
+
+def _axis_figure(path, axis, values, ctrl, names, success, settle, tol) -> Path:
+    groups = _groups(axis, values)
+    numeric = _numeric(values)
+    fig, ax = plt.subplots(2, len(names), figsize=(4.5 * len(names), 6.5), sharex=True, sharey="row",
+                           squeeze=False, constrained_layout=True)
+    for j, c in enumerate(names):
+        rate = [(x, success[m & (ctrl == c)].mean()) for _, x, m in groups if (m & (ctrl == c)).any()]
+        if rate:
+            ax[0, j].plot(*zip(*rate), "o-")
+        ax[0, j].set_title(c)
+        ax[0, j].set_ylim(-0.05, 1.05)
+        for _, x, m in groups:
+            mm = m & (ctrl == c) & success
+            if not mm.any():
+                continue
+            xs = _f(np.array(values, dtype=object)[mm]) if numeric and axis["kind"] != "grid" else np.full(mm.sum(), x)
+            ax[1, j].plot(xs, settle[mm], ".", color="0.6", ms=4)
+            if axis["kind"] == "grid" or not numeric:
+                ax[1, j].plot([x], [np.median(settle[mm])], "o", color="C1")
+        ax[1, j].set_xlabel(axis["path"])
+        if not numeric:
+            ax[1, j].set_xticks([x for _, x, _ in groups], [lab for lab, _, _ in groups], rotation=30)
+    ax[0, 0].set_ylabel("success rate")
+    ax[1, 0].set_ylabel(f"settling time to {tol:g} [s]")
+    fig.suptitle(f"{axis['path']} ({axis['kind']})")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _peak_figure(path, ctrl, names, peak, limit) -> Path:
+    one_limit = np.unique(limit[np.isfinite(limit)]).size <= 1
+    fig, ax = plt.subplots(1, len(names), figsize=(4.5 * len(names), 3.6), sharex=True, sharey=True,
+                           squeeze=False, constrained_layout=True)
+    ok = np.isfinite(peak)
+    x = peak if one_limit else peak / limit
+    lim = (limit[np.isfinite(limit)][0] if np.isfinite(limit).any() else None) if one_limit else 1.0
+    hi = max(np.nanmax(x[ok]) if ok.any() else 1.0, lim or 0.0) * 1.05
+    for j, c in enumerate(names):
+        m = (ctrl == c) & ok
+        ax[0, j].hist(x[m], bins=30, range=(0, hi), color="C0")
+        if lim is not None:
+            ax[0, j].axvline(lim, color="C3", ls="--", label="force limit")
+            ax[0, j].legend(loc="upper left")
+        ax[0, j].set_title(c)
+        ax[0, j].set_xlabel("peak |tau| [N]" if one_limit else "peak |tau| / force limit")
+    ax[0, 0].set_ylabel("runs")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
