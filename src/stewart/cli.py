@@ -141,7 +141,7 @@ def check(scenario: Path = typer.Argument(..., help="Scenario TOML file."),
 @app.command()
 def reproduce(out: Path = typer.Option(Path("results"), "--out", help="Output folder (written atomically)."),
               scenarios: Path | None = typer.Option(None, help="Folder with paper.toml and paper-literal.toml."),
-              mujoco: bool = typer.Option(False, "--mujoco/--no-mujoco", help="Also run `paper` on the MuJoCo plant.")) -> None:
+              mujoco: bool = typer.Option(True, "--mujoco/--no-mujoco", help="Also run `paper` on the MuJoCo plant.")) -> None:
     """Reproduce the paper: all runs, Figs. 2-6 analogues, report.md and report.html with verdicts."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 

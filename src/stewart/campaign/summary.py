@@ -109,8 +109,8 @@ def summarize(root: Path, console: Console | None = None, tol: float | None = No
     names = [c for c in man["controllers"] if np.any(ctrl == c)]
 
     t = Table(title=f"{man['name']}: {len(ctrl)} runs of {man['runs']} (success = completed and settled to {tol:g})")
-    for c in ("controller", "runs", "completed", "success", "t_s median", "t_s p90", "peak|tau| median",
-              "peak|tau| max", "at limit", "bound (39) q0 median"):
+    for c in ("ctrl", "runs", "compl.", "success", "t_s med", "t_s p90", "peak med", "peak max", "at limit",
+              "(39) q0 med"):
         t.add_column(c, justify="right", no_wrap=True)
     per = {}
     for c in names:

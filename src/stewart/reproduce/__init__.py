@@ -13,7 +13,7 @@ from .runs import SCENARIO_DIR, variants
 __all__ = ["reproduce"]
 
 
-def reproduce(out: Path, scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, ...] = (),
+def reproduce(out: Path, scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, ...] = ("mujoco",),
               progress=None, theorem_samples: int = 2000) -> dict:
     """Run the plan, write CSVs, figures and the report into ``out`` (atomically). Returns the
     numbers of ``report.json``.

@@ -16,7 +16,7 @@ from ..io import write_summary
 from ..simulation import AXES, Scenario
 from . import figures as F
 from .document import to_html, to_markdown
-from .evidence import TOLERANCES, scenario_evidence
+from .evidence import TOLERANCES, run_numbers, scenario_evidence
 from .runs import Variant, read_csv_table
 
 __all__ = ["build_report", "load_runs", "CLAIMS", "ERRATA"]
@@ -78,8 +78,9 @@ def build_report(out: Path, plan: list[Variant], theorem_samples: int = 2000) ->
     sc: Scenario = by_key["paper"].scenario
     spec = sc.controller("TCAC").params
     long = {k: _long_numbers(t, sc) for k, t in tables["paper-long"].items()}
-    engines = {v.key: v for v in plan if v.key.startswith("paper-") and v.key not in
-               ("paper-impulse", "paper-long", "paper-literal", "paper-literal-impulse")}
+    engines = {v.key: v for v in plan if v.scenario.engine != "analytic"}
+    faults = {v.key: {k: run_numbers(t, sc.force_limit, statuses[v.key][k]) for k, t in tables[v.key].items()}
+              for v in plan if v.key.startswith("fault-")}
     plant_cmp = {key: _plant_comparison(tables["paper"], tables[key]) for key in engines}
 
     d = by_key["paper-impulse"].scenario.disturbances[0]
@@ -105,6 +106,7 @@ def build_report(out: Path, plan: list[Variant], theorem_samples: int = 2000) ->
     figs = _draw_all(jobs)
 
     numbers = {"version": __version__, "evidence": evidence, "long_horizon": long, "plant_comparison": plant_cmp,
+               "faults": faults, "fault_titles": {v.key: v.title for v in plan if v.key.startswith("fault-")},
                "statuses": statuses, "figures": figs, "claims": CLAIMS}
     write_summary(numbers, out / "report.json")
     blocks = _blocks(numbers, plan, sc)
@@ -235,9 +237,52 @@ def _blocks(n: dict, plan: list[Variant], sc: Scenario) -> list[tuple]:
     for key, cap in captions.items():
         b.append(("img", n["figures"][key][0], cap))
     b += _details(ev)
+    b += _fault_section(n, ev)
+    b += _plant_section(n)
     b += _findings(n, pap, lit)
     b += [("h2", "Errata of the paper (implemented corrected)"), ("ul", [f"{i + 1}. {e}" for i, e in enumerate(ERRATA)])]
     return b
+
+
+def _fault_section(n: dict, ev: dict) -> list[tuple]:
+    """How TCAC and AC cope with sensor and actuator faults (`paper`, no impulse)."""
+    rows = []
+    clean = ev["paper"]["runs"]
+    for name, r in clean.items():
+        rows.append(["none", name, r["status"], _settle(r["settling"]["0.001"]), _f(r["final_error_max"]),
+                     _f(r["peak_applied"], ".4g", " N"), _f(r["time_at_limit"], ".3f", " s")])
+    for key, runs in n["faults"].items():
+        for name, r in runs.items():
+            rows.append([n["fault_titles"][key].removeprefix("paper with "), name,
+                         r["status"] + ("" if r["status"] == "completed" else f" at {r['t_end']:.3f} s"),
+                         _settle(r["settling"]["0.001"]), _f(r["final_error_max"]), _f(r["peak_applied"], ".4g", " N"),
+                         _f(r["time_at_limit"], ".3f", " s")])
+    better = []
+    for key, runs in n["faults"].items():
+        if {"TCAC", "AC"} <= set(runs):
+            t_, a_ = runs["TCAC"]["final_error_max"], runs["AC"]["final_error_max"]
+            better.append(f"{n['fault_titles'][key].removeprefix('paper with ')}: final max |e| TCAC {t_:.2g}, AC {a_:.2g} "
+                          f"({'TCAC' if t_ < a_ else 'AC'} lower)")
+    return [("h2", "Faults: how TCAC and AC cope"),
+            ("p", "`paper` without the impulse, one fault at a time (scenario keys `[sensor]` and `[[actuator_fault]]`). "
+                  "The error is the true one, whatever the sensor reports; applied forces never exceed the limit or the cap."),
+            ("table", ["fault", "controller", "status", "settle 0.001", "final max abs(e)", "peak applied", "time at limit"], rows),
+            ("ul", better)]
+
+
+def _plant_section(n: dict) -> list[tuple]:
+    if not n["plant_comparison"]:
+        return []
+    items = []
+    for key, cmp_ in n["plant_comparison"].items():
+        for k, v in cmp_.items():
+            items.append(f"`{key}`, {k}: the error histories differ by at most {v['max_diff_over_initial_up_to_1s']:.2g} "
+                         f"of the initial error up to 1 s ({v['max_diff_over_initial']:.2g} over the whole run) and by "
+                         f"{v['final_diff']:.2g} at the end.")
+    return [("h2", "The same controllers on an independent multibody plant (MuJoCo)"),
+            ("p", "The controllers are designed on the analytic model and run on a closed-chain MuJoCo model generated from "
+                  "the same platform: legs on universal joints and slides, top joints as connect constraints (docs/mujoco.md)."),
+            ("ul", items)]
 
 
 def _details(ev: dict) -> list[tuple]:
@@ -290,8 +335,4 @@ def _findings(n: dict, pap: dict, lit: dict) -> list[tuple]:
     c1 = th["Condition 1"]
     items.append(f"With Table 1's epsilon = 500, Condition 1 needs m_bar eps^2 = {c1['lhs']:.3g} <= {c1['rhs']:.3g}: "
                  "(24) is not even positive definite on this plant.")
-    for key, cmp_ in n["plant_comparison"].items():
-        for k, v in cmp_.items():
-            items.append(f"`{key}`, {k}: error histories within {v['max_diff_over_initial_up_to_1s']:.2%} of the initial error up to "
-                         f"1 s of the analytic plant's; {v['final_diff']:.2g} apart at the end.")
     return [("h2", "What else the runs show"), ("ul", items)]

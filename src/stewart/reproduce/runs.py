@@ -34,9 +34,30 @@ def _load(name: str, scenario_dir: Path) -> Scenario:
     return load_scenario(scenario_dir / f"{name}.toml")
 
 
-def variants(scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, ...] = ()) -> list[Variant]:
-    """The run plan: `paper-literal` and `paper`, each without and with the impulse, and a
-    long-horizon `paper` without it. ``engines`` may add `paper` on other plants (e.g. "mujoco")."""
+#: The fault runs of the report: `paper` without the impulse, one fault each (scenario file keys).
+FAULTS = {
+    "fault-noise-bias": ("sensor noise (1e-4 m/rad, 1e-3 per s) and a 2 mm / 2 mrad bias on every axis",
+                         dict(noise_q=np.full(6, 1e-4), noise_qdot=np.full(6, 1e-3), bias_q=np.full(6, 2e-3), seed=1)),
+    "fault-stale": ("a stale sensor: from 0.5 s it repeats one sample for 40 periods (20 ms)",
+                    dict(stale_start=0.5, stale_periods=40)),
+    "fault-capped-leg": ("leg 5 capped at 2e4 N", None),
+    "fault-payload": ("a 1500 kg platform, above phi_max = 1300 kg", None),
+}
+
+
+def _fault(sc: Scenario, key: str) -> Scenario:
+    from ..simulation.scenario import ActuatorFault
+    if key == "fault-capped-leg":
+        return replace(sc, actuator_faults=(ActuatorFault(5, "capped", 2e4, 0.0, sc.duration),))
+    if key == "fault-payload":
+        return replace(sc, plant=sc.plant.with_masses(m_top=1500.0))
+    return replace(sc, **FAULTS[key][1])
+
+
+def variants(scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, ...] = ("mujoco",)) -> list[Variant]:
+    """The run plan: `paper-literal` and `paper`, each without and with the impulse, a
+    long-horizon `paper`, `paper` under each fault of :data:`FAULTS`, and `paper` on each other
+    plant in ``engines`` (by default the MuJoCo one)."""
     lit, pap = _load("paper-literal", scenario_dir), _load("paper", scenario_dir)
     out = [
         Variant("paper-literal", "paper-literal (Section 4, Table 1), no disturbance", lit.without_disturbances(), False),
@@ -46,6 +67,9 @@ def variants(scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, ...] = ()) -
         Variant("paper-long", f"paper over {LONG_HORIZON:g} s, no disturbance",
                 replace(pap.without_disturbances(), duration=LONG_HORIZON), False),
     ]
+    calm = pap.without_disturbances()
+    for key, (title, _) in FAULTS.items():
+        out.append(Variant(key, f"paper with {title}", _fault(calm, key), False))
     for engine in engines:
         out.append(Variant(f"paper-{engine}", f"paper on the {engine} plant, no disturbance",
                            replace(pap.without_disturbances(), engine=engine), False))
