@@ -19,18 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
+from timing import median_time  # noqa: E402 (benchmarks/timing.py)
+
 from stewart.simulation import load_scenario, simulate
 
 SCENARIO = Path(__file__).parents[1] / "scenarios" / "paper.toml"
 
 
-def _median_time(fn, repeats: int) -> tuple[float, float, float]:
-    out = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - t0)
-    return statistics.median(out), min(out), max(out)
 
 
 def _bare_mujoco_step(sc, n: int = 4000) -> tuple[float, str]:
@@ -70,7 +65,7 @@ def main() -> None:
     per_period = {}
     for spec in sc.controllers:
         for plant_name, s in plants.items():
-            med, lo, hi = _median_time(lambda: simulate(s, spec.name), args.repeats)
+            med, lo, hi = median_time(lambda: simulate(s, spec.name), args.repeats)
             us = med / s.n_steps * 1e6
             per_period[(spec.name, plant_name)] = us
             print(f"{spec.name:<10} {plant_name:<9} {med:>11.4f} {lo:>9.4f} {hi:>9.4f} {us:>10.2f}")

@@ -9,23 +9,17 @@ cost per control period, and the same for the DOP853 reference mode on a 0.5 s r
 from __future__ import annotations
 
 import argparse
-import statistics
 import time
 from dataclasses import replace
 from pathlib import Path
+
+from timing import median_time  # noqa: E402 (benchmarks/timing.py)
 
 from stewart.simulation import load_scenario, simulate
 
 SCENARIO = Path(__file__).parents[1] / "scenarios" / "paper.toml"
 
 
-def _time(fn, repeats):
-    out = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - t0)
-    return statistics.median(out), min(out), max(out)
 
 
 def main() -> None:
@@ -40,11 +34,11 @@ def main() -> None:
           f"RK4 with {sc.substeps} substep(s) per period")
     print(f"{'controller':<10} {'median [s]':>11} {'min [s]':>9} {'max [s]':>9} {'us/period':>10}  target <= 0.1 s")
     for name in [c.name for c in sc.controllers]:
-        med, lo, hi = _time(lambda: simulate(sc, name), args.repeats)
+        med, lo, hi = median_time(lambda: simulate(sc, name), args.repeats)
         ok = "meets" if med <= 0.1 else "MISSES"
         print(f"{name:<10} {med:>11.4f} {lo:>9.4f} {hi:>9.4f} {med / sc.n_steps * 1e6:>10.2f}  {ok}")
     ref = replace(sc, duration=0.5, integrator="dop853")
-    med, lo, hi = _time(lambda: simulate(ref, "TCAC"), 3)
+    med, lo, hi = median_time(lambda: simulate(ref, "TCAC"), 3)
     print(f"DOP853 reference, TCAC, 0.5 s: median {med:.3f} s ({med / ref.n_steps * 1e6:.1f} us/period)")
 
 

@@ -101,9 +101,6 @@ def jacobian(platform: Platform, q) -> np.ndarray:
     J : ndarray, shape (6, 6) or (N, 6, 6) [m/m, m/rad]
     """
     return _pose_kernel(platform, q, _k.jacobian_into, _k.jacobian_batch_into, (6, 6))
-    out = np.empty((_batch(q, q), 6, 6))
-    _k.jacobian_batch_into(model, q, out)
-    return out
 
 
 def mass_matrix(platform: Platform, q) -> np.ndarray:
@@ -119,9 +116,6 @@ def mass_matrix(platform: Platform, q) -> np.ndarray:
     M : ndarray, shape (6, 6) or (N, 6, 6) [kg, kg m, kg m^2]
     """
     return _pose_kernel(platform, q, _k.mass_matrix_into, _k.mass_matrix_batch_into, (6, 6))
-    out = np.empty((_batch(q, q), 6, 6))
-    _k.mass_matrix_batch_into(model, q, out)
-    return out
 
 
 def bias_forces(platform: Platform, q, qdot) -> np.ndarray:
@@ -164,9 +158,6 @@ def gravity(platform: Platform, q) -> np.ndarray:
     G : ndarray, shape (6,) or (N, 6) [N, N m]
     """
     return _pose_kernel(platform, q, _k.gravity_into, _k.gravity_batch_into, (6,))
-    out = np.empty((_batch(q, q), 6))
-    _k.gravity_batch_into(model, q, out)
-    return out
 
 
 def gravity_regressor(platform: Platform, q) -> np.ndarray:
@@ -182,9 +173,6 @@ def gravity_regressor(platform: Platform, q) -> np.ndarray:
     Y : ndarray, shape (6, 3) or (N, 6, 3) [N/kg]
     """
     return _pose_kernel(platform, q, _k.gravity_regressor_into, _k.gravity_regressor_batch_into, (6, 3))
-    out = np.empty((_batch(q, q), 6, 3))
-    _k.gravity_regressor_batch_into(model, q, out)
-    return out
 
 
 def forward_dynamics(platform: Platform, q, qdot, tau) -> np.ndarray:
