@@ -12,6 +12,7 @@ horizon. Each repeat writes a fresh output folder, so nothing is resumed.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import statistics
 import tempfile
@@ -75,8 +76,13 @@ def main() -> None:
             res = run_campaign(path, out, workers=args.workers, progress=False)
             assert res["computed"] == n and read_runs(out).num_rows == n
             walls.append(res["wall_s"])
+            written = [e for e in map(json.loads, (out / "journal.jsonl").read_text().splitlines())
+                       if e["event"] == "written"]
+            first, last = written[0]["elapsed_s"], written[-1]["elapsed_s"]
+            steady = (last - first) / (n - written[0]["runs"])
             print(f"repeat {i + 1}: {res['wall_s']:.2f} s ({res['completed']} completed, {res['failed']} not, "
-                  f"batch size {res['batch_size']}, {res['workers']} workers)")
+                  f"batch size {res['batch_size']}, {res['workers']} workers); first batch written after "
+                  f"{first:.2f} s (pool start-up, warm-up, one batch), then {steady * 1e3:.1f} ms per run")
         med = statistics.median(walls)
         print(f"median {med:.2f} s for {n} runs (min {min(walls):.2f}, max {max(walls):.2f}): "
               f"{med / n * 1e3:.1f} ms per run wall, {med / n * workers * 1e3:.1f} ms per run per worker; "

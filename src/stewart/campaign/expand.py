@@ -123,8 +123,10 @@ def apply_path(data: dict, path: str, value: Any, where: str = "path", source: s
         node = _child(node, seg, path, where, source)
     last = parts[-1]
     if isinstance(node, list):
-        if not last.lstrip("-").isdigit() or not 0 <= int(last) < len(node):
+        if not last.isdigit():
             raise ValidationError(where, path, f"{last!r} is not an index of a list of {len(node)} items", source)
+        if not int(last) < len(node):
+            raise ValidationError(where, path, f"index {last} out of range (the list has {len(node)} items)", source)
         node[int(last)] = value
         return
     if not isinstance(node, dict):
@@ -154,7 +156,7 @@ def draw_value(axis: AxisSpec, seed: int, k: int) -> Any:
 def _axis_controller(parts, data, where, path, source) -> str | None:
     if parts[0] != "controller" or len(parts) < 2:
         return None
-    return _child(copy.deepcopy(data)["controller"], parts[1], path, where, source)["name"]
+    return _child(data.get("controller", []), parts[1], path, where, source)["name"]
 
 
 def load_campaign(path: str | Path) -> Campaign:

@@ -154,7 +154,8 @@ def _drive_pool(batches, n, sample, names, keep, tols, sink) -> None:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _drive_dask(client, batches, sample, names, keep, tols, sink) -> None:
+def _drive_dask(client, batches, sample, names, keep, tols, sink) -> int:
+    """Run the batches on a Dask client; return the number of worker threads it had."""
     from distributed import as_completed
     client.run(warm_up, sample, names)
     window = 2 * max(1, sum(client.nthreads().values()))
@@ -176,6 +177,7 @@ def _drive_dask(client, batches, sample, names, keep, tols, sink) -> None:
         nxt = submit()
         if nxt is not None:
             queue.add(nxt)
+    return window // 2
 
 
 def run_campaign(campaign_path: Path, out: Path, scheduler: str = "processes", workers: int | None = None,
@@ -216,8 +218,8 @@ def run_campaign(campaign_path: Path, out: Path, scheduler: str = "processes", w
         pending = [r for r in runs if r.run_id not in done]
         ok = sum(s == "completed" for rid, s in done.items() if rid in wanted)
         counts = {"total": len(runs), "completed": ok, "failed": len(runs) - len(pending) - ok, "computed": 0}
-        n_workers = arg if kind in ("processes", "local") else 1
-        size = campaign.spec.batch_size or max(1, min(16, math.ceil(len(pending) / (4 * n_workers))))
+        n_workers = arg if kind in ("processes", "local", "serial") else None  # a cluster's: known once connected
+        size = campaign.spec.batch_size or max(1, min(16, math.ceil(len(pending) / (4 * (n_workers or 1)))))
         batches = _batches(pending, size)
         session = uuid.uuid4().hex[:12]
         store.log(event="start", session=session, pid=os.getpid(), scheduler=scheduler, total=len(runs),
@@ -240,7 +242,7 @@ def run_campaign(campaign_path: Path, out: Path, scheduler: str = "processes", w
             elif kind == "processes":
                 _drive_pool(batches, n_workers, sample, names, campaign.spec.keep, tols, sink)
             else:
-                _with_dask(kind, arg, batches, sample, names, campaign.spec.keep, tols, sink)
+                n_workers = _with_dask(kind, arg, batches, sample, names, campaign.spec.keep, tols, sink)
         wall = time.perf_counter() - t_start
         store.log(event="end", session=session, computed=counts["computed"], wall_s=round(wall, 4))
     finally:
@@ -250,14 +252,13 @@ def run_campaign(campaign_path: Path, out: Path, scheduler: str = "processes", w
             "wall_s": wall, "workers": n_workers, "batch_size": size, "scheduler": scheduler}
 
 
-def _with_dask(kind, arg, batches, sample, names, keep, tols, sink) -> None:
+def _with_dask(kind, arg, batches, sample, names, keep, tols, sink) -> int:
     import logging
 
     from distributed import Client, LocalCluster
     if kind == "local":
         with LocalCluster(n_workers=arg, threads_per_worker=1, processes=True, host="127.0.0.1",
                           dashboard_address=None, silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
-            _drive_dask(client, batches, sample, names, keep, tols, sink)
-    else:
-        with Client(arg) as client:
-            _drive_dask(client, batches, sample, names, keep, tols, sink)
+            return _drive_dask(client, batches, sample, names, keep, tols, sink)
+    with Client(arg) as client:
+        return _drive_dask(client, batches, sample, names, keep, tols, sink)

@@ -63,7 +63,6 @@ from ..platform_io import raise_from_pydantic, read_toml
 
 __all__ = ["AxisSpec", "CampaignSpec", "load_campaign_spec", "campaign_spec_from_dict", "split_path"]
 
-KEEP = ("all", "failed", "none")
 _PARAMS = {"uniform": ("low", "high"), "normal": ("mean", "std"), "choice": ("choices",)}
 
 
@@ -128,26 +127,6 @@ class CampaignSpec(_Strict):
     set: dict[str, Any] = {}
     axis: list[AxisSpec] = []
 
-    @model_validator(mode="after")
-    def _consistent(self):
-        if any(t <= 0 for t in self.tolerances):
-            raise ValueError(f"tolerances must be > 0: {self.tolerances}")
-        paths = [a.path for a in self.axis] + list(self.set)
-        split = [tuple(split_path(p)) for p in paths]
-        for i, a in enumerate(split):
-            for b in split[i + 1:]:
-                n = min(len(a), len(b))
-                if a[:n] == b[:n]:
-                    raise ValueError(f"paths {'.'.join(a)!r} and {'.'.join(b)!r} overlap (each field may be set once)")
-        counts = {a.samples for a in self.axis if a.samples is not None} | ({self.samples} if self.samples else set())
-        if len(counts) > 1:
-            raise ValueError(f"random axes and the campaign disagree on 'samples': {sorted(counts)}")
-        if any(not a.is_grid for a in self.axis) and not counts:
-            raise ValueError("random axes need 'samples' (on the axis or the campaign)")
-        if self.controllers is not None and len(set(self.controllers)) != len(self.controllers):
-            raise ValueError(f"controllers repeat: {self.controllers}")
-        return self
-
     @property
     def draws(self) -> int:
         """R, the number of random draws (1 without random axes and without ``samples``)."""
@@ -166,9 +145,41 @@ def split_path(path: str) -> list[str]:
 def campaign_spec_from_dict(data: dict[str, Any], source: str | None = None) -> CampaignSpec:
     """Validate a parsed campaign mapping; errors are :class:`ValidationError` naming the key."""
     try:
-        return CampaignSpec.model_validate(data)
+        spec = CampaignSpec.model_validate(data)
     except PydanticValidationError as err:
         raise_from_pydantic(err, CampaignSpec, source)
+    _check_consistent(spec, source)
+    return spec
+
+
+def _check_consistent(spec: CampaignSpec, source: str | None) -> None:
+    """What involves several keys: overlapping paths, the number of draws, repeated names."""
+    bad = [t for t in spec.tolerances if t <= 0]
+    if bad:
+        raise ValidationError("tolerances", spec.tolerances, "tolerances > 0", source)
+    where = [f"axis[{i}].path" for i in range(len(spec.axis))] + [f"set.{p}" for p in spec.set]
+    paths = [a.path for a in spec.axis] + list(spec.set)
+    split = []
+    for w, p in zip(where, paths):
+        try:
+            split.append(tuple(split_path(p)))
+        except ValueError as err:
+            raise ValidationError(w, p, str(err), source) from None
+    for i, a in enumerate(split):
+        for j in range(i + 1, len(split)):
+            n = min(len(a), len(split[j]))
+            if a[:n] == split[j][:n]:
+                raise ValidationError(where[j], paths[j], f"a field set once: it overlaps {paths[i]!r} ({where[i]})", source)
+    counts = {a.samples for a in spec.axis if a.samples is not None} | ({spec.samples} if spec.samples else set())
+    if len(counts) > 1:
+        raise ValidationError("samples", sorted(counts), "one number of draws, the same on every random axis "
+                              "and the campaign", source)
+    for i, a in enumerate(spec.axis):
+        if not a.is_grid and not counts:
+            raise ValidationError(f"axis[{i}].samples", "<missing>", "the number of draws of a random axis "
+                                  "(on the axis or the campaign)", source)
+    if spec.controllers is not None and len(set(spec.controllers)) != len(spec.controllers):
+        raise ValidationError("controllers", spec.controllers, "names without repeats", source)
 
 
 def load_campaign_spec(path: str | Path) -> CampaignSpec:

@@ -76,8 +76,8 @@ class RunStore:
         except OSError:
             self._lock.close()
             raise ValidationError("--out", str(root), "a folder no other `stewart sweep` is writing to") from None
-        for stale in self.parts.glob(".part-*.tmp"):  # left by a killed sweep: never renamed, so never counted
-            stale.unlink()
+        for stale in [*self.parts.glob(".part-*.tmp"), *self.root.glob("trajectories/.*.tmp")]:
+            stale.unlink()  # left by a killed sweep: never renamed, so never counted
         nums = [int(m.group(1)) for p in self.parts.iterdir() if (m := _PART.match(p.name))]
         self._next = max(nums, default=-1) + 1
 
