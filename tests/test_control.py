@@ -99,3 +99,18 @@ def test_paper_functions():
     h = 1e-6
     d = (tanh_sig_integral(x + h, K, 0.6) - tanh_sig_integral(x - h, K, 0.6)) / (2 * h)
     np.testing.assert_allclose(d, np.tanh(K * sig(x, 0.6)), rtol=1e-6, atol=1e-8)
+
+
+def test_compiled_inverse_matches_lapack_and_flags_singular():
+    from stewart._jit.control_law import inverse_or_none
+    rng = np.random.default_rng(3)
+    p = st.presets.mathworks()
+    for q in rng.uniform(-0.3, 0.3, (100, 6)):
+        J = st.jacobian(p, q)
+        np.testing.assert_allclose(inverse_or_none(J), np.linalg.inv(J), rtol=1e-11, atol=1e-12)
+    A = rng.standard_normal((6, 6))
+    np.testing.assert_allclose(inverse_or_none(A) @ A, np.eye(6), atol=1e-10)
+    A[3] = 2 * A[1]
+    assert inverse_or_none(A) is None
+    A[0, 0] = np.nan
+    assert inverse_or_none(A) is None

@@ -79,10 +79,11 @@ def run_rk4(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps, s
     ws = _workspace()
     x = x0.copy()
     guess = x0[:6].copy()
+    scratch = np.empty((3, 6))
     k1, k2, k3, k4, xt = np.empty(12), np.empty(12), np.empty(12), np.empty(12), np.empty(12)
     force, dist, L = np.empty(6), np.empty(6), np.empty(6)
     for k in range(n_steps + 1):
-        status = sample_step(k, Tc, x, kind, params, state, model_ctrl, qd, noise, SRC, legs_mode, guess,
+        status = sample_step(k, Tc, x, kind, params, state, model_ctrl, qd, noise, SRC, legs_mode, guess, scratch,
                              TAU_LO, TAU_HI, singular_cond, stop_error, T, Q, QD, TAU_CMD, TAU, PHI, COND)
         if status != STATUS_COMPLETED:
             return status, k + 1

@@ -84,15 +84,50 @@ def control_step(kind, params, state, model, q, qdot, qd, dt, tau):
 
 @njit(cache=True)
 def inverse_or_none(J):
-    """J^-1, or None when J is exactly singular or not finite (LAPACK refuses it)."""
-    for i in range(6):
-        for j in range(6):
-            if not np.isfinite(J[i, j]):
+    """J^-1 (6x6) by Gauss-Jordan elimination with partial pivoting, or None when J is singular
+    to working precision or not finite.
+
+    Why not np.linalg.inv: inside numba it goes through the LAPACK getrf/getri wrappers with
+    their copies and allocations, about 1.5 us at 6x6, which was an eighth of a whole control
+    period of the closed loop. Tests compare this with np.linalg.inv.
+    """
+    n = 6
+    A = np.empty((n, 2 * n))
+    scale = 0.0
+    for i in range(n):
+        for j in range(n):
+            v = J[i, j]
+            if not np.isfinite(v):
                 return None
-    try:
-        return np.linalg.inv(J)
-    except Exception:  # numba: LinAlgError from the LAPACK wrapper
+            A[i, j] = v
+            A[i, n + j] = 1.0 if i == j else 0.0
+            scale = max(scale, abs(v))
+    if scale == 0.0:
         return None
+    for c in range(n):
+        p = c
+        for r in range(c + 1, n):
+            if abs(A[r, c]) > abs(A[p, c]):
+                p = r
+        if abs(A[p, c]) <= 1e-15 * scale:
+            return None
+        if p != c:
+            for j in range(2 * n):
+                A[c, j], A[p, j] = A[p, j], A[c, j]
+        inv_pivot = 1.0 / A[c, c]
+        for j in range(2 * n):
+            A[c, j] *= inv_pivot
+        for r in range(n):
+            if r != c:
+                f = A[r, c]
+                if f != 0.0:
+                    for j in range(2 * n):
+                        A[r, j] -= f * A[c, j]
+    out = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = A[i, n + j]
+    return out
 
 
 @njit(cache=True, inline="always")

@@ -123,11 +123,11 @@ def _sense_legs(model, q, qdot, noise, guess, qm, qdm):
 
 
 @njit(cache=True)
-def sample_step(k, Tc, x, kind, params, state, model_ctrl, qd, noise, SRC, legs_mode, guess,
+def sample_step(k, Tc, x, kind, params, state, model_ctrl, qd, noise, SRC, legs_mode, guess, scratch,
                 TAU_LO, TAU_HI, singular_cond, stop_error, T, Q, QD, TAU_CMD, TAU, PHI, COND):
     """Row k at t_k = k Tc for the state x (12,): returns a status code (COMPLETED: go on).
 
-    Fills T[k], Q[k], QD[k] (the true state), PHI[k] (phi_hat as used), TAU_CMD[k], TAU[k] (the
+    ``scratch`` is a (3, 6) work array. Fills T[k], Q[k], QD[k] (the true state), PHI[k] (phi_hat as used), TAU_CMD[k], TAU[k] (the
     applied force; NaN on a stop row, which is never applied) and COND[k].
     """
     T[k] = k * Tc
@@ -137,7 +137,7 @@ def sample_step(k, Tc, x, kind, params, state, model_ctrl, qd, noise, SRC, legs_
     for i in range(3):
         PHI[k, i] = state[i]
     j = SRC[k]  # the sample the sensor reports: k, or an earlier one while it is stale
-    qm, qdm, tau = np.empty(6), np.empty(6), np.empty(6)
+    qm, qdm, tau = scratch[0], scratch[1], scratch[2]
     if legs_mode:
         if not _sense_legs(model_ctrl, Q[j], QD[j], noise[j], guess, qm, qdm):
             TAU_CMD[k, :] = np.nan

@@ -66,6 +66,7 @@ def run_mujoco(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps
                  mujoco_integrator=plant.integrator, mujoco_version=mujoco_version())
     x = np.array(x0, dtype=float)
     guess = x[:6].copy()
+    scratch = np.empty((3, 6))
     dist, L = np.empty(6), np.empty(6)
     plant.set_state(x[:6], x[6:])
     worst = plant.constraint_violation()
@@ -79,7 +80,7 @@ def run_mujoco(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps
         return code, rows
 
     for k in range(n_steps + 1):
-        status = sample_step(k, Tc, x, kind, params, state, model_ctrl, qd, noise, SRC, legs_mode, guess,
+        status = sample_step(k, Tc, x, kind, params, state, model_ctrl, qd, noise, SRC, legs_mode, guess, scratch,
                              TAU_LO, TAU_HI, singular_cond, stop_error, T, Q, QD, TAU_CMD, TAU, PHI, COND)
         if status != STATUS_COMPLETED:
             return _done(status, k + 1)

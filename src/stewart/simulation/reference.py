@@ -27,6 +27,7 @@ def run_dop853(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps
     """Same contract as :func:`stewart._jit.closed_loop.run_rk4` (``substeps`` is unused)."""
     x = np.array(x0, dtype=float)
     guess = x[:6].copy()
+    scratch = np.empty((3, 6))
     qddot, dist, L = np.empty(6), np.empty(6), np.empty(6)
 
     def rhs(_t, y, force):
@@ -34,7 +35,7 @@ def run_dop853(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps
         return np.concatenate([y[6:], qddot])
 
     for k in range(n_steps + 1):
-        status = sample_step(k, Tc, x, kind, params, state, model_ctrl, qd, noise, SRC, legs_mode, guess,
+        status = sample_step(k, Tc, x, kind, params, state, model_ctrl, qd, noise, SRC, legs_mode, guess, scratch,
                              TAU_LO, TAU_HI, singular_cond, stop_error, T, Q, QD, TAU_CMD, TAU, PHI, COND)
         if status != STATUS_COMPLETED:
             return status, k + 1

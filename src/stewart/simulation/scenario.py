@@ -316,7 +316,7 @@ def _check_controller_keys(c: _Controller, index: int, source: str | None) -> Co
 
 def _actuator_fault(a: "_ActuatorFault", i: int, T: float, limit: float, source) -> ActuatorFault:
     key = f"actuator_fault[{i}]"
-    stop = T if a.stop is None else a.stop
+    stop = np.inf if a.stop is None else a.stop  # no stop: to the end of the run, last row included
     if not stop > a.start or a.start >= T:
         raise ValidationError(f"{key}.start", a.start, f"a window start < stop = {stop} inside the run (< {T} s)", source)
     if a.mode == "stuck" and not abs(a.value) <= limit:
