@@ -17,7 +17,8 @@ from math import sqrt, tanh
 import numpy as np
 from numba import njit
 
-from .kernels import _gravity_from_regressor, _pose_geometry, _regressor_from_geometry, _workspace
+from .kernels import _gravity_from_regressor, _regressor_from_geometry, _workspace
+from .kernels import pose_geometry as _pose_geometry
 
 __all__ = ["control_step", "inverse_or_none"]
 

@@ -498,6 +498,14 @@ def _forward_dynamics(model, q, qdot, tau, ws, qddot):
     return _cholesky_solve_6(M, rhs, C, qddot)
 
 
+@njit(cache=True, fastmath=False)
+def pose_geometry(model, q, R, E, trig, a, L, u, J):
+    """:func:`_pose_geometry` as a function of its own, not inlined. The control law, the loop's
+    forward kinematics and the sensor call the pose geometry in six places; inlining it into
+    each multiplied the compile time (about 2.5 s per copy) for no gain at run time there."""
+    _pose_geometry(model, q, R, E, trig, a, L, u, J)
+
+
 # =============================================================================================
 # Single-state kernels: q, qdot, tau are (6,) float64; outputs are preallocated.
 # =============================================================================================

@@ -18,7 +18,8 @@ import numpy as np
 from numba import njit
 
 from .control_law import control_step, inverse_or_none
-from .kernels import _pose_geometry, _workspace
+from .kernels import _workspace
+from .kernels import pose_geometry as _pose_geometry
 
 __all__ = ["STATUS_COMPLETED", "STATUS_SINGULAR", "STATUS_DIVERGED", "STATUS_STOPPED", "STATUS_FK_FAILED",
            "RUNAWAY_RATE", "STATUS_NAMES", "sample_step", "runaway", "leg_lengths_into", "fk_newton"]

@@ -25,6 +25,10 @@ def reproduce(out: Path, scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, 
     """
     from ..simulation import simulate
     from ..io import write_table
+    from .._jit.warmup import warm_in_parallel
+    if progress:
+        progress("compiling kernels (cached after the first run)", 0, None)
+    warm_in_parallel()
     plan = variants(Path(scenario_dir), engines)
     total = sum(len(v.scenario.controllers) for v in plan) + 1
     if progress:

@@ -1,0 +1,86 @@
+"""Compile (or load from numba's on-disk cache) the kernels a job needs, on both cores.
+
+Cold, the compiled closed loop takes about half a minute to build. Most of it is two independent
+pieces: the RK4 step (the whole model inlined) and the per-sample work (control law, sensor,
+forward kinematics). :func:`warm_in_parallel` builds the second, and the analysis kernels, in a
+spawned process while this process builds the first; the pieces meet in numba's cache. Warm, each
+call only loads the cache (a fraction of a second).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+
+import numpy as np
+
+__all__ = ["warm", "warm_in_parallel"]
+
+
+def _model():
+    from .. import presets
+    from .kernels import pack
+    return pack(presets.mathworks())
+
+
+def _segment(model):
+    from .closed_loop import _rk4_segment
+    x = np.array([0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0], dtype=float)
+    _rk4_segment(model, x, np.zeros(6), 0.0, 1e-4, 1, _ws(), *[np.empty(12) for _ in range(5)])
+
+
+def _ws():
+    """A workspace tuple built in Python with the same types the kernels build."""
+    w = np.empty((7, 6, 6))
+    return (w[0, :3, :3], w[0, 3:, 3:], w[0, :3, 3:], w[0, 3:, :3], w[1, :, :3], w[1, :, 3:],
+            w[2, 0], w[2, 1], w[2, 2], w[2, 3], w[2, 4], w[2, 5], w[3], w[4], w[5], w[6, :, :3])
+
+
+def _sampling(model):
+    from .sampling import sample_step
+    rows = 1
+    state = np.array([1000.0, 62.0, 31.0])
+    params = np.concatenate([np.ones(36), [0.6, 1.0], np.ones(3), [1000.0, 62, 31], [1300.0, 108, 72], [1.0]])
+    outs = (np.zeros(rows), np.zeros((rows, 6)), np.zeros((rows, 6)), np.zeros((rows, 6)), np.zeros((rows, 6)),
+            np.zeros((rows, 3)), np.zeros(rows))
+    sample_step(0, 1e-3, np.zeros(12), 0, params, state, model, np.zeros(6), np.zeros((rows, 12)),
+                np.zeros(rows, dtype=np.int64), False, np.zeros(6), np.empty((3, 6)),
+                np.full((rows, 6), -1.0), np.full((rows, 6), 1.0), 1e6, np.inf, *outs)
+
+
+def _analysis(_model_unused):
+    from .. import fast, presets
+    p, Q = presets.mathworks(), np.zeros((2, 6))
+    for name in ("jacobian", "gravity_regressor", "mass_matrix"):
+        getattr(fast, name)(p, Q)
+
+
+_PIECES = {"segment": _segment, "sampling": _sampling, "analysis": _analysis}
+
+
+def warm(pieces=("segment", "sampling", "analysis")) -> None:
+    """Build the named pieces in this process."""
+    model = _model()
+    for name in pieces:
+        _PIECES[name](model)
+
+
+def _cached(module: str, function: str) -> bool:
+    """Whether numba's cache already holds ``module.function`` (then loading it is quick)."""
+    from pathlib import Path
+    folder = Path(__file__).parent / "__pycache__"
+    return any(folder.glob(f"{module}.{function}-*.nbi"))
+
+
+def warm_in_parallel() -> None:
+    """Build the closed loop and the analysis kernels using two processes (see the module doc);
+    with a warm cache, just load it here."""
+    if _cached("sampling", "sample_step") and _cached("closed_loop", "_rk4_segment"):
+        warm()
+        return
+    ctx = multiprocessing.get_context("spawn")
+    helper = ctx.Process(target=warm, args=(("sampling", "analysis"),), daemon=True)
+    helper.start()
+    try:
+        warm(("segment",))
+    finally:
+        helper.join()
