@@ -1,4 +1,6 @@
 # Every target installs into .venv first, so a fresh clone needs only `make test` or `make reproduce`.
+# The install uses uv (from PyPI, into the venv) because it is about five times faster than pip
+# here; if uv cannot be had, pip does the same install.
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -8,10 +10,10 @@ STAMP := $(VENV)/.installed
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet uv || true
 
 $(STAMP): $(PY) pyproject.toml
-	$(PY) -m pip install --quiet -e '.[test]'
+	$(VENV)/bin/uv pip install --python $(PY) --quiet -e '.[test]' || $(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -27,6 +29,9 @@ reproduce: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_model.py
+	$(PY) benchmarks/bench_sim.py
+	$(PY) benchmarks/bench_plants.py
+	$(PY) benchmarks/bench_campaign.py
 
 clean:
 	rm -rf $(VENV) build dist src/*.egg-info
