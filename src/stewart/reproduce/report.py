@@ -16,6 +16,7 @@ from ..io import write_summary
 from ..simulation import AXES, Scenario
 from . import figures as F
 from .document import to_html, to_markdown
+from ..kinematics import scan_path
 from .evidence import TOLERANCES, run_numbers, scenario_evidence
 from .runs import Variant, read_csv_table
 
@@ -69,22 +70,12 @@ def build_report(out: Path, plan: list[Variant], theorem_samples: int = 2000) ->
     tables, statuses = load_runs(out, plan)
     by_key = {v.key: v for v in plan}
     fig_dir = out
-    evidence = {}
-    for base in ("paper-literal", "paper"):
-        calm, kicked = by_key[base], by_key[f"{base}-impulse"]
-        d = kicked.scenario.disturbances[0]
-        evidence[base] = scenario_evidence(calm.scenario, (d.start, d.stop), tables[base], tables[f"{base}-impulse"],
-                                           statuses[base], statuses[f"{base}-impulse"], theorem_samples)
     sc: Scenario = by_key["paper"].scenario
     spec = sc.controller("TCAC").params
-    long = {k: _long_numbers(t, sc) for k, t in tables["paper-long"].items()}
-    engines = {v.key: v for v in plan if v.scenario.engine != "analytic"}
-    faults = {v.key: {k: run_numbers(t, sc.force_limit, statuses[v.key][k]) for k, t in tables[v.key].items()}
-              for v in plan if v.key.startswith("fault-")}
-    plant_cmp = {key: _plant_comparison(tables["paper"], tables[key]) for key in engines}
-
     d = by_key["paper-impulse"].scenario.disturbances[0]
-    lit_cross = evidence["paper-literal"]["path"]["crossing_q"]
+    lit = by_key["paper-literal"].scenario
+    scan = scan_path(lit.model, lit.q0, lit.qd)
+    lit_cross = (lit.q0 + scan.crossings[0] * (lit.qd - lit.q0)).tolist() if scan.crossings else None
     jobs = {
         "fig2": (F.fig_errors, tables["paper"], fig_dir / "fig2_errors",
                  "Fig. 2 analogue: tracking errors, `paper`, no disturbance (AC solid, TCAC dashed)"),
@@ -103,7 +94,20 @@ def build_report(out: Path, plan: list[Variant], theorem_samples: int = 2000) ->
         "long": (F.fig_long, tables["paper-long"], sc.plant.phi, fig_dir / "fig_long",
                  f"`paper` over {tables['paper-long']['TCAC']['t'][-1]:g} s"),
     }
-    figs = _draw_all(jobs)
+    # The figures draw in worker processes while this one computes the evidence.
+    with _FigurePool(jobs) as figures:
+        evidence = {}
+        for base in ("paper-literal", "paper"):
+            calm, kicked = by_key[base], by_key[f"{base}-impulse"]
+            d = kicked.scenario.disturbances[0]
+            evidence[base] = scenario_evidence(calm.scenario, (d.start, d.stop), tables[base], tables[f"{base}-impulse"],
+                                               statuses[base], statuses[f"{base}-impulse"], theorem_samples)
+        long = {k: _long_numbers(t, sc) for k, t in tables["paper-long"].items()}
+        engines = {v.key: v for v in plan if v.scenario.engine != "analytic"}
+        faults = {v.key: {k: run_numbers(t, sc.force_limit, statuses[v.key][k]) for k, t in tables[v.key].items()}
+                  for v in plan if v.key.startswith("fault-")}
+        plant_cmp = {key: _plant_comparison(tables["paper"], tables[key]) for key in engines}
+        figs = figures.result()
 
     numbers = {"version": __version__, "evidence": evidence, "long_horizon": long, "plant_comparison": plant_cmp,
                "faults": faults, "fault_titles": {v.key: v.title for v in plan if v.key.startswith("fault-")},
@@ -119,16 +123,28 @@ def _draw(job):
     return job[0](*job[1:])
 
 
-def _draw_all(jobs: dict) -> dict:
+class _FigurePool:
     """Draw the figures on every core (matplotlib is single-threaded; drawing dominates the report)."""
-    import os
-    from concurrent.futures import ProcessPoolExecutor
-    workers = min(len(jobs), os.cpu_count() or 1)
-    if workers < 2:
-        return {k: _draw(j) for k, j in jobs.items()}
-    with ProcessPoolExecutor(workers) as pool:
-        futures = {k: pool.submit(_draw, j) for k, j in jobs.items()}
-        return {k: f.result() for k, f in futures.items()}
+
+    def __init__(self, jobs: dict):
+        self.jobs = jobs
+
+    def __enter__(self):
+        import os
+        from concurrent.futures import ProcessPoolExecutor
+        workers = min(len(self.jobs), os.cpu_count() or 1)
+        self.pool = ProcessPoolExecutor(workers) if workers >= 2 else None
+        self.futures = {k: self.pool.submit(_draw, j) for k, j in self.jobs.items()} if self.pool else {}
+        return self
+
+    def result(self) -> dict:
+        if self.pool is None:
+            return {k: _draw(j) for k, j in self.jobs.items()}
+        return {k: f.result() for k, f in self.futures.items()}
+
+    def __exit__(self, *exc):
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=exc[0] is not None)
 
 
 def _long_numbers(table, sc: Scenario) -> dict:
