@@ -3,7 +3,8 @@
 Cold, the compiled closed loop takes about half a minute to build. Most of it is two independent
 pieces: the RK4 step (the whole model inlined) and the per-sample work (control law, sensor,
 forward kinematics). :func:`warm_in_parallel` builds the second, and the analysis kernels, in a
-spawned process while this process builds the first; the pieces meet in numba's cache. Warm, each
+spawned process while this process builds the first and then the loop around both; the pieces
+meet in numba's cache. Warm, each
 call only loads the cache (a fraction of a second).
 """
 
@@ -47,6 +48,17 @@ def _sampling(model):
                 np.full((rows, 6), -1.0), np.full((rows, 6), 1.0), 1e6, np.inf, *outs)
 
 
+def _loop(_model_unused):
+    """The whole analytic closed loop (run_rk4), through the public entry point, one period."""
+    from ..simulation import scenario_from_dict, simulate
+    sc = scenario_from_dict({
+        "plant": {"preset": "mathworks"},
+        "task": {"q0": [0.0] * 6, "qd": [0.0] * 6, "duration": 1e-3, "control_period": 1e-3},
+        "controller": [{"name": "w", "type": "tpd", "LP1": 1.0, "LP2": 1.0, "LD": 1.0, "alpha": 0.5}],
+    })
+    simulate(sc, "w")
+
+
 def _analysis(_model_unused):
     from .. import fast, presets
     p, Q = presets.mathworks(), np.zeros((2, 6))
@@ -54,10 +66,10 @@ def _analysis(_model_unused):
         getattr(fast, name)(p, Q)
 
 
-_PIECES = {"segment": _segment, "sampling": _sampling, "analysis": _analysis}
+_PIECES = {"segment": _segment, "sampling": _sampling, "loop": _loop, "analysis": _analysis}
 
 
-def warm(pieces=("segment", "sampling", "analysis")) -> None:
+def warm(pieces=("segment", "sampling", "loop", "analysis")) -> None:
     """Build the named pieces in this process."""
     model = _model()
     for name in pieces:
@@ -81,6 +93,8 @@ def warm_in_parallel() -> None:
     helper = ctx.Process(target=warm, args=(("sampling", "analysis"),), daemon=True)
     helper.start()
     try:
-        warm(("segment",))
+        # The helper builds the per-sample work first: it is cached by the time this process,
+        # done with the RK4 step, builds the loop around both.
+        warm(("segment", "loop"))
     finally:
         helper.join()
