@@ -14,7 +14,7 @@ __all__ = ["reproduce"]
 
 
 def reproduce(out: Path, scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, ...] = ("mujoco",),
-              progress=None, theorem_samples: int = 2000) -> dict:
+              progress=None, theorem_samples: int = 1000) -> dict:
     """Run the plan, write CSVs, figures and the report into ``out`` (atomically). Returns the
     numbers of ``report.json``.
 

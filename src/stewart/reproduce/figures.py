@@ -49,12 +49,12 @@ def _line(ax, t, y, *, log: bool = False, **kw):
 
 def _save(fig, stem: Path) -> list[str]:
     # Lay out once, then freeze it: otherwise each format re-runs the constrained layout.
-    fig.canvas.draw()
+    fig.draw_without_rendering()  # runs the layout (text extents) without rasterising
     fig.set_layout_engine("none")
     names = []
     for ext in ("png", "svg"):
         path = stem.with_suffix(f".{ext}")
-        fig.savefig(path, dpi=100)
+        fig.savefig(path, dpi=90)
         names.append(path.name)
     plt.close(fig)
     return names
