@@ -13,6 +13,32 @@ from .runs import SCENARIO_DIR, variants
 __all__ = ["reproduce"]
 
 
+def _one_run(variant, name: str, folder: Path) -> dict:
+    from ..io import write_table
+    from ..simulation import simulate
+    res = simulate(variant.scenario, name)
+    write_table(res.table, folder / f"{name}.csv")
+    return {"status": res.status, "message": res.message, **res.meta}
+
+
+def _run_all(by_key: dict, jobs: list, tmp: Path):
+    """Yield (variant key, controller, status entry) as runs finish, on every core. The workers are
+    forked after the warm-up, so they start with the kernels already compiled in memory."""
+    import multiprocessing
+    import os
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    workers = min(os.cpu_count() or 1, len(jobs))
+    if workers < 2 or "fork" not in multiprocessing.get_all_start_methods():
+        for key, name in jobs:
+            yield key, name, _one_run(by_key[key], name, tmp / "runs" / key)
+        return
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
+        futures = {pool.submit(_one_run, by_key[key], name, tmp / "runs" / key): (key, name) for key, name in jobs}
+        for f in as_completed(futures):
+            key, name = futures[f]
+            yield key, name, f.result()
+
+
 def reproduce(out: Path, scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, ...] = ("mujoco",),
               progress=None, theorem_samples: int = 1000) -> dict:
     """Run the plan, write CSVs, figures and the report into ``out`` (atomically). Returns the
@@ -23,28 +49,27 @@ def reproduce(out: Path, scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, 
     progress : callable, optional
         ``progress(description, advance)``, called as the work goes.
     """
-    from ..simulation import simulate
-    from ..io import write_table
     from .._jit.warmup import warm_in_parallel
     if progress:
         progress("compiling kernels (cached after the first run)", 0, None)
     warm_in_parallel()
     plan = variants(Path(scenario_dir), engines)
-    total = sum(len(v.scenario.controllers) for v in plan) + 1
+    jobs = [(v.key, spec.name) for v in plan for spec in v.scenario.controllers]
+    total = len(jobs) + 1
     if progress:
         progress(f"{total - 1} runs to do", 0, total)
     with atomic_output_dir(out) as tmp:
+        by_key = {v.key: v for v in plan}
         for v in plan:
-            folder = tmp / "runs" / v.key
-            folder.mkdir(parents=True)
-            status = {}
-            for spec in v.scenario.controllers:
-                res = simulate(v.scenario, spec.name)
-                write_table(res.table, folder / f"{spec.name}.csv")
-                status[spec.name] = {"status": res.status, "message": res.message, **res.meta}
-                if progress:
-                    progress(f"{v.key}: {spec.name} {res.status}", 1, total)
-            (folder / "status.json").write_text(json.dumps(status, indent=2) + "\n")
+            (tmp / "runs" / v.key).mkdir(parents=True)
+        status: dict[str, dict] = {v.key: {} for v in plan}
+        for key, name, entry in _run_all(by_key, jobs, tmp):
+            status[key][name] = entry
+            if progress:
+                progress(f"{key}: {name} {entry['status']}", 1, total)
+        for v in plan:  # controllers in the scenario's order, whatever order the runs finished in
+            ordered = {spec.name: status[v.key][spec.name] for spec in v.scenario.controllers}
+            (tmp / "runs" / v.key / "status.json").write_text(json.dumps(ordered, indent=2) + "\n")
         numbers = build_report(tmp, plan, theorem_samples=theorem_samples)
         if progress:
             progress("report written", 1, total)
