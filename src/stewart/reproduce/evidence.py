@@ -100,7 +100,7 @@ def scenario_evidence(calm_sc: Scenario, window: tuple[float, float], tables: di
     bounds = {k: bound_margin(calm_sc, k, tables[k]) for k in tables}
     gains = build_controller(calm_sc.controller("TCAC")).gains
     theorem = theorem1_conditions(calm_sc.model, gains, calm_sc.q0, calm_sc.qd, phi_true=calm_sc.plant.phi,
-                                  samples=theorem_samples, seed=0)
+                                  samples=theorem_samples, chi_samples=max(50, theorem_samples // 5), seed=0)
     all_runs = {**{f"{k}": v for k, v in calm.items()}, **{f"{k} (impulse)": v for k, v in kicked.items()}}
     verdicts = {
         "C1": V.verdict_c1(calm["TCAC"]["settling"], calm["AC"]["settling"], both_done),
