@@ -164,3 +164,13 @@ def test_c6_rule():
     assert V.verdict_c6([c("satisfied")] * 3)["verdict"] == V.HOLDS
     assert V.verdict_c6([c("satisfied"), c("violated"), c("satisfied")])["verdict"] == V.FAILS
     assert V.verdict_c6([c("satisfied"), c("not decidable"), c("satisfied")])["verdict"] == V.UNDECIDED
+
+
+def test_reproduce_with_a_missing_scenario_folder_exits_2_and_writes_nothing(tmp_path):
+    from typer.testing import CliRunner
+
+    from stewart.cli import app
+    out = tmp_path / "never"
+    res = CliRunner().invoke(app, ["reproduce", "--out", str(out), "--scenarios", str(tmp_path / "nowhere")])
+    assert res.exit_code == 2 and "paper-literal.toml" in res.output
+    assert not out.exists()

@@ -67,6 +67,16 @@ def _rk4_segment(model, x, force, t0, t1, n, ws, k1, k2, k3, k4, xt):
 
 
 @njit(cache=True)
+def warm_segment(model):
+    """One tiny RK4 step, only to build (or load) :func:`_rk4_segment` ahead of the loop
+    (:mod:`stewart._jit.warmup`); the scratch comes from the same ``_workspace`` as in the loop."""
+    x = np.zeros(12)
+    _rk4_segment(model, x, np.zeros(6), 0.0, 1e-4, 1, _workspace(), np.empty(12), np.empty(12),
+                 np.empty(12), np.empty(12), np.empty(12))
+    return x[2]
+
+
+@njit(cache=True)
 def run_rk4(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps, substeps, TAU_LO, TAU_HI,
             d_start, d_stop, d_force, edges, noise, SRC, legs_mode, singular_cond, L_min, L_max, stop_error,
             T, Q, QD, TAU_CMD, TAU, PHI, COND):

@@ -24,16 +24,8 @@ def _model():
 
 
 def _segment(model):
-    from .closed_loop import _rk4_segment
-    x = np.array([0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0], dtype=float)
-    _rk4_segment(model, x, np.zeros(6), 0.0, 1e-4, 1, _ws(), *[np.empty(12) for _ in range(5)])
-
-
-def _ws():
-    """A workspace tuple built in Python with the same types the kernels build."""
-    w = np.empty((7, 6, 6))
-    return (w[0, :3, :3], w[0, 3:, 3:], w[0, :3, 3:], w[0, 3:, :3], w[1, :, :3], w[1, :, 3:],
-            w[2, 0], w[2, 1], w[2, 2], w[2, 3], w[2, 4], w[2, 5], w[3], w[4], w[5], w[6, :, :3])
+    from .closed_loop import warm_segment
+    warm_segment(model)
 
 
 def _sampling(model):
@@ -86,7 +78,7 @@ def _cached(module: str, function: str) -> bool:
 def warm_in_parallel() -> None:
     """Build the closed loop and the analysis kernels using two processes (see the module doc);
     with a warm cache, just load it here."""
-    if _cached("sampling", "sample_step") and _cached("closed_loop", "_rk4_segment"):
+    if _cached("sampling", "sample_step") and _cached("closed_loop", "warm_segment"):
         warm()
         return
     ctx = multiprocessing.get_context("spawn")

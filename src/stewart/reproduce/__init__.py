@@ -50,10 +50,10 @@ def reproduce(out: Path, scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, 
         ``progress(description, advance)``, called as the work goes.
     """
     from .._jit.warmup import warm_in_parallel
+    plan = variants(Path(scenario_dir), engines)  # bad scenario files fail here, before any compiling
     if progress:
         progress("compiling kernels (cached after the first run)", 0, None)
     warm_in_parallel()
-    plan = variants(Path(scenario_dir), engines)
     jobs = [(v.key, spec.name) for v in plan for spec in v.scenario.controllers]
     total = len(jobs) + 1
     if progress:

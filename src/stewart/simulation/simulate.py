@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._jit import pack
-from .._jit.closed_loop import STATUS_NAMES, control_step, run_rk4
+from .._jit.closed_loop import STATUS_NAMES, run_rk4
 from ..control import Controller
 from .scenario import Scenario, build_controller
 
@@ -196,12 +196,3 @@ def _table(T, Q, QD, TAU_CMD, TAU, PHI, COND, qd, used) -> dict[str, np.ndarray]
         out[f"tau_cmd_{i + 1}"] = TAU_CMD[:used, i].copy()
     out["cond_J"] = COND[:used].copy()
     return out
-
-
-def step_controller_compiled(ctrl: Controller, model, q, qdot, qd, dt):
-    """One compiled control step outside the loop (for tests and the DOP853 driver)."""
-    kind, params, state = ctrl.kernel_spec()
-    tau = np.empty(6)
-    cond = control_step(kind, params, state, model, np.asarray(q, float), np.asarray(qdot, float),
-                        np.asarray(qd, float), dt, tau)
-    return tau, state, cond
