@@ -24,7 +24,9 @@ def _root() -> None:
 
 
 def _fail(err: Exception) -> None:
-    _err.print(f"[bold red]error:[/] {err}")
+    from rich.markup import escape
+    # The message quotes user input (keys, names, paths): escaped, so that "[/]" is printed, not parsed.
+    _err.print(f"[bold red]error:[/] {escape(str(err))}")
     raise typer.Exit(code=2)
 
 
@@ -176,7 +178,15 @@ app.command()(sweep)
 
 
 def main() -> None:
-    app()
+    """Entry point. SIGTERM unwinds like Ctrl-C (temporary outputs are removed) and exits 143."""
+    import sys
+
+    from ._proc import EXIT_SIGTERM, Terminated, terminate_as_interrupt
+    terminate_as_interrupt()
+    try:
+        app()
+    except Terminated:
+        sys.exit(EXIT_SIGTERM)
 
 
 if __name__ == "__main__":
