@@ -309,12 +309,15 @@ def test_facade_rejects_mismatched_rates():
 def test_facade_raises_on_non_positive_definite_mass_matrix():
     p = presets.mathworks()
     q = np.zeros(6)
-    q[3] = np.nan
+    q[3] = np.pi / 2  # beta at the Euler-angle singularity
     with pytest.raises(SingularPoseError):
         fast.forward_dynamics(p, q, np.zeros(6), np.zeros(6))
     Q = np.zeros((3, 6))
-    Q[1, 3] = np.nan
+    Q[1, 3] = np.pi / 2
     with pytest.raises(SingularPoseError, match="state 1"):
+        fast.forward_dynamics(p, Q, np.zeros((3, 6)), np.zeros((3, 6)))
+    Q[1, 3] = np.nan  # not a pose at all: bad input, named
+    with pytest.raises(ValidationError, match="state 1"):
         fast.forward_dynamics(p, Q, np.zeros((3, 6)), np.zeros((3, 6)))
 
 

@@ -351,3 +351,126 @@ def test_mujoco_driver_ends_runs_like_the_analytic_one(paper_1s, case):
         assert mj.rows > 400  # 486: the run goes a good way first
     assert np.all(np.isnan(mj.table["tau_1"][-1])) and np.all(np.isnan(ana.table["tau_1"][-1]))
     np.testing.assert_allclose(_errors(mj)[:-1], _errors(ana)[:-1], rtol=0, atol=1e-6)
+
+
+# -- what MuJoCo needs of a platform (refused before a model is built or a run starts) ----------
+def test_mjcf_escapes_the_platform_name():
+    """The writer is safe on its own: a name with quotes, angle brackets and ampersands (which the
+    Platform's own name rule would refuse) ends up in the model name verbatim, not in the markup."""
+    import xml.etree.ElementTree as ET
+    p = st.presets.mathworks()
+    nasty = 'x" /><body name="evil"/><x a="&amp;<\'&>'
+    object.__setattr__(p, "name", nasty)  # bypass the Platform's check: the writer must not rely on it
+    xml = build_mjcf(p, TC)
+    root = ET.fromstring(xml)
+    assert root.get("model") == f"stewart-{nasty}"
+    assert len(root.findall(".//body")) == 13  # the platform and 12 leg bodies: nothing injected
+    m = mujoco.MjModel.from_xml_string(xml)
+    assert (m.nbody, m.nq) == (14, 25)
+
+
+def test_mujoco_constants_are_mujocos():
+    from stewart.mujoco_plant import MJ_MAXVAL, MJ_MINVAL
+    assert MJ_MINVAL == mujoco.mjMINVAL and MJ_MAXVAL == mujoco.mjMAXVAL
+
+
+def _leg(p, which, **kw):
+    return replace(p, **{which: replace(getattr(p, which), **kw)})
+
+
+_REFUSED = {
+    "lower_leg.mass = 0": (lambda p: p.with_masses(m_lower=0.0), "lower_leg.mass"),
+    "lower_leg.mass = 1e-300": (lambda p: p.with_masses(m_lower=1e-300), "lower_leg.mass"),
+    "upper_leg.mass = 0": (lambda p: p.with_masses(m_upper=0.0), "upper_leg.mass"),
+    "upper axial inertia 0": (lambda p: _leg(p, "upper_leg", inertia_axial=0.0), "upper_leg.inertia_axial"),
+    "lower inertias 1e-16": (lambda p: _leg(p, "lower_leg", inertia_transverse=1e-16, inertia_axial=1e-16),
+                             "lower_leg.inertia_transverse"),
+    "top inertia 1e-16": (lambda p: replace(p, top=st.RigidBody(p.top.mass, np.eye(3) * 1e-16)), "top.inertia"),
+    "top 1e5 x the upper leg": (lambda p: p.with_masses(m_upper=p.top.mass / 1e5), "upper_leg.mass"),
+    "force limit 2e10 N": (lambda p: replace(p, force_limit=2e10), "force_limit"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(_REFUSED))
+def test_mujoco_refuses_a_platform_it_cannot_simulate(case):
+    """Each of these is a valid Platform; MuJoCo's compiler refuses the first six, and simulates
+    the last two wrongly (soft joints that give way; forces above mjMAXVAL zeroed). The plant
+    refuses them all with a ValidationError naming the field, the value and the MuJoCo rule."""
+    from stewart.mujoco_plant import check_platform_for_mujoco
+    make, field = _REFUSED[case]
+    p = make(st.presets.mathworks())
+    with pytest.raises(ValidationError, match="MuJoCo") as err:
+        check_platform_for_mujoco(p)
+    assert err.value.field == field
+    with pytest.raises(ValidationError, match="MuJoCo") as err:
+        MujocoPlant(p, TC)
+    assert err.value.field == field and str(err.value).startswith(f"{field} = ")
+
+
+def test_mujoco_accepts_the_smallest_values_it_can_compile():
+    from stewart.mujoco_plant import MJ_MINVAL, check_platform_for_mujoco
+    p = _leg(st.presets.mathworks().with_masses(m_lower=MJ_MINVAL), "upper_leg", inertia_axial=MJ_MINVAL)
+    check_platform_for_mujoco(p)
+    plant = MujocoPlant(p, TC)
+    assert plant.model.body_mass[2] == MJ_MINVAL
+    with pytest.raises(ValidationError, match="task.force_limit"):
+        check_platform_for_mujoco(p, force_limit=1e11)
+
+
+def test_mass_ratio_limit_keeps_mujocos_acceleration_close():
+    """The rule behind upper_leg.mass: at the largest accepted ratio MuJoCo's acceleration is
+    within 1 % of ours; 30 times beyond it, it is not (the soft joints give way)."""
+    from stewart.mujoco_plant import MAX_TOP_TO_UPPER_MASS_RATIO, check_platform_for_mujoco
+    base = st.presets.mathworks()
+    rng = np.random.default_rng(7)
+    q, qdot = rng.uniform(-0.2, 0.2, 6), rng.uniform(-0.3, 0.3, 6)
+    errors = []
+    for factor in (1.0, 30.0):
+        p = base.with_masses(m_upper=base.top.mass / (factor * MAX_TOP_TO_UPPER_MASS_RATIO))
+        plant = MujocoPlant(p, TC) if factor == 1.0 else _unchecked_plant(p)
+        tau = plant.holding_forces(q) + rng.uniform(-1e3, 1e3, 6)
+        errors.append(acceleration_check(plant, q, qdot, tau).rel_error)
+    check_platform_for_mujoco(base.with_masses(m_upper=base.top.mass / MAX_TOP_TO_UPPER_MASS_RATIO))
+    assert errors[0] < 1e-2 < errors[1]
+
+
+def _unchecked_plant(p):
+    from unittest import mock
+    with mock.patch("stewart.mujoco_plant.plant.check_platform_for_mujoco"):
+        return MujocoPlant(p, TC)
+
+
+def test_cli_mujoco_run_refuses_a_massless_leg_cleanly(tmp_path):
+    """`stewart run --plant mujoco` with 0 kg lower legs (valid for the analytic plant): exit 2,
+    one error line naming the field, nothing written; the same from a scenario's engine key."""
+    from typer.testing import CliRunner
+
+    from stewart.cli import app
+    text = (SCENARIOS / "paper.toml").read_text().replace("duration = 4.0", "duration = 0.01")
+    text = text.replace("start = 2.0", "start = 0.005").replace("stop = 2.01", "stop = 0.006")
+    text = text.replace('preset = "mathworks"', 'preset = "mathworks"\nm_lower = 0.0')
+    path = tmp_path / "massless.toml"
+    path.write_text(text)
+    out = tmp_path / "res"
+    res = CliRunner().invoke(app, ["run", str(path), "--out", str(out), "--plant", "mujoco", "--controller", "AC"])
+    assert res.exit_code == 2, res.output
+    assert "lower_leg.mass" in res.output and "mjMINVAL" in res.output and "Traceback" not in res.output
+    assert not out.exists()
+    sc = load_scenario(path)
+    assert simulate(sc, "AC").status == "completed"  # the analytic plant takes it
+    with pytest.raises(ValidationError, match="lower_leg.mass"):
+        simulate(replace(sc, engine="mujoco"), "AC")
+
+
+def test_mujoco_warnings_go_to_logging_not_to_a_file_in_the_current_folder(tmp_path):
+    """MuJoCo's default handler appends to MUJOCO_LOG.TXT in the working folder; stewart routes it."""
+    import subprocess
+    import sys
+    code = ("import numpy as np, mujoco, stewart.mujoco_plant\n"
+            "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><body><joint name=\"j\"/><geom size=\".1\"/>"
+            "</body></worldbody><actuator><motor joint=\"j\"/></actuator></mujoco>')\n"
+            "d = mujoco.MjData(m); d.ctrl[:] = np.nan; mujoco.mj_step(m, d)\n")
+    res = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert "unstable" in res.stderr  # the warning is still shown ...
+    assert list(tmp_path.iterdir()) == []  # ... and no file was written

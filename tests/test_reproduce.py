@@ -174,3 +174,84 @@ def test_reproduce_with_a_missing_scenario_folder_exits_2_and_writes_nothing(tmp
     res = CliRunner().invoke(app, ["reproduce", "--out", str(out), "--scenarios", str(tmp_path / "nowhere")])
     assert res.exit_code == 2 and "paper-literal.toml" in res.output
     assert not out.exists()
+
+
+# -- scenario folders with other controllers besides TCAC and AC ------------------------------------
+def _folder_with_extra_controllers(folder: Path, duration: float = 0.1) -> Path:
+    """The shipped `paper` and `paper-literal`, shortened, each with a pd controller added."""
+    import re
+    folder.mkdir(parents=True, exist_ok=True)
+    src = Path(__file__).parents[1] / "scenarios"
+    for name in ("paper", "paper-literal"):
+        text = (src / f"{name}.toml").read_text()
+        text = re.sub(r"duration = [0-9.]+", f"duration = {duration}", text)
+        text = re.sub(r"start = [0-9.]+\nstop = [0-9.]+", f"start = {duration / 2}\nstop = {duration / 2 + 0.01}", text)
+        text += '\n[[controller]]\nname = "PD"\ntype = "pd"\nKP = 2e5\nKD = 5e4\n'
+        (folder / f"{name}.toml").write_text(text)
+    return folder
+
+
+def test_evidence_with_a_pd_controller_judges_tcac_and_ac_only(tmp_path):
+    """A pd controller has no estimates and no bound (39): its entries say so, the verdicts are
+    computed from TCAC and AC (this used to raise AttributeError, after every run was done)."""
+    from stewart.reproduce.evidence import scenario_evidence
+    from stewart.simulation import simulate
+    plan = {v.key: v for v in variants(_folder_with_extra_controllers(tmp_path / "sc"), engines=())}
+    calm, kicked = plan["paper"].scenario, plan["paper-impulse"].scenario
+    runs = {key: {c.name: simulate(sc, c.name) for c in sc.controllers} for key, sc in (("calm", calm), ("kicked", kicked))}
+    tables = {key: {k: r.table for k, r in v.items()} for key, v in runs.items()}
+    statuses = {key: {k: r.status for k, r in v.items()} for key, v in runs.items()}
+    d = kicked.disturbances[0]
+    ev = scenario_evidence(calm, (d.start, d.stop), tables["calm"], tables["kicked"], statuses["calm"],
+                           statuses["kicked"], theorem_samples=20)
+    assert ev["other_controllers"] == {"PD": "pd"}
+    assert ev["bounds"]["PD"]["applicable"] is False and V.NOT_APPLICABLE in ev["bounds"]["PD"]["why"]
+    assert ev["bounds"]["TCAC"]["applicable"] is True
+    assert ev["runs"]["PD"]["final_phi_hat"] == V.NOT_APPLICABLE
+    assert isinstance(ev["runs"]["TCAC"]["final_phi_hat"], list)
+    assert set(ev["verdicts"]) == {"C1", "C2", "C3", "C4", "C5", "C6"}
+    # the verdicts see TCAC and AC only, whatever PD did
+    assert set(ev["verdicts"]["C2"]["numbers"]["peak_commanded"]) == {"TCAC", "AC", "TCAC (impulse)", "AC (impulse)"}
+    assert set(ev["verdicts"]["C4"]["numbers"]["peak_deviation"]) == {"TCAC", "AC"}
+
+
+@pytest.mark.slow
+def test_reproduce_with_a_pd_controller_writes_the_whole_report(tmp_path, monkeypatch):
+    """`stewart reproduce --scenarios DIR` with a pd controller besides TCAC and AC in both files."""
+    import stewart.reproduce.runs as runs
+    monkeypatch.setattr(runs, "LONG_HORIZON", 0.2)  # the long-horizon variant, shortened too
+    out = tmp_path / "results"
+    numbers = reproduce(out, _folder_with_extra_controllers(tmp_path / "sc"), theorem_samples=20)
+    for key in ("paper-literal", "paper", "paper-long", "fault-payload", "paper-mujoco"):
+        assert numbers["statuses"][key]["PD"] in ("completed", "singular", "diverged", "stopped")
+        assert (out / "runs" / key / "PD.csv").exists()
+    assert numbers["long_horizon"]["PD"]["final_phi_hat"] == V.NOT_APPLICABLE
+    assert "PD" in numbers["plant_comparison"]["paper-mujoco"]
+    md = (out / "report.md").read_text()
+    assert "Other controllers in the scenario files: PD (pd)" in md
+    assert "PD: not applicable (no estimates)" in md
+    assert md.count("not applicable (no estimates)") >= 4  # the metrics rows of PD
+    assert json.loads((out / "report.json").read_text())["evidence"]["paper"]["bounds"]["PD"]["applicable"] is False
+
+
+def test_reproduce_refuses_a_folder_without_the_compared_controllers(tmp_path):
+    from stewart.errors import ValidationError
+    folder = _folder_with_extra_controllers(tmp_path / "sc")
+    path = folder / "paper.toml"
+    path.write_text(path.read_text().replace('name = "AC"', 'name = "AC2"'))
+    with pytest.raises(ValidationError, match="'AC' of type 'ac'") as err:
+        variants(folder)
+    assert err.value.source == str(path) and "AC2 (ac)" in str(err.value)
+
+
+def test_reproduce_refuses_a_plant_mujoco_cannot_simulate_before_any_run(tmp_path):
+    """0 kg lower legs are fine for the analytic plant, not for the `paper-mujoco` variant: the
+    folder is refused when the plan is made, naming the file and the field."""
+    from stewart.errors import ValidationError
+    folder = _folder_with_extra_controllers(tmp_path / "sc")
+    path = folder / "paper.toml"
+    path.write_text(path.read_text().replace('preset = "mathworks"', 'preset = "mathworks"\nm_lower = 0.0'))
+    assert len(variants(folder, engines=())) == 9
+    with pytest.raises(ValidationError, match="lower_leg.mass") as err:
+        variants(folder)
+    assert err.value.source == str(path)

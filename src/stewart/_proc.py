@@ -4,11 +4,18 @@
   SIGKILL (Linux ``prctl(PR_SET_PDEATHSIG)``, checked at once, plus a polling thread elsewhere),
   so that no worker is left asleep under PID 1 holding a pipe open.
 * :func:`terminate_as_interrupt` turns SIGTERM into an exception in the main thread, so that a
-  terminated command unwinds (and removes its temporary output) the way Ctrl-C does.
+  terminated command unwinds (and removes its temporary output) the way Ctrl-C does, and sends
+  again an interrupt that Python dropped inside a callback from C (numba compiling, a fork).
+* :func:`init_worker` is the initializer of every worker process: it dies with its parent and
+  leaves SIGINT and SIGTERM of the whole process group to the parent.
+* :func:`signals_deferred` holds SIGINT and SIGTERM back while a pool forks its workers.
+* :func:`terminate_pool` ends a process pool at once (the parent was interrupted: no job is worth
+  waiting for), so that nothing writes into a temporary output while it is being removed.
 """
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import os
 import signal
@@ -16,7 +23,11 @@ import sys
 import threading
 import time
 
-__all__ = ["Terminated", "die_with_parent", "terminate_as_interrupt", "EXIT_SIGTERM", "EXIT_SIGINT"]
+__all__ = ["Terminated", "die_with_parent", "terminate_as_interrupt", "init_worker", "terminate_pool",
+           "signals_deferred", "EXIT_SIGTERM", "EXIT_SIGINT", "pid_alive"]
+
+#: The signals a command turns into exceptions (KeyboardInterrupt, :class:`Terminated`).
+_INTERRUPTS = (signal.SIGINT, signal.SIGTERM)
 
 #: Exit codes of a command ended by SIGTERM and by SIGINT (128 + the signal number, as a shell reports).
 EXIT_SIGTERM = 128 + signal.SIGTERM
@@ -34,10 +45,41 @@ def _raise_terminated(signum, frame):  # noqa: ARG001 (signal handler signature)
     raise Terminated(f"terminated by signal {signum}")
 
 
+def _redeliver_dropped_interrupt(unraisable) -> None:
+    """``sys.unraisablehook``: an interrupt that Python had to drop is delivered again.
+
+    A signal handler's exception that is raised inside a callback from C (numba's LLVM cache
+    callback via ctypes, a fork handler, a finalizer) cannot propagate: Python prints "Exception
+    ignored in ..." and goes on, and the command would run to its end. Shortly after, the same
+    signal is sent again to the main thread, by then (or at a later try) back in ordinary code,
+    where it unwinds the command as it should.
+    """
+    exc = unraisable.exc_value
+    sig = (signal.SIGTERM if isinstance(exc, Terminated) else
+           signal.SIGINT if isinstance(exc, KeyboardInterrupt) else None)
+    if sig is None:
+        _previous_unraisablehook(unraisable)
+        return
+    # A real signal to the main thread (not _thread.interrupt_main, which only sets a flag): it
+    # also cuts short a blocking call (a wait, a sleep) the main thread may be in by then.
+    timer = threading.Timer(0.05, signal.pthread_kill, args=(threading.main_thread().ident, sig))
+    timer.daemon = True
+    timer.start()
+
+
+_previous_unraisablehook = sys.unraisablehook
+
+
 def terminate_as_interrupt() -> None:
-    """Install a SIGTERM handler that raises :class:`Terminated` in the main thread."""
+    """Install a SIGTERM handler that raises :class:`Terminated` in the main thread, and make an
+    interrupt (SIGTERM or SIGINT) that Python had to drop inside a callback from C arrive again
+    (:func:`_redeliver_dropped_interrupt`)."""
+    global _previous_unraisablehook
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _raise_terminated)
+        if sys.unraisablehook is not _redeliver_dropped_interrupt:
+            _previous_unraisablehook = sys.unraisablehook
+            sys.unraisablehook = _redeliver_dropped_interrupt
 
 
 def die_with_parent(parent_pid: int | None = None, sig: int = signal.SIGKILL) -> None:
@@ -74,3 +116,114 @@ def die_with_parent(parent_pid: int | None = None, sig: int = signal.SIGKILL) ->
         os._exit(1)
 
     threading.Thread(target=watch, daemon=True, name="stewart-parent-watch").start()
+
+
+def init_worker(parent_pid: int) -> None:
+    """Initializer of a worker process (pool worker or helper): die with the parent, and let the
+    parent alone handle SIGINT.
+
+    Parameters
+    ----------
+    parent_pid : int
+        ``os.getpid()`` of the parent, taken when it created the pool (initializer arguments).
+
+    Notes
+    -----
+    Ctrl-C sends SIGINT to the whole foreground process group: a worker that raised
+    KeyboardInterrupt in the middle of a job would print a traceback and report the job as failed,
+    while the parent is already stopping the pool. SIGTERM gets its default action back (a
+    forked worker inherits the parent's :func:`terminate_as_interrupt` handler, which would turn
+    it into an exception the pool machinery reports as the job's result and carries on): a worker
+    told to terminate ends at once.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    die_with_parent(parent_pid)
+
+
+@contextlib.contextmanager
+def signals_deferred():
+    """Hold SIGINT and SIGTERM back for the duration of the block: one that arrives meanwhile is
+    raised again, to the handler that was in place, when the block ends.
+
+    Notes
+    -----
+    ``os.fork`` runs Python callbacks around the fork (``os.register_at_fork``; :mod:`logging`
+    registers one). An exception raised by a signal handler inside such a callback is printed
+    and dropped ("Exception ignored in ..."), so a SIGTERM that lands while a pool forks its
+    workers would be lost and the command would go on. Blocking the signal in this thread would
+    not do: the kernel hands it to another thread, and the main thread still runs the handler.
+    So the handlers are swapped for one that only takes note. Workers forked inside the block
+    inherit that one; :func:`init_worker` replaces it.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending: list[int] = []
+
+    def take_note(signum, frame):  # noqa: ARG001 (signal handler signature)
+        pending.append(signum)
+    previous = {sig: signal.signal(sig, take_note) for sig in _INTERRUPTS}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        if pending:
+            signal.raise_signal(pending[0])  # to the handler now back in place
+
+
+def terminate_pool(pool, timeout: float = 5.0) -> None:
+    """Stop a :class:`concurrent.futures.ProcessPoolExecutor` now: cancel the queued jobs, end the
+    workers (running jobs included) and wait until they are gone.
+
+    Parameters
+    ----------
+    pool : concurrent.futures.ProcessPoolExecutor
+    timeout : float
+        Seconds to wait for a worker to end after SIGTERM before it gets SIGKILL [s].
+
+    Notes
+    -----
+    ``shutdown(cancel_futures=True)`` alone lets the running jobs finish, which is what an
+    interrupted command must not wait for. Python 3.14 has ``terminate_workers()``; before it,
+    the workers are only reachable as the executor's ``_processes``.
+    """
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    if hasattr(pool, "terminate_workers"):  # Python >= 3.14
+        pool.terminate_workers()
+    else:
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            if pid_alive(proc.pid):
+                proc.terminate()
+    deadline = time.monotonic() + timeout
+    for proc in procs:
+        while pid_alive(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        if pid_alive(proc.pid):
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(proc.pid, signal.SIGKILL)
+
+
+def pid_alive(pid: int | None) -> bool:
+    """Whether process ``pid`` exists and is not a zombie.
+
+    Notes
+    -----
+    ``multiprocessing.Process.is_alive()`` cannot be trusted here: the executor's own thread may
+    reap a worker first, and then ``is_alive()`` reports it alive for ever.
+    """
+    if pid is None:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            return fh.read().rsplit(b")", 1)[1].split()[0] != b"Z"
+    except OSError:
+        return True  # no /proc (not Linux): it exists

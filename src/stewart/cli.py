@@ -2,20 +2,22 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
 import typer
-from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from .analysis import plant_summary
+from .console import fail as _fail
+from .console import out_console, wide_console
 from .errors import StewartError
 from .platform import Platform
 
 app = typer.Typer(help="Bounded-input control of Stewart platforms.", no_args_is_help=True,
                   add_completion=False)
-_err = Console(stderr=True, soft_wrap=True)
 
 
 @app.callback()
@@ -23,38 +25,29 @@ def _root() -> None:
     """Bounded-input control of Stewart platforms: model, control, simulate, reproduce."""
 
 
-def _fail(err: Exception) -> None:
-    from rich.markup import escape
-    # The message quotes user input (keys, names, paths): escaped, so that "[/]" is printed, not parsed.
-    _err.print(f"[bold red]error:[/] {escape(str(err))}")
-    raise typer.Exit(code=2)
-
-
-def _wide_console() -> Console:
-    """Tables need about 100 columns; without a terminal rich would assume 80."""
-    import shutil
-    return Console(soft_wrap=True, width=max(110, shutil.get_terminal_size((110, 24)).columns))
-
-
 def _platform(spec: str) -> Platform:
     """A preset name, or a path to a platform TOML file."""
     from .platform_io import load_platform
     from .presets import PRESETS, by_name
-    if spec in PRESETS or not (spec.endswith(".toml") or Path(spec).exists()):
+    if spec in PRESETS or not (spec.endswith(".toml") or os.path.exists(spec)):
         return by_name(spec)
     return load_platform(spec)
 
 
 @app.command()
 def model(platform: str = typer.Argument(..., help="Preset name (mathworks, liu-6-3) or a platform TOML file."),
-          save: Path | None = typer.Option(None, help="Also write the platform as TOML to this path.")) -> None:
+          save: Path | None = typer.Option(None, help="Also write the platform as TOML to this path (a new file)."),
+          force: bool = typer.Option(False, "--force", help="Let --save replace an existing regular file.")) -> None:
     """Print a platform: points, home leg lengths, holding forces, cond(J), M's eigenvalues, weights."""
     try:
         plat = _platform(platform)
+        if save is not None:  # refuse a bad --save before printing anything
+            from .io import check_new_file
+            check_new_file(save, force)
         s = plant_summary(plat)
     except StewartError as err:
         _fail(err)
-    out = Console(soft_wrap=True)
+    out = out_console()
     out.print(f"[bold]Platform[/] {s.name}: home height {s.home_height:.4f} m, "
               f"force limit {s.force_limit:.4g} N")
     t = Table(title="Legs at home")
@@ -74,24 +67,30 @@ def model(platform: str = typer.Argument(..., help="Preset name (mathworks, liu-
               f"{np.max(np.abs(s.holding_forces)) / s.force_limit:.2%} of the limit")
     if save is not None:
         from .platform_io import save_platform
-        save_platform(plat, save)
-        out.print(f"wrote {save}")
+        try:
+            save_platform(plat, save, force=force)
+        except StewartError as err:
+            _fail(err)
+        out.print(f"wrote {escape(str(save))}")
 
 
 @app.command()
 def run(scenario: Path = typer.Argument(..., help="Scenario TOML file."),
-        out: Path = typer.Option(..., "--out", help="Output folder (written atomically)."),
+        out: Path = typer.Option(..., "--out", help="Output folder: new, empty, or an earlier stewart output "
+                                                     "(written atomically)."),
         fmt: str = typer.Option("csv", "--format", help="Table format: csv, parquet or mat."),
         controller: list[str] | None = typer.Option(None, "--controller", help="Run only these (repeatable)."),
         no_disturbance: bool = typer.Option(False, "--no-disturbance", help="Drop the scenario's disturbances."),
         integrator: str | None = typer.Option(None, help="Override: rk4 or dop853."),
-        plant: str | None = typer.Option(None, "--plant", help="Override the plant: analytic or mujoco.")) -> None:
+        plant: str | None = typer.Option(None, "--plant", help="Override the plant: analytic or mujoco."),
+        force: bool = typer.Option(False, "--force", help="Replace a non-empty --out folder that is not a stewart "
+                                                          "output (never a file, nor a folder holding an input).")) -> None:
     """Simulate a scenario: DIR/<controller>.csv, DIR/summary.json and a figure."""
     from .runner import RunOptions, run_scenario
     try:
         opts = RunOptions(fmt=fmt, controllers=tuple(controller or ()), no_disturbance=no_disturbance,
-                          integrator=integrator, plant=plant)
-        summary = run_scenario(scenario, out, opts, console=_wide_console())
+                          integrator=integrator, plant=plant, force=force)
+        summary = run_scenario(scenario, out, opts, console=wide_console())
     except StewartError as err:
         _fail(err)
     if any(r["status"] != "completed" for r in summary["runs"].values()):
@@ -104,13 +103,18 @@ def check(scenario: Path = typer.Argument(..., help="Scenario TOML file."),
           seed: int = typer.Option(0, help="Seed of those samples.")) -> None:
     """Before simulating: the path's singularities, the a-priori force bounds, Theorem 1's conditions."""
     from .checks import check_scenario
+    from .errors import ValidationError
     from .simulation import load_scenario
     try:
+        if samples < 1 or samples > 10_000_000:
+            raise ValidationError("--samples", samples, "a whole number from 1 to 10000000")
+        if not 0 <= seed < 2**63:
+            raise ValidationError("--seed", seed, "a whole number from 0 to 2**63 - 1")
         sc = load_scenario(scenario)
         rep = check_scenario(sc, samples=samples, seed=seed)
     except StewartError as err:
         _fail(err)
-    out = Console(soft_wrap=True)
+    out = out_console()
     p = rep["path"]
     out.print(f"[bold]{rep['scenario']}[/]: straight path q0 -> q_d")
     if p["crosses_singularity"]:
@@ -141,7 +145,10 @@ def check(scenario: Path = typer.Argument(..., help="Scenario TOML file."),
 
 
 @app.command()
-def reproduce(out: Path = typer.Option(Path("results"), "--out", help="Output folder (written atomically)."),
+def reproduce(out: Path = typer.Option(Path("results"), "--out", help="Output folder: new, empty, or an earlier "
+                                                                     "stewart output (written atomically)."),
+              force: bool = typer.Option(False, "--force", help="Replace a non-empty --out folder that is not a "
+                                                                "stewart output (never a file, nor one holding an input)."),
               scenarios: Path | None = typer.Option(None, help="Folder with paper.toml and paper-literal.toml."),
               mujoco: bool = typer.Option(True, "--mujoco/--no-mujoco", help="Also run `paper` on the MuJoCo plant.")) -> None:
     """Reproduce the paper: all runs, Figs. 2-6 analogues, report.md and report.html with verdicts."""
@@ -149,8 +156,12 @@ def reproduce(out: Path = typer.Option(Path("results"), "--out", help="Output fo
 
     from .reproduce import reproduce as run_reproduction
     from .reproduce.runs import SCENARIO_DIR
-    console = _wide_console()
+    console = wide_console()
     try:
+        from .io import check_output_target
+        folder = scenarios or SCENARIO_DIR
+        inputs = [folder / f"{n}.toml" for n in ("paper", "paper-literal")]
+        check_output_target(out, force, inputs)  # at once, not after compiling
         with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                       console=console) as bar:
             task = bar.add_task("compiling kernels (first run only) and running", total=None)
@@ -159,7 +170,7 @@ def reproduce(out: Path = typer.Option(Path("results"), "--out", help="Output fo
                 if total is not None:
                     bar.update(task, total=total)
                 bar.update(task, advance=advance, description=desc)
-            numbers = run_reproduction(out, scenarios or SCENARIO_DIR, ("mujoco",) if mujoco else (), progress)
+            numbers = run_reproduction(out, folder, ("mujoco",) if mujoco else (), progress, force=force)
     except StewartError as err:
         _fail(err)
     from rich.table import Table

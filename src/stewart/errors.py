@@ -6,7 +6,7 @@ scenario or platform file without reading a traceback.
 
 from __future__ import annotations
 
-__all__ = ["StewartError", "ValidationError", "ForwardKinematicsError", "SingularPoseError"]
+__all__ = ["StewartError", "ValidationError", "ForwardKinematicsError", "SingularPoseError", "printable"]
 
 
 class StewartError(Exception):
@@ -33,8 +33,9 @@ class ValidationError(StewartError, ValueError):
         self.value = value
         self.allowed = allowed
         self.source = source
-        where = f"{source}: " if source else ""
-        super().__init__(f"{where}{field} = {_short(value)}: {allowed}")
+        # field and source may quote the user's keys and paths: one line, bounded length
+        where = f"{printable(source, 400)}: " if source else ""
+        super().__init__(f"{where}{printable(field, 200)} = {_short(value)}: {printable(allowed, 2000)}")
 
 
 class ForwardKinematicsError(StewartError):
@@ -52,7 +53,20 @@ class SingularPoseError(StewartError):
 
 
 def _short(value: object, limit: int = 120) -> str:
-    text = repr(value)
-    if hasattr(value, "tolist"):
-        text = repr(value.tolist())
+    if isinstance(value, (str, bytes)) and len(value) > limit:
+        value = value[:limit]  # repr of a megabyte string costs a megabyte: cut it first
+    try:
+        text = repr(value.tolist() if hasattr(value, "tolist") else value)
+    except (RecursionError, ValueError):  # a deeply nested value; an int past CPython's digit limit
+        text = f"<{type(value).__name__}>"
     return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def printable(text: object, limit: int) -> str:
+    """``text`` on one line (control characters escaped), cut to ``limit`` characters."""
+    text = str(text)
+    if len(text) > limit:
+        text = text[: limit - 3] + "..."
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)

@@ -7,6 +7,13 @@ them to 1e-12 relative). Every function takes either one state, ``q`` of shape (
 squeezed. Unlike the reference these take real input only (no complex step); inputs are converted
 to C-contiguous float64 (a read-only input array makes numba compile, once, a read-only variant).
 
+The arguments are checked as on the NumPy side: a wrong shape, NaN or inf, or complex input (whose
+imaginary part a cast would drop) raise :class:`~stewart.errors.ValidationError` naming the
+argument (and, for a batch, the first bad state); a state where M is not positive definite raises
+:class:`~stewart.errors.SingularPoseError`. The finiteness test runs inside the compiled call, in the
+same dispatch as the kernel (a NumPy ``isfinite(...).all()`` costs more than the kernel itself),
+and an input that already is C-contiguous float64 is used as it is.
+
 The platform is packed into a flat float64 array once and cached per :class:`Platform` object
 (platforms are frozen, so the packed copy can never go stale). For the lowest overhead in a tight
 loop call the ``*_into`` kernels of :mod:`stewart._jit.kernels` directly with
@@ -15,12 +22,16 @@ loop call the ``*_into`` kernels of :mod:`stewart._jit.kernels` directly with
 
 from __future__ import annotations
 
+import math
 import weakref
 
 import numpy as np
+from numba import njit
 
 from ._jit import kernels as _k
 from .errors import SingularPoseError, ValidationError
+from .kinematics.arguments import real_array
+from .kinematics.rotation import EULER_SINGULAR_COS
 from .platform import Platform
 
 __all__ = ["packed", "jacobian", "mass_matrix", "bias_forces", "gravity", "gravity_regressor",
@@ -59,12 +70,22 @@ def packed(platform: Platform) -> np.ndarray:
 
 
 _ONE = (6,)
+_F64 = np.dtype(float)
+_ARRAY = np.ndarray
 
 
-def _batch(x: np.ndarray, raw) -> int:
-    """The N of q given as a (N, 6) batch, or a ValidationError."""
+def _real(x, name: str) -> np.ndarray:
+    """``x`` as C-contiguous float64: as it is when it already is one (the hot path), else
+    converted, refusing complex, strings, booleans and ragged input."""
+    if type(x) is _ARRAY and x.dtype is _F64 and x.flags.c_contiguous:
+        return x
+    return np.ascontiguousarray(real_array(name, x, "(6,) or (N, 6)"))
+
+
+def _batch(x: np.ndarray, raw, name: str = "q") -> int:
+    """The N of an argument given as a (N, 6) batch, or a ValidationError."""
     if x.ndim != 2 or x.shape[1] != 6:
-        raise ValidationError("q", raw, f"an array of shape (6,) or (N, 6), got shape {np.shape(raw)}")
+        raise ValidationError(name, raw, f"an array of shape (6,) or (N, 6), got shape {np.shape(raw)}")
     return x.shape[0]
 
 
@@ -74,16 +95,188 @@ def _like(q: np.ndarray, x: np.ndarray, name: str, raw) -> None:
         raise ValidationError(name, raw, f"an array of the shape of q, {q.shape}, got shape {np.shape(raw)}")
 
 
+def _shapes(q: np.ndarray, raw_q, others) -> int:
+    """The N of a batch: q must be (N, 6) and every other argument of its shape. Called when the
+    arguments are not all (6,), so with q of shape (6,) some other argument is refused; the error
+    names the argument whose shape is wrong."""
+    if q.shape != _ONE:
+        _batch(q, raw_q)
+    for name, x, raw in others:
+        _like(q, x, name, raw)
+    return q.shape[0]
+
+
+def _not_finite(name: str, raw, x: np.ndarray) -> ValidationError:
+    """The error for an argument holding NaN or inf (the compiled check found one)."""
+    where = ""
+    if x.ndim == 2:
+        where = f" (state {int(np.flatnonzero(~np.isfinite(x).all(axis=1))[0])} is not)"
+    return ValidationError(name, raw, f"finite real numbers, no NaN or inf{where}")
+
+
+def _singular(q: np.ndarray, state: int | None = None) -> SingularPoseError:
+    at = q.tolist() if state is None else q[state].tolist()
+    which = "" if state is None else f"state {state}, "
+    return SingularPoseError(f"mass matrix not positive definite at {which}q = {at} "
+                             f"(|cos(beta)| <= {EULER_SINGULAR_COS:g}: the Euler-rate map is singular)")
+
+
+# -- compiled checks, in the same call as the kernel ----------------------------------------------
+# These call the kernels of stewart._jit.kernels. Numba's cache does not notice a change in a
+# callee defined in another file: after editing kernels.py, clear the __pycache__ of this module
+# too (the closed loop of stewart._jit has the same limitation).
+
+@njit(cache=True)
+def _finite(x) -> bool:
+    """Every entry of a batch finite."""
+    for v in x.flat:
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _finite_one(x) -> bool:
+    """Every entry of one state (6,) finite (an indexed loop: cheaper than the flat iterator)."""
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _regular(q) -> bool:
+    """False where E, and with it M, is singular to working precision."""
+    return abs(math.cos(q[3])) > EULER_SINGULAR_COS
+
+
+@njit(cache=True)
+def _jacobian_one(model, q, out):
+    if not _finite_one(q):
+        return False
+    _k.jacobian_into(model, q, out)
+    return True
+
+
+@njit(cache=True)
+def _jacobian_batch(model, Q, out):
+    if not _finite(Q):
+        return False
+    _k.jacobian_batch_into(model, Q, out)
+    return True
+
+
+@njit(cache=True)
+def _mass_matrix_one(model, q, out):
+    if not _finite_one(q):
+        return False
+    _k.mass_matrix_into(model, q, out)
+    return True
+
+
+@njit(cache=True)
+def _mass_matrix_batch(model, Q, out):
+    if not _finite(Q):
+        return False
+    _k.mass_matrix_batch_into(model, Q, out)
+    return True
+
+
+@njit(cache=True)
+def _gravity_one(model, q, out):
+    if not _finite_one(q):
+        return False
+    _k.gravity_into(model, q, out)
+    return True
+
+
+@njit(cache=True)
+def _gravity_batch(model, Q, out):
+    if not _finite(Q):
+        return False
+    _k.gravity_batch_into(model, Q, out)
+    return True
+
+
+@njit(cache=True)
+def _gravity_regressor_one(model, q, out):
+    if not _finite_one(q):
+        return False
+    _k.gravity_regressor_into(model, q, out)
+    return True
+
+
+@njit(cache=True)
+def _gravity_regressor_batch(model, Q, out):
+    if not _finite(Q):
+        return False
+    _k.gravity_regressor_batch_into(model, Q, out)
+    return True
+
+
+@njit(cache=True)
+def _bias_forces_one(model, q, qdot, out):
+    """0 on success, 1 or 2 when q or qdot holds NaN or inf."""
+    if not _finite_one(q):
+        return 1
+    if not _finite_one(qdot):
+        return 2
+    _k.bias_forces_into(model, q, qdot, out)
+    return 0
+
+
+@njit(cache=True)
+def _bias_forces_batch(model, Q, Qdot, out):
+    if not _finite(Q):
+        return 1
+    if not _finite(Qdot):
+        return 2
+    _k.bias_forces_batch_into(model, Q, Qdot, out)
+    return 0
+
+
+@njit(cache=True)
+def _forward_dynamics_one(model, q, qdot, tau, out):
+    """0 on success; 1, 2, 3 when q, qdot, tau holds NaN or inf; 4 when M is not positive definite."""
+    if not _finite_one(q):
+        return 1
+    if not _finite_one(qdot):
+        return 2
+    if not _finite_one(tau):
+        return 3
+    if not _regular(q) or not _k.forward_dynamics_into(model, q, qdot, tau, out):
+        return 4
+    return 0
+
+
+@njit(cache=True)
+def _forward_dynamics_batch(model, Q, Qdot, Tau, out):
+    """-1 on success; -2, -3, -4 when Q, Qdot, Tau holds NaN or inf; n >= 0 when M is not
+    positive definite at state n (the first such)."""
+    if not _finite(Q):
+        return -2
+    if not _finite(Qdot):
+        return -3
+    if not _finite(Tau):
+        return -4
+    for n in range(Q.shape[0]):
+        if not _regular(Q[n]):
+            return n
+    return _k.forward_dynamics_batch_into(model, Q, Qdot, Tau, out)
+
+
 def _pose_kernel(platform: Platform, q, single, batch, shape: tuple[int, ...]) -> np.ndarray:
-    """Run a kernel of the pose alone on one state (``single``) or a batch (``batch``)."""
+    """Run a checked kernel of the pose alone on one state (``single``) or a batch (``batch``)."""
     model = packed(platform)
-    q_ = np.ascontiguousarray(q, dtype=float)
+    q_ = _real(q, "q")
     if q_.shape == _ONE:
         out = np.empty(shape)
-        single(model, q_, out)
+        if not single(model, q_, out):
+            raise _not_finite("q", q, q_)
         return out
     out = np.empty((_batch(q_, q),) + shape)
-    batch(model, q_, out)
+    if not batch(model, q_, out):
+        raise _not_finite("q", q, q_)
     return out
 
 
@@ -99,8 +292,13 @@ def jacobian(platform: Platform, q) -> np.ndarray:
     Returns
     -------
     J : ndarray, shape (6, 6) or (N, 6, 6) [m/m, m/rad]
+
+    Raises
+    ------
+    ValidationError
+        If ``q`` is not of shape (6,) or (N, 6), holds NaN or inf, or is complex.
     """
-    return _pose_kernel(platform, q, _k.jacobian_into, _k.jacobian_batch_into, (6, 6))
+    return _pose_kernel(platform, q, _jacobian_one, _jacobian_batch, (6, 6))
 
 
 def mass_matrix(platform: Platform, q) -> np.ndarray:
@@ -114,8 +312,13 @@ def mass_matrix(platform: Platform, q) -> np.ndarray:
     Returns
     -------
     M : ndarray, shape (6, 6) or (N, 6, 6) [kg, kg m, kg m^2]
+
+    Raises
+    ------
+    ValidationError
+        If ``q`` is not of shape (6,) or (N, 6), holds NaN or inf, or is complex.
     """
-    return _pose_kernel(platform, q, _k.mass_matrix_into, _k.mass_matrix_batch_into, (6, 6))
+    return _pose_kernel(platform, q, _mass_matrix_one, _mass_matrix_batch, (6, 6))
 
 
 def bias_forces(platform: Platform, q, qdot) -> np.ndarray:
@@ -130,18 +333,23 @@ def bias_forces(platform: Platform, q, qdot) -> np.ndarray:
     Returns
     -------
     h : ndarray, shape (6,) or (N, 6) [N, N m]
+
+    Raises
+    ------
+    ValidationError
+        If ``q`` or ``qdot`` has the wrong shape, holds NaN or inf, or is complex.
     """
     model = packed(platform)
-    q_ = np.ascontiguousarray(q, dtype=float)
-    qd = np.ascontiguousarray(qdot, dtype=float)
+    q_, qd = _real(q, "q"), _real(qdot, "qdot")
     if q_.shape == _ONE and qd.shape == _ONE:
         out = np.empty(6)
-        _k.bias_forces_into(model, q_, qd, out)
-        return out
-    _like(q_, qd, "qdot", qdot)
-    n = _batch(q_, q)
-    out = np.empty((n, 6))
-    _k.bias_forces_batch_into(model, q_, qd, out)
+        code = _bias_forces_one(model, q_, qd, out)
+    else:
+        n = _shapes(q_, q, (("qdot", qd, qdot),))
+        out = np.empty((n, 6))
+        code = _bias_forces_batch(model, q_, qd, out)
+    if code:
+        raise _not_finite("q", q, q_) if code == 1 else _not_finite("qdot", qdot, qd)
     return out
 
 
@@ -156,8 +364,13 @@ def gravity(platform: Platform, q) -> np.ndarray:
     Returns
     -------
     G : ndarray, shape (6,) or (N, 6) [N, N m]
+
+    Raises
+    ------
+    ValidationError
+        If ``q`` is not of shape (6,) or (N, 6), holds NaN or inf, or is complex.
     """
-    return _pose_kernel(platform, q, _k.gravity_into, _k.gravity_batch_into, (6,))
+    return _pose_kernel(platform, q, _gravity_one, _gravity_batch, (6,))
 
 
 def gravity_regressor(platform: Platform, q) -> np.ndarray:
@@ -171,8 +384,13 @@ def gravity_regressor(platform: Platform, q) -> np.ndarray:
     Returns
     -------
     Y : ndarray, shape (6, 3) or (N, 6, 3) [N/kg]
+
+    Raises
+    ------
+    ValidationError
+        If ``q`` is not of shape (6,) or (N, 6), holds NaN or inf, or is complex.
     """
-    return _pose_kernel(platform, q, _k.gravity_regressor_into, _k.gravity_regressor_batch_into, (6, 3))
+    return _pose_kernel(platform, q, _gravity_regressor_one, _gravity_regressor_batch, (6, 3))
 
 
 def forward_dynamics(platform: Platform, q, qdot, tau) -> np.ndarray:
@@ -192,25 +410,28 @@ def forward_dynamics(platform: Platform, q, qdot, tau) -> np.ndarray:
 
     Raises
     ------
+    ValidationError
+        If ``q``, ``qdot`` or ``tau`` has the wrong shape, holds NaN or inf, or is complex.
     SingularPoseError
-        If M is not numerically positive definite at some state (E singular, cos(beta) = 0, or
-        non-finite input).
+        If M is not numerically positive definite at some state: E singular to working
+        precision, ``|cos(beta)| <=`` :data:`stewart.kinematics.rotation.EULER_SINGULAR_COS`
+        (the NumPy :func:`stewart.forward_dynamics` refuses the same states).
     """
     model = packed(platform)
-    q_ = np.ascontiguousarray(q, dtype=float)
-    qd = np.ascontiguousarray(qdot, dtype=float)
-    t = np.ascontiguousarray(tau, dtype=float)
+    q_, qd, t = _real(q, "q"), _real(qdot, "qdot"), _real(tau, "tau")
     if q_.shape == _ONE and qd.shape == _ONE and t.shape == _ONE:
         out = np.empty(6)
-        if not _k.forward_dynamics_into(model, q_, qd, t, out):
-            raise SingularPoseError(f"mass matrix not positive definite at q = {q_.tolist()}")
-        return out
-    _like(q_, qd, "qdot", qdot)
-    _like(q_, t, "tau", tau)
-    n = _batch(q_, q)
+        code = _forward_dynamics_one(model, q_, qd, t, out)
+        if code == 0:
+            return out
+        if code == 4:
+            raise _singular(q_)
+        raise _not_finite(*(("q", q, q_), ("qdot", qdot, qd), ("tau", tau, t))[code - 1])
+    n = _shapes(q_, q, (("qdot", qd, qdot), ("tau", t, tau)))
     out = np.empty((n, 6))
-    bad = _k.forward_dynamics_batch_into(model, q_, qd, t, out)
+    bad = _forward_dynamics_batch(model, q_, qd, t, out)
     if bad >= 0:
-        raise SingularPoseError(
-            f"mass matrix not positive definite at state {bad}, q = {q_[bad].tolist()}")
+        raise _singular(q_, bad)
+    if bad < -1:
+        raise _not_finite(*(("q", q, q_), ("qdot", qdot, qd), ("tau", tau, t))[-bad - 2])
     return out

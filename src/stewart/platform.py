@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import ValidationError
+from .names import check_name
 
 __all__ = ["RigidBody", "LegBody", "Platform", "GRAVITY"]
 
@@ -39,26 +40,41 @@ _COINCIDENT_RTOL = 1e-9
 HOME_COND_LIMIT = 1e8
 
 
+#: Largest magnitude of any platform number in SI units [m, kg, kg m^2, N, m/s^2]: far beyond any
+#: machine, and small enough that squares and products in the dynamics stay finite.
+MAX_MAGNITUDE = 1e12
+
+
 def _frozen_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
     try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
+        raw = np.asarray(value)
+        # booleans and strings are not coordinates, even though numpy would convert them
+        if raw.dtype.kind not in "iuf":
+            raise TypeError
+        arr = np.array(raw, dtype=float)
+    except (TypeError, ValueError, OverflowError):
         raise ValidationError(name, value, f"a numeric array of shape {shape}") from None
     if arr.shape != shape:
         raise ValidationError(name, value, f"an array of shape {shape}, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValidationError(name, value, "finite numbers (no NaN or inf)")
+    if np.any(np.abs(arr) > MAX_MAGNITUDE):
+        raise ValidationError(name, value, f"numbers of magnitude at most {MAX_MAGNITUDE:g}")
     arr.setflags(write=False)
     return arr
 
 
 def _finite_scalar(name: str, value, *, positive: bool = False, nonnegative: bool = False) -> float:
+    if isinstance(value, (bool, np.bool_, str, bytes)):  # float() would take True and "2.0"
+        raise ValidationError(name, value, "a real number")
     try:
         x = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ValidationError(name, value, "a real number") from None
     if not np.isfinite(x):
         raise ValidationError(name, value, "a finite number")
+    if abs(x) > MAX_MAGNITUDE:
+        raise ValidationError(name, value, f"a number of magnitude at most {MAX_MAGNITUDE:g}")
     if positive and not x > 0:
         raise ValidationError(name, value, "a number > 0")
     if nonnegative and not x >= 0:
@@ -162,7 +178,7 @@ class Platform:
     gravity : float [m/s^2]
         Magnitude of gravity along ``-z``.
     name : str
-        A label for reports.
+        A label for reports and file names: a safe name (see :mod:`stewart.names`).
     """
 
     base_points: np.ndarray
@@ -178,6 +194,7 @@ class Platform:
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
+        check_name(self.name, "name")
         set_("base_points", _frozen_array("base_points", self.base_points, (6, 3)))
         set_("top_points", _frozen_array("top_points", self.top_points, (6, 3)))
         set_("home_height", _finite_scalar("home_height", self.home_height, positive=True))

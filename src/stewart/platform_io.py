@@ -3,6 +3,10 @@
 The file's schema is checked by pydantic (types, lengths, unknown keys with a "did you mean"
 hint); the physics (positive definite inertia, degenerate geometry, singular home) is checked by
 the Platform itself. Both raise :class:`~stewart.errors.ValidationError` naming file and key.
+Types are strict (``true`` or ``"2.0"`` is not a number; an integer for a float is fine) and
+``name`` must be a safe name (:mod:`stewart.names`). :func:`read_toml`, the one reader of every
+input file (platforms, scenarios, campaigns), refuses what is not a regular UTF-8 file of at most
+16 MiB nesting at most 32 levels.
 
 Example file::
 
@@ -30,27 +34,33 @@ Example file::
 
 from __future__ import annotations
 
+import os
+import re
+import stat
 import tomllib
 from difflib import get_close_matches
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, get_args
 
 import tomli_w
 from pydantic import BaseModel, ConfigDict, Field
 from pydantic import ValidationError as PydanticValidationError
 
 from .errors import ValidationError
+from .names import SafeName
 from .platform import GRAVITY, LegBody, Platform, RigidBody
 
 __all__ = ["load_platform", "save_platform", "platform_from_dict", "platform_to_dict",
-           "raise_from_pydantic", "read_toml"]
+           "raise_from_pydantic", "read_toml", "check_depth", "key_path",
+           "MAX_FILE_BYTES", "MAX_DEPTH"]
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Points = Annotated[list[Vec3], Field(min_length=6, max_length=6)]
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=False)
+    # strict: true, "2.0" or [1] is not a number (an integer for a float is fine)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
 
 
 class _TopSchema(_Strict):
@@ -68,7 +78,7 @@ class _LegSchema(_Strict):
 class PlatformSchema(_Strict):
     """The TOML layout of a platform file."""
 
-    name: str = "custom"
+    name: SafeName = "custom"
     home_height: float
     force_limit: float
     gravity: float = GRAVITY
@@ -87,16 +97,35 @@ def raise_from_pydantic(err: PydanticValidationError, model: type[BaseModel], so
     # An unknown key explains the "missing" error it usually causes: report it first.
     first = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
     loc = [str(x) for x in first["loc"]]
-    # list positions as [i], the way the rest of stewart names them: controller[0].LP1, task.q0[2]
-    key = prefix + "".join(f"[{x}]" if isinstance(x, int) else f".{x}" for x in first["loc"]).lstrip(".")
     if first["type"] == "extra_forbidden":
+        key = prefix + key_path(first["loc"])
         known = _known_keys(model, first["loc"][:-1])
-        hint = get_close_matches(loc[-1], known, n=1)
+        # difflib is quadratic: no did-you-mean for a key no real key resembles by its length alone
+        hint = get_close_matches(loc[-1], known, n=1) if len(loc[-1]) <= 64 else []
         allowed = f"not a known key (did you mean {hint[0]!r}?)" if hint else f"not a known key; known: {', '.join(sorted(known))}"
         raise ValidationError(key, first.get("input"), allowed, source) from None
+    # list positions as [i], the way the rest of stewart names them: controller[0].LP1, task.q0[2]
+    where = _without_union_tags(first["loc"])
+    key = prefix + key_path(where)
     if first["type"] == "missing":
         raise ValidationError(key, "<missing>", "a required key", source) from None
-    raise ValidationError(key, first.get("input"), first["msg"], source) from None
+    # A value that fits no member of a union (a gain: a number or six) gets one error per member.
+    msgs = []
+    for e in errors:
+        inner = _without_union_tags(e["loc"])
+        if inner[:len(where)] == where:
+            below = key_path(inner[len(where):])
+            msgs.append(f"{below}: {e['msg']}" if below else e["msg"])
+    raise ValidationError(key, first.get("input"), "; or ".join(dict.fromkeys(msgs)), source) from None
+
+
+def _without_union_tags(loc) -> tuple:
+    """pydantic's error location without the tags it adds inside unions (``float``, ``list[float]``)."""
+    return tuple(x for x in loc if isinstance(x, int) or not _UNION_TAG.fullmatch(x))
+
+
+# Tags pydantic puts in the location of an error inside a union member; no schema key looks like one.
+_UNION_TAG = re.compile(r"float|int|str|bool|none|[a-z_-]*\[.*\]|(constrained|function|lax|strict)-.*")
 
 
 def _known_keys(model: type[BaseModel], loc) -> list[str]:
@@ -104,12 +133,22 @@ def _known_keys(model: type[BaseModel], loc) -> list[str]:
         if isinstance(part, int):
             continue
         field = model.model_fields.get(str(part))
-        ann = getattr(field, "annotation", None)
-        if isinstance(ann, type) and issubclass(ann, BaseModel):
-            model = ann
-        else:
+        inner = _model_in(getattr(field, "annotation", None))
+        if inner is None:
             return []
+        model = inner
     return list(model.model_fields)
+
+
+def _model_in(ann) -> type[BaseModel] | None:
+    """The schema inside an annotation: ``_X``, ``_X | None`` or ``list[_X]``."""
+    if isinstance(ann, type) and issubclass(ann, BaseModel):
+        return ann
+    for arg in get_args(ann):
+        found = _model_in(arg)
+        if found is not None:
+            return found
+    return None
 
 
 def platform_from_dict(data: dict[str, Any], source: str | None = None) -> Platform:
@@ -157,19 +196,139 @@ def load_platform(path: str | Path) -> Platform:
     return platform_from_dict(read_toml(path, "platform"), source=str(path))
 
 
-def read_toml(path: Path, what: str) -> dict[str, Any]:
-    """Parse a TOML file; a missing file or bad syntax is a :class:`ValidationError`."""
+#: Largest input file read [bytes]: far above any real scenario or platform, far below memory trouble.
+MAX_FILE_BYTES = 16 * 2**20
+#: Deepest nesting of tables and arrays accepted in an input file (real files nest 3 levels).
+MAX_DEPTH = 32
+
+
+def read_toml(path: str | Path, what: str) -> dict[str, Any]:
+    """Parse a TOML input file (UTF-8, a regular file of at most :data:`MAX_FILE_BYTES`).
+
+    Anything that is not a readable regular file (missing, a directory, a FIFO or a device, a
+    symlink loop, no permission), that is not UTF-8, is larger than the cap, is not valid TOML or
+    nests deeper than :data:`MAX_DEPTH` is a :class:`ValidationError` naming the file. A FIFO or a
+    device is refused from its ``stat``, before it is opened, so that reading it cannot block.
+    """
+    path = Path(path)
+    text = _read_text(path, what)
     try:
-        return tomllib.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise ValidationError("path", str(path), f"an existing {what} file") from None
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ValidationError("toml", str(err), "valid TOML", str(path)) from None
+    except RecursionError:  # tomllib recurses once per nested array or inline table
+        key, line = _deepest_key(text)
+        raise ValidationError(key, f"<nested too deeply to parse, line {line}>",
+                              f"tables and arrays nested at most {MAX_DEPTH} levels deep", str(path)) from None
+    except ValueError as err:  # an integer of more than 4300 digits (CPython's int limit)
+        match = re.search(r"[0-9_]{4301,}", text)
+        key, line = _key_at(text, text.count("\n", 0, match.start()) + 1) if match else ("toml", 0)
+        raise ValidationError(key, f"<line {line}>", f"valid TOML with numbers of sensible size ({err})",
+                              str(path)) from None
+    check_depth(data, str(path))
+    return data
 
 
-def save_platform(platform: Platform, path: str | Path) -> None:
-    """Write a platform TOML file (atomically: a temporary file renamed into place)."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_bytes(tomli_w.dumps(platform_to_dict(platform)).encode())
-    tmp.replace(path)
+def _read_text(path: Path, what: str) -> str:
+    refuse = lambda allowed: ValidationError("path", str(path), allowed)  # noqa: E731
+    try:
+        info = os.stat(path)  # follows symlinks: a loop is ELOOP here
+    except FileNotFoundError:
+        raise refuse(f"an existing {what} file") from None
+    except (OSError, ValueError) as err:  # ValueError: an embedded NUL byte
+        raise refuse(f"a readable {what} file ({getattr(err, 'strerror', None) or err})") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise refuse(f"a regular {what} file, not {_file_kind(info.st_mode)}")
+    if info.st_size > MAX_FILE_BYTES:
+        raise refuse(f"a {what} file of at most {MAX_FILE_BYTES // 2**20} MiB (this one has {info.st_size} bytes)")
+    try:
+        # O_NONBLOCK: should the path have been swapped for a FIFO since the stat, open does not wait.
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except OSError as err:
+        raise refuse(f"a readable {what} file ({err.strerror})") from None
+    with os.fdopen(fd, "rb") as fh:
+        if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+            raise refuse(f"a regular {what} file")
+        try:
+            raw = fh.read(MAX_FILE_BYTES + 1)
+        except OSError as err:
+            raise refuse(f"a readable {what} file ({err.strerror})") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise refuse(f"a {what} file of at most {MAX_FILE_BYTES // 2**20} MiB")
+    try:
+        text = raw.decode("utf-8")  # TOML is UTF-8 whatever the locale says
+    except UnicodeDecodeError as err:
+        raise refuse(f"a UTF-8 text {what} file (byte {raw[err.start]:#04x} at offset {err.start} "
+                     "is not UTF-8)") from None
+    return text.removeprefix("\ufeff")  # a byte-order mark, as some editors write, is not content
+
+
+def _deepest_key(text: str) -> tuple[str, int]:
+    """Where a file the parser could not descend nests past :data:`MAX_DEPTH`: (key, line number).
+
+    A rough scan (quoted strings skipped, comments not), enough to point at the culprit; the key is
+    that of the last ``key = `` line at or before the place, or ``"toml"``.
+    """
+    depth, quote, line, key_line = 0, "", 1, 1
+    for i, c in enumerate(text):
+        if c == "\n":
+            line += 1
+        elif quote:
+            quote = "" if c == quote and text[i - 1] != "\\" else quote
+        elif c in "\"'":
+            quote = c
+        elif c in "[{":
+            depth += 1
+            if depth > MAX_DEPTH:
+                key_line = line
+                break
+        elif c in "]}":
+            depth -= 1
+    return _key_at(text, key_line)
+
+
+def _key_at(text: str, line: int) -> tuple[str, int]:
+    """The key of the last ``key = value`` line at or before ``line`` (1-based), or ``"toml"``."""
+    for row in reversed(text.splitlines()[:line]):
+        key, eq, _ = row.partition("=")
+        if eq and key.strip() and "[" not in key and "{" not in key:
+            return key.strip()[:200], line
+    return "toml", line
+
+
+def _file_kind(mode: int) -> str:
+    for test, kind in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return kind
+    return "a special file"
+
+
+def key_path(parts) -> str:
+    """``("controller", 0, "LP1")`` as ``controller[0].LP1``, the way stewart names keys."""
+    return "".join(f"[{x}]" if isinstance(x, int) else f".{x}" for x in parts).lstrip(".")
+
+
+def check_depth(data: Any, source: str | None = None, limit: int = MAX_DEPTH) -> None:
+    """Refuse tables or arrays nested deeper than ``limit``, naming the key path (no recursion)."""
+    stack = [(data, ())]
+    while stack:
+        node, parts = stack.pop()
+        if len(parts) > limit:
+            shown = key_path(parts[:limit + 1])
+            raise ValidationError(shown + "...", "<nested>", f"tables and arrays nested at most {limit} levels deep",
+                                  source)
+        children = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
+        for k, v in children:
+            if isinstance(v, (dict, list)):
+                stack.append((v, parts + (k,)))
+
+
+def save_platform(platform: Platform, path: str | Path, force: bool = False) -> None:
+    """Write a platform TOML file atomically (a temporary file renamed into place).
+
+    An existing file is refused unless ``force``; a folder, symlink, FIFO or device is always
+    refused, and so is a missing parent folder (:func:`stewart.io.write_new_file`).
+    """
+    from .io.safe import write_new_file
+    write_new_file(Path(path), tomli_w.dumps(platform_to_dict(platform)).encode("utf-8"), force=force)

@@ -128,9 +128,9 @@ def by_name(name: str) -> Platform:
     from difflib import get_close_matches
 
     from .errors import ValidationError
-    try:
+    if isinstance(name, str) and name in PRESETS:
         return PRESETS[name]()
-    except KeyError:
-        hint = get_close_matches(name, PRESETS, n=1)
-        extra = f" (did you mean {hint[0]!r}?)" if hint else ""
-        raise ValidationError("preset", name, f"one of 'mathworks', 'liu-6-3'{extra}") from None
+    # difflib is quadratic in the length: no did-you-mean for a string far longer than any preset
+    hint = get_close_matches(name, PRESETS, n=1) if isinstance(name, str) and len(name) <= 64 else []
+    extra = f" (did you mean {hint[0]!r}?)" if hint else ""
+    raise ValidationError("preset", name, f"one of 'mathworks', 'liu-6-3'{extra}")

@@ -1,5 +1,7 @@
 """The sampled-data closed loop on the analytic plant, compiled: one call runs a whole scenario for
-one controller, so that no Python runs per control period.
+one controller (:func:`run_rk4`), or a few thousand periods of it (:func:`run_rk4_chunked`, which
+is what :func:`stewart.simulate` uses, so that Ctrl-C and SIGTERM are handled within a tenth of a second),
+and no Python runs per control period.
 
 Each period: :func:`stewart._jit.sampling.sample_step` (record, sense, control, actuator limit and
 faults, status), then RK4 over the interval with the held force plus the disturbance, split at
@@ -22,8 +24,9 @@ from .sampling import (RUNAWAY_RATE, STATUS_COMPLETED, STATUS_DIVERGED, STATUS_F
                        STATUS_SINGULAR, STATUS_STOPPED, leg_lengths_into, record_stroke_violation, runaway,
                        sample_step)
 
-__all__ = ["run_rk4", "control_step", "disturbance_at", "leg_lengths_into", "RUNAWAY_RATE", "STATUS_NAMES",
-           "STATUS_COMPLETED", "STATUS_SINGULAR", "STATUS_DIVERGED", "STATUS_STOPPED", "STATUS_FK_FAILED"]
+__all__ = ["run_rk4", "run_rk4_chunked", "run_rk4_periods", "CHUNK_RK4_STEPS", "control_step", "disturbance_at",
+           "leg_lengths_into", "RUNAWAY_RATE", "STATUS_NAMES", "STATUS_RUNNING", "STATUS_COMPLETED",
+           "STATUS_SINGULAR", "STATUS_DIVERGED", "STATUS_STOPPED", "STATUS_FK_FAILED"]
 
 
 @njit(cache=True)
@@ -76,23 +79,79 @@ def warm_segment(model):
     return x[2]
 
 
+#: Returned by :func:`run_rk4_periods` when it stopped at ``k_end`` with the run still going.
+STATUS_RUNNING = -1
+#: RK4 steps per call of :func:`run_rk4_periods` in :func:`run_rk4_chunked`: 0.03 to 0.05 s of
+#: wall time here, whatever the steps per period (the per-sample work makes one step a period the
+#: dearest). A signal that arrives during a compiled call is handled when the call returns.
+CHUNK_RK4_STEPS = 8192
+
+
 @njit(cache=True)
 def run_rk4(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps, substeps, TAU_LO, TAU_HI,
             d_start, d_stop, d_force, edges, noise, SRC, legs_mode, singular_cond, L_min, L_max, stop_error,
             T, Q, QD, TAU_CMD, TAU, PHI, COND):
-    """Run the sampled-data loop; fill rows 0..n of the output arrays. Returns (status, rows).
+    """Run the sampled-data loop in one compiled call; fill rows 0..n of the output arrays.
+    Returns (status, rows).
 
     Row k holds the state sampled at t_k = k Tc, the force the controller computed from what its
     sensor reported (``TAU_CMD``), the force applied over [t_k, t_k+1) (``TAU``, after the limit
     and actuator faults, without the disturbance) and phi_hat as used at t_k.
+    :func:`run_rk4_chunked` gives the same numbers, bit for bit, in calls of bounded length.
     """
-    ws = _workspace()
     x = x0.copy()
     guess = x0[:6].copy()
+    return run_rk4_periods(0, n_steps + 1, x, guess, model_ctrl, model_plant, kind, params, state, qd, Tc,
+                           n_steps, substeps, TAU_LO, TAU_HI, d_start, d_stop, d_force, edges, noise, SRC,
+                           legs_mode, singular_cond, L_min, L_max, stop_error, T, Q, QD, TAU_CMD, TAU, PHI, COND)
+
+
+def run_rk4_chunked(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps, substeps, TAU_LO, TAU_HI,
+                    d_start, d_stop, d_force, edges, noise, SRC, legs_mode, singular_cond, L_min, L_max,
+                    stop_error, T, Q, QD, TAU_CMD, TAU, PHI, COND, *, periods_per_call=None):
+    """:func:`run_rk4` in compiled calls of a bounded number of periods, so that Python (and its
+    signal handlers: Ctrl-C, SIGTERM) runs between them. Same arguments and results, bit for bit:
+    the state, the forward-kinematics guess and the controller state carry over from call to call.
+
+    Parameters
+    ----------
+    periods_per_call : int, optional
+        Control periods per compiled call; default ``CHUNK_RK4_STEPS // substeps`` (at least 1).
+    """
+    per_call = periods_per_call or max(1, CHUNK_RK4_STEPS // max(1, substeps))
+    x = np.array(x0, dtype=np.float64)
+    guess = x[:6].copy()
+    k = 0
+    while True:
+        code, rows = run_rk4_periods(k, k + per_call, x, guess, model_ctrl, model_plant, kind, params, state, qd,
+                                     Tc, n_steps, substeps, TAU_LO, TAU_HI, d_start, d_stop, d_force, edges, noise,
+                                     SRC, legs_mode, singular_cond, L_min, L_max, stop_error,
+                                     T, Q, QD, TAU_CMD, TAU, PHI, COND)
+        if code != STATUS_RUNNING:
+            return code, rows
+        k = rows
+
+
+@njit(cache=True)
+def run_rk4_periods(k_begin, k_end, x, guess, model_ctrl, model_plant, kind, params, state, qd, Tc, n_steps,
+                    substeps, TAU_LO, TAU_HI, d_start, d_stop, d_force, edges, noise, SRC, legs_mode,
+                    singular_cond, L_min, L_max, stop_error, T, Q, QD, TAU_CMD, TAU, PHI, COND):
+    """Samples k_begin <= k < min(k_end, n_steps + 1) of the loop, each with its interval after it,
+    from the state ``x`` (12,) at t = k_begin Tc and the forward-kinematics guess ``guess`` (6,),
+    both updated in place (as is the controller ``state``).
+
+    Returns
+    -------
+    status : int
+        A final status (as :func:`run_rk4`), or ``STATUS_RUNNING`` if the run goes on at k_end.
+    rows : int
+        Rows filled so far (k_end while running).
+    """
+    ws = _workspace()
     scratch = np.empty((3, 6))
     k1, k2, k3, k4, xt = np.empty(12), np.empty(12), np.empty(12), np.empty(12), np.empty(12)
     force, dist, L = np.empty(6), np.empty(6), np.empty(6)
-    for k in range(n_steps + 1):
+    for k in range(k_begin, min(k_end, n_steps + 1)):
         status = sample_step(k, Tc, x, kind, params, state, model_ctrl, qd, noise, SRC, legs_mode, guess, scratch,
                              TAU_LO, TAU_HI, singular_cond, stop_error, T, Q, QD, TAU_CMD, TAU, PHI, COND)
         if status != STATUS_COMPLETED:
@@ -118,4 +177,6 @@ def run_rk4(model_ctrl, model_plant, kind, params, state, x0, qd, Tc, n_steps, s
             if L[i] < L_min or L[i] > L_max:
                 record_stroke_violation(k + 1, Tc, x, state, T, Q, QD, TAU_CMD, TAU, PHI, COND)
                 return STATUS_DIVERGED, k + 2
+    if k_end <= n_steps:
+        return STATUS_RUNNING, k_end
     return STATUS_COMPLETED, n_steps + 1

@@ -2,15 +2,13 @@
 
 Cold, the compiled closed loop takes about half a minute to build. Most of it is two independent
 pieces: the RK4 step (the whole model inlined) and the per-sample work (control law, sensor,
-forward kinematics). :func:`warm_in_parallel` builds the second, and the analysis kernels, in a
-spawned process while this process builds the first and then the loop around both; the pieces
-meet in numba's cache. Warm, each
-call only loads the cache (a fraction of a second).
+forward kinematics). :func:`warm_in_parallel` builds the first and then the loop around both in
+one helper process, the second and the analysis kernels in another; the pieces meet in numba's
+cache, from which the calling process then loads them. Warm, each call only loads the cache (a
+fraction of a second).
 """
 
 from __future__ import annotations
-
-import multiprocessing
 
 import numpy as np
 
@@ -41,7 +39,7 @@ def _sampling(model):
 
 
 def _loop(_model_unused):
-    """The whole analytic closed loop (run_rk4), through the public entry point, one period."""
+    """The whole analytic closed loop (run_rk4_periods), through the public entry point, one period."""
     from ..simulation import scenario_from_dict, simulate
     sc = scenario_from_dict({
         "plant": {"preset": "mathworks"},
@@ -68,25 +66,75 @@ def warm(pieces=("segment", "sampling", "loop", "analysis")) -> None:
         _PIECES[name](model)
 
 
-def _cached(module: str, function: str) -> bool:
-    """Whether numba's cache already holds ``module.function`` (then loading it is quick)."""
+def _cached(dispatcher) -> bool:
+    """Whether numba's cache already holds ``dispatcher``'s index (then loading it is quick).
+
+    Asked of the dispatcher's own cache, so that the answer holds wherever the cache lives (the
+    source tree's ``__pycache__``, or ``NUMBA_CACHE_DIR`` when that is set).
+    """
     from pathlib import Path
-    folder = Path(__file__).parent / "__pycache__"
-    return any(folder.glob(f"{module}.{function}-*.nbi"))
+    cache = getattr(dispatcher, "_cache", None)
+    try:
+        return Path(cache._cache_path, cache._cache_file._index_name).is_file()
+    except AttributeError:  # no cache (cache=False, or another numba layout): treat as cold
+        return False
+
+
+#: What a helper runs (``python -c``). Its first lines, before any heavy import (numpy, numba:
+#: seconds), make it die with this process and leave Ctrl-C to it: a multiprocessing "spawn" child
+#: would first import this command's whole main module, and could only then be told.
+_HELPER_CODE = """\
+import ctypes, os, signal, sys
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+try:
+    ctypes.CDLL(None).prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG (Linux)
+except (OSError, AttributeError):
+    pass
+if os.getppid() != {parent}:
+    os._exit(1)
+sys.path.insert(0, {root!r})
+from stewart._proc import init_worker
+init_worker({parent})
+from stewart._jit.warmup import warm
+warm({pieces!r})
+"""
+
+
+def _start_helper(pieces):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+    root = str(Path(__file__).resolve().parents[2])  # the folder that holds this stewart package
+    code = _HELPER_CODE.format(parent=os.getpid(), root=root, pieces=tuple(pieces))
+    return subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL)
 
 
 def warm_in_parallel() -> None:
-    """Build the closed loop and the analysis kernels using two processes (see the module doc);
-    with a warm cache, just load it here."""
-    if _cached("sampling", "sample_step") and _cached("closed_loop", "warm_segment"):
+    """Build the closed loop and the analysis kernels in two helper processes (see the module
+    doc), then load them here from the cache; with a warm cache, just load it.
+
+    This process only waits while the helpers compile, so that Ctrl-C or SIGTERM is handled at
+    once (a compiling process runs LLVM for seconds on end, deaf to signals): it ends the helpers
+    and returns the interrupt. Killed, it takes the helpers with it.
+    """
+    from .closed_loop import warm_segment
+    from .sampling import sample_step
+    if _cached(sample_step) and _cached(warm_segment):
         warm()
         return
-    ctx = multiprocessing.get_context("spawn")
-    helper = ctx.Process(target=warm, args=(("sampling", "analysis"),), daemon=True)
-    helper.start()
+    helpers = []
     try:
-        # The helper builds the per-sample work first: it is cached by the time this process,
+        # The second helper builds the per-sample work first: it is cached by the time the first,
         # done with the RK4 step, builds the loop around both.
-        warm(("segment", "loop"))
-    finally:
-        helper.join()
+        for pieces in (("segment", "loop"), ("sampling", "analysis")):
+            helpers.append(_start_helper(pieces))
+        for helper in helpers:
+            helper.wait()
+    except BaseException:
+        for helper in helpers:
+            helper.kill()
+        for helper in helpers:
+            helper.wait()
+        raise
+    warm()  # from the cache now (or built here, if a helper failed)

@@ -5,44 +5,57 @@ from __future__ import annotations
 from pathlib import Path
 
 import typer
-from rich.console import Console
-
+from ..console import fail as _fail
+from ..console import wide_console
 from ..errors import StewartError, ValidationError
 
 __all__ = ["sweep"]
-
-_err = Console(stderr=True, soft_wrap=True)
-
-
-def _fail(err: Exception) -> None:
-    _err.print(f"[bold red]error:[/] {err}")
-    raise typer.Exit(code=2)
 
 
 def sweep(campaign: Path | None = typer.Argument(None, help="Campaign TOML file (see stewart.campaign.spec)."),
           out: Path | None = typer.Option(None, "--out", help="Output folder; rerunning into it resumes."),
           scheduler: str = typer.Option("processes", "--scheduler",
-                                        help="processes (local pool), local:N (Dask LocalCluster), tcp://HOST:PORT, or serial."),
+                                        help="processes (local pool), local:N (Dask LocalCluster), tcp://HOST:PORT "
+                                             "(trusted network only: workers receive pickles), tls://HOST:PORT, or serial."),
           workers: int | None = typer.Option(None, "--workers", help="Pool size for --scheduler processes (default: CPUs)."),
           summary: Path | None = typer.Option(None, "--summary", help="Summarise this campaign folder: tables and figures."),
           tol: float | None = typer.Option(None, "--tol", help="Settling tolerance that defines success in the summary."),
+          repair: bool = typer.Option(False, "--repair", help="Move unreadable part files into DIR/corrupt/ "
+                                      "(kept); the sweep computes their runs again."),
+          tls_ca_file: Path | None = typer.Option(None, "--tls-ca-file", help="tls://: PEM file of the CA that signed "
+                                                  "the scheduler's certificate."),
+          tls_cert: Path | None = typer.Option(None, "--tls-cert", help="tls://: PEM file of this client's certificate."),
+          tls_key: Path | None = typer.Option(None, "--tls-key", help="tls://: PEM file of this client's private key."),
+          connect_timeout: float = typer.Option(5.0, "--connect-timeout", help="Seconds a tcp:// or tls:// scheduler "
+                                                "has to answer."),
           progress: bool = typer.Option(True, "--progress/--no-progress", help="Show the progress bar.")) -> None:
     """Monte Carlo and gain sweeps: `sweep CAMPAIGN.toml --out DIR`, or `sweep --summary DIR`."""
-    import shutil
-    console = Console(soft_wrap=True, width=max(110, shutil.get_terminal_size((110, 24)).columns))
+    import math
+    console = wide_console()
     try:
         if summary is not None:
             if campaign is not None or out is not None:
                 raise ValidationError("--summary", str(summary), "alone: `stewart sweep --summary DIR`")
+            from .store import repair_parts
             from .summary import summarize
+            if repair:
+                for old, new in repair_parts(summary):
+                    console.print(f"set aside {old} as {new}; `stewart sweep` computes its runs again")
             summarize(summary, console, tol=tol)
             return
         if campaign is None or out is None:
             raise ValidationError("CAMPAIGN", campaign, "a campaign file and --out DIR (or --summary DIR)")
-        from .runner import run_campaign
-        res = run_campaign(campaign, out, scheduler=scheduler, workers=workers, progress=progress)
+        if not (math.isfinite(connect_timeout) and 0 < connect_timeout <= 600):
+            raise ValidationError("--connect-timeout", connect_timeout, "seconds, above 0 and at most 600")
+        from .runner import run_campaign, tls_security
+        security = tls_security(scheduler, tls_ca_file, tls_cert, tls_key)
+        res = run_campaign(campaign, out, scheduler=scheduler, workers=workers, progress=progress, repair=repair,
+                           security=security, connect_timeout=connect_timeout)
     except StewartError as err:
         _fail(err)
+    for new in res["repaired"]:
+        console.print(f"set aside an unreadable part file as {new}; its runs were computed again")
     console.print(f"{res['name']}: {res['total']} runs, {res['skipped']} already done, {res['computed']} computed "
                   f"in {res['wall_s']:.2f} s; {res['completed']} completed, {res['failed']} not. "
-                  f"Dataset {res['out']}/runs; `stewart sweep --summary {res['out']}` for tables and figures.")
+                  f"Dataset {res['out']}/runs; `stewart sweep --summary {res['out']}` for tables and figures.",
+                  markup=False)

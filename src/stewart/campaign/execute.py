@@ -23,32 +23,25 @@ column                      meaning                                             
 ``trajectory``              path of the kept table, relative to the output folder, or null
 ==========================  ===========================================================  ======
 
-A run that raises is a row with status ``"error"``, the exception as its message and null metrics.
+A run that raises is a row with status ``"error"``, the exception as its message and null metrics;
+so is a run whose worker process died every time it ran it (:func:`error_batch`).
 NaN metrics are stored as null, so rows compare equal when the runs are equal.
 """
 
 from __future__ import annotations
 
 import math
-import os
-import threading
-import time
 from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
+from .._proc import init_worker
 from ..simulation import Scenario, build_controller, simulate
 from .expand import RunSpec
+from .spec import tol_name
 
-__all__ = ["run_one", "run_batch", "warm_up", "metric_names", "tol_name", "trajectory_path"]
-
-
-def tol_name(tol: float) -> str:
-    """Column name of a settling tolerance: ``1e-3`` -> ``"settling_1e-3"``."""
-    mant, exp = f"{tol:.6e}".split("e")
-    mant = mant.rstrip("0").rstrip(".")
-    return f"settling_{mant}e{int(exp)}"
+__all__ = ["run_one", "run_batch", "error_batch", "warm_up", "metric_names", "tol_name", "trajectory_path"]
 
 
 def metric_names(tolerances) -> list[str]:
@@ -130,20 +123,35 @@ def run_batch(runs: list[RunSpec], keep: str, tolerances) -> list[tuple[dict, di
     return [run_one(r, keep, tolerances) for r in runs]
 
 
-def warm_up(scenario: Scenario | None, controllers=(), watch_parent: bool = False) -> None:
+def error_batch(runs: list[RunSpec], tolerances, message: str) -> list[tuple[dict, None]]:
+    """Rows of status ``"error"`` with ``message`` and null metrics, for runs that could not be
+    run at all (their worker process died each time it ran them)."""
+    out = []
+    for run in runs:
+        row: dict[str, Any] = {"run_id": run.run_id, "controller": run.controller, "type": run.controller_type}
+        row.update(run.params)
+        row.update(draw=run.draw, seed=run.seed, status="error", message=message, samples=0, trajectory=None)
+        row.update(dict.fromkeys(metric_names(tolerances)))
+        out.append((row, None))
+    return out
+
+
+def warm_up(scenario: Scenario | None, controllers=(), parent_pid: int | None = None) -> None:
     """Load (or compile) the simulation kernels in this process: a one-period run per controller.
 
-    With ``watch_parent``, also start a daemon thread that ends this process when its parent dies
-    (a pool worker whose campaign was killed with SIGKILL would otherwise wait forever).
+    Parameters
+    ----------
+    scenario : Scenario or None
+        A run's scenario (None: nothing to warm).
+    controllers : sequence of str
+    parent_pid : int, optional
+        For a pool worker: the pid of the sweep that started it, passed through the pool's
+        initializer arguments. The worker then ends when that process dies (even by SIGKILL), and
+        at once if it is already gone: reading ``os.getppid()`` here would be too late, since a
+        sweep killed while its workers were still importing leaves them under another parent.
     """
-    if watch_parent:
-        parent = os.getppid()
-
-        def watch():
-            while os.getppid() == parent:
-                time.sleep(0.2)
-            os._exit(0)
-        threading.Thread(target=watch, daemon=True, name="stewart-parent-watch").start()
+    if parent_pid is not None:
+        init_worker(parent_pid)  # die with the sweep; leave Ctrl-C to it; SIGTERM ends the worker at once
     if scenario is None:
         return
     short = replace(scenario, duration=scenario.control_period, disturbances=(), noise_q=np.zeros(6),

@@ -3,9 +3,11 @@ scenario's TOML mapping, each run's scenario validated by :func:`scenario_from_d
 
 A run is (parameter point, draw, controller). Its id is the sha256 of the canonical JSON of its
 parameters (only the axes that matter to its controller), the fixed ``[set]`` overrides, the
-controller, the draw's seed and the sha256 of the base file's bytes. Numbers are hashed as floats,
-so ``900`` and ``900.0`` give the same id. Files the base refers to (a ``plant.file``) are not
-hashed: change one and the campaign wants a new output folder.
+controller, the draw's seed and the sha256 of the base file's bytes. Numbers are hashed by value:
+an integer that a float represents exactly is hashed as that float, so ``900`` and ``900.0`` (and
+``30000`` and ``3e4``) give the same id; any other integer is hashed as its exact decimal digits,
+so ``2**53`` and ``2**53 + 1`` (two sensor seeds) are two runs, never one. Files the base refers to
+(a ``plant.file``) are not hashed: change one and the campaign wants a new output folder.
 """
 
 from __future__ import annotations
@@ -22,8 +24,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import ValidationError
+from ..names import check_name
 from ..simulation import Scenario, scenario_from_dict
-from .spec import AxisSpec, CampaignSpec, campaign_spec_from_dict, split_path
+from .spec import AxisSpec, CampaignSpec, campaign_spec_from_dict, read_campaign_toml, split_path
 
 __all__ = ["Axis", "Campaign", "RunSpec", "load_campaign", "expand", "apply_path", "draw_value",
            "draw_seed", "canonical_json"]
@@ -79,8 +82,22 @@ class RunSpec:
     scenario: Scenario
 
 
+def _exact_number(x: int) -> int | float:
+    """An int as the float equal to it when one exists (``900`` -> ``900.0``), else the int itself.
+
+    Python compares int and float exactly, so ``float(2**53 + 1) == 2**53 + 1`` is False and that
+    integer keeps its digits; the JSON of a float always has a ``.`` or an ``e``, of an int never,
+    so two different numbers never share a text.
+    """
+    try:
+        f = float(x)
+    except OverflowError:
+        return x
+    return f if f == x else x
+
+
 def canonical_json(obj: Any) -> str:
-    """JSON with sorted keys, no spaces, ints (not bools) as floats; NaN refused."""
+    """JSON with sorted keys, no spaces, numbers by exact value (:func:`_exact_number`); NaN refused."""
     def norm(x):
         if isinstance(x, dict):
             return {str(k): norm(v) for k, v in x.items()}
@@ -88,7 +105,9 @@ def canonical_json(obj: Any) -> str:
             return [norm(v) for v in x]
         if isinstance(x, (bool, np.bool_)):
             return bool(x)
-        if isinstance(x, (int, float, np.integer, np.floating)):
+        if isinstance(x, (int, np.integer)):
+            return _exact_number(int(x))
+        if isinstance(x, (float, np.floating)):
             return float(x)
         return x
     return json.dumps(norm(obj), sort_keys=True, separators=(",", ":"), allow_nan=False)
@@ -146,11 +165,18 @@ def draw_value(axis: AxisSpec, seed: int, k: int) -> Any:
     """Draw ``k`` of a random axis, from ``default_rng([seed, k, crc32(path)])``."""
     rng = np.random.default_rng([seed, k, zlib.crc32(axis.path.encode())])
     if axis.distribution == "uniform":
-        return float(rng.uniform(axis.low, axis.high))
+        return _finite(float(rng.uniform(axis.low, axis.high)), axis)
     if axis.distribution == "normal":
-        return float(rng.normal(axis.mean, axis.std))
+        return _finite(float(rng.normal(axis.mean, axis.std)), axis)
     i = int(rng.choice(len(axis.choices), p=axis.p))
     return axis.choices[i]
+
+
+def _finite(x: float, axis: AxisSpec) -> float:
+    # the spec keeps the parameters finite; this is the last guard before a value reaches a run
+    if not np.isfinite(x):
+        raise ValidationError("axis.distribution", axis.path, f"finite draws (drew {x})")
+    return x
 
 
 def _axis_controller(parts, data, where, path, source) -> str | None:
@@ -167,17 +193,27 @@ def load_campaign(path: str | Path) -> Campaign:
     ValidationError
         Naming the campaign file and the key (``axis[i].path`` for a path the scenario lacks).
     """
-    from ..platform_io import read_toml
     path = Path(path)
     source = str(path)
-    spec = campaign_spec_from_dict(read_toml(path, "campaign"), source)
+    spec = campaign_spec_from_dict(read_campaign_toml(path, "campaign", "CAMPAIGN"), source)
     base_path = (path.parent / spec.base) if not Path(spec.base).is_absolute() else Path(spec.base)
-    if not base_path.is_file():
-        raise ValidationError("base", spec.base, f"an existing scenario file (looked for {base_path})", source)
-    raw = base_path.read_bytes()
-    base = read_toml(base_path, "scenario")
-    scenario_from_dict(copy.deepcopy(base), str(base_path), base_path.parent)  # the base itself must be valid
+    try:
+        if not base_path.is_file():
+            raise ValidationError("base", spec.base, f"an existing scenario file (looked for {base_path})", source)
+        raw = base_path.read_bytes()
+    except OSError as err:  # a name too long, a loop of links, no permission
+        raise ValidationError("base", spec.base, f"a readable scenario file ({err.strerror})", source) from None
+    base = read_campaign_toml(base_path, "scenario", "base", source)
+    try:
+        scenario_from_dict(copy.deepcopy(base), str(base_path), base_path.parent)  # the base itself must be valid
+    except RecursionError:
+        raise ValidationError("base", spec.base, "a scenario file nested less deeply", source) from None
+    # names of the base become column values and may become file names: the same rule as everywhere
+    if "name" in base:
+        check_name(base["name"], "name", str(base_path))
     ctrl_list = base.get("controller", [])
+    for i, c in enumerate(ctrl_list):
+        check_name(c.get("name"), f"controller[{i}].name", str(base_path))
     types = {c["name"]: c["type"] for c in ctrl_list}
     names = tuple(spec.controllers or types)
     for n in names:

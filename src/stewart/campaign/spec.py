@@ -48,10 +48,18 @@ Semantics
   ``sensor.seed`` unless an axis or ``[set]`` gives ``sensor.seed``.
 * **Runs**: every (grid point, draw, controller). An axis on ``controller.<name>.*`` matters only to
   that controller: for the others its column is null and equal runs are computed once.
+* **Strict types**: an integer key (``seed``, ``samples``, ``batch_size``) takes an integer, not a
+  boolean, a float or a string; a number key takes an integer or a float, not a boolean or a
+  string. Integers stay within 64 bits (``0 <= seed < 2**64``, values within int64), numbers are finite,
+  a uniform or normal axis must draw finite values (``low = -1e308, high = 1e308`` is refused).
+  ``name`` is a safe name (:mod:`stewart.names`); strings are capped (paths 256 characters, string
+  values 256, ``base`` 4096). Tolerances must give distinct column names (``1e-3`` and ``0.001``
+  are the same tolerance, refused).
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any, Literal
 
@@ -59,30 +67,67 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from pydantic import ValidationError as PydanticValidationError
 
 from ..errors import ValidationError
+from ..names import SafeName
 from ..platform_io import raise_from_pydantic, read_toml
 
-__all__ = ["AxisSpec", "CampaignSpec", "load_campaign_spec", "campaign_spec_from_dict", "split_path"]
+__all__ = ["AxisSpec", "CampaignSpec", "load_campaign_spec", "campaign_spec_from_dict", "split_path", "tol_name",
+           "check_value", "read_campaign_toml"]
 
 _PARAMS = {"uniform": ("low", "high"), "normal": ("mean", "std"), "choice": ("choices",)}
+#: Integers must fit a Parquet int64 column.
+INT_LIMIT = 2**63
+#: Longest string value (grid values, choices) and longest axis or [set] path.
+MAX_STR = 256
+#: A normal axis must stay finite this many standard deviations away from its mean.
+_NORMAL_SPAN = 40.0
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    # strict: no bool for an int, no string or bool for a number (an int for a float is fine)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
+
+
+def tol_name(tol: float) -> str:
+    """Column name of a settling tolerance: ``1e-3`` -> ``"settling_1e-3"`` (7 significant digits)."""
+    mant, exp = f"{tol:.6e}".split("e")
+    mant = mant.rstrip("0").rstrip(".")
+    return f"settling_{mant}e{int(exp)}"
+
+
+def check_value(value: Any, where: str, source: str | None = None, depth: int = 0) -> None:
+    """Refuse a grid value, choice or ``[set]`` value that cannot be stored or hashed exactly:
+    a non-finite float, an integer outside int64, a string over :data:`MAX_STR` characters, a
+    table, or lists nested more than 2 deep."""
+    if isinstance(value, bool):
+        return
+    if isinstance(value, int) and not -INT_LIMIT <= value < INT_LIMIT:
+        raise ValidationError(where, value, "an integer within 64 bits (-2**63 <= value < 2**63)", source)
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValidationError(where, value, "a finite number", source)
+    if isinstance(value, str) and len(value) > MAX_STR:
+        raise ValidationError(where, value, f"a string of at most {MAX_STR} characters", source)
+    if isinstance(value, dict):
+        raise ValidationError(where, value, "a number, string, boolean or list, not a table", source)
+    if isinstance(value, list):
+        if depth >= 2:
+            raise ValidationError(where, value, "lists nested at most 2 deep", source)
+        for v in value:
+            check_value(v, where, source, depth + 1)
 
 
 class AxisSpec(_Strict):
     """One ``[[axis]]`` table: a grid (``values``) or a random distribution."""
 
-    path: str = Field(min_length=1)
-    values: list[Any] | None = Field(None, min_length=1)
+    path: str = Field(min_length=1, max_length=MAX_STR)
+    values: list[Any] | None = Field(None, min_length=1, max_length=100_000)
     distribution: Literal["uniform", "normal", "choice"] | None = None
     low: float | None = None
     high: float | None = None
     mean: float | None = None
     std: float | None = Field(None, ge=0)
-    choices: list[Any] | None = Field(None, min_length=1)
+    choices: list[Any] | None = Field(None, min_length=1, max_length=10_000)
     p: list[float] | None = None
-    samples: int | None = Field(None, ge=1)
+    samples: int | None = Field(None, ge=1, le=10_000_000)
 
     @model_validator(mode="after")
     def _grid_or_random(self):
@@ -104,6 +149,10 @@ class AxisSpec(_Strict):
             raise ValueError(f"distribution {self.distribution!r} takes {', '.join(sorted(allowed))}; got {', '.join(sorted(given)) or 'none'}")
         if self.distribution == "uniform" and not self.high > self.low:
             raise ValueError(f"high ({self.high}) must be above low ({self.low})")
+        if self.distribution == "uniform" and not math.isfinite(self.high - self.low):
+            raise ValueError(f"high - low ({self.high} - {self.low}) must be a finite number")
+        if self.distribution == "normal" and not math.isfinite(abs(self.mean) + _NORMAL_SPAN * self.std):
+            raise ValueError(f"mean and std ({self.mean}, {self.std}) must keep the draws finite")
         if self.p is not None and (len(self.p) != len(self.choices) or min(self.p) < 0 or abs(sum(self.p) - 1) > 1e-9):
             raise ValueError("p must have one probability >= 0 per choice, summing to 1")
         return self
@@ -116,14 +165,14 @@ class AxisSpec(_Strict):
 class CampaignSpec(_Strict):
     """The campaign file, validated (see the module docstring for the semantics)."""
 
-    name: str | None = None
-    base: str = Field(min_length=1)
-    controllers: list[str] | None = Field(None, min_length=1)
-    seed: int = Field(0, ge=0)
-    samples: int | None = Field(None, ge=1)
+    name: SafeName | None = None
+    base: str = Field(min_length=1, max_length=4096)
+    controllers: list[SafeName] | None = Field(None, min_length=1, max_length=1000)
+    seed: int = Field(0, ge=0, lt=2**64)
+    samples: int | None = Field(None, ge=1, le=10_000_000)
     keep: Literal["all", "failed", "none"] = "none"
     batch_size: int | None = Field(None, ge=1, le=10_000)
-    tolerances: list[float] = Field([1e-2, 1e-3, 1e-4], min_length=1)
+    tolerances: list[float] = Field([1e-2, 1e-3, 1e-4], min_length=1, max_length=100)
     set: dict[str, Any] = {}
     axis: list[AxisSpec] = []
 
@@ -157,6 +206,23 @@ def _check_consistent(spec: CampaignSpec, source: str | None) -> None:
     bad = [t for t in spec.tolerances if t <= 0]
     if bad:
         raise ValidationError("tolerances", spec.tolerances, "tolerances > 0", source)
+    # the column name (7 digits) and run_metrics' key (f"{t:g}", 6 digits) must both be one per tolerance
+    columns = [tol_name(t) for t in spec.tolerances]
+    keys = [f"{t:g}" for t in spec.tolerances]
+    same = sorted({c for c, k in zip(columns, keys) if columns.count(c) > 1 or keys.count(k) > 1})
+    if same:
+        # one column per tolerance: two that round to the same name would make two columns of one name
+        raise ValidationError("tolerances", spec.tolerances, f"distinct tolerances (to 6 significant digits); "
+                              f"these repeat: {', '.join(same)}", source)
+    for key, value in spec.set.items():
+        if len(key) > MAX_STR:
+            raise ValidationError("set", key, f"a path of at most {MAX_STR} characters", source)
+        check_value(value, f"set.{key}", source)
+    for i, a in enumerate(spec.axis):
+        for j, v in enumerate(a.values or []):
+            check_value(v, f"axis[{i}].values[{j}]", source)
+        for j, v in enumerate(a.choices or []):
+            check_value(v, f"axis[{i}].choices[{j}]", source)
     where = [f"axis[{i}].path" for i in range(len(spec.axis))] + [f"set.{p}" for p in spec.set]
     paths = [a.path for a in spec.axis] + list(spec.set)
     split = []
@@ -182,7 +248,20 @@ def _check_consistent(spec: CampaignSpec, source: str | None) -> None:
         raise ValidationError("controllers", spec.controllers, "names without repeats", source)
 
 
+def read_campaign_toml(path: Path, what: str, field: str, source: str | None = None) -> dict[str, Any]:
+    """:func:`stewart.platform_io.read_toml` (which refuses folders, devices, non-UTF-8 bytes, deep
+    nesting...); for a file the campaign refers to (``source`` given), the error names the
+    campaign's key ``field`` that led there."""
+    try:
+        return read_toml(path, what)
+    except ValidationError as err:
+        if source is None:
+            raise
+        detail = err.allowed if err.field == "path" else f"{err.allowed} ({err.field}: {err.value})"
+        raise ValidationError(field, str(path), detail, source) from None
+
+
 def load_campaign_spec(path: str | Path) -> CampaignSpec:
     """Read and validate a campaign TOML file."""
     path = Path(path)
-    return campaign_spec_from_dict(read_toml(path, "campaign"), source=str(path))
+    return campaign_spec_from_dict(read_campaign_toml(path, "campaign", "CAMPAIGN"), source=str(path))

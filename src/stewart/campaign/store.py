@@ -2,15 +2,21 @@
 
 Layout of a campaign's output folder::
 
+    DIR/.stewart-output          marker: {"tool": "stewart", "kind": "campaign", "version": ...}
     DIR/campaign.json            the manifest: campaign name, digest, axes, controllers, run count
     DIR/runs/part-000000.parquet one part file per batch of finished runs
     DIR/trajectories/<id>.parquet the tables kept (``keep``)
     DIR/journal.jsonl            one line per session, batch submitted and part written
     DIR/.lock                    held (flock) while a sweep writes to DIR
+    DIR/corrupt/part-*.parquet   unreadable part files set aside by ``--repair`` (never deleted)
 
 A part is written to ``.part-<n>.parquet.tmp``, flushed to disk and renamed into place, so a
 reader (or a resumed sweep) sees every batch whole or not at all, even after SIGKILL. The dataset
 is the concatenation of the parts, sorted by ``run_id`` (a run appears once).
+
+A part file that cannot be read (truncated, empty, overwritten by something else) is reported by
+name; ``--repair`` moves it into ``DIR/corrupt/`` under its own name, so its runs count as missing
+and the next sweep computes them again.
 """
 
 from __future__ import annotations
@@ -26,12 +32,91 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from .. import __version__
 from ..errors import ValidationError
+from ..io.safe import MARKER  # every stewart output folder holds it (JSON), so it can be told from user files
 
-__all__ = ["RunStore", "read_runs", "read_manifest", "row_schema", "MANIFEST"]
+__all__ = ["RunStore", "read_runs", "read_manifest", "row_schema", "repair_parts", "check_part", "MANIFEST",
+           "MARKER", "marker", "CORRUPT"]
 
 MANIFEST = "campaign.json"
+#: Where ``--repair`` sets unreadable part files aside.
+CORRUPT = "corrupt"
 _PART = re.compile(r"^part-(\d+)\.parquet$")
+#: The columns every part file must have.
+_REQUIRED = ("run_id", "status")
+
+
+def marker() -> str:
+    """The text of :data:`MARKER` for a campaign folder."""
+    return json.dumps({"tool": "stewart", "kind": "campaign", "version": __version__}) + "\n"
+
+
+def _repair_hint(path: Path) -> str:
+    return (f"a readable Parquet part file; it is corrupt or empty: rerun with --repair to move it into "
+            f"{path.parent.parent / CORRUPT}/ (kept, not deleted) and compute its runs again")
+
+
+def check_part(path: Path, columns=_REQUIRED) -> pa.Table:
+    """Read ``columns`` of one part file; a :class:`ValidationError` naming the file if it is unreadable."""
+    try:
+        table = pq.read_table(path, columns=list(columns) if columns is not None else None)
+        missing = [c for c in _REQUIRED if c not in table.column_names]
+        if missing:
+            raise ValueError(f"no column {missing}")
+        return table
+    except (pa.ArrowException, OSError, ValueError) as err:
+        raise ValidationError("part file", str(path), f"{_repair_hint(path)} ({type(err).__name__}: "
+                              f"{str(err).splitlines()[0] if str(err) else ''})") from None
+
+
+def _set_aside(path: Path) -> Path:
+    """Move an unreadable part into ``DIR/corrupt/``, keeping its name (a suffix if one is there)."""
+    dest_dir = path.parent.parent / CORRUPT
+    dest_dir.mkdir(exist_ok=True)
+    dest, n = dest_dir / path.name, 1
+    while dest.exists():
+        dest, n = dest_dir / f"{path.name}.{n}", n + 1
+    os.replace(path, dest)
+    return dest
+
+
+def _scan(parts_dir: Path, repair: bool) -> tuple[dict[str, str], list[tuple[Path, Path]]]:
+    """run_id -> status over every readable part; with ``repair``, unreadable parts are set aside
+    (returned as (old, new) paths) instead of raising."""
+    out, moved = {}, []
+    for p in sorted(parts_dir.glob("part-*.parquet")):
+        try:
+            t = check_part(p)
+        except ValidationError:
+            if not repair:
+                raise
+            moved.append((p, _set_aside(p)))
+            continue
+        out.update(zip(t.column("run_id").to_pylist(), t.column("status").to_pylist()))
+    return out, moved
+
+
+def _lock(root: Path):
+    handle = open(root / ".lock", "w")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        handle.close()
+        raise ValidationError("--out", str(root), "a folder no other `stewart sweep` is writing to") from None
+    return handle
+
+
+def repair_parts(root: Path) -> list[tuple[Path, Path]]:
+    """Set every unreadable part file of ``root`` aside (see the module docstring); return the moves."""
+    root = Path(root)
+    if not (root / "runs").is_dir():
+        return []
+    handle = _lock(root)
+    try:
+        return _scan(root / "runs", repair=True)[1]
+    finally:
+        handle.close()
 
 
 def row_schema(param_types: dict[str, pa.DataType], metrics: list[str]) -> pa.Schema:
@@ -70,12 +155,7 @@ class RunStore:
         self.parts = self.root / "runs"
         self.parts.mkdir(parents=True, exist_ok=True)
         self.schema = schema
-        self._lock = open(self.root / ".lock", "w")
-        try:
-            fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            self._lock.close()
-            raise ValidationError("--out", str(root), "a folder no other `stewart sweep` is writing to") from None
+        self._lock = _lock(self.root)
         for stale in [*self.parts.glob(".part-*.tmp"), *self.root.glob("trajectories/.*.tmp")]:
             stale.unlink()  # left by a killed sweep: never renamed, so never counted
         nums = [int(m.group(1)) for p in self.parts.iterdir() if (m := _PART.match(p.name))]
@@ -84,21 +164,31 @@ class RunStore:
     def close(self) -> None:
         self._lock.close()
 
-    def finished(self) -> dict[str, str]:
-        """run_id -> status of every run already in the dataset."""
-        out = {}
-        for p in sorted(self.parts.glob("part-*.parquet")):
-            t = pq.read_table(p, columns=["run_id", "status"])
-            out.update(zip(t.column("run_id").to_pylist(), t.column("status").to_pylist()))
-        return out
+    def finished(self, repair: bool = False) -> dict[str, str]:
+        """run_id -> status of every run already in the dataset.
+
+        Raises
+        ------
+        ValidationError
+            Naming an unreadable part file; with ``repair`` it is set aside (and logged) instead.
+        """
+        done, moved = _scan(self.parts, repair)
+        for old, new in moved:
+            self.log(event="repair", part=old.name, moved_to=str(new.relative_to(self.root)))
+        self.repaired = moved
+        return done
 
     def write_batch(self, rows: list[dict[str, Any]]) -> Path:
         """Write rows as the next part file, atomically; return its path."""
         cols = {f.name: pa.array([r.get(f.name) for r in rows], type=f.type) for f in self.schema}
         final = self.parts / f"part-{self._next:06d}.parquet"
         tmp = self.parts / f".{final.name}.tmp"
-        pq.write_table(pa.table(cols, schema=self.schema), tmp)
-        _fsync_replace(tmp, final)
+        try:
+            pq.write_table(pa.table(cols, schema=self.schema), tmp)
+            _fsync_replace(tmp, final)
+        except BaseException:
+            tmp.unlink(missing_ok=True)  # a half-written part (disk full, killed) is never counted
+            raise
         self._next += 1
         return final
 
@@ -107,8 +197,12 @@ class RunStore:
         final = self.root / rel
         final.parent.mkdir(parents=True, exist_ok=True)
         tmp = final.with_name(f".{final.name}.tmp")
-        pq.write_table(pa.table({k: np.asarray(v) for k, v in table.items()}), tmp)
-        os.replace(tmp, final)
+        try:
+            pq.write_table(pa.table({k: np.asarray(v) for k, v in table.items()}), tmp)
+            os.replace(tmp, final)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
 
     def log(self, **event) -> None:
         """Append one JSON line to ``journal.jsonl`` (one write call, O_APPEND)."""
@@ -126,12 +220,16 @@ def read_runs(root: Path) -> pa.Table:
     Raises
     ------
     ValidationError
-        If ``root`` holds no part file.
+        If ``root`` holds no part file, or naming a part file that cannot be read.
     """
     parts = sorted((Path(root) / "runs").glob("part-*.parquet"))
     if not parts:
         raise ValidationError("DIR", str(root), "a campaign output folder with at least one finished batch")
-    table = pa.concat_tables([pq.read_table(p) for p in parts])
+    tables = [check_part(p, columns=None) for p in parts]
+    for p, t in zip(parts, tables):
+        if not t.schema.equals(tables[0].schema):
+            raise ValidationError("part file", str(p), f"{_repair_hint(p)} (its columns differ from {parts[0].name})")
+    table = pa.concat_tables(tables)
     table = table.sort_by("run_id")
     ids = table.column("run_id").to_pylist()
     first = [i for i in range(len(ids)) if i == 0 or ids[i] != ids[i - 1]]
@@ -143,4 +241,10 @@ def read_manifest(root: Path) -> dict:
     path = Path(root) / MANIFEST
     if not path.is_file():
         raise ValidationError("DIR", str(root), f"a campaign output folder (no {MANIFEST} in it)")
-    return json.loads(path.read_text())
+    try:
+        man = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValidationError(MANIFEST, str(path), f"the manifest of a campaign, as JSON ({err})") from None
+    if not isinstance(man, dict):
+        raise ValidationError(MANIFEST, str(path), "the manifest of a campaign, a JSON object")
+    return man

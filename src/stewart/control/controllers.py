@@ -17,9 +17,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..dynamics import gravity, gravity_regressor
+from ..errors import ValidationError
 from ..kinematics import jacobian, leg_lengths
+from ..names import check_name
 from ..platform import Platform
-from .gains import BoundedGains, diagonal
+from .gains import BoundedGains, diagonal, real
 from .laws import adaptive_rate, bounded_wrench, lift_to_legs, project_step
 
 __all__ = ["Controller", "BoundedController", "LegPID", "LinearPD", "KIND_BOUNDED", "KIND_PID",
@@ -75,6 +77,11 @@ class BoundedController(Controller):
     type: str = "tcac"
     t: float = field(default=0.0, init=False)
 
+    def __post_init__(self):
+        check_name(self.name, "name")
+        if not isinstance(self.gains, BoundedGains):
+            raise ValidationError("gains", self.gains, "a BoundedGains")
+
     def reset(self, platform: Platform, q0, qd, control_period: float) -> None:
         self.platform = platform
         self.qd = np.asarray(qd, dtype=float).copy()
@@ -117,6 +124,7 @@ class LinearPD(Controller):
     t: float = field(default=0.0, init=False)
 
     def __post_init__(self):
+        check_name(self.name, "name")
         self.KP = diagonal("KP", self.KP, 6)
         self.KD = diagonal("KD", self.KD, 6)
 
@@ -140,7 +148,13 @@ class LegPID(Controller):
     ``tau_i = Kp e_i + Ki int e_i + Kd e_i'`` with ``e_i = L_d,i - L_i``, ``e_i' = -L_i'``.
 
     The integrator is preloaded so that at t = 0 it supplies the leg forces that hold the platform
-    still at q(0) (each leg's share of gravity), ``J(q0)^-T G(q0)``.
+    still at q(0) (each leg's share of gravity), ``J(q0)^-T G(q0)``, which needs ``Ki > 0``.
+
+    Parameters
+    ----------
+    Kp : float [N/m], >= 0
+    Ki : float [N/(m s)], > 0
+    Kd : float [N s/m], >= 0
     """
 
     name: str
@@ -149,6 +163,16 @@ class LegPID(Controller):
     Kd: float = 1e4
     type: str = "pid"
     t: float = field(default=0.0, init=False)
+
+    def __post_init__(self):
+        check_name(self.name, "name")
+        for key in ("Kp", "Ki", "Kd"):
+            value = real(key, getattr(self, key))
+            # Ki divides the integrator preload; negative Kp or Kd would push the legs away
+            if not (np.isfinite(value) and (value > 0 if key == "Ki" else value >= 0)):
+                raise ValidationError(key, getattr(self, key), "a finite number " + ("> 0 (the integrator preload "
+                                      "divides by it)" if key == "Ki" else ">= 0"))
+            setattr(self, key, value)
 
     def reset(self, platform: Platform, q0, qd, control_period: float) -> None:
         self.platform, self.dt, self.t = platform, float(control_period), 0.0

@@ -8,12 +8,28 @@ import numpy as np
 
 from ..errors import ValidationError
 
-__all__ = ["BoundedGains", "diagonal"]
+__all__ = ["BoundedGains", "diagonal", "real"]
+
+
+def real(name: str, value) -> float:
+    """``value`` as a float; booleans and strings are refused (``float`` would take True and "5")."""
+    if isinstance(value, (bool, np.bool_, str, bytes)):
+        raise ValidationError(name, value, "a number")
+    try:
+        return float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise ValidationError(name, value, "a number") from None
 
 
 def diagonal(name: str, value, n: int, *, positive: bool = True, allow_zero: bool = False) -> np.ndarray:
     """A scalar (times the identity) or a list of n numbers, as the diagonal, shape (n,)."""
-    arr = np.asarray(value, dtype=float)
+    try:
+        raw = np.asarray(value)
+        if raw.dtype.kind not in "iuf":  # booleans, strings, ragged lists: not gains
+            raise TypeError
+        arr = raw.astype(float)
+    except (TypeError, ValueError, OverflowError):
+        raise ValidationError(name, value, f"a scalar or a list of {n} numbers") from None
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
     if arr.shape != (n,):
@@ -75,11 +91,11 @@ class BoundedGains:
         set_("Gamma", diagonal("Gamma", self.Gamma, 3, allow_zero=True))
         for k in ("phi_min", "phi_max", "phi0"):
             set_(k, diagonal(k, getattr(self, k), 3, positive=False))
-        alpha = float(self.alpha)
+        alpha = real("alpha", self.alpha)
         if not (0 < alpha <= 1):
             raise ValidationError("alpha", self.alpha, "a number in (0, 1]")
         set_("alpha", alpha)
-        eps = float(self.epsilon)
+        eps = real("epsilon", self.epsilon)
         if not (np.isfinite(eps) and eps >= 0):
             raise ValidationError("epsilon", self.epsilon, "a finite number >= 0")
         set_("epsilon", eps)

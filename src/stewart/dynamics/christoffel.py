@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..kinematics.arguments import finite_array
 from ..platform import Platform
-from .model import mass_matrix
+from .model import _mass_matrix
 
 __all__ = ["mass_matrix_partials", "coriolis_matrix"]
 
@@ -23,13 +24,22 @@ _COMPLEX_STEP = 1e-30
 
 
 def mass_matrix_partials(platform: Platform, q) -> np.ndarray:
-    """dM/dq_j for j = 0..5, shape (6, 6, 6): ``out[j] = dM/dq_j``."""
-    q = np.asarray(q, dtype=float)
+    """dM/dq_j for j = 0..5, shape (6, 6, 6): ``out[j] = dM/dq_j``, at pose ``q`` (6,) [m, rad].
+
+    Raises
+    ------
+    ValidationError
+        If ``q`` is not six finite real numbers (the complex step is taken here, not by the caller).
+    """
+    return _partials(platform, finite_array("q", q))
+
+
+def _partials(platform: Platform, q: np.ndarray) -> np.ndarray:
     out = np.empty((6, 6, 6))
     for j in range(6):
         qc = q.astype(complex)
         qc[j] += 1j * _COMPLEX_STEP
-        out[j] = mass_matrix(platform, qc).imag / _COMPLEX_STEP
+        out[j] = _mass_matrix(platform, qc).imag / _COMPLEX_STEP
     return out
 
 
@@ -41,9 +51,14 @@ def coriolis_matrix(platform: Platform, q, qdot) -> np.ndarray:
     platform : Platform
     q : array_like, shape (6,) [m, rad]
     qdot : array_like, shape (6,) [m/s, rad/s]
+
+    Raises
+    ------
+    ValidationError
+        If ``q`` or ``qdot`` is not six finite real numbers.
     """
-    qdot = np.asarray(qdot, dtype=float)
-    dM = mass_matrix_partials(platform, q)
+    q, qdot = finite_array("q", q), finite_array("qdot", qdot)
+    dM = _partials(platform, q)
     M_dot = np.tensordot(qdot, dM, axes=1)  # sum_i q'_i dM/dq_i
     A = np.einsum("jkl,l->kj", dM, qdot)  # A[:, j] = dM/dq_j q'
     return 0.5 * (M_dot + A - A.T)

@@ -23,7 +23,9 @@ The bias forces ``h = C q'`` are ``sum_b J_b^T m_b x_b''|_{q''=0}`` plus the pla
 term (Kane's form); :mod:`.christoffel` builds C itself from Christoffel symbols of M and the tests
 check ``C q' = h``.
 
-Every function accepts complex ``q`` (for complex-step derivatives): no abs, no norms.
+The underscored functions accept complex ``q`` (for complex-step derivatives): no abs, no norms.
+The public ones check their arguments first (six finite real numbers each,
+:mod:`stewart.kinematics.arguments`) and then call them.
 """
 
 from __future__ import annotations
@@ -32,7 +34,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..kinematics import euler_rate_matrix_dot, leg_geometry
+from ..kinematics import leg_geometry
+from ..kinematics.arguments import finite_array
+from ..kinematics.rotation import _euler_rate_matrix_dot
 from ..platform import Platform
 
 __all__ = ["mass_matrix", "bias_forces", "gravity", "gravity_regressor", "kinetic_energy",
@@ -64,7 +68,7 @@ def _platform_inertia_world(platform: Platform, R: np.ndarray) -> np.ndarray:
     return R @ platform.top.inertia @ R.T
 
 
-def mass_matrix(platform: Platform, q) -> np.ndarray:
+def _mass_matrix(platform: Platform, q) -> np.ndarray:
     """M(q), the task-space inertia matrix, shape (6, 6) [kg, kg m, kg m^2].
 
     Symmetric positive definite wherever E is regular (cos(beta) != 0).
@@ -92,13 +96,13 @@ class LegRates(NamedTuple):
     u_ddot0: np.ndarray  #: (6, 3) [1/s^2]
 
 
-def leg_rates(platform: Platform, q, qdot, geometry=None) -> LegRates:
+def _leg_rates(platform: Platform, q, qdot, geometry=None) -> LegRates:
     """Leg rates at state (q, q'), from ``s = p + a - b`` differentiated twice with q'' = 0."""
     g = leg_geometry(platform, q) if geometry is None else geometry
     qdot = np.asarray(qdot)
     theta_dot = qdot[3:]
     omega = g.E @ theta_dot
-    alpha0 = euler_rate_matrix_dot(np.asarray(q)[3:], theta_dot) @ theta_dot
+    alpha0 = _euler_rate_matrix_dot(np.asarray(q)[3:], theta_dot) @ theta_dot
     s_dot = qdot[:3] + np.cross(omega, g.a)
     s_ddot0 = np.cross(alpha0, g.a) + np.cross(omega, np.cross(omega, g.a))
     L_dot = np.sum(g.u * s_dot, axis=1)
@@ -114,14 +118,14 @@ def _project_to_task(g, f: np.ndarray) -> np.ndarray:
     return np.concatenate([f.sum(axis=0), g.E.T @ np.cross(g.a, f).sum(axis=0)])
 
 
-def bias_forces(platform: Platform, q, qdot) -> np.ndarray:
+def _bias_forces(platform: Platform, q, qdot) -> np.ndarray:
     """Coriolis and centrifugal forces ``h(q, q') = C(q, q') q'``, shape (6,) [N, N m].
 
     Kane's form: each body's mass times its velocity-product acceleration, mapped back through
     its velocity Jacobian, plus the platform's ``E^T (I_w alpha0 + omega x I_w omega)``.
     """
     g = leg_geometry(platform, q)
-    r = leg_rates(platform, q, qdot, g)
+    r = _leg_rates(platform, q, qdot, g)
     lo, up = platform.lower_leg, platform.upper_leg
     L, u = g.L[:, None], g.u
     P = np.eye(3) - u[:, :, None] * u[:, None, :]
@@ -137,12 +141,12 @@ def bias_forces(platform: Platform, q, qdot) -> np.ndarray:
     f = np.einsum("nab,nb->na", P, f) + up.mass * u * np.sum(u * x_upper0, axis=1)[:, None]
     h = _project_to_task(g, f)
     Iw = _platform_inertia_world(platform, g.R)
-    alpha0 = euler_rate_matrix_dot(np.asarray(q)[3:], np.asarray(qdot)[3:]) @ np.asarray(qdot)[3:]
+    alpha0 = _euler_rate_matrix_dot(np.asarray(q)[3:], np.asarray(qdot)[3:]) @ np.asarray(qdot)[3:]
     h[3:] += g.E.T @ (Iw @ alpha0 + np.cross(r.omega, Iw @ r.omega))
     return h
 
 
-def gravity_regressor(platform: Platform, q) -> np.ndarray:
+def _gravity_regressor(platform: Platform, q) -> np.ndarray:
     """Y(q) with G(q) = Y(q) phi, phi = [m_top, m_lower, m_upper]: shape (6, 3) [N/kg].
 
     Property 6 / (3). Column 1: the platform's weight acts at its centre of mass. Columns 2, 3: the
@@ -159,18 +163,18 @@ def gravity_regressor(platform: Platform, q) -> np.ndarray:
     return Y
 
 
-def gravity(platform: Platform, q) -> np.ndarray:
+def _gravity(platform: Platform, q) -> np.ndarray:
     """G(q) = Y(q) phi, shape (6,) [N, N m]."""
-    return gravity_regressor(platform, q) @ platform.phi
+    return _gravity_regressor(platform, q) @ platform.phi
 
 
-def kinetic_energy(platform: Platform, q, qdot) -> float:
+def _kinetic_energy(platform: Platform, q, qdot) -> float:
     """``T = 1/2 q'^T M(q) q'`` [J]."""
     qdot = np.asarray(qdot)
-    return 0.5 * qdot @ mass_matrix(platform, q) @ qdot
+    return 0.5 * qdot @ _mass_matrix(platform, q) @ qdot
 
 
-def potential_energy(platform: Platform, q) -> float:
+def _potential_energy(platform: Platform, q) -> float:
     """Gravitational potential energy of the 13 bodies, zero at z = 0 [J]."""
     g = leg_geometry(platform, q)
     lo, up = platform.lower_leg, platform.upper_leg
@@ -180,6 +184,119 @@ def potential_energy(platform: Platform, q) -> float:
     return platform.gravity * (platform.top.mass * z_top + lo.mass * z_lower.sum() + up.mass * z_upper.sum())
 
 
-def total_energy(platform: Platform, q, qdot) -> float:
+def _total_energy(platform: Platform, q, qdot) -> float:
     """``T + V`` [J]."""
-    return kinetic_energy(platform, q, qdot) + potential_energy(platform, q)
+    return _kinetic_energy(platform, q, qdot) + _potential_energy(platform, q)
+
+
+# -- the public entry points: checked arguments, then the functions above ----------------------
+def mass_matrix(platform: Platform, q) -> np.ndarray:
+    """M(q), the task-space inertia matrix, shape (6, 6) [kg, kg m, kg m^2].
+
+    Symmetric positive definite wherever E is regular (cos(beta) != 0).
+
+    Parameters
+    ----------
+    platform : Platform
+    q : array_like, shape (6,) [m, rad]
+
+    Raises
+    ------
+    ValidationError
+        If ``q`` is not six finite real numbers (complex input is refused, not truncated).
+    """
+    return _mass_matrix(platform, finite_array("q", q))
+
+
+def leg_rates(platform: Platform, q, qdot) -> LegRates:
+    """Leg rates at state (q, q'), from ``s = p + a - b`` differentiated twice with q'' = 0.
+
+    Parameters
+    ----------
+    platform : Platform
+    q : array_like, shape (6,) [m, rad]
+    qdot : array_like, shape (6,) [m/s, rad/s]
+
+    Raises
+    ------
+    ValidationError
+        If ``q`` or ``qdot`` is not six finite real numbers.
+    """
+    return _leg_rates(platform, finite_array("q", q), finite_array("qdot", qdot))
+
+
+def bias_forces(platform: Platform, q, qdot) -> np.ndarray:
+    """Coriolis and centrifugal forces ``h(q, q') = C(q, q') q'``, shape (6,) [N, N m] (Kane's form).
+
+    Parameters
+    ----------
+    platform : Platform
+    q : array_like, shape (6,) [m, rad]
+    qdot : array_like, shape (6,) [m/s, rad/s]
+
+    Raises
+    ------
+    ValidationError
+        If ``q`` or ``qdot`` is not six finite real numbers.
+    """
+    return _bias_forces(platform, finite_array("q", q), finite_array("qdot", qdot))
+
+
+def gravity_regressor(platform: Platform, q) -> np.ndarray:
+    """Y(q) with G(q) = Y(q) phi, phi = [m_top, m_lower, m_upper]: shape (6, 3) [N/kg].
+
+    Parameters
+    ----------
+    platform : Platform
+    q : array_like, shape (6,) [m, rad]
+
+    Raises
+    ------
+    ValidationError
+        If ``q`` is not six finite real numbers.
+    """
+    return _gravity_regressor(platform, finite_array("q", q))
+
+
+def gravity(platform: Platform, q) -> np.ndarray:
+    """G(q) = Y(q) phi, shape (6,) [N, N m], at pose ``q`` (6,) [m, rad].
+
+    Raises
+    ------
+    ValidationError
+        If ``q`` is not six finite real numbers.
+    """
+    return _gravity(platform, finite_array("q", q))
+
+
+def kinetic_energy(platform: Platform, q, qdot) -> float:
+    """``T = 1/2 q'^T M(q) q'`` [J] at state ``q`` (6,) [m, rad], ``qdot`` (6,) [m/s, rad/s].
+
+    Raises
+    ------
+    ValidationError
+        If ``q`` or ``qdot`` is not six finite real numbers.
+    """
+    return _kinetic_energy(platform, finite_array("q", q), finite_array("qdot", qdot))
+
+
+def potential_energy(platform: Platform, q) -> float:
+    """Gravitational potential energy of the 13 bodies, zero at z = 0 [J], at pose ``q`` (6,).
+
+    Raises
+    ------
+    ValidationError
+        If ``q`` is not six finite real numbers.
+    """
+    return _potential_energy(platform, finite_array("q", q))
+
+
+def total_energy(platform: Platform, q, qdot) -> float:
+    """``T + V`` [J] at state ``q`` (6,) [m, rad], ``qdot`` (6,) [m/s, rad/s].
+
+    Raises
+    ------
+    ValidationError
+        If ``q`` or ``qdot`` is not six finite real numbers.
+    """
+    return _total_energy(platform, finite_array("q", q), finite_array("qdot", qdot))

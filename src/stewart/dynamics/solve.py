@@ -5,10 +5,14 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from scipy.linalg import LinAlgError, cho_factor, cho_solve
 
-from ..kinematics import jacobian
+from ..errors import SingularPoseError
+from ..kinematics.arguments import finite_array
+from ..kinematics.legs import _jacobian
+from ..kinematics.rotation import EULER_SINGULAR_COS
 from ..platform import Platform
-from .model import bias_forces, gravity, mass_matrix
+from .model import _bias_forces, _gravity, _mass_matrix
 
 __all__ = ["forward_dynamics", "inverse_dynamics", "InverseDynamicsResult", "SINGULAR_COND"]
 
@@ -29,9 +33,26 @@ def forward_dynamics(platform: Platform, q, qdot, tau) -> np.ndarray:
     Returns
     -------
     qddot : ndarray, shape (6,) [m/s^2, rad/s^2]
+
+    Raises
+    ------
+    ValidationError
+        If ``q``, ``qdot`` or ``tau`` is not six finite real numbers.
+    SingularPoseError
+        If M is not numerically positive definite: E singular to working precision,
+        ``|cos(beta)| <=`` :data:`~stewart.kinematics.rotation.EULER_SINGULAR_COS`, or the Cholesky
+        factorisation fails. :func:`stewart.fast.forward_dynamics` refuses the same poses.
     """
-    rhs = jacobian(platform, q).T @ np.asarray(tau, dtype=float) - bias_forces(platform, q, qdot) - gravity(platform, q)
-    return np.linalg.solve(mass_matrix(platform, q), rhs)
+    q, qdot, tau = finite_array("q", q), finite_array("qdot", qdot), finite_array("tau", tau)
+    rhs = _jacobian(platform, q).T @ tau - _bias_forces(platform, q, qdot) - _gravity(platform, q)
+    try:
+        if not abs(np.cos(q[3])) > EULER_SINGULAR_COS:
+            raise LinAlgError
+        factor = cho_factor(_mass_matrix(platform, q), lower=True, check_finite=False)
+    except LinAlgError:
+        raise SingularPoseError(f"mass matrix not positive definite at q = {q.tolist()} "
+                                f"(|cos(beta)| <= {EULER_SINGULAR_COS:g}: the Euler-rate map is singular)") from None
+    return cho_solve(factor, rhs, check_finite=False)
 
 
 class InverseDynamicsResult(NamedTuple):
@@ -44,10 +65,24 @@ def inverse_dynamics(platform: Platform, q, qdot, qddot) -> InverseDynamicsResul
     """Leg forces producing ``q''``: solve ``J^T tau = M q'' + C q' + G``.
 
     Where cond(J) exceeds :data:`SINGULAR_COND` the system has no exact solution in general; the
-    minimum-norm least-squares tau is returned with ``singular=True`` and its residual.
+    minimum-norm least-squares tau is returned with ``singular=True`` and its residual (a result,
+    not an error: the flag is the contract).
+
+    Parameters
+    ----------
+    platform : Platform
+    q : array_like, shape (6,) [m, rad]
+    qdot : array_like, shape (6,) [m/s, rad/s]
+    qddot : array_like, shape (6,) [m/s^2, rad/s^2]
+
+    Raises
+    ------
+    ValidationError
+        If ``q``, ``qdot`` or ``qddot`` is not six finite real numbers.
     """
-    J = jacobian(platform, q)
-    wrench = mass_matrix(platform, q) @ np.asarray(qddot, dtype=float) + bias_forces(platform, q, qdot) + gravity(platform, q)
+    q, qdot, qddot = finite_array("q", q), finite_array("qdot", qdot), finite_array("qddot", qddot)
+    J = _jacobian(platform, q)
+    wrench = _mass_matrix(platform, q) @ qddot + _bias_forces(platform, q, qdot) + _gravity(platform, q)
     if np.linalg.cond(J) <= SINGULAR_COND:
         return InverseDynamicsResult(np.linalg.solve(J.T, wrench), False, 0.0)
     tau, *_ = np.linalg.lstsq(J.T, wrench, rcond=None)

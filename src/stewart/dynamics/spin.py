@@ -17,9 +17,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kinematics import leg_geometry, leg_unit_vectors
+from ..kinematics import leg_geometry
+from ..kinematics.arguments import finite_array
 from ..platform import Platform
-from .model import _top_vertex_jacobians, mass_matrix
+from .model import _mass_matrix, _top_vertex_jacobians
 
 __all__ = ["universal_joint_axes", "spin_inertia", "spin_inertia_ratio"]
 
@@ -27,13 +28,16 @@ __all__ = ["universal_joint_axes", "spin_inertia", "spin_inertia_ratio"]
 def universal_joint_axes(platform: Platform) -> np.ndarray:
     """First hinge axis of each base universal joint, shape (6, 3): horizontal, perpendicular to
     the leg at home."""
-    u0 = leg_unit_vectors(platform, np.zeros(6))
+    u0 = leg_geometry(platform, np.zeros(6)).u
     a1 = np.cross([0.0, 0.0, 1.0], u0)
     return a1 / np.sqrt(np.sum(a1 * a1, axis=1))[:, None]
 
 
 def spin_inertia(platform: Platform, q) -> np.ndarray:
-    """Delta M(q), the inertia the neglected leg spin would add, shape (6, 6) [kg m^2 mixed]."""
+    """Delta M(q), the inertia the neglected leg spin would add, shape (6, 6) [kg m^2 mixed].
+
+    Unchecked and analytic in ``q``: the MuJoCo cross-check takes its derivatives by complex step.
+    """
     g = leg_geometry(platform, q)
     a1 = universal_joint_axes(platform)
     cross = np.cross(g.u, a1)
@@ -50,4 +54,5 @@ def spin_inertia_ratio(platform: Platform, q) -> float:
     """Largest relative change of kinetic energy from the neglected spin at pose q:
     ``max_v (v^T Delta M v) / (v^T M v)``, the largest generalised eigenvalue of (Delta M, M)."""
     from scipy.linalg import eigh
-    return float(eigh(spin_inertia(platform, q), mass_matrix(platform, q), eigvals_only=True)[-1])
+    q = finite_array("q", q)
+    return float(eigh(spin_inertia(platform, q), _mass_matrix(platform, q), eigvals_only=True)[-1])

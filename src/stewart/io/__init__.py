@@ -1,5 +1,9 @@
-"""Writing results: tables (CSV, Parquet, MATLAB), summaries, atomic output folders."""
+"""Writing results: tables (CSV, Parquet, MATLAB), summaries, and output folders and files that
+never replace what stewart did not write."""
 
-from .output import FORMATS, atomic_output_dir, write_summary, write_table
+from .output import FORMATS, write_summary, write_table
+from .safe import (MARKER, OutputError, atomic_output_dir, check_new_file, check_output_target, is_stewart_output,
+                   write_new_file)
 
-__all__ = ["FORMATS", "atomic_output_dir", "write_summary", "write_table"]
+__all__ = ["FORMATS", "write_summary", "write_table", "MARKER", "OutputError", "atomic_output_dir",
+           "check_new_file", "check_output_target", "is_stewart_output", "write_new_file"]

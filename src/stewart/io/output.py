@@ -1,18 +1,18 @@
-"""Result files. A run writes into a temporary sibling folder that is renamed into place only when
-everything is written, so that an interrupted run never leaves a folder that looks complete."""
+"""Result files: tables (CSV, Parquet, MATLAB) and JSON summaries.
+
+The same table gives the same bytes in every format: CSV and Parquet by construction, and the
+MATLAB file because its header, which scipy stamps with the current time, is replaced by a fixed
+one. Where these files go, and what may be replaced, is :mod:`stewart.io.safe`'s business."""
 
 from __future__ import annotations
 
-import contextlib
+import io
 import json
-import os
-import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["FORMATS", "write_table", "write_summary", "atomic_output_dir"]
+__all__ = ["FORMATS", "write_table", "write_summary"]
 
 FORMATS = ("csv", "parquet", "mat")
 
@@ -39,12 +39,28 @@ def write_table(table: dict[str, np.ndarray], path: Path, fmt: str = "csv") -> P
         import pyarrow.parquet as pq
         pq.write_table(pa.table({c: np.asarray(table[c]) for c in cols}), path)
     elif fmt == "mat":
-        from scipy.io import savemat
-        savemat(path, {c: np.asarray(table[c]).reshape(-1, 1) for c in cols} | {"columns": np.array(cols, dtype=object)},
-                do_compression=True, oned_as="column")
+        path.write_bytes(_mat_bytes(table, cols))
     else:
         raise ValueError(f"format = {fmt!r}: one of {FORMATS}")
     return path
+
+
+#: Length of the text part of a MATLAB 5 file header (then 8 bytes of subsystem offset, version, endian).
+_MAT_TEXT = 116
+
+
+def _mat_bytes(table: dict[str, np.ndarray], cols: list[str]) -> bytes:
+    """A MATLAB 5 file of the table, with a fixed header text (scipy writes the time into it)."""
+    from scipy.io import savemat
+
+    from .. import __version__
+    buf = io.BytesIO()
+    savemat(buf, {c: np.asarray(table[c]).reshape(-1, 1) for c in cols} | {"columns": np.array(cols, dtype=object)},
+            do_compression=True, oned_as="column")
+    data = bytearray(buf.getvalue())
+    text = f"MATLAB 5.0 MAT-file, written by stewart {__version__}".encode().ljust(_MAT_TEXT, b" ")
+    data[:_MAT_TEXT] = text[:_MAT_TEXT]
+    return bytes(data)
 
 
 def write_summary(summary: dict, path: Path) -> Path:
@@ -63,41 +79,5 @@ def write_summary(summary: dict, path: Path) -> Path:
         if isinstance(x, np.bool_):
             return bool(x)
         return x
-    Path(path).write_text(json.dumps(clean(summary), indent=2, sort_keys=False) + "\n")
+    Path(path).write_text(json.dumps(clean(summary), indent=2, sort_keys=False) + "\n", encoding="utf-8")
     return Path(path)
-
-
-def _remove_abandoned(target: Path) -> None:
-    """Delete temporary folders for ``target`` left by runs that were killed (their pid is gone)."""
-    for tmp in target.parent.glob(f".{target.name}.*.partial"):
-        try:
-            pid = int(tmp.name[len(target.name) + 2:].split(".")[0])
-            os.kill(pid, 0)
-        except ProcessLookupError:
-            shutil.rmtree(tmp, ignore_errors=True)
-        except (ValueError, PermissionError):
-            continue
-
-
-@contextlib.contextmanager
-def atomic_output_dir(target: Path):
-    """Yield a temporary folder beside ``target``; on success, replace ``target`` with it.
-
-    On any exception the temporary folder is removed and ``target`` is left as it was.
-    """
-    target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    _remove_abandoned(target)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.{os.getpid()}.", suffix=".partial", dir=target.parent))
-    try:
-        yield tmp
-        if target.exists():
-            old = target.with_name(f".{target.name}.old-{os.getpid()}")
-            target.rename(old)
-            tmp.rename(target)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            tmp.rename(target)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise

@@ -14,7 +14,8 @@ from scipy.optimize import least_squares
 
 from ..errors import ForwardKinematicsError, ValidationError
 from ..platform import Platform
-from .legs import jacobian, leg_lengths
+from .arguments import finite_array
+from .legs import _jacobian, leg_geometry
 
 __all__ = ["FKResult", "forward_kinematics"]
 
@@ -54,21 +55,20 @@ def forward_kinematics(platform: Platform, lengths, q_guess=None, *, tol: float 
     Raises
     ------
     ValidationError
-        If ``lengths`` is not six positive finite numbers.
+        If ``lengths`` is not six positive finite real numbers, or ``q_guess`` not six finite real
+        numbers (complex input is refused, not truncated).
     ForwardKinematicsError
         If the residual ``tol`` is not reached.
     """
-    target = np.asarray(lengths, dtype=float)
-    if target.shape != (6,) or not np.all(np.isfinite(target)) or np.any(target <= 0):
+    target = finite_array("lengths", lengths)
+    if np.any(target <= 0):
         raise ValidationError("lengths", lengths, "six positive finite leg lengths [m]")
-    q0 = np.zeros(6) if q_guess is None else np.asarray(q_guess, dtype=float)
-    if q0.shape != (6,) or not np.all(np.isfinite(q0)):
-        raise ValidationError("q_guess", q_guess, "six finite numbers [m, rad]")
+    q0 = np.zeros(6) if q_guess is None else finite_array("q_guess", q_guess)
 
-    sol = least_squares(
-        lambda q: leg_lengths(platform, q) - target,
+    sol = least_squares(  # the iterates are scipy's own float arrays: no checks needed inside
+        lambda q: leg_geometry(platform, q).L - target,
         q0,
-        jac=lambda q: jacobian(platform, q),
+        jac=lambda q: _jacobian(platform, q),
         method="lm",
         xtol=1e-15, ftol=1e-15, gtol=1e-15,
         max_nfev=max_iterations * 7,

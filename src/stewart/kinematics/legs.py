@@ -6,6 +6,10 @@ Leg i joins base point b_i to top vertex ``p + R r_i``:
 
 Its rate is ``L_i' = u_i . (p' + omega x a_i)`` with ``a_i = R r_i`` and ``omega = E theta'``,
 so row i of J is ``[u_i^T, (a_i x u_i)^T E]``.
+
+The public functions check ``q`` (six finite real numbers, :mod:`.arguments`);
+:func:`leg_geometry` does not: it is the building block the dynamics evaluates at complex poses
+for its complex-step derivatives.
 """
 
 from __future__ import annotations
@@ -15,7 +19,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ..platform import Platform
-from .rotation import euler_rate_matrix, rotation
+from .arguments import finite_array
+from .rotation import _euler_rate_matrix, _rotation
 
 __all__ = ["LegGeometry", "leg_geometry", "leg_vectors", "leg_lengths", "leg_unit_vectors",
            "jacobian", "inverse_kinematics", "pose_position"]
@@ -40,15 +45,18 @@ def pose_position(platform: Platform, q) -> np.ndarray:
 def leg_geometry(platform: Platform, q) -> LegGeometry:
     """Leg vectors, lengths and directions at pose ``q``.
 
+    Unchecked, and analytic in ``q`` (no abs, no norms), so complex poses work: the dynamics uses
+    it for complex-step derivatives. The public functions below check ``q`` first.
+
     Parameters
     ----------
     platform : Platform
     q : array_like, shape (6,) [m, rad]
-        ``[X, Y, Z, beta, gamma, delta]``, displacement from home.
+        ``[X, Y, Z, beta, gamma, delta]``, displacement from home; real or complex.
     """
     q = np.asarray(q)
-    R = rotation(q[3:])
-    E = euler_rate_matrix(q[3:])
+    R = _rotation(q[3:])
+    E = _euler_rate_matrix(q[3:])
     a = platform.top_points @ R.T
     s = pose_position(platform, q) + a - platform.base_points
     L = np.sqrt(np.sum(s * s, axis=1))  # not np.linalg.norm: keeps complex-step input analytic
@@ -56,27 +64,56 @@ def leg_geometry(platform: Platform, q) -> LegGeometry:
 
 
 def leg_vectors(platform: Platform, q) -> np.ndarray:
-    """Leg vectors ``s_i = p + R r_i - b_i``, shape (6, 3) [m]."""
-    return leg_geometry(platform, q).s
+    """Leg vectors ``s_i = p + R r_i - b_i``, shape (6, 3) [m], at pose ``q`` (6,) [m, rad].
+
+    Raises
+    ------
+    ValidationError
+        If ``q`` is not six finite real numbers (complex input is refused, not truncated).
+    """
+    return leg_geometry(platform, finite_array("q", q)).s
 
 
 def leg_lengths(platform: Platform, q) -> np.ndarray:
-    """Leg lengths ``L_i``, shape (6,) [m]: the inverse kinematics."""
-    return leg_geometry(platform, q).L
+    """Leg lengths ``L_i``, shape (6,) [m], at pose ``q`` (6,) [m, rad]: the inverse kinematics.
+
+    Raises
+    ------
+    ValidationError
+        If ``q`` is not six finite real numbers (complex input is refused, not truncated).
+    """
+    return leg_geometry(platform, finite_array("q", q)).L
 
 
 inverse_kinematics = leg_lengths
 
 
 def leg_unit_vectors(platform: Platform, q) -> np.ndarray:
-    """Unit leg vectors ``u_i`` (base to top), shape (6, 3)."""
-    return leg_geometry(platform, q).u
+    """Unit leg vectors ``u_i`` (base to top), shape (6, 3), at pose ``q`` (6,) [m, rad].
+
+    Raises
+    ------
+    ValidationError
+        If ``q`` is not six finite real numbers (complex input is refused, not truncated).
+    """
+    return leg_geometry(platform, finite_array("q", q)).u
 
 
 def jacobian(platform: Platform, q) -> np.ndarray:
-    """J = dL/dq in closed form, shape (6, 6): ``L' = J q'``.
+    """J = dL/dq in closed form, shape (6, 6) [m/m, m/rad]: ``L' = J q'``, at pose ``q`` (6,) [m, rad].
 
     Row i is ``[u_i^T, (a_i x u_i)^T E]`` (the appendix's (A25) with erratum 2, for any geometry).
+
+    Raises
+    ------
+    ValidationError
+        If ``q`` is not six finite real numbers (complex input is refused, not truncated).
     """
+    return _jacobian(platform, finite_array("q", q))
+
+
+def _jacobian(platform: Platform, q) -> np.ndarray:
+    """:func:`jacobian` without the checks."""
     g = leg_geometry(platform, q)
     return np.hstack([g.u, np.cross(g.a, g.u) @ g.E])
+

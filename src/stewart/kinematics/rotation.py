@@ -1,14 +1,23 @@
 """Orientation: R = Ry(gamma) Rx(beta) Rz(delta) and its Euler-rate map (SPEC conventions).
 
-All functions are written with plain arithmetic so that they also accept complex input; the
-dynamics uses that for complex-step derivatives of M(q).
+The underscored functions are written with plain arithmetic so that they also accept complex
+input; the dynamics uses that for complex-step derivatives of M(q). The public ones check their
+arguments first (three finite real numbers: :mod:`.arguments`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["rotation", "euler_rate_matrix", "euler_rate_matrix_dot"]
+from .arguments import finite_array
+
+__all__ = ["rotation", "euler_rate_matrix", "euler_rate_matrix_dot", "EULER_SINGULAR_COS"]
+
+#: ``|cos(beta)| = |det E|`` at or below which E, and the mass matrix with it, counts as singular:
+#: M's smallest eigenvalue scales as cos(beta)^2, so below 1e-6 it sinks towards the rounding of
+#: M's large ones (about 1e-13 of them on the presets) and q'' would be noise. Both
+#: :func:`stewart.forward_dynamics` and :func:`stewart.fast.forward_dynamics` refuse such poses.
+EULER_SINGULAR_COS = 1e-6
 
 
 def rotation(theta) -> np.ndarray:
@@ -23,7 +32,17 @@ def rotation(theta) -> np.ndarray:
     -------
     R : ndarray, shape (3, 3)
         Maps platform-frame vectors to the world frame.
+
+    Raises
+    ------
+    ValidationError
+        If ``theta`` is not three finite real numbers.
     """
+    return _rotation(finite_array("theta", theta, (3,)))
+
+
+def _rotation(theta) -> np.ndarray:
+    """:func:`rotation` without the checks (accepts complex angles)."""
     beta, gamma, delta = theta
     cb, sb = np.cos(beta), np.sin(beta)
     cg, sg = np.cos(gamma), np.sin(gamma)
@@ -48,7 +67,17 @@ def euler_rate_matrix(theta) -> np.ndarray:
     Returns
     -------
     E : ndarray, shape (3, 3)
+
+    Raises
+    ------
+    ValidationError
+        If ``theta`` is not three finite real numbers.
     """
+    return _euler_rate_matrix(finite_array("theta", theta, (3,)))
+
+
+def _euler_rate_matrix(theta) -> np.ndarray:
+    """:func:`euler_rate_matrix` without the checks (accepts complex angles)."""
     beta, gamma, _ = theta
     cb, sb = np.cos(beta), np.sin(beta)
     cg, sg = np.cos(gamma), np.sin(gamma)
@@ -57,7 +86,23 @@ def euler_rate_matrix(theta) -> np.ndarray:
 
 def euler_rate_matrix_dot(theta, theta_dot) -> np.ndarray:
     """dE/dt along ``theta_dot``, shape (3, 3). Gives the angular acceleration
-    ``omega_dot = E theta_ddot + Edot theta_dot``."""
+    ``omega_dot = E theta_ddot + Edot theta_dot``.
+
+    Parameters
+    ----------
+    theta : array_like, shape (3,) [rad]
+    theta_dot : array_like, shape (3,) [rad/s]
+
+    Raises
+    ------
+    ValidationError
+        If either is not three finite real numbers.
+    """
+    return _euler_rate_matrix_dot(finite_array("theta", theta, (3,)), finite_array("theta_dot", theta_dot, (3,)))
+
+
+def _euler_rate_matrix_dot(theta, theta_dot) -> np.ndarray:
+    """:func:`euler_rate_matrix_dot` without the checks (accepts complex input)."""
     beta, gamma, _ = theta
     bd, gd, _ = theta_dot
     cb, sb = np.cos(beta), np.sin(beta)

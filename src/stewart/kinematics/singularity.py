@@ -8,7 +8,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..platform import Platform
-from .legs import jacobian
+from .arguments import finite_array
+from .legs import _jacobian
 
 __all__ = ["SingularityMeasures", "singularity_measures", "PathScan", "scan_path"]
 
@@ -20,8 +21,18 @@ class SingularityMeasures(NamedTuple):
 
 
 def singularity_measures(platform: Platform, q) -> SingularityMeasures:
-    """cond(J), its smallest singular value and det J at pose ``q`` (shape (6,) [m, rad])."""
-    J = jacobian(platform, q)
+    """cond(J), its smallest singular value and det J at pose ``q`` (shape (6,) [m, rad]).
+
+    Raises
+    ------
+    ValidationError
+        If ``q`` is not six finite real numbers.
+    """
+    return _measures(platform, finite_array("q", q))
+
+
+def _measures(platform: Platform, q: np.ndarray) -> SingularityMeasures:
+    J = _jacobian(platform, q)
     sv = np.linalg.svd(J, compute_uv=False)
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
     return SingularityMeasures(cond, float(sv[-1]), float(np.linalg.det(J)))
@@ -56,16 +67,21 @@ def scan_path(platform: Platform, q_start, q_end, samples: int = 1001) -> PathSc
     q_start, q_end : array_like, shape (6,) [m, rad]
     samples : int
         Number of uniform samples, >= 2.
+
+    Raises
+    ------
+    ValidationError
+        If ``q_start`` or ``q_end`` is not six finite real numbers.
     """
-    q0 = np.asarray(q_start, dtype=float)
-    dq = np.asarray(q_end, dtype=float) - q0
+    q0 = finite_array("q_start", q_start)
+    dq = finite_array("q_end", q_end) - q0
     s = np.linspace(0.0, 1.0, max(int(samples), 2))
-    measures = [singularity_measures(platform, q0 + si * dq) for si in s]
+    measures = [_measures(platform, q0 + si * dq) for si in s]
     cond = np.array([m.cond for m in measures])
     sigma = np.array([m.sigma_min for m in measures])
     det = np.array([m.det for m in measures])
 
-    det_at = lambda x: np.linalg.det(jacobian(platform, q0 + x * dq))  # noqa: E731
+    det_at = lambda x: np.linalg.det(_jacobian(platform, q0 + x * dq))  # noqa: E731
     crossings = []
     for k in np.flatnonzero(np.sign(det[:-1]) * np.sign(det[1:]) <= 0):
         if det[k] == 0:
@@ -81,8 +97,8 @@ def scan_path(platform: Platform, q_start, q_end, samples: int = 1001) -> PathSc
         from scipy.optimize import minimize_scalar
         k = int(np.argmin(sigma))
         lo, hi = s[max(k - 1, 0)], s[min(k + 1, len(s) - 1)]
-        res = minimize_scalar(lambda x: singularity_measures(platform, q0 + x * dq).sigma_min,
+        res = minimize_scalar(lambda x: _measures(platform, q0 + x * dq).sigma_min,
                               bounds=(lo, hi), method="bounded", options={"xatol": 1e-12})
         worst_s = float(res.x) if res.fun < sigma[k] else float(s[k])
-        worst_cond = singularity_measures(platform, q0 + worst_s * dq).cond
+        worst_cond = _measures(platform, q0 + worst_s * dq).cond
     return PathScan(s, cond, sigma, worst_s, q0 + worst_s * dq, worst_cond, tuple(crossings))

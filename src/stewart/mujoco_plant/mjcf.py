@@ -36,6 +36,8 @@ in the `paper` runs at dt = 0.5 ms; docs/mujoco.md has the measurements and the 
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
+
 import numpy as np
 
 from ..dynamics.spin import universal_joint_axes
@@ -108,47 +110,43 @@ def build_mjcf(platform: Platform, timestep: float, *, integrator: str = DEFAULT
     frames = leg_frames(platform)
     L0 = platform.home_leg_lengths
 
-    out = [f'<mujoco model="stewart-{platform.name}">',
-           '  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
-           f'  <option timestep="{_f(timestep)}" integrator="{integrator}" gravity="0 0 {_f(-platform.gravity)}"'
-           f' solver="Newton" jacobian="dense" tolerance="{_f(solver_tolerance)}" iterations="50">',
-           '    <flag contact="disable" autoreset="disable"/>',
-           '  </option>',
-           '  <worldbody>']
+    # Built as a tree and serialised by ElementTree, which escapes every attribute value: the
+    # platform's name (and the integrator) are user text and must not be able to break the XML.
+    root = ET.Element("mujoco", model=f"stewart-{platform.name}")
+    ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="false", autolimits="true")
+    option = ET.SubElement(root, "option", timestep=_f(timestep), integrator=str(integrator),
+                           gravity=f"0 0 {_f(-platform.gravity)}", solver="Newton", jacobian="dense",
+                           tolerance=_f(solver_tolerance), iterations="50")
+    ET.SubElement(option, "flag", contact="disable", autoreset="disable")
+    world = ET.SubElement(root, "worldbody")
     for i in range(6):
-        out.append(f'    <site name="base{i + 1}" pos="{_v(platform.base_points[i])}"/>')
-    out.append(f'    <body name="platform" pos="{_v(platform.home_position)}">')
-    out.append('      <freejoint name="platform_free"/>')
-    out.append(f'      <inertial pos="0 0 0" mass="{_f(top.mass)}" fullinertia="{fullinertia}"/>')
+        ET.SubElement(world, "site", name=f"base{i + 1}", pos=_v(platform.base_points[i]))
+    body = ET.SubElement(world, "body", name="platform", pos=_v(platform.home_position))
+    ET.SubElement(body, "freejoint", name="platform_free")
+    ET.SubElement(body, "inertial", pos="0 0 0", mass=_f(top.mass), fullinertia=fullinertia)
     for i in range(6):
-        out.append(f'      <site name="top{i + 1}" pos="{_v(platform.top_points[i])}"/>')
-    out.append('    </body>')
+        ET.SubElement(body, "site", name=f"top{i + 1}", pos=_v(platform.top_points[i]))
     for i in range(6):
         F = frames[i]
         n = i + 1
-        out += [
-            f'    <body name="leg{n}_lower" pos="{_v(platform.base_points[i])}" xyaxes="{_v(F[:, 0])} {_v(F[:, 1])}">',
-            f'      <joint name="leg{n}_u1" type="hinge" axis="1 0 0"/>',
-            f'      <joint name="leg{n}_u2" type="hinge" axis="0 1 0"/>',
-            f'      <inertial pos="0 0 {_f(lo.com_distance)}" mass="{_f(lo.mass)}"'
-            f' diaginertia="{_f(lo.inertia_transverse)} {_f(lo.inertia_transverse)} {_f(lo.inertia_axial)}"/>',
-            f'      <body name="leg{n}_upper" pos="0 0 {_f(L0[i])}">',
-            f'        <joint name="leg{n}_slide" type="slide" axis="0 0 1"/>',
-            f'        <inertial pos="0 0 {_f(-up.com_distance)}" mass="{_f(up.mass)}"'
-            f' diaginertia="{_f(up.inertia_transverse)} {_f(up.inertia_transverse)} {_f(up.inertia_axial)}"/>',
-            f'        <site name="tip{n}" pos="0 0 0"/>',
-            '      </body>',
-            '    </body>',
-        ]
-    out.append('  </worldbody>')
-    out.append('  <equality>')
+        lower = ET.SubElement(world, "body", name=f"leg{n}_lower", pos=_v(platform.base_points[i]),
+                              xyaxes=f"{_v(F[:, 0])} {_v(F[:, 1])}")
+        ET.SubElement(lower, "joint", name=f"leg{n}_u1", type="hinge", axis="1 0 0")
+        ET.SubElement(lower, "joint", name=f"leg{n}_u2", type="hinge", axis="0 1 0")
+        ET.SubElement(lower, "inertial", pos=f"0 0 {_f(lo.com_distance)}", mass=_f(lo.mass),
+                      diaginertia=f"{_f(lo.inertia_transverse)} {_f(lo.inertia_transverse)} {_f(lo.inertia_axial)}")
+        upper = ET.SubElement(lower, "body", name=f"leg{n}_upper", pos=f"0 0 {_f(L0[i])}")
+        ET.SubElement(upper, "joint", name=f"leg{n}_slide", type="slide", axis="0 0 1")
+        ET.SubElement(upper, "inertial", pos=f"0 0 {_f(-up.com_distance)}", mass=_f(up.mass),
+                      diaginertia=f"{_f(up.inertia_transverse)} {_f(up.inertia_transverse)} {_f(up.inertia_axial)}")
+        ET.SubElement(upper, "site", name=f"tip{n}", pos="0 0 0")
+    equality = ET.SubElement(root, "equality")
     for n in range(1, 7):
-        out.append(f'    <connect name="top_joint{n}" site1="tip{n}" site2="top{n}"'
-                   f' solref="{solref}" solimp="{solimp}"/>')
-    out.append('  </equality>')
-    out.append('  <actuator>')
+        ET.SubElement(equality, "connect", name=f"top_joint{n}", site1=f"tip{n}", site2=f"top{n}",
+                      solref=solref, solimp=solimp)
+    actuator = ET.SubElement(root, "actuator")
     for n in range(1, 7):
-        out.append(f'    <motor name="leg{n}" joint="leg{n}_slide" gear="1" ctrllimited="false" forcelimited="false"/>')
-    out.append('  </actuator>')
-    out.append('</mujoco>')
-    return "\n".join(out) + "\n"
+        ET.SubElement(actuator, "motor", name=f"leg{n}", joint=f"leg{n}_slide", gear="1",
+                      ctrllimited="false", forcelimited="false")
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="unicode") + "\n"

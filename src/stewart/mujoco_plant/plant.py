@@ -18,8 +18,20 @@ import numpy as np
 
 from ..platform import Platform
 from .mjcf import DEFAULT_INTEGRATOR, SOLIMP_D, build_mjcf
+from .requirements import check_platform_for_mujoco
 from .state import (LEG_QVEL, NQ, NV, max_gap, pose_to_qpos, qddot_from_qacc, qdot_from_qvel, qpos_to_pose,
                     qvel_free_from_qdot, read_task_state_into)
+
+
+def _log_warning(message: str) -> None:
+    import logging
+    logging.getLogger("stewart.mujoco").warning("MuJoCo: %s", message.strip())
+
+
+# MuJoCo's default warning handler appends to MUJOCO_LOG.TXT in the current folder: a file the user
+# never asked for. Route its warnings to Python logging instead, unless the user installed a handler.
+if mujoco.get_mju_user_warning() is None:
+    mujoco.set_mju_user_warning(_log_warning)
 
 __all__ = ["MujocoPlant", "AssemblyError", "ASSEMBLY_TOL", "AccelerationCheck", "acceleration_check", "spin_bias"]
 
@@ -48,6 +60,11 @@ class MujocoPlant:
     solimp_d : float
         Impedance of the connect constraints (0.9999, MuJoCo's maximum).
 
+    Raises
+    ------
+    ValidationError
+        If MuJoCo cannot simulate ``platform`` faithfully (:func:`.check_platform_for_mujoco`).
+
     Attributes
     ----------
     model : mujoco.MjModel
@@ -62,6 +79,8 @@ class MujocoPlant:
             raise ValueError(f"control_period must be > 0, got {control_period!r}")
         if int(substeps) < 1:
             raise ValueError(f"substeps must be >= 1, got {substeps!r}")
+        # a ValidationError naming the field, rather than MuJoCo's compiler error or a bad run
+        check_platform_for_mujoco(platform)
         self.platform = platform
         self.control_period = float(control_period)
         self.substeps = int(substeps)

@@ -17,7 +17,8 @@ from ..simulation import AXES, Scenario
 from . import figures as F
 from .document import to_html, to_markdown
 from ..kinematics import scan_path
-from .evidence import TOLERANCES, run_numbers, scenario_evidence
+from .evidence import ADAPTIVE_TYPES, PAPER_CONTROLLERS, TOLERANCES, controller_types, run_numbers, scenario_evidence
+from .verdicts import NOT_APPLICABLE
 from .runs import Variant, read_csv_table
 
 __all__ = ["build_report", "load_runs", "CLAIMS", "ERRATA"]
@@ -76,12 +77,15 @@ def build_report(out: Path, plan: list[Variant], theorem_samples: int = 2000) ->
     lit = by_key["paper-literal"].scenario
     scan = scan_path(lit.model, lit.q0, lit.qd)
     lit_cross = (lit.q0 + scan.crossings[0] * (lit.qd - lit.q0)).tolist() if scan.crossings else None
+    types = controller_types(sc)
+    adaptive = tuple(k for k, t in types.items() if t in ADAPTIVE_TYPES)
     jobs = {
         "fig2": (F.fig_errors, tables["paper"], fig_dir / "fig2_errors",
                  "Fig. 2 analogue: tracking errors, `paper`, no disturbance (AC solid, TCAC dashed)"),
         "fig3": (F.fig_forces, tables["paper"], sc.force_limit, fig_dir / "fig3_forces",
                  "Fig. 3 analogue: leg forces, `paper`, no disturbance"),
-        "fig4": (F.fig_estimates, tables["paper"], spec["phi_min"], spec["phi_max"], sc.plant.phi,
+        "fig4": (F.fig_estimates, {k: t for k, t in tables["paper"].items() if k in adaptive},
+                 spec["phi_min"], spec["phi_max"], sc.plant.phi,
                  fig_dir / "fig4_estimates", "Fig. 4 analogue: gravity-parameter estimates, `paper`"),
         "fig5": (F.fig_errors, tables["paper-impulse"], fig_dir / "fig5_errors_impulse",
                  f"Fig. 5 analogue: tracking errors with the {d.force[0]:.0e} N impulse at {d.start:g} s", d.start),
@@ -92,7 +96,7 @@ def build_report(out: Path, plan: list[Variant], theorem_samples: int = 2000) ->
         "literal_forces": (F.fig_forces, tables["paper-literal"], sc.force_limit, fig_dir / "fig_literal_forces",
                            "`paper-literal`: leg forces (clipped at the limit)"),
         "long": (F.fig_long, tables["paper-long"], sc.plant.phi, fig_dir / "fig_long",
-                 f"`paper` over {tables['paper-long']['TCAC']['t'][-1]:g} s"),
+                 f"`paper` over {tables['paper-long']['TCAC']['t'][-1]:g} s", adaptive),
     }
     # The figures draw in worker processes while this one computes the evidence.
     with _FigurePool(jobs) as figures:
@@ -102,9 +106,10 @@ def build_report(out: Path, plan: list[Variant], theorem_samples: int = 2000) ->
             d = kicked.scenario.disturbances[0]
             evidence[base] = scenario_evidence(calm.scenario, (d.start, d.stop), tables[base], tables[f"{base}-impulse"],
                                                statuses[base], statuses[f"{base}-impulse"], theorem_samples)
-        long = {k: _long_numbers(t, sc) for k, t in tables["paper-long"].items()}
+        long = {k: _long_numbers(t, sc, k in adaptive) for k, t in tables["paper-long"].items()}
         engines = {v.key: v for v in plan if v.scenario.engine != "analytic"}
-        faults = {v.key: {k: run_numbers(t, sc.force_limit, statuses[v.key][k]) for k, t in tables[v.key].items()}
+        faults = {v.key: {k: run_numbers(t, sc.force_limit, statuses[v.key][k], k in adaptive)
+                          for k, t in tables[v.key].items()}
                   for v in plan if v.key.startswith("fault-")}
         plant_cmp = {key: _plant_comparison(tables["paper"], tables[key]) for key in engines}
         figs = figures.result()
@@ -147,19 +152,23 @@ class _FigurePool:
             self.pool.shutdown(wait=True, cancel_futures=exc[0] is not None)
 
 
-def _long_numbers(table, sc: Scenario) -> dict:
+def _long_numbers(table, sc: Scenario, adaptive: bool = True) -> dict:
     e = np.max(np.abs(np.column_stack([table[f"e_{a}"] for a in AXES])), axis=1)
     t = table["t"]
     last = t >= t[-1] - 1.0
+    k4 = int(np.argmin(np.abs(t - 4.0)))
+    errors = {"t_end": float(t[-1]), "final_error_max": float(e[-1]), "error_at_4s": float(e[k4]),
+              "last_second_error_min": float(e[last].min()), "last_second_error_max": float(e[last].max())}
+    if not adaptive:  # no estimates to follow
+        return {**errors, **{k: NOT_APPLICABLE for k in ("bound_touches_second_half", "final_phi_hat",
+                                                         "last_second_phi_range")},
+                "phi_true": sc.plant.phi.tolist()}
     phi = np.column_stack([table[f"phi_hat_{k}"] for k in range(1, 4)])
     spec = sc.controller("TCAC").params
     half = t >= t[-1] / 2
     at_bound = np.isclose(phi[half], spec["phi_min"], rtol=0, atol=1e-9) | np.isclose(phi[half], spec["phi_max"], rtol=0, atol=1e-9)
     touches = int(np.sum(np.diff(at_bound.astype(int), axis=0) == 1))
-    k4 = int(np.argmin(np.abs(t - 4.0)))
-    return {"t_end": float(t[-1]), "final_error_max": float(e[-1]), "error_at_4s": float(e[k4]),
-            "bound_touches_second_half": touches,
-            "last_second_error_min": float(e[last].min()), "last_second_error_max": float(e[last].max()),
+    return {**errors, "bound_touches_second_half": touches,
             "final_phi_hat": phi[-1].tolist(), "last_second_phi_range": (phi[last].max(0) - phi[last].min(0)).tolist(),
             "phi_true": sc.plant.phi.tolist()}
 
@@ -203,8 +212,12 @@ def _metrics_rows(evidence: dict) -> list[list[str]]:
                              *(_settle(s[k]) for k in s), _f(r["itae_sum"]), _f(r["commanded_at_t0"], ".4g", " N"),
                              _f(r["peak_commanded"], ".4g", " N"),
                              _f(r["peak_applied"], ".4g", " N"), _f(r["time_at_limit"], ".3f", " s"),
-                             _f(r["final_error_max"]), ", ".join(f"{x:.1f}" for x in r["final_phi_hat"])])
+                             _f(r["final_error_max"]), _phi_cell(r["final_phi_hat"])])
     return rows
+
+
+def _phi_cell(phi) -> str:
+    return ", ".join(f"{x:.1f}" for x in phi) if isinstance(phi, list) else f"{phi} (no estimates)"
 
 
 def _blocks(n: dict, plan: list[Variant], sc: Scenario) -> list[tuple]:
@@ -227,12 +240,13 @@ def _blocks(n: dict, plan: list[Variant], sc: Scenario) -> list[tuple]:
                   + (f"crosses det J = 0 at s = {lit['path']['crossings_s'][0]:.3f} (delta = {lit['path']['crossing_q'][5]:.2f} rad)"
                      if lit["path"]["crosses_singularity"] else "has no singular crossing")
                   + ", and the Table 1 gains command "
-                  + " and ".join(f"{r['commanded_at_t0']:.3g} N ({k})" for k, r in lit["runs"].items())
+                  + " and ".join(f"{lit['runs'][k]['commanded_at_t0']:.3g} N ({k})" for k in PAPER_CONTROLLERS)
                   + f" at t = 0 against the {sc.force_limit:.0e} N limit.",
                   "`paper`: the same plant, q_d, bounds, alpha, Gamma and epsilon, with the twist error mirrored "
                   "(q(0) delta = 0 instead of 2, the same |dq| per axis) so that the path stays clear of the singularity "
                   f"(worst cond(J) on it {pap['path']['worst_cond']:.3g}), and gains that respect the limit "
                   "(TCAC LP1 = LP2 = 5e4, LD = 1e5, KD = 0.2; AC LP = 1e5, LD = 1e5, KD = 0.2).",
+                  *_other_controllers_note(ev),
                   f"Simulation: sampled data at {sc.control_period * 1e3:g} ms, zero-order hold, clip to the limit, then the disturbance "
                   f"(a 10 ms, 5e4 N impulse on every leg), RK4 inside each period. Durations: `paper-literal` {plan[0].scenario.duration:g} s, "
                   f"`paper` {sc.duration:g} s, long horizon {n['long_horizon']['TCAC']['t_end']:g} s."])]
@@ -244,7 +258,8 @@ def _blocks(n: dict, plan: list[Variant], sc: Scenario) -> list[tuple]:
     b += [("h2", "Figures")]
     captions = {"fig2": "Fig. 2 analogue: tracking errors on `paper` without the disturbance; the log panel shows the terminal phase.",
                 "fig3": "Fig. 3 analogue: leg forces on `paper`, with the 5e5 N limit.",
-                "fig4": f"Fig. 4 analogue: estimates with their bounds (dotted) and the true masses {p.phi.tolist()} (black).",
+                "fig4": f"Fig. 4 analogue: estimates with their bounds (dotted) and the true masses {p.phi.tolist()} (black)."
+                        + _not_adaptive_note(ev),
                 "fig5": "Fig. 5 analogue: tracking errors with the impulse (dash-dotted line).",
                 "fig6": "Fig. 6 analogue: leg forces with the impulse.",
                 "literal": "`paper-literal`: the twist angle against the straight path's singular crossing, cond_F(J), and max |e|; dotted lines mark where a run stopped.",
@@ -258,6 +273,23 @@ def _blocks(n: dict, plan: list[Variant], sc: Scenario) -> list[tuple]:
     b += _findings(n, pap, lit)
     b += [("h2", "Errata of the paper (implemented corrected)"), ("ul", [f"{i + 1}. {e}" for i, e in enumerate(ERRATA)])]
     return b
+
+
+def _not_adaptive_note(ev: dict) -> str:
+    others = [k for k, t in ev["paper"]["other_controllers"].items() if t not in ADAPTIVE_TYPES]
+    return f" {', '.join(others)}: {NOT_APPLICABLE} (no estimates)." if others else ""
+
+
+def _other_controllers_note(ev: dict) -> list[str]:
+    """One setup item on the controllers of the scenario files besides TCAC and AC, if any."""
+    others = {**ev["paper-literal"]["other_controllers"], **ev["paper"]["other_controllers"]}
+    if not others:
+        return []
+    named = ", ".join(f"{k} ({t})" for k, t in others.items())
+    return [f"Other controllers in the scenario files: {named}. They are run on every variant and appear in the metrics "
+            f"and in the error and force figures. The claims, and so the verdicts, are about {' and '.join(PAPER_CONTROLLERS)} "
+            "only. Estimates (Fig. 4, C3) apply only to the adaptive types (tcac, ac), and the bound (39) (C5) only to "
+            f"the bounded family (tcac, ac, tpd). For the others these are marked {NOT_APPLICABLE}."]
 
 
 def _fault_section(n: dict, ev: dict) -> list[tuple]:

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ValidationError
 from ..simulation import Scenario, load_scenario
 
 __all__ = ["Variant", "variants", "read_csv_table", "SCENARIO_DIR", "LONG_HORIZON"]
@@ -30,8 +31,25 @@ class Variant:
     impulse: bool
 
 
+#: The controllers the report compares (the paper's claims are about them): name -> type. A
+#: scenario may hold any other controllers besides; they are run and reported too.
+REQUIRED_CONTROLLERS = {"TCAC": "tcac", "AC": "ac"}
+
+
 def _load(name: str, scenario_dir: Path) -> Scenario:
-    return load_scenario(scenario_dir / f"{name}.toml")
+    """A scenario of the reproduction, refused here, before anything runs, unless it holds the
+    controllers the report compares."""
+    path = scenario_dir / f"{name}.toml"
+    sc = load_scenario(path)
+    have = {c.name: c.type for c in sc.controllers}
+    for ctrl, kind in REQUIRED_CONTROLLERS.items():
+        if have.get(ctrl) != kind:
+            raise ValidationError(
+                "controller", [f"{k} ({t})" for k, t in have.items()],
+                f"a controller named {ctrl!r} of type {kind!r}: the report compares "
+                + " and ".join(f"{k} ({t})" for k, t in REQUIRED_CONTROLLERS.items())
+                + "; other controllers of any type may be added", str(path))
+    return sc
 
 
 #: The fault runs of the report: `paper` without the impulse, one fault each (scenario file keys).
@@ -71,6 +89,9 @@ def variants(scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, ...] = ("muj
     for key, (title, _) in FAULTS.items():
         out.append(Variant(key, f"paper with {title}", _fault(calm, key), False))
     for engine in engines:
+        if engine == "mujoco":  # refuse a plant MuJoCo cannot simulate now, not after the other runs
+            from ..mujoco_plant.requirements import check_platform_for_mujoco
+            check_platform_for_mujoco(pap.plant, pap.force_limit, str(scenario_dir / "paper.toml"))
         out.append(Variant(f"paper-{engine}", f"paper on the {engine} plant, no disturbance",
                            replace(pap.without_disturbances(), engine=engine), False))
     return out

@@ -9,10 +9,13 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["HOLDS", "FAILS", "UNDECIDED", "verdict_c1", "verdict_c2", "verdict_c3", "verdict_c4",
+__all__ = ["HOLDS", "FAILS", "UNDECIDED", "NOT_APPLICABLE", "verdict_c1", "verdict_c2", "verdict_c3", "verdict_c4",
            "verdict_c5", "verdict_c6"]
 
 HOLDS, FAILS, UNDECIDED = "holds", "fails", "cannot be decided"
+#: What the report says of a number that a controller type does not have (the estimates of a
+#: non-adaptive controller, the bound (39) outside the bounded family).
+NOT_APPLICABLE = "not applicable"
 
 
 def _t(x) -> float:

@@ -17,7 +17,9 @@ Layout (SPEC "Contracts")::
     force_limit = 5e5
     [simulation]                    # optional
     integrator = "rk4"              # or "dop853" (adaptive reference, one interval at a time)
-    substeps = 2
+    substeps = 2                    # 1..1000
+    rtol = 1e-10                    # dop853 only: in [1e-13, 1)
+    max_rows = 1000000              # optional row budget (default: 1/4 of physical memory)
     singular_cond = 1e6
     stop_error = 10.0               # optional stop condition on max |q - q_d| [m or rad]
     [sensor]                        # optional, seeded
@@ -45,10 +47,14 @@ Layout (SPEC "Contracts")::
     LP1 = 5e4 ...
 
 A scalar gain means that value times the identity, a list of 6 (or 3 for Gamma) a diagonal.
+Types are strict: a number is a TOML number (an integer is fine for a float), never a string or a
+boolean. Names (``name``, ``controller.name``) become file names and follow :mod:`stewart.names`.
 """
 
 from __future__ import annotations
 
+import functools
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -59,11 +65,47 @@ from pydantic import ValidationError as PydanticValidationError
 
 from ..control import BoundedController, BoundedGains, Controller, LegPID, LinearPD
 from ..errors import ValidationError
-from ..platform import Platform
+from ..names import SafeName, check_name
+from ..platform import MAX_MAGNITUDE, Platform
 from ..platform_io import load_platform, raise_from_pydantic, read_toml
 
 __all__ = ["Scenario", "Disturbance", "ActuatorFault", "ControllerSpec", "load_scenario", "scenario_from_dict",
-           "build_controller"]
+           "build_controller", "check_engine", "ROW_BYTES", "default_max_rows", "MIN_RTOL", "MAX_SEED"]
+
+#: Memory a run takes per control period [bytes]. tracemalloc on ``simulate`` with sensor noise
+#: measures a peak of 760 B a row: the loop's output arrays (232 B), noise (96 B, plus temporaries
+#: while it is drawn), force bounds (96 B), the sensor's source index (8 B) and the result table
+#: (280 B, which the run keeps). Rounded up for the metrics and the CSV writer.
+ROW_BYTES = 1024
+#: Smallest relative tolerance accepted for DOP853 (scipy raises anything below 100 eps = 2.2e-14 to
+#: that, with a warning; 1e-13 keeps clear of it).
+MIN_RTOL = 1e-13
+#: Largest seed: numpy's generators take any integer >= 0, the compiled code an int64.
+MAX_SEED = 2**63 - 1
+#: Largest count of stale periods (an int32: any real run is far shorter).
+MAX_STALE_PERIODS = 2**31 - 1
+#: Longest preset name or plant file path accepted (a preset name is a word; PATH_MAX is 4096).
+MAX_PRESET_CHARS, MAX_PATH_CHARS = 64, 4096
+
+
+@functools.cache
+def default_max_rows() -> int:
+    """Default row budget of a run: a quarter of the machine's physical memory at :data:`ROW_BYTES` a row.
+
+    A run of k controllers keeps k result tables (280 B a row each) until its figure is drawn: the
+    quarter leaves room for that and for everything else on the machine.
+    """
+    return max(1, _physical_memory() // 4 // ROW_BYTES)
+
+
+@functools.cache
+def _physical_memory() -> int:
+    """The machine's physical memory [bytes]."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # no sysconf (not POSIX): assume a small machine
+        return 4 * 2**30
+
 
 Vec6 = Annotated[list[float], Field(min_length=6, max_length=6)]
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
@@ -72,18 +114,19 @@ Gain3 = float | Vec3
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    # strict: true, "0.2" or [5] is not a number (an integer for a float is fine)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
 
 
 class _Masses(_Strict):
-    m_top: float | None = Field(None, gt=0)
-    m_lower: float | None = Field(None, ge=0)
-    m_upper: float | None = Field(None, ge=0)
+    m_top: float | None = Field(None, gt=0, le=MAX_MAGNITUDE)
+    m_lower: float | None = Field(None, ge=0, le=MAX_MAGNITUDE)
+    m_upper: float | None = Field(None, ge=0, le=MAX_MAGNITUDE)
 
 
 class _Plant(_Masses):
-    preset: str | None = None
-    file: str | None = None
+    preset: str | None = Field(None, max_length=MAX_PRESET_CHARS)
+    file: str | None = Field(None, min_length=1, max_length=MAX_PATH_CHARS)
     engine: Literal["analytic", "mujoco"] = "analytic"
     actual: _Masses | None = None
 
@@ -105,10 +148,11 @@ class _Task(_Strict):
 class _Simulation(_Strict):
     integrator: Literal["rk4", "dop853"] = "rk4"
     substeps: int = Field(1, ge=1, le=1000)
-    rtol: float = Field(1e-10, gt=0)
+    rtol: float = Field(1e-10, ge=MIN_RTOL, lt=1)
     atol: float = Field(1e-12, gt=0)
     singular_cond: float = Field(1e6, gt=1)
     stop_error: float | None = Field(None, gt=0)
+    max_rows: int | None = Field(None, ge=1, le=_physical_memory() // ROW_BYTES)
 
 
 class _Sensor(_Strict):
@@ -118,8 +162,8 @@ class _Sensor(_Strict):
     bias_q: Gain6 = 0.0
     bias_qdot: Gain6 = 0.0
     stale_start: float | None = Field(None, ge=0)
-    stale_periods: int = Field(0, ge=0)
-    seed: int = 0
+    stale_periods: int = Field(0, ge=0, le=MAX_STALE_PERIODS)
+    seed: int = Field(0, ge=0, le=MAX_SEED)
 
 
 class _ActuatorFault(_Strict):
@@ -143,7 +187,7 @@ class _Disturbance(_Strict):
 
 
 class _Controller(_Strict):
-    name: str = Field(min_length=1)
+    name: SafeName
     type: Literal["tcac", "ac", "tpd", "pd", "pid"]
     LP1: Gain6 | None = None
     LP2: Gain6 | None = None
@@ -165,7 +209,7 @@ class _Controller(_Strict):
 
 
 class _ScenarioFile(_Strict):
-    name: str = "scenario"
+    name: SafeName = "scenario"
     plant: _Plant
     task: _Task
     simulation: _Simulation = _Simulation()
@@ -221,6 +265,11 @@ class ControllerSpec:
     type: str
     params: dict[str, Any]
 
+    def __post_init__(self):
+        check_name(self.name, "controller.name")
+        if self.type not in _REQUIRED:
+            raise ValidationError("controller.type", self.type, f"one of {', '.join(_REQUIRED)}")
+
 
 @dataclass(frozen=True, eq=False)
 class Scenario:
@@ -254,6 +303,48 @@ class Scenario:
     actuator_faults: tuple[ActuatorFault, ...] = ()
     source: str | None = None
     engine: str = "analytic"
+    max_rows: int | None = None  #: row budget of a run; None: :func:`default_max_rows`
+
+    def __post_init__(self):
+        # Cheap structural checks, so that dataclasses.replace cannot build what a file could not.
+        # (Poses and time windows are checked against the platform and the run by scenario_from_dict.)
+        src, set_ = self.source, lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen)
+        check_name(self.name, "name", src)
+        for key in ("model", "plant"):
+            if not isinstance(getattr(self, key), Platform):
+                raise ValidationError(key, getattr(self, key), "a Platform", src)
+        T = _number("task.duration", self.duration, src, low=0.0)
+        Tc = _number("task.control_period", self.control_period, src, low=0.0)
+        set_("max_rows", None if self.max_rows is None else
+             _count("simulation.max_rows", self.max_rows, src, 1, _physical_memory() // ROW_BYTES))
+        _check_timing(T, Tc, self.max_rows, src)
+        set_("duration", T)
+        set_("control_period", Tc)
+        set_("force_limit", _number("task.force_limit", self.force_limit, src, low=0.0))
+        for key in ("q0", "qd"):
+            set_(key, _vector(f"task.{key}", getattr(self, key), src))
+        for key in ("noise_q", "noise_qdot", "bias_q", "bias_qdot"):
+            set_(key, _vector(f"sensor.{key}", getattr(self, key), src, nonnegative=key.startswith("noise")))
+        if not (isinstance(self.controllers, tuple) and self.controllers
+                and all(isinstance(c, ControllerSpec) for c in self.controllers)):
+            raise ValidationError("controller", self.controllers, "a non-empty tuple of ControllerSpec", src)
+        names = [c.name for c in self.controllers]
+        if len(set(names)) != len(names):
+            raise ValidationError("controller.name", names, "unique controller names", src)
+        for key, value, allowed in (("simulation.integrator", self.integrator, ("rk4", "dop853")),
+                                    ("plant.engine", self.engine, ("analytic", "mujoco")),
+                                    ("sensor.measure", self.measure, ("pose", "legs"))):
+            if value not in allowed:
+                raise ValidationError(key, value, f"one of {', '.join(allowed)}", src)
+        set_("substeps", _count("simulation.substeps", self.substeps, src, 1, 1000))
+        set_("rtol", _number("simulation.rtol", self.rtol, src, low=MIN_RTOL, high=1.0, closed=True))
+        set_("atol", _number("simulation.atol", self.atol, src, low=0.0))
+        set_("singular_cond", _number("simulation.singular_cond", self.singular_cond, src, low=1.0))
+        set_("stop_error", _number("simulation.stop_error", self.stop_error, src, low=0.0, finite=False))
+        set_("seed", _count("sensor.seed", self.seed, src, 0, MAX_SEED))
+        set_("stale_periods", _count("sensor.stale_periods", self.stale_periods, src, 0, MAX_STALE_PERIODS))
+        if self.stale_start is not None:
+            set_("stale_start", _number("sensor.stale_start", self.stale_start, src, low=0.0, closed=True))
 
     @property
     def n_steps(self) -> int:
@@ -270,6 +361,63 @@ class Scenario:
     def without_disturbances(self) -> "Scenario":
         from dataclasses import replace
         return replace(self, disturbances=())
+
+
+def _check_timing(T: float, Tc: float, max_rows: int | None, source: str | None) -> None:
+    """The run's length: at least one period, a whole number of them, and rows within the budget.
+
+    Floating-point division never raises, so ``T / Tc`` is safe even for 1e308 / 1e-300 (inf); the
+    budget is checked before anything rounds it to an integer or allocates.
+    """
+    budget = default_max_rows() if max_rows is None else max_rows
+    rows = T / Tc + 2  # simulate keeps n + 2 rows
+    if not rows <= budget:
+        where = "simulation.max_rows" if max_rows is not None else (
+            f"the default: 1/4 of physical memory at {ROW_BYTES} B a row; raise it with [simulation] max_rows")
+        raise ValidationError("task.duration", T, f"a run within the row budget: task.duration / task.control_period = "
+                              f"{T:g} / {Tc:g} s gives {rows:.4g} rows, more than {budget} ({where})", source)
+    if Tc > T:
+        raise ValidationError("task.control_period", Tc, f"at most task.duration = {T}", source)
+    n = T / Tc
+    if abs(n - round(n)) > 1e-9 * n:
+        raise ValidationError("task.control_period", Tc, f"a divisor of task.duration = {T} (got {n:.6g} periods)", source)
+
+
+def _number(key: str, value, source, *, low: float, high: float = np.inf, closed: bool = False,
+            finite: bool = True) -> float:
+    """A float in (low, high) ([low, high) with ``closed``); booleans and strings refused."""
+    if isinstance(value, (bool, np.bool_, str, bytes)) or not isinstance(value, (int, float, np.number)):
+        raise ValidationError(key, value, "a number", source)
+    x = float(value)
+    inside = (x >= low if closed else x > low) and (x < high or high == np.inf) and (np.isfinite(x) or not finite)
+    if not inside:
+        bounds = f"{'>=' if closed else '>'} {low:g}" + (f" and < {high:g}" if np.isfinite(high) else "")
+        raise ValidationError(key, value, f"a {'finite ' if finite else ''}number {bounds}", source)
+    return x
+
+
+def _count(key: str, value, source, low: int, high: int | None = None) -> int:
+    """An integer in [low, high]; booleans and floats refused."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ValidationError(key, value, "an integer", source)
+    if value < low or (high is not None and value > high):
+        raise ValidationError(key, value, f"an integer >= {low}" + (f" and <= {high}" if high is not None else ""),
+                              source)
+    return int(value)
+
+
+def _vector(key: str, value, source, nonnegative: bool = False) -> np.ndarray:
+    """Six finite numbers, as a float array of shape (6,)."""
+    try:
+        raw = np.asarray(value)
+        if raw.dtype.kind not in "iuf":
+            raise TypeError
+        arr = raw.astype(float).reshape(6)
+    except (TypeError, ValueError):
+        raise ValidationError(key, value, "six numbers", source) from None
+    if not np.all(np.isfinite(arr)) or (nonnegative and np.any(arr < 0)):
+        raise ValidationError(key, arr, "six finite numbers" + (" >= 0" if nonnegative else ""), source)
+    return arr
 
 
 def build_controller(spec: ControllerSpec) -> Controller:
@@ -331,11 +479,18 @@ def _check_pose(platform: Platform, q: np.ndarray, key: str, singular_cond: floa
     from ..kinematics import leg_lengths, singularity_measures
     if abs(np.cos(q[3])) < 1e-6:
         raise ValidationError(key, q.tolist(), "beta away from +-pi/2 (the Euler-angle singularity)", source)
-    L = leg_lengths(platform, q)
+    with np.errstate(all="ignore"):  # a wild pose overflows: say so below, not as a warning
+        L = leg_lengths(platform, q)
+    if not np.all(np.isfinite(L)):
+        raise ValidationError(key, q.tolist(), "a pose with finite leg lengths", source)
     if platform.stroke is not None and (np.any(L < platform.stroke[0]) or np.any(L > platform.stroke[1])):
         raise ValidationError(key, q.tolist(), f"a pose whose leg lengths {np.round(L, 4).tolist()} lie within the "
                               f"stroke {list(platform.stroke)} m", source)
-    cond = singularity_measures(platform, q).cond
+    try:
+        with np.errstate(all="ignore"):
+            cond = singularity_measures(platform, q).cond
+    except np.linalg.LinAlgError:
+        cond = np.inf
     if not cond < singular_cond:
         raise ValidationError(key, q.tolist(), f"a pose away from singularities: cond(J) = {cond:.3g} >= "
                               f"simulation.singular_cond = {singular_cond:.3g}", source)
@@ -347,25 +502,26 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None, base_dir
         f = _ScenarioFile.model_validate(data)
     except PydanticValidationError as err:
         raise_from_pydantic(err, _ScenarioFile, source)
+    # First the run's length: cheap, and what the rest (and any allocation) relies on.
+    _check_timing(f.task.duration, f.task.control_period, f.simulation.max_rows, source)
     from ..presets import by_name
     try:
         if f.plant.preset is not None:
             model = by_name(f.plant.preset)
         else:
             path = Path(f.plant.file)
-            model = load_platform(path if path.is_absolute() or base_dir is None else base_dir / path)
+            path = path if path.is_absolute() or base_dir is None else base_dir / path
+            if source is not None and _same_file(path, Path(source)):
+                raise ValidationError("file", f.plant.file, "a platform file, not this scenario file itself")
+            model = load_platform(path)
     except ValidationError as err:
-        raise ValidationError(f"plant.{err.field}", err.value, err.allowed, source) from None
+        field = "file" if err.field == "path" else err.field  # the file itself, as the scenario names it
+        raise ValidationError(f"plant.{field}", err.value, err.allowed, source) from None
     model = model.with_masses(f.plant.m_top, f.plant.m_lower, f.plant.m_upper)
     actual = f.plant.actual or _Masses()
     plant = model.with_masses(actual.m_top, actual.m_lower, actual.m_upper)
 
     T, Tc = f.task.duration, f.task.control_period
-    if Tc > T:
-        raise ValidationError("task.control_period", Tc, f"at most task.duration = {T}", source)
-    n = T / Tc
-    if abs(n - round(n)) > 1e-9 * n:
-        raise ValidationError("task.control_period", Tc, f"a divisor of task.duration = {T} (got {n:.6g} periods)", source)
     for i, d in enumerate(f.disturbance):
         if d.start >= T:
             raise ValidationError(f"disturbance[{i}].start", d.start, f"before the end of the run ({T} s)", source)
@@ -384,6 +540,8 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None, base_dir
         raise ValidationError("sensor.stale_start", f.sensor.stale_start, f"a time within the run (< {T} s)", source)
     limit = f.task.force_limit or model.force_limit
     faults = tuple(_actuator_fault(a, i, T, limit, source) for i, a in enumerate(f.actuator_fault))
+    if f.plant.engine == "mujoco":  # what validates for the analytic model may not compile in MuJoCo
+        check_engine(plant, "mujoco", limit, source)
     return Scenario(
         name=f.name, model=model, plant=plant,
         q0=np.array(f.task.q0), qd=np.array(f.task.qd), duration=T, control_period=Tc,
@@ -396,7 +554,22 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None, base_dir
         seed=f.sensor.seed, source=source, measure=f.sensor.measure,
         bias_q=noise("bias_q", f.sensor.bias_q), bias_qdot=noise("bias_qdot", f.sensor.bias_qdot),
         stale_start=f.sensor.stale_start, stale_periods=f.sensor.stale_periods, actuator_faults=faults, engine=f.plant.engine,
+        max_rows=f.simulation.max_rows,
     )
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except (OSError, ValueError):  # one of them unreadable: read_toml says why
+        return False
+
+
+def check_engine(plant: Platform, engine: str, force_limit: float, source: str | None = None) -> None:
+    """Refuse a plant that ``engine`` cannot simulate (``"analytic"`` takes every valid Platform)."""
+    if engine == "mujoco":
+        from ..mujoco_plant.requirements import check_platform_for_mujoco
+        check_platform_for_mujoco(plant, force_limit=force_limit, source=source)
 
 
 def load_scenario(path: str | Path) -> Scenario:

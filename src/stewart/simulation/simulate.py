@@ -28,8 +28,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._jit import pack
-from .._jit.closed_loop import STATUS_NAMES, run_rk4
+from .._jit.closed_loop import STATUS_NAMES, run_rk4_chunked
 from ..control import Controller
+from ..errors import ValidationError
 from .scenario import Scenario, build_controller
 
 __all__ = ["SimResult", "simulate", "AXES", "table_columns"]
@@ -118,15 +119,31 @@ def _disturbance_arrays(scenario: Scenario):
     return start, stop, force, edges
 
 
+def _controller(scenario: Scenario, controller) -> Controller:
+    """A fresh controller for one of the scenario's names, or the given Controller instance."""
+    if isinstance(controller, Controller):
+        return controller
+    if isinstance(controller, str):
+        return build_controller(scenario.controller(controller))  # an unknown name: ValidationError
+    names = [c.name for c in scenario.controllers]
+    raise ValidationError("controller", controller, f"one of {names} (a name of the scenario's controllers) "
+                          "or a stewart.control.Controller", scenario.source)
+
+
 def simulate(scenario: Scenario, controller: str | Controller) -> SimResult:
     """Run ``scenario`` with one of its controllers (by ``name``) or a Controller instance.
+
+    Raises
+    ------
+    ValidationError
+        ``controller`` is neither a name of the scenario's controllers nor a Controller.
 
     Returns
     -------
     SimResult
         ``.status`` and ``.table`` (columns of :func:`table_columns`, one row per period).
     """
-    ctrl = build_controller(scenario.controller(controller)) if isinstance(controller, str) else controller
+    ctrl = _controller(scenario, controller)
     ctrl.reset(scenario.model, scenario.q0, scenario.qd, scenario.control_period)
     kind, params, state = ctrl.kernel_spec()
     n = scenario.n_steps
@@ -148,7 +165,7 @@ def simulate(scenario: Scenario, controller: str | Controller) -> SimResult:
         from .mujoco_loop import run_mujoco
         code, used = run_mujoco(*args, platform=scenario.plant, stats=extra)
     elif scenario.integrator == "rk4":
-        code, used = run_rk4(*args)
+        code, used = run_rk4_chunked(*args)  # calls of < 0.1 s: Ctrl-C and SIGTERM act at once
     else:
         from .reference import run_dop853
         code, used = run_dop853(*args, rtol=scenario.rtol, atol=scenario.atol)

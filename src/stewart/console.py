@@ -1,0 +1,35 @@
+"""The consoles the command line prints through, and its one way of reporting bad input.
+
+Messages quote user input (keys, names, paths), so they are printed with rich markup escaped and
+emoji codes off: a key ``[/]`` or ``:smile:`` is shown as typed, never interpreted.
+"""
+
+from __future__ import annotations
+
+import shutil
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+
+__all__ = ["error_console", "out_console", "wide_console", "fail"]
+
+#: Where errors go (stderr).
+error_console = Console(stderr=True, soft_wrap=True, emoji=False)
+
+
+def out_console() -> Console:
+    """A console for results on stdout."""
+    return Console(soft_wrap=True, emoji=False)
+
+
+def wide_console() -> Console:
+    """Tables need about 100 columns; without a terminal rich would assume 80."""
+    return Console(soft_wrap=True, emoji=False, width=max(110, shutil.get_terminal_size((110, 24)).columns))
+
+
+def fail(err: Exception) -> None:
+    """Print ``err`` as one line ``error: ...`` on stderr and exit with code 2."""
+    text = " ".join(str(err).split())
+    error_console.print(f"[bold red]error:[/] {escape(text)}", highlight=False)
+    raise typer.Exit(code=2)

@@ -1,0 +1,367 @@
+"""Output folders and files that never destroy what stewart did not write.
+
+Every output folder stewart writes holds a marker file, :data:`MARKER`, that lists the files it
+wrote and their sizes. A later command may replace a folder only when it is such an output and
+still holds exactly what the marker lists (nothing added, nothing resized). Anything else at the
+path is refused with a :class:`~stewart.errors.OutputError` naming it, and left untouched:
+
+* a regular file, a symlink, a FIFO, a device or a socket: always, even with ``force``;
+* a folder with other content: unless ``force`` is given, and never when it holds one of the
+  command's input files or the current working directory.
+
+A folder is written into a temporary sibling ``.NAME.PID.XXXX.partial`` and put in place at the
+end by one atomic exchange (Linux ``renameat2``), under an exclusive lock on the parent folder, so
+that a concurrent writer waits for the swap, a kill at any moment leaves either the old or the
+new folder at the path, and the leftovers of killed runs are removed by the next run.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import errno
+import fcntl
+import json
+import os
+import shutil
+import stat
+import tempfile
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+
+from .._proc import signals_deferred
+from ..errors import ValidationError
+
+__all__ = ["OutputError", "MARKER", "path_kind", "atomic_output_dir", "check_output_target", "check_new_file", "is_stewart_output",
+           "write_new_file"]
+
+#: The file inside every stewart output folder that marks it as one.
+MARKER = ".stewart-output"
+
+
+
+class OutputError(ValidationError):
+    """An output path that stewart may not write or replace, or a write that failed (disk full,
+    read-only folder). Like every :class:`ValidationError` it names the option and the path."""
+
+
+_AT_FDCWD = -100
+_RENAME_NOREPLACE, _RENAME_EXCHANGE = 1, 2
+
+
+def _kind(mode: int) -> str:
+    for test, name in ((stat.S_ISLNK, "a symlink"), (stat.S_ISREG, "a regular file"), (stat.S_ISDIR, "a folder"),
+                       (stat.S_ISFIFO, "a FIFO"), (stat.S_ISSOCK, "a socket"), (stat.S_ISCHR, "a device"),
+                       (stat.S_ISBLK, "a device")):
+        if test(mode):
+            return name
+    return "something that is not a folder"
+
+
+def path_kind(path: Path) -> str:
+    """What is at ``path``, in words ("a file", "a folder", "a symlink", "a FIFO", "a device",
+    "a socket", "nothing"), without following a symlink."""
+    try:
+        return _kind(Path(path).lstat().st_mode)
+    except FileNotFoundError:
+        return "nothing"
+    except OSError as err:
+        return f"unreadable ({err.strerror})"
+
+
+def _listing(root: Path) -> dict[str, int]:
+    """Relative path -> size of every regular file under ``root`` (the marker excluded)."""
+    out = {}
+    for dirpath, _dirs, files in os.walk(root):
+        for f in files:
+            p = Path(dirpath) / f
+            rel = p.relative_to(root).as_posix()
+            if rel != MARKER:
+                out[rel] = p.lstat().st_size
+    return out
+
+
+def _marker(root: Path) -> dict | None:
+    path = root / MARKER
+    try:
+        if not stat.S_ISREG(path.lstat().st_mode) or path.lstat().st_size > 16 << 20:
+            return None
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) and data.get("tool") == "stewart" else None
+
+
+def _foreign_entry(root: Path) -> str | None:
+    """The first entry of a stewart output folder that stewart did not write, or None if none."""
+    data = _marker(root)
+    if data is None:
+        return MARKER
+    listed = data.get("files", {})
+    for dirpath, dirs, files in os.walk(root):
+        for name in dirs + files:
+            p = Path(dirpath) / name
+            rel = p.relative_to(root).as_posix()
+            mode = p.lstat().st_mode
+            if stat.S_ISDIR(mode):
+                if not any(k.startswith(rel + "/") for k in listed):
+                    return rel
+            elif rel != MARKER and not (stat.S_ISREG(mode) and listed.get(rel) == p.lstat().st_size):
+                return rel
+    return None
+
+
+def is_stewart_output(path: Path) -> bool:
+    """Whether ``path`` is a folder stewart wrote and that holds only what it wrote."""
+    path = Path(path)
+    try:
+        return stat.S_ISDIR(path.lstat().st_mode) and _foreign_entry(path) is None
+    except OSError:
+        return False
+
+
+def _inside(child: Path, parent: Path) -> bool:
+    return child == parent or parent in child.parents
+
+
+def check_output_target(target: Path, force: bool = False, inputs: Iterable[Path] = (),
+                        option: str = "--out") -> None:
+    """Refuse an output path that stewart may not replace (see the module docstring).
+
+    Parameters
+    ----------
+    target : Path
+        The folder a command will write.
+    force : bool
+        Allow replacing a non-empty folder that is not a stewart output.
+    inputs : iterable of Path
+        The command's input files: a folder holding one is never replaced.
+    option : str
+        The option name used in messages.
+
+    Raises
+    ------
+    OutputError
+        Naming the path and why it cannot be replaced. Nothing is touched.
+    """
+    target = Path(target)
+    if target.name in ("", ".", ".."):
+        raise OutputError(option, str(target), "a folder name, not '.', '..' or '/'")
+    real = Path(os.path.realpath(target.parent)) / target.name
+    if _inside(Path(os.getcwd()).resolve(), real):
+        raise OutputError(option, str(target), "a folder that does not hold the current working directory")
+    try:
+        mode = target.lstat().st_mode
+    except FileNotFoundError:
+        return
+    except OSError as err:
+        raise OutputError(option, str(target), f"a path that can be inspected ({err.strerror})") from None
+    if not stat.S_ISDIR(mode):
+        raise OutputError(option, str(target), f"a folder; this is {_kind(mode)}, and stewart never replaces it "
+                                               "(not even with --force)")
+    for inp in inputs:
+        if _inside(Path(inp).resolve(), real):
+            raise OutputError(option, str(target), f"a folder that does not hold the input {inp} "
+                                                   "(not even with --force)")
+    try:
+        if not any(target.iterdir()):
+            return
+        foreign = _foreign_entry(target)
+    except OSError as err:
+        raise OutputError(option, str(target), f"a folder that can be read ({err.strerror})") from None
+    if foreign is None or force:
+        return
+    what = "it is not a stewart output (no marker file)" if foreign == MARKER else f"it holds {foreign!r}, " \
+        "which stewart did not write there"
+    raise OutputError(option, str(target), f"a new, empty or earlier stewart output folder; {what}. "
+                                           "Choose another folder, or give --force to replace it")
+
+
+def _umask() -> int:
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    return 0o022
+
+
+def _rename2(src: Path, dst: Path, flags: int) -> bool:
+    """``renameat2``; False where the kernel or file system does not support it."""
+    libc = ctypes.CDLL(None, use_errno=True)
+    fn = getattr(libc, "renameat2", None)
+    if fn is None:
+        return False
+    if fn(_AT_FDCWD, os.fsencode(src), _AT_FDCWD, os.fsencode(dst), flags) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.EINVAL, errno.ENOSYS, errno.ENOTSUP):
+        return False
+    raise OSError(err, os.strerror(err), str(dst))
+
+
+def _swap_into_place(tmp: Path, target: Path) -> None:
+    """Put ``tmp`` at ``target``; the folder that was there (if any) ends up at ``tmp``."""
+    if not target.exists():
+        if _rename2(tmp, target, _RENAME_NOREPLACE):
+            return
+        os.rename(tmp, target)
+        return
+    if _rename2(tmp, target, _RENAME_EXCHANGE):
+        return
+    # No atomic exchange here: two renames; a kill between them leaves both under .partial names,
+    # which the next run removes.
+    old = tmp.with_name(tmp.name.replace(".partial", ".old.partial"))
+    os.rename(target, old)
+    os.rename(tmp, target)
+    os.rename(old, tmp)
+
+
+def _remove_abandoned(target: Path) -> None:
+    """Delete temporary folders for ``target`` left by runs that were killed (their pid is gone)."""
+    for tmp in target.parent.glob(f".{target.name}.*.partial"):
+        try:
+            pid = int(tmp.name[len(target.name) + 2:].split(".")[0])
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            shutil.rmtree(tmp, ignore_errors=True)
+        except (ValueError, PermissionError, OSError):
+            continue
+
+
+@contextlib.contextmanager
+def _parent_lock(parent: Path) -> Iterator[None]:
+    """An exclusive flock on the parent folder itself (no lock file is left behind)."""
+    fd = os.open(parent, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)
+
+
+def _write_marker(root: Path, kind: str) -> None:
+    from .. import __version__
+    body = {"tool": "stewart", "kind": kind, "version": __version__, "files": dict(sorted(_listing(root).items()))}
+    (root / MARKER).write_text(json.dumps(body, indent=1) + "\n", encoding="utf-8")
+
+
+def _missing_parents(path: Path) -> list[Path]:
+    out = []
+    for p in [path, *path.parents]:
+        if p.exists() or p.is_symlink():
+            break
+        out.append(p)
+    return out
+
+
+@contextlib.contextmanager
+def atomic_output_dir(target: Path, force: bool = False, inputs: Iterable[Path] = (), kind: str = "run",
+                      option: str = "--out") -> Iterator[Path]:
+    """Yield a temporary folder beside ``target``; on success, put it at ``target``.
+
+    Parameters
+    ----------
+    target : Path
+        The output folder. What may be there is decided by :func:`check_output_target`, first
+        when this is entered and again, under the lock, just before the swap.
+    force, inputs, option
+        As for :func:`check_output_target`.
+    kind : str
+        Recorded in the marker file (``"run"``, ``"reproduce"``).
+
+    Raises
+    ------
+    OutputError
+        If ``target`` may not be replaced, or writing fails (disk full, read-only folder, ...);
+        the temporary folder is removed and ``target`` is left as it was.
+    """
+    target = Path(target)
+    inputs = tuple(inputs)
+    check_output_target(target, force, inputs, option)
+    created = _missing_parents(target.parent)
+    tmp = None
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        _remove_abandoned(target)
+        with signals_deferred():  # a Ctrl-C between mkdtemp and the assignment would leave the folder unknown
+            tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.{os.getpid()}.", suffix=".partial", dir=target.parent))
+        tmp.chmod(0o777 & ~_umask())  # mkdtemp makes it 0700; an output folder gets the umask's mode
+        yield tmp
+        _write_marker(tmp, kind)
+        with _parent_lock(target.parent):
+            check_output_target(target, force, inputs, option)  # another writer may have been first
+            _swap_into_place(tmp, target)
+        shutil.rmtree(tmp, ignore_errors=True)  # what was at target before, if anything
+    except OSError as err:
+        _cleanup(tmp, created)
+        raise OutputError(option, str(target), f"a folder that can be written: {err.strerror or err}") from None
+    except BaseException:
+        _cleanup(tmp, created)
+        raise
+
+
+def _cleanup(tmp: Path | None, created: list[Path]) -> None:
+    with signals_deferred():  # a second Ctrl-C must not cut the removal short
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+        for p in created:  # the parents this call made, deepest first, if still empty
+            with contextlib.suppress(OSError):
+                p.rmdir()
+
+
+def check_new_file(path: Path, force: bool = False, option: str = "--save") -> None:
+    """Refuse a file path that :func:`write_new_file` would refuse (same rules); touch nothing."""
+    path = Path(path)
+    try:
+        mode = path.lstat().st_mode
+    except FileNotFoundError:
+        mode = None
+    except OSError as err:
+        raise OutputError(option, str(path), f"a path that can be inspected ({err.strerror})") from None
+    if mode is not None and not stat.S_ISREG(mode):
+        raise OutputError(option, str(path), f"a file path; this is {_kind(mode)}, which stewart never replaces")
+    if mode is not None and not force:
+        raise OutputError(option, str(path), "a path with no file yet (give --force to replace it)")
+    if not path.parent.is_dir():
+        raise OutputError(option, str(path), f"a path in an existing folder ({path.parent} does not exist)")
+
+
+def write_new_file(path: Path, data: bytes, force: bool = False, option: str = "--save") -> None:
+    """Write ``data`` to ``path`` atomically, never over something that is not a regular file.
+
+    Without ``force`` an existing file is refused; with it, a regular file is replaced. A folder,
+    symlink, FIFO or device is always refused, and a missing parent folder is an error (not
+    created).
+
+    Raises
+    ------
+    OutputError
+        Naming the path; nothing is written.
+    """
+    path = Path(path)
+    check_new_file(path, force, option)
+    tmp = None
+    try:
+        fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        tmp = Path(name)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())
+        if force:
+            os.replace(tmp, path)
+        else:
+            os.link(tmp, path)  # fails if a file appeared meanwhile: never overwrite without force
+            tmp.unlink()
+        tmp = None
+    except FileExistsError:
+        raise OutputError(option, str(path), "a path with no file yet (give --force to replace it)") from None
+    except OSError as err:
+        raise OutputError(option, str(path), f"a file that can be written: {err.strerror or err}") from None
+    finally:
+        if tmp is not None:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
