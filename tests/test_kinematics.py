@@ -118,7 +118,7 @@ def test_singularity_measures_agree_with_svd(platform):
 
 
 def test_path_scan_finds_the_twist_singularity_of_paper_literal():
-    """SPEC: on the mathworks plant the straight path from the paper's q(0) to q_d crosses a
+    """On the mathworks plant the straight path from the paper's q(0) to q_d crosses a
     singularity near delta = 1.6 rad. Located by det J changing sign."""
     p = st.presets.mathworks()
     q0 = np.array([0.6, 0.4, 1.2, 0.4, 1.0, 2.0])

@@ -240,7 +240,7 @@ def test_dynamic_acceleration_within_derived_bound(plant):
 
 
 def test_soft_constraint_error_scales_with_impedance():
-    """The soft-constraint part is (1 - d)-proportional (SPEC: 5e-3, 5e-4, 5e-5 for d = 0.99, 0.999,
+    """The soft-constraint part is (1 - d)-proportional (measured: 5e-3, 5e-4, 5e-5 for d = 0.99, 0.999,
     0.9999): the comparison resolves MuJoCo's own approximation."""
     p = st.presets.mathworks()
     rng = np.random.default_rng(51)

@@ -21,7 +21,7 @@ def test_mathworks_numbers_are_specs():
     np.testing.assert_allclose(np.linalg.norm(p.base_points, axis=1), 3.0, rtol=1e-15)
     np.testing.assert_allclose(np.linalg.norm(p.top_points, axis=1), 1.0, rtol=1e-15)
     assert p.home_height == 2.0 and p.force_limit == 5e5 and p.gravity == 9.81
-    np.testing.assert_allclose(p.home_leg_lengths, 3.1538, atol=5e-5)  # SPEC's L0, 4 decimals
+    np.testing.assert_allclose(p.home_leg_lengths, 3.1538, atol=5e-5)  # the demo's L0, 4 decimals
     assert p.top.mass == 1216.9
     np.testing.assert_array_equal(np.diag(p.top.inertia), [304.48, 304.48, 608.46])
     assert (p.lower_leg.mass, p.lower_leg.inertia_transverse, p.lower_leg.inertia_axial) == (92.11, 43.02, 0.156)

@@ -1,6 +1,6 @@
 """stewart: bounded-input control of six-degree-of-freedom Stewart platforms.
 
-The public names below are SPEC's contract; arrays in, arrays out, SI units and radians.
+The public names below are a stable contract; arrays in, arrays out, SI units and radians.
 """
 
 from . import presets

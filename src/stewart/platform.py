@@ -3,7 +3,7 @@
 A :class:`Platform` is frozen and validated once, when it is built. Everything downstream
 (kinematics, dynamics, controllers) trusts it and never re-checks.
 
-Frames and conventions (see SPEC.md)
+Frames and conventions (see docs/model.md)
 ------------------------------------
 * World frame: base joints ``b_i``, z up, gravity ``-g e_z``.
 * Platform frame: origin at the platform's centre of mass, axes aligned with the world at home.
@@ -31,7 +31,7 @@ from .names import check_name
 
 __all__ = ["RigidBody", "LegBody", "Platform", "GRAVITY"]
 
-#: Standard gravity used by SPEC [m/s^2].
+#: Standard gravity [m/s^2].
 GRAVITY = 9.81
 
 # Relative tolerance under which two attachment points count as the same point.

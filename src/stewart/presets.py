@@ -8,7 +8,7 @@ from .platform import GRAVITY, LegBody, Platform, RigidBody
 
 __all__ = ["mathworks", "liu_6_3", "PRESETS", "by_name"]
 
-# -- the MathWorks SimMechanics demo `mech_stewart_control` (SPEC, "Bodies and the paper's plant") --
+# -- the MathWorks SimMechanics demo `mech_stewart_control` (its setup file mech_stewart_control_setup.m) --
 _MW_BASE_RADIUS = 3.0
 _MW_BASE_ANGLES_DEG = (-2.5, 2.5, 117.5, 122.5, -122.5, -117.5)
 _MW_TOP_RADIUS = 1.0
@@ -16,7 +16,7 @@ _MW_TOP_ANGLES_DEG = (-50.0, 50.0, 70.0, 170.0, -170.0, -70.0)
 _MW_HOME_HEIGHT = 2.0
 _MW_TOP_MASS = 1216.9
 _MW_TOP_INERTIA = (304.48, 304.48, 608.46)
-_MW_LEG_COM = 1.1827  # 3/8 of the home leg length L0 = 3.1538 m, as SPEC states it
+_MW_LEG_COM = 1.1827  # 3/8 of the home leg length L0 = 3.1538 m, as the demo places it
 _MW_LOWER = dict(mass=92.11, inertia_transverse=43.02, inertia_axial=0.156)
 _MW_UPPER = dict(mass=51.81, inertia_transverse=24.17, inertia_axial=0.023)
 _FORCE_LIMIT = 5e5
@@ -35,7 +35,7 @@ def _mw_bodies(leg_com: float):
 
 
 def mathworks(force_limit: float = _FORCE_LIMIT, stroke: tuple[float, float] | None = None) -> Platform:
-    """The paper's plant: the MathWorks Stewart platform demo, with SPEC's numbers exactly.
+    """The paper's plant: the MathWorks Stewart platform demo, with the demo's numbers exactly.
 
     Base joints on a 3.0 m circle, top joints on a 1.0 m circle, home height 2.0 m
     (home leg length 3.1538 m), a 1216.9 kg steel-disc platform, and legs of a 92.11 kg lower tube

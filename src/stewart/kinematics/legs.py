@@ -1,4 +1,4 @@
-"""Inverse kinematics and the Jacobian J = dL/dq (SPEC; the appendix's (A16)-(A25) generalised).
+"""Inverse kinematics and the Jacobian J = dL/dq (the appendix's (A16)-(A25) generalised).
 
 Leg i joins base point b_i to top vertex ``p + R r_i``:
 

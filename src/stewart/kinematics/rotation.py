@@ -1,4 +1,4 @@
-"""Orientation: R = Ry(gamma) Rx(beta) Rz(delta) and its Euler-rate map (SPEC conventions).
+"""Orientation: R = Ry(gamma) Rx(beta) Rz(delta) and its Euler-rate map (the conventions of docs/model.md).
 
 The underscored functions are written with plain arithmetic so that they also accept complex
 input; the dynamics uses that for complex-step derivatives of M(q). The public ones check their

@@ -1,6 +1,6 @@
 """State mapping between our task coordinates and MuJoCo's generalised coordinates.
 
-* ``q = [X, Y, Z, beta, gamma, delta]`` (SPEC: displacement of the centre of mass from home,
+* ``q = [X, Y, Z, beta, gamma, delta]`` (displacement of the centre of mass from home,
   ``R = Ry(gamma) Rx(beta) Rz(delta)``) <-> the free joint's ``[p, quaternion]``. MuJoCo's
   quaternions are w first. The quaternion of R is the product ``q_y(gamma) q_x(beta) q_z(delta)``
   of the three elementary ones, so the forward map is exact to rounding.

@@ -232,7 +232,7 @@ def _blocks(n: dict, plan: list[Variant], sc: Scenario) -> list[tuple]:
                 "(`paper`). The rule behind each verdict is stated under Details."),
           ("table", ["claim", "paper-literal", "paper"], _verdict_rows(ev))]
     b += [("h2", "Setup"),
-          ("ul", [f"Plant: the `mathworks` preset, the MathWorks SimMechanics demo with SPEC's numbers: platform {p.top.mass:g} kg, "
+          ("ul", [f"Plant: the `mathworks` preset, the MathWorks SimMechanics demo's numbers: platform {p.top.mass:g} kg, "
                   f"legs {p.lower_leg.mass:g} kg + {p.upper_leg.mass:g} kg, home height {p.home_height:g} m, limit {sc.force_limit:.0e} N. "
                   "The task-space model is exact except for the legs' spin about their own axis (a relative inertia change below "
                   "2.2e-6 within +-0.3 m / +-0.3 rad of home; docs/model.md).",

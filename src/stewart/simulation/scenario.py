@@ -1,6 +1,6 @@
 """Scenario files (TOML): the plant, the task, disturbances and the controllers to compare.
 
-Layout (SPEC "Contracts")::
+Layout::
 
     name = "paper"
     [plant]

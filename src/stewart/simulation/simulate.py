@@ -1,4 +1,4 @@
-"""Run a scenario for one controller: the sampled-data semantics of SPEC.
+"""Run a scenario for one controller: the sampled-data semantics of docs/control.md.
 
 At t_k = k T_c the controller reads q, q' (plus seeded sensor noise, if any) and computes a force.
 The force is clipped to the actuator limit and held for T_c (zero-order hold). The disturbance is
@@ -40,7 +40,7 @@ _STATUS = STATUS_NAMES
 
 
 def table_columns() -> list[str]:
-    """Column order of a result table: SPEC's columns first, then the extras."""
+    """Column order of a result table: the contract columns first (t, e_*, tau_*, phi_hat_*), then the extras."""
     cols = ["t"] + [f"e_{a}" for a in AXES] + [f"tau_{i}" for i in range(1, 7)] + [f"phi_hat_{i}" for i in range(1, 4)]
     cols += [f"q_{a}" for a in AXES] + [f"qdot_{a}" for a in AXES]
     cols += [f"tau_cmd_{i}" for i in range(1, 7)] + ["cond_J"]
