@@ -99,3 +99,13 @@ def test_help_on_every_command():
     for cmd in ([], ["model"], ["run"], ["check"]):
         res = runner.invoke(app, cmd + ["--help"])
         assert res.exit_code == 0 and "Usage" in res.output
+
+
+@pytest.mark.parametrize("args, key", [(["--samples", "-5"], "--samples"), (["--samples", "0"], "--samples"),
+                                       (["--seed", "-1"], "--seed")])
+def test_check_refuses_bad_counts_and_seeds_in_one_line(args, key):
+    res = runner.invoke(app, ["check", "scenarios/paper.toml", *args])
+    assert res.exit_code == 2, res.output
+    lines = [ln for ln in res.output.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error:") and key in lines[0], res.output
+    assert "Traceback" not in res.output

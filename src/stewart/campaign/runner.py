@@ -183,7 +183,7 @@ def _write_file(path: Path, text: str) -> None:
     """Write ``text`` to a temporary name, then rename it into place."""
     tmp = path.with_name(f".{path.name}.tmp")
     try:
-        tmp.write_text(text)
+        tmp.write_text(text, encoding="utf-8")
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)

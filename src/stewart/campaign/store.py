@@ -242,7 +242,7 @@ def read_manifest(root: Path) -> dict:
     if not path.is_file():
         raise ValidationError("DIR", str(root), f"a campaign output folder (no {MANIFEST} in it)")
     try:
-        man = json.loads(path.read_text())
+        man = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
         raise ValidationError(MANIFEST, str(path), f"the manifest of a campaign, as JSON ({err})") from None
     if not isinstance(man, dict):

@@ -92,7 +92,7 @@ def reproduce(out: Path, scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, 
                     progress(f"{key}: {name} {entry['status']}", 1, total)
         for v in plan:  # controllers in the scenario's order, whatever order the runs finished in
             ordered = {spec.name: status[v.key][spec.name] for spec in v.scenario.controllers}
-            (tmp / "runs" / v.key / "status.json").write_text(json.dumps(ordered, indent=2) + "\n")
+            (tmp / "runs" / v.key / "status.json").write_text(json.dumps(ordered, indent=2) + "\n", encoding="utf-8")
         numbers = build_report(tmp, plan, theorem_samples=theorem_samples)
         if progress:
             progress("report written", 1, total)

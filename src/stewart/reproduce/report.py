@@ -50,7 +50,7 @@ def load_runs(out: Path, plan: list[Variant]) -> tuple[dict, dict]:
     tables, statuses = {}, {}
     for v in plan:
         folder = out / "runs" / v.key
-        st = json.loads((folder / "status.json").read_text())
+        st = json.loads((folder / "status.json").read_text(encoding="utf-8"))
         statuses[v.key] = {k: x["status"] for k, x in st.items()}
         tables[v.key] = {k: read_csv_table(folder / f"{k}.csv") for k in st}
     return tables, statuses
@@ -119,8 +119,8 @@ def build_report(out: Path, plan: list[Variant], theorem_samples: int = 2000) ->
                "statuses": statuses, "figures": figs, "claims": CLAIMS}
     write_summary(numbers, out / "report.json")
     blocks = _blocks(numbers, plan, sc)
-    (out / "report.md").write_text(to_markdown(blocks))
-    (out / "report.html").write_text(to_html(blocks, fig_dir, "stewart: reproduction of the TCAC paper"))
+    (out / "report.md").write_text(to_markdown(blocks), encoding="utf-8")
+    (out / "report.html").write_text(to_html(blocks, fig_dir, "stewart: reproduction of the TCAC paper"), encoding="utf-8")
     return numbers
 
 
