@@ -32,6 +32,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_sim.py
 	$(PY) benchmarks/bench_plants.py
 	$(PY) benchmarks/bench_campaign.py
+	$(PY) benchmarks/bench_certify.py
 
 clean:
 	rm -rf $(VENV) build dist src/*.egg-info

@@ -1,0 +1,91 @@
+"""Ball arithmetic over boxes of poses: the model's own NumPy code, evaluated on python-flint ``arb``.
+
+The kinematics and dynamics are written as plain NumPy on arrays, so they run unchanged on object
+arrays of :class:`flint.arb` balls (midpoint, radius), whose every operation rounds outward. A box
+of poses becomes a (6,) array of balls; ``J``, ``Y`` or ``M`` evaluated on it is an enclosure of
+the set of their values over the box. This module converts between boxes, ball arrays and float
+bounds that are rounded outward too.
+
+Platform constants (points, masses) are doubles and enter exactly: the certified model is the
+model the code computes with.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from flint import arb, arb_mat, ctx
+
+from ..errors import ValidationError
+
+__all__ = ["box_balls", "upper_abs", "lower_bound", "upper_bound", "to_arb_mat", "midpoints", "radii",
+           "check_box", "WORKING_PREC"]
+
+#: Working precision of the balls [bits]. Doubles carry 53; a few more keep the radii from growing
+#: by rounding alone, so that they measure the box, not the arithmetic.
+WORKING_PREC = 64
+ctx.prec = WORKING_PREC
+
+
+def check_box(lower, upper, name: str = "box", source: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Validate a box ``lower <= upper``, both (6,) finite floats [m, rad]; return them as arrays.
+    ``source`` (optional) names the caller in the error message."""
+    lo = np.asarray(lower, dtype=float)
+    hi = np.asarray(upper, dtype=float)
+    if lo.shape != (6,) or hi.shape != (6,):
+        raise ValidationError(name, (np.shape(lower), np.shape(upper)), "lower and upper of shape (6,)", source)
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        raise ValidationError(name, (lo.tolist(), hi.tolist()), "finite bounds", source)
+    if np.any(lo > hi):
+        raise ValidationError(name, (lo.tolist(), hi.tolist()), "lower <= upper on every axis", source)
+    return lo, hi
+
+
+def box_balls(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """The box [lower, upper] (6,) as a (6,) object array of balls that contain it."""
+    return np.array([arb(0.5 * (lo + hi)).union(arb(lo)).union(arb(hi)) for lo, hi in zip(lower, upper)],
+                    dtype=object)
+
+
+def _as_ball(x) -> arb:
+    return x if isinstance(x, arb) else arb(x)
+
+
+def upper_bound(balls) -> np.ndarray:
+    """Floats >= every value of each ball (rounded up), same shape."""
+    arr = np.asarray(balls, dtype=object)
+    out = np.empty(arr.shape)
+    for idx, x in np.ndenumerate(arr):
+        x = _as_ball(x)
+        if not x.is_finite():
+            out[idx] = np.inf
+            continue
+        out[idx] = np.nextafter(float(x.upper()), np.inf)  # float() rounds to nearest: one step up
+    return out
+
+
+def lower_bound(balls) -> np.ndarray:
+    """Floats <= every value of each ball (rounded down), same shape."""
+    return -upper_bound(-np.asarray(balls, dtype=object))
+
+
+def upper_abs(balls) -> np.ndarray:
+    """Floats >= |x| for every value x of each ball (rounded up), same shape."""
+    return upper_bound([abs(_as_ball(x)) for x in np.asarray(balls, dtype=object).ravel()]).reshape(np.shape(balls))
+
+
+def midpoints(balls) -> np.ndarray:
+    """The balls' midpoints as floats (not a bound: for numerical work on the centre)."""
+    arr = np.asarray(balls, dtype=object)
+    return np.array([float(_as_ball(x).mid()) for x in arr.ravel()]).reshape(arr.shape)
+
+
+def radii(balls) -> np.ndarray:
+    """Floats >= each ball's radius (rounded up)."""
+    arr = np.asarray(balls, dtype=object)
+    return np.array([np.nextafter(float(_as_ball(x).rad()), np.inf) for x in arr.ravel()]).reshape(arr.shape)
+
+
+def to_arb_mat(balls) -> arb_mat:
+    """A 2-D object array of balls as a python-flint ``arb_mat`` (for rigorous linear algebra)."""
+    arr = np.asarray(balls, dtype=object)
+    return arb_mat([[_as_ball(x) for x in row] for row in arr])

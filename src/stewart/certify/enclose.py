@@ -1,0 +1,289 @@
+"""Per-leaf enclosures of ``|J^-T|`` and ``|Y|`` over a box of poses, and the bisection that makes them.
+
+One leaf is a box ``[lower, upper]`` (6,) [m, rad]. The model's own NumPy functions evaluated on
+its balls give enclosures ``[J]`` (6, 6) and ``[Y]`` (6, 3) of every value over the leaf
+(:mod:`.arb`). ``[Y]`` gives ``|Y|`` at once. ``J^-1`` needs care: plain interval elimination
+fails on the wide entries of ``[J]`` (a product of pivots straddles zero), so the inverse is
+bounded through a float preconditioner instead:
+
+* ``C = inv(mid [J])`` in floats; its entries are doubles, hence exact as balls.
+* ``[E] = I - C [J]`` in ball arithmetic encloses ``E = I - C J`` for every J of the leaf;
+  ``|E| <= P`` with ``P`` (6, 6) rounded up.
+* ``I - P`` is a Z-matrix. If its ball inverse ``N`` is proven entrywise ``>= 0`` then ``I - P``
+  is a nonsingular M-matrix, i.e. ``rho(P) < 1`` (Berman & Plemmons, *Nonnegative Matrices in the
+  Mathematical Sciences*, Thm 6.2.3, N38), so ``rho(E) <= rho(|E|) <= rho(P) < 1`` and
+  ``A = C J = I - E`` is invertible, J with it, and ``A^-1 = sum_k E^k``, ``|A^-1| <= N``.
+* ``A^-1 = I + E + E A^-1 E`` (E commutes with A^-1), so, exactly,
+  ``J^-1 = A^-1 C = C + E C + E A^-1 (E C)`` and
+
+      |J^-1| <= |C + E C| + P N |E C|,
+
+  with ``C + E C`` and ``E C`` evaluated as balls over the leaf. The first term is a first-order
+  enclosure (one interval Newton step from C), the second is quadratic in the leaf's width: the
+  bound is as tight as ``[J]`` itself is, up to second order. ``|J^-T|`` is its transpose.
+
+A leaf where ``rho(P) < 1`` cannot be proven may hold a singular pose: it is bisected further,
+and below a minimum width it is reported as possibly singular.
+
+Bisection splits a leaf along its widest axis, rotation widths weighed by the platform's top
+radius (a rotation of ``dtheta`` moves the top joints by about ``r_top dtheta``), so that both
+kinds of width are metres of joint motion. A child inherits its parent's bounds where they are
+tighter (they hold over the child too): refining never raises a bound.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from flint import arb, arb_mat
+
+from ..dynamics.model import _gravity_regressor
+from ..kinematics.legs import _jacobian
+from ..platform import Platform
+from .arb import box_balls, midpoints, to_arb_mat, upper_abs, upper_bound
+from .dual import dual_box, gradients, values
+
+__all__ = ["LeafBounds", "BoxEnclosure", "leaf_bounds", "axis_scale", "split_leaf", "MIN_SCALED_WIDTH"]
+
+#: Scaled width [m] below which a leaf that cannot be proven regular is reported as possibly
+#: singular instead of being bisected further.
+MIN_SCALED_WIDTH = 1e-6
+
+_EYE6 = arb_mat([[1.0 if i == j else 0.0 for j in range(6)] for i in range(6)])
+
+
+@dataclass(frozen=True)
+class LeafBounds:
+    """Proven float bounds over one leaf, and float values at its centre (not bounds).
+
+    ``regular`` False means rho(|I - C J|) < 1 was not proven: J may be singular in the leaf and
+    ``JinvT_abs`` is ``inf``.
+    """
+
+    lower: np.ndarray  #: (6,) leaf's lower corner [m, rad]
+    upper: np.ndarray  #: (6,) leaf's upper corner [m, rad]
+    regular: bool
+    JinvT_abs: np.ndarray  #: (6, 6) >= |J^-T| over the leaf
+    Y_abs: np.ndarray  #: (6, 3) >= |Y| over the leaf [N/kg]
+    centre_JinvT_abs: np.ndarray  #: (6, 6) |J^-T| at the centre, floats (inf if singular there)
+    centre_Y_abs: np.ndarray  #: (6, 3) |Y| at the centre, floats
+    centre_sigma_min: float  #: smallest singular value of J at the centre
+    split_axis: int | None = None  #: axis with the largest share of the mean-value width, if known
+
+
+def _as_objects(m: arb_mat) -> np.ndarray:
+    return np.array(m.tolist(), dtype=object)
+
+
+def _regular_inverse(J_balls: np.ndarray) -> arb_mat | None:
+    """A ball matrix containing ``J^-1`` for every J in the ball matrix (6, 6), or None if
+    rho(|I - C J|) < 1 is not proven."""
+    Jmid = midpoints(J_balls)
+    if not np.all(np.isfinite(Jmid)):
+        return None
+    try:
+        C = np.linalg.inv(Jmid)
+    except np.linalg.LinAlgError:
+        return None
+    if not np.all(np.isfinite(C)):
+        return None
+    Cm = arb_mat(C.tolist())  # doubles: exact
+    E = _EYE6 - Cm * to_arb_mat(J_balls)
+    P = upper_abs(_as_objects(E))
+    if not np.all(np.isfinite(P)):
+        return None
+    try:
+        N_balls = (_EYE6 - arb_mat(P.tolist())).inv()
+    except ZeroDivisionError:  # "matrix is singular": I - P not proven invertible
+        return None
+    N_obj = _as_objects(N_balls)
+    if not all(x.is_finite() and x >= 0 for x in N_obj.ravel()):  # inverse-positive <=> rho(P) < 1
+        return None
+    EC = E * Cm
+    # J^-1 = C + E C + E A^-1 (E C), |E A^-1 (E C)| <= P N |E C|: a ball of that radius
+    R = upper_bound(_as_objects(arb_mat(P.tolist()) * arb_mat(upper_bound(N_obj).tolist())
+                                * arb_mat(upper_abs(_as_objects(EC)).tolist())))
+    first = _as_objects(Cm + EC)
+    return to_arb_mat(first + np.vectorize(_centred_ball, otypes=[object])(R))
+
+
+def _centred_ball(r: float) -> arb:
+    """The ball [-r, r]."""
+    return arb(-r).union(arb(r))
+
+
+def _half_widths(lower: np.ndarray, centre: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Floats >= max(centre - lower, upper - centre) (6,), rounded up."""
+    return np.maximum(upper_bound([arb(h) - arb(c) for c, h in zip(centre, upper)]),
+                      upper_bound([arb(c) - arb(lo) for lo, c in zip(lower, centre)]))
+
+
+def _intersect(a: arb_mat, b: arb_mat) -> arb_mat:
+    """Entrywise intersection of two ball matrices that both contain the same value."""
+    rows = [[x.intersection(y) for x, y in zip(ra, rb)] for ra, rb in zip(a.tolist(), b.tolist())]
+    return arb_mat(rows)
+
+
+def _mean_value_inverse(Jc_balls: np.ndarray, Jinv_box: arb_mat, dJ: list, r: np.ndarray,
+                        sweeps: int = 2) -> tuple[arb_mat, np.ndarray] | None:
+    """Mean-value enclosure of J^-1 over the leaf, and each axis's share of its width.
+
+    ``J^-1(q) = J^-1(c) + sum_k d_k J^-1(xi) (q_k - c_k)`` for some xi in the leaf, with
+    ``d_k J^-1 = -J^-1 (d_k J) J^-1`` enclosed from the leaf's enclosures of J^-1 and d_k J.
+    The result, intersected with the box enclosure, encloses J^-1 over the leaf again, so it can
+    replace ``Jinv_box`` in the derivative: ``sweeps`` passes. Returns the enclosure and the
+    width share (6,) of each axis (the sum of the upper bounds of ``|d_k J^-1| r_k``).
+    """
+    Jinv_c = _regular_inverse(Jc_balls)
+    if Jinv_c is None:
+        return None
+    box = Jinv_box
+    share = np.zeros(6)
+    for _ in range(sweeps):
+        out = Jinv_c
+        for k in range(6):
+            if r[k] == 0:
+                continue
+            term = (box * dJ[k] * box) * _centred_ball(float(r[k]))
+            share[k] = float(np.sum(upper_abs(_as_objects(term))))
+            out = out - term
+        box = _intersect(out, Jinv_box)
+    return box, share
+
+
+def leaf_bounds(platform: Platform, lower: np.ndarray, upper: np.ndarray) -> LeafBounds:
+    """Enclose ``|J^-T|`` and ``|Y|`` over the leaf ``[lower, upper]`` (6,) [m, rad] (unchecked).
+
+    ``|J^-1|`` is bounded by the intersection of the preconditioned enclosure over the leaf and
+    the mean-value form around its centre (both hold).
+    """
+    balls = box_balls(lower, upper)
+    J_duals = _jacobian(platform, dual_box(balls))
+    Y_abs = upper_abs(_gravity_regressor(platform, balls))
+    centre = 0.5 * (lower + upper)
+    r = _half_widths(lower, centre, upper)
+    dJ = [to_arb_mat(D) for D in gradients(J_duals, 6)]
+    # [J] is the intersection of the direct enclosure and the mean-value form around the centre
+    Jc_balls = _jacobian(platform, box_balls(centre, centre))
+    J_mean = to_arb_mat(Jc_balls)
+    J_share = np.zeros(6)
+    for k in range(6):
+        term = dJ[k] * _centred_ball(float(r[k]))
+        J_share[k] = float(np.sum(upper_abs(_as_objects(term))))
+        J_mean = J_mean + term
+    J_balls = _as_objects(_intersect(to_arb_mat(values(J_duals)), J_mean))
+    Jinv_box = _regular_inverse(J_balls)
+    regular = Jinv_box is not None
+    split_hint = int(np.argmax(J_share))  # where J varies most, unless J^-1's share says otherwise
+    if regular:
+        Jinv = upper_abs(_as_objects(Jinv_box))
+        mean = _mean_value_inverse(Jc_balls, Jinv_box, dJ, r)
+        if mean is not None:
+            Jinv = np.minimum(Jinv, upper_abs(_as_objects(mean[0])))
+            split_hint = int(np.argmax(mean[1]))
+        JinvT = Jinv.T.copy()
+    else:
+        JinvT = np.full((6, 6), np.inf)
+    Jc = _jacobian(platform, centre)
+    sigma = float(np.linalg.svd(Jc, compute_uv=False)[-1])
+    try:
+        centre_JinvT = np.abs(np.linalg.inv(Jc.T)) if sigma > 0 else np.full((6, 6), np.inf)
+    except np.linalg.LinAlgError:
+        centre_JinvT = np.full((6, 6), np.inf)
+    centre_Y = np.abs(_gravity_regressor(platform, centre))
+    return LeafBounds(np.array(lower, float), np.array(upper, float), regular, JinvT, Y_abs,
+                      centre_JinvT, centre_Y, sigma, split_hint)
+
+
+def axis_scale(platform: Platform) -> np.ndarray:
+    """Weights (6,) turning widths [m, rad] into metres of joint motion: 1 for translations,
+    the largest top-joint radius [m] for rotations."""
+    r_top = float(np.max(np.linalg.norm(platform.top_points, axis=1)))
+    return np.array([1.0, 1.0, 1.0, r_top, r_top, r_top])
+
+
+def split_leaf(platform: Platform, leaf: LeafBounds, scale: np.ndarray) -> tuple[LeafBounds, LeafBounds]:
+    """Bisect a leaf along its widest scaled axis; each child keeps the tighter of its own and
+    its parent's bounds."""
+    widths = (leaf.upper - leaf.lower) * scale
+    axis = int(np.argmax(widths))
+    # the axis J^-1 varies most along, unless the leaf is already much thinner there
+    if leaf.split_axis is not None and widths[leaf.split_axis] > 0.25 * widths[axis]:
+        axis = leaf.split_axis
+    mid = 0.5 * (leaf.lower[axis] + leaf.upper[axis])
+    lo_hi = leaf.upper.copy()
+    lo_hi[axis] = mid
+    hi_lo = leaf.lower.copy()
+    hi_lo[axis] = mid
+    children = []
+    for lo, hi in ((leaf.lower, lo_hi), (hi_lo, leaf.upper)):
+        c = leaf_bounds(platform, lo, hi)
+        children.append(LeafBounds(c.lower, c.upper, c.regular or leaf.regular,
+                                   np.minimum(c.JinvT_abs, leaf.JinvT_abs), np.minimum(c.Y_abs, leaf.Y_abs),
+                                   c.centre_JinvT_abs, c.centre_Y_abs, c.centre_sigma_min, c.split_axis))
+    return children[0], children[1]
+
+
+def scaled_width(leaf: LeafBounds, scale: np.ndarray) -> float:
+    return float(np.max((leaf.upper - leaf.lower) * scale))
+
+
+@dataclass(frozen=True)
+class BoxEnclosure:
+    """Gain-independent proven bounds over a box, leaf by leaf (n leaves).
+
+    Attributes
+    ----------
+    lower, upper : ndarray, shape (6,) [m, rad]
+        The box.
+    leaves : ndarray, shape (n, 2, 6) [m, rad]
+        Each leaf's lower and upper corner; the leaves tile the box.
+    JinvT_abs : ndarray, shape (n, 6, 6)
+        Floats >= ``|J^-T|`` over each leaf (``inf`` on a leaf not proven regular).
+    Y_abs : ndarray, shape (n, 6, 3) [N/kg]
+        Floats >= ``|Y|`` over each leaf.
+    centre_JinvT_abs, centre_Y_abs : ndarray, shapes (n, 6, 6), (n, 6, 3)
+        The same at each leaf's centre, in floats (values, not bounds: for the lower estimate).
+    singular_leaf : ndarray, shape (2, 6), or None
+        The smallest leaf that could not be proven free of singular poses, if any.
+    seconds : float
+        Wall time spent enclosing [s].
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    leaves: np.ndarray
+    JinvT_abs: np.ndarray
+    Y_abs: np.ndarray
+    centre_JinvT_abs: np.ndarray
+    centre_Y_abs: np.ndarray
+    singular_leaf: np.ndarray | None
+    seconds: float
+
+    @property
+    def n_leaves(self) -> int:
+        return int(self.leaves.shape[0])
+
+    @property
+    def centres(self) -> np.ndarray:
+        """Leaf centres, shape (n, 6) [m, rad]."""
+        return 0.5 * (self.leaves[:, 0] + self.leaves[:, 1])
+
+
+def enclosure_from_leaves(lower, upper, leaves: list[LeafBounds], scale: np.ndarray, seconds: float) -> BoxEnclosure:
+    """Stack leaves into a :class:`BoxEnclosure` (leaves in a deterministic order: by corner)."""
+    leaves = sorted(leaves, key=lambda lf: tuple(lf.lower) + tuple(lf.upper))
+    irregular = [lf for lf in leaves if not lf.regular]
+    singular = None
+    if irregular:
+        worst = min(irregular, key=lambda lf: (scaled_width(lf, scale), lf.centre_sigma_min))
+        singular = np.stack([worst.lower, worst.upper])
+    return BoxEnclosure(
+        lower=np.array(lower, float), upper=np.array(upper, float),
+        leaves=np.stack([np.stack([lf.lower, lf.upper]) for lf in leaves]),
+        JinvT_abs=np.stack([lf.JinvT_abs for lf in leaves]),
+        Y_abs=np.stack([lf.Y_abs for lf in leaves]),
+        centre_JinvT_abs=np.stack([lf.centre_JinvT_abs for lf in leaves]),
+        centre_Y_abs=np.stack([lf.centre_Y_abs for lf in leaves]),
+        singular_leaf=singular, seconds=float(seconds))
