@@ -146,3 +146,21 @@ def test_numpy_fallback_agrees_with_the_batch_path(monkeypatch):
     loop = force_bound_along(p, Q, g)
     np.testing.assert_allclose(loop.bound39, batch.bound39, rtol=1e-10)
     np.testing.assert_allclose(loop.rowwise, batch.rowwise, rtol=1e-10)
+
+
+def test_terminal_pd_bound_uses_the_known_gravity_and_bounds_what_it_commands():
+    """The terminal PD (tpd) commands the model's exact G; its bound must use the model's masses.
+    Its raw gains carry a placeholder phi_max, with which the 'bound' falls below the real force."""
+    from stewart.analysis import force_bound as float_bound
+    from stewart.control import BoundedController
+    from stewart.control.gains import BoundedGains
+    p = st.presets.mathworks()
+    g = BoundedGains(LP1=10.0, LP2=10.0, LD=10.0, KP1=1, KP2=1, KD=0.2, alpha=0.6, Gamma=0.0, epsilon=0.0,
+                     phi_min=[1, 1, 1], phi_max=[1, 1, 1], phi0=[1, 1, 1])
+    ctrl = BoundedController("tpd", g, adaptive=False, type="tpd")
+    rng = np.random.default_rng(3)
+    for q in rng.uniform(-0.2, 0.2, (20, 6)):
+        ctrl.reset(p, q, np.zeros(6), 1e-3)
+        tau = np.abs(ctrl.step(0.0, q, rng.uniform(-1, 1, 6)))
+        assert np.all(tau <= float_bound(p, q, ctrl.bound_gains(p)).rowwise * (1 + 1e-12))
+    assert np.any(tau > float_bound(p, q, g).rowwise)  # the placeholder understates the gravity term

@@ -43,7 +43,7 @@ def check_scenario(sc: Scenario, samples: int = 2000, seed: int = 0) -> dict:
         ctrl = build_controller(spec)
         entry = {"type": spec.type}
         if isinstance(ctrl, BoundedController):
-            g = ctrl.gains
+            g = ctrl.bound_gains(sc.model)  # the terminal PD's gravity term is the model's G, not phi_max
             at_q0 = force_bound(sc.model, sc.q0, g)
             along = force_bound_along(sc.model, path_q, g)
             box = force_bound_over_box(sc.model, 0.5 * (lower + upper), 0.5 * (upper - lower), g,

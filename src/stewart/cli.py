@@ -144,6 +144,66 @@ def check(scenario: Path = typer.Argument(..., help="Scenario TOML file."),
             out.print(f"      {cond['how']}")
 
 
+def _pose_list(text: str, what: str) -> list[float]:
+    from .errors import ValidationError
+    try:
+        values = [float(x) for x in text.replace(",", " ").split()]
+    except ValueError:
+        values = []
+    if len(values) != 6 or not all(np.isfinite(values)):
+        raise ValidationError(what, text, "six finite numbers, e.g. '0.2,0.1,0.5,0.1,0.4,0.9' [m, rad]")
+    return values
+
+
+@app.command()
+def certify(scenario: Path = typer.Argument(..., help="Scenario TOML file."),
+            controller: list[str] | None = typer.Option(None, "--controller", help="Certify only these (repeatable); "
+                                                        "default: every tcac, ac and tpd controller."),
+            box: tuple[str, str] | None = typer.Option(None, "--box", help="LOWER UPPER, six numbers each, "
+                                                       "e.g. --box '0.2,0.1,0.5,0.1,0.4,0.9' '0.4,0.3,0.7,0.3,0.6,1.1'; "
+                                                       "default: q0 to q_d, padded by 10 % (as `check`)."),
+            rel_gap: float = typer.Option(0.05, "--rel-gap", help="Stop refining when proven / found <= 1 + this."),
+            max_leaves: int = typer.Option(512, "--max-leaves", help="Sub-boxes at most, per controller.")) -> None:
+    """Prove, over a box of poses, that each controller's force stays under the limit (exit 0), or not (exit 3)."""
+    from .certify.box import certify_box, scenario_box
+    from .errors import ValidationError
+    from .simulation import load_scenario
+    try:
+        if not 0 < rel_gap <= 10:
+            raise ValidationError("--rel-gap", rel_gap, "a number in (0, 10]")
+        if not 1 <= max_leaves <= 1_000_000:
+            raise ValidationError("--max-leaves", max_leaves, "a whole number from 1 to 1000000")
+        sc = load_scenario(scenario)
+        lower, upper = (None, None) if box is None else (_pose_list(box[0], "--box LOWER"),
+                                                          _pose_list(box[1], "--box UPPER"))
+        lower, upper = scenario_box(sc, lower, upper)
+        bounded = [c.name for c in sc.controllers if c.type in ("tcac", "ac", "tpd")]
+        names = list(controller or bounded)
+        if not names:
+            raise ValidationError("controller", [c.name for c in sc.controllers], "at least one controller of the "
+                                  "bounded family (tcac, ac, tpd) to certify", sc.source)
+        verdicts, mass = certify_box(sc, names, lower, upper, rel_gap=rel_gap, max_leaves=max_leaves)
+    except StewartError as err:
+        _fail(err)
+    out = out_console()
+    fmt = lambda v: "[" + ", ".join(f"{x:.4g}" for x in v) + "]"  # noqa: E731
+    out.print(f"[bold]{escape(sc.name)}[/]: box {fmt(lower)} .. {fmt(upper)} [m, rad]; limit {sc.force_limit:.6g} N")
+    out.print("  proven over every pose of the box (outward-rounded ball arithmetic); 'found' is a pose's value")
+    for v in verdicts:
+        c = v.certificate
+        out.print(f"[bold]{escape(v.controller)}[/]: row-wise |tau_i| <= {fmt(c.upper)} N, (39) <= {c.upper39:.6g} N")
+        out.print(f"  found {float(np.max(c.lower)):.6g} N at q = {fmt(c.witness)}; gap {c.gap:.4f}, "
+                  f"{c.leaves} leaves, {c.seconds:.2f} s")
+        colour = "green" if v.certified else "red"
+        out.print(f"  [{colour}]{escape(v.verdict())}[/]")
+    low = f"{mass.m_low:.6g}" if mass.m_low > 0 else f"{mass.m_low:.6g} (not proven > 0)"
+    out.print(f"eig(M) over the box: m_bar <= {mass.m_bar:.6g} (found {mass.m_bar_sampled:.6g}), "
+              f"m_low >= {low} (found {mass.m_low_sampled:.6g})")
+    out.print("This certifies the box, not the motion: that a run stays inside the box is not proven here.")
+    if not all(v.certified for v in verdicts):
+        raise typer.Exit(code=3)
+
+
 @app.command()
 def reproduce(out: Path = typer.Option(Path("results"), "--out", help="Output folder: new, empty, or an earlier "
                                                                      "stewart output (written atomically)."),

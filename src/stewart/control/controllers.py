@@ -82,6 +82,16 @@ class BoundedController(Controller):
         if not isinstance(self.gains, BoundedGains):
             raise ValidationError("gains", self.gains, "a BoundedGains")
 
+    def bound_gains(self, platform: Platform) -> BoundedGains:
+        """The gains whose ``phi_max`` bounds the gravity term this law commands, for the force
+        bounds (39) and row-wise: ``phi_max`` itself for the adaptive laws (the projection keeps
+        ``phi_hat`` below it), the model's masses for the terminal PD (it uses the known G)."""
+        if self.adaptive:
+            return self.gains
+        from dataclasses import replace
+        phi = np.asarray(platform.phi, dtype=float)
+        return replace(self.gains, phi_min=phi, phi_max=phi, phi0=phi)
+
     def reset(self, platform: Platform, q0, qd, control_period: float) -> None:
         self.platform = platform
         self.qd = np.asarray(qd, dtype=float).copy()

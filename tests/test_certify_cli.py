@@ -1,0 +1,66 @@
+"""`stewart certify`: exit 0 when the force is proven under the limit over the box, 3 when not, 2 on bad input."""
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tomli_w
+from typer.testing import CliRunner
+
+import stewart as st
+from stewart.analysis import force_bound as float_bound
+from stewart.certify.box import certify_box
+from stewart.cli import app
+from stewart.simulation import build_controller
+
+ROOT = Path(__file__).parents[1]
+runner = CliRunner()
+BOX = ["--box", "0.28,0.18,0.58,0.18,0.48,0.98", "0.32,0.22,0.62,0.22,0.52,1.02"]
+
+
+def _scenario(tmp_path, scale: float) -> Path:
+    """`paper` with every TCAC and AC force gain (LP1, LP2, LP, LD) multiplied by ``scale``."""
+    data = tomllib.loads((ROOT / "scenarios" / "paper.toml").read_text())
+    for c in data["controller"]:
+        for k in ("LP1", "LP2", "LP", "LD"):
+            if k in c:
+                c[k] = (np.asarray(c[k]) * scale).tolist() if isinstance(c[k], list) else c[k] * scale
+    path = tmp_path / "s.toml"
+    path.write_text(tomli_w.dumps(data))
+    return path
+
+
+def test_small_gains_are_certified_and_the_bound_holds_at_sampled_poses(tmp_path):
+    path = _scenario(tmp_path, 0.2)
+    res = runner.invoke(app, ["certify", str(path), *BOX])
+    assert res.exit_code == 0, res.output
+    assert res.output.count("certified over the box") == 2
+    sc = st.load_scenario(path)
+    lo, hi = (np.array([float(x) for x in b.split(",")]) for b in BOX[1:])
+    verdicts, mass = certify_box(sc, ["TCAC"], lo, hi)
+    gains = build_controller(sc.controller("TCAC")).gains
+    rng = np.random.default_rng(7)
+    for q in rng.uniform(lo, hi, (300, 6)):  # an independent truth: the float bound at poses of the box
+        assert np.all(float_bound(sc.model, q, gains).rowwise <= verdicts[0].certificate.upper)
+        assert mass.m_low <= np.linalg.eigvalsh(st.mass_matrix(sc.model, q))[0]
+
+
+def test_paper_gains_are_not_certified_exit_3(tmp_path):
+    res = runner.invoke(app, ["certify", str(ROOT / "scenarios" / "paper.toml"), *BOX, "--controller", "AC"])
+    assert res.exit_code == 3, res.output
+    assert "not certified" in res.output and "above the limit" in res.output
+
+
+@pytest.mark.parametrize("args, key", [
+    (["--box", "1,2,3,4,5", "1,2,3,4,5,6"], "--box LOWER"),
+    (["--box", "0.3,0.2,0.6,0.2,0.5,1.0", "0.2,0.2,0.6,0.2,0.5,1.0"], "lower <= upper"),
+    (["--controller", "nope"], "controller"),
+    (["--max-leaves", "0"], "--max-leaves"),
+    (["--rel-gap", "-1"], "--rel-gap"),
+])
+def test_bad_input_exits_2_in_one_line(args, key):
+    res = runner.invoke(app, ["certify", str(ROOT / "scenarios" / "paper.toml"), *args])
+    assert res.exit_code == 2, res.output
+    lines = [ln for ln in res.output.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error:") and key in lines[0], res.output
