@@ -1,16 +1,26 @@
 """What `stewart check` reports before anything is simulated: the path's singularities, the
-a-priori force bounds against the limit, and Theorem 1's conditions, for each controller."""
+a-priori force bounds against the limit, and Theorem 1's conditions, for each controller.
+
+Theorem 1 is decided rigorously (:func:`stewart.certify.theorem.theorem1_certified`): "satisfied"
+only when proven with the rigorous constants, "violated" only with a witness, "not decidable"
+otherwise."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .analysis import default_region, force_bound, force_bound_along, force_bound_over_box, theorem1_conditions
+from .analysis import default_region, force_bound, force_bound_along, force_bound_over_box
+from .certify.theorem import theorem1_certified
 from .control import BoundedController
 from .kinematics import scan_path
 from .simulation import Scenario, build_controller
 
 __all__ = ["check_scenario"]
+
+
+#: Leaf budgets of the proven m_bar, m_low and xi_chi (about 30 ms a leaf, spent only on a
+#: condition the sampled witness has not already violated).
+MASS_LEAVES, CHI_LEAVES = 60, 60
 
 
 def check_scenario(sc: Scenario, samples: int = 2000, seed: int = 0) -> dict:
@@ -21,7 +31,9 @@ def check_scenario(sc: Scenario, samples: int = 2000, seed: int = 0) -> dict:
     dict
         ``path``: the straight-line scan from q0 to q_d (worst cond(J), where, crossings);
         ``controllers``: for each bounded-family controller, the bounds at q0, along the path and
-        over the region box, whether they exceed the limit, and Theorem 1's three conditions.
+        over the region box, whether they exceed the limit, and Theorem 1's three conditions
+        decided rigorously (the layout of ``theorem1_conditions``, proven and sampled numbers
+        side by side).
     """
     scan = scan_path(sc.model, sc.q0, sc.qd)
     out = {
@@ -39,6 +51,7 @@ def check_scenario(sc: Scenario, samples: int = 2000, seed: int = 0) -> dict:
     }
     lower, upper = default_region(sc.q0, sc.qd)
     path_q = sc.q0 + np.linspace(0, 1, 201)[:, None] * (sc.qd - sc.q0)
+    mass_cache: dict = {}  # the proven m_bar, m_low depend on the region, not on the gains: once per scenario
     for spec in sc.controllers:
         ctrl = build_controller(spec)
         entry = {"type": spec.type}
@@ -63,7 +76,8 @@ def check_scenario(sc: Scenario, samples: int = 2000, seed: int = 0) -> dict:
             tau0 = ctrl.step(0.0, sc.q0, np.zeros(6))
             entry["tau_at_t0_max"] = float(np.max(np.abs(tau0)))
             if ctrl.adaptive:
-                entry["theorem1"] = theorem1_conditions(sc.model, g, sc.q0, sc.qd, phi_true=sc.plant.phi,
-                                                        samples=samples, seed=seed)
+                entry["theorem1"] = theorem1_certified(sc.model, g, sc.q0, sc.qd, phi_true=sc.plant.phi,
+                                                       samples=samples, seed=seed, mass_leaves=MASS_LEAVES,
+                                                       chi_leaves=CHI_LEAVES, mass_cache=mass_cache)
         out["controllers"][spec.name] = entry
     return out

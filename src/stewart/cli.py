@@ -138,9 +138,18 @@ def check(scenario: Path = typer.Argument(..., help="Scenario TOML file."),
         bx = b["box"]
         out.print(f"  over the region box: (39) {bx['bound39_max']:.4g} N, row-wise {bx['rowwise_max']:.4g} N "
                   f"(sampled: a lower estimate of the box maximum)")
+        if c.get("theorem1"):
+            out.print("  Theorem 1 (decided rigorously: 'satisfied' = proven with the rigorous constants, "
+                      "'violated' = a sampled witness, 'not decidable' otherwise)")
         for cond in c.get("theorem1", []):
             colour = {"satisfied": "green", "violated": "red"}.get(cond["status"], "yellow")
             out.print(f"  {cond['name']}: [{colour}]{cond['status']}[/]  lhs = {cond['lhs']:.4g}, rhs = {cond['rhs']:.4g}")
+            n = cond["numbers"]
+            sides = [f"{k}: sampled {n[k]:.6g}, proven "
+                     + ("not finite" if n[k + "_proven"] is None else f"{n[k + '_proven']:.6g}")
+                     for k in ("m_bar", "xi_chi") if k + "_proven" in n and k in n]
+            if sides:
+                out.print("      " + "; ".join(sides))
             out.print(f"      {cond['how']}")
 
 

@@ -337,7 +337,10 @@ def _split_scores(D: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     Zero-width axes score -1 (they cannot be split)."""
     half = 0.5 * (hi - lo)
     size = np.array([np.linalg.norm(midpoints(D[j])) + np.linalg.norm(radii(D[j])) for j in range(D.shape[0])])
-    size = np.where(np.isfinite(size), size, np.inf)
+    if not np.all(np.isfinite(size)):
+        # An unbounded derivative enclosure (a wide leaf) ranks no axis: split the widest instead,
+        # else axis 0 would be cut for ever and the enclosure would never become finite.
+        return np.where(half > 0, half, -1.0)
     return np.where(half > 0, half * size, -1.0)
 
 

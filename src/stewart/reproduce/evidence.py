@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..analysis import force_bound, force_bound_along, run_metrics, settling_time, theorem1_conditions
+from ..analysis import force_bound, force_bound_along, run_metrics, settling_time
+from ..certify.theorem import theorem1_certified
 from ..kinematics import scan_path
 from ..simulation import AXES, Scenario, build_controller
 from . import verdicts as V
@@ -18,6 +19,8 @@ TOLERANCES = (1e-2, 1e-3, 1e-4)
 PAPER_CONTROLLERS = ("TCAC", "AC")
 #: Controller types with gravity-parameter estimates (the projection (21), Fig. 4, claim C3).
 ADAPTIVE_TYPES = ("tcac", "ac")
+#: Leaf budget of each proven constant of Theorem 1 (m_bar and m_low; xi_chi).
+THEOREM_LEAVES = 60
 #: Controller types of the bounded family (17), for which the force bound (39) exists (claim C5).
 BOUNDED_TYPES = ("tcac", "ac", "tpd")
 
@@ -131,8 +134,11 @@ def scenario_evidence(calm_sc: Scenario, window: tuple[float, float], tables: di
     imp = {k: impulse_response(tables[k], kicked_tables[k], *window) for k in tables}
     bounds = {k: bound_margin(calm_sc, k, tables[k]) for k in tables}
     gains = build_controller(calm_sc.controller("TCAC")).gains
-    theorem = theorem1_conditions(calm_sc.model, gains, calm_sc.q0, calm_sc.qd, phi_true=calm_sc.plant.phi,
-                                  samples=theorem_samples, chi_samples=max(50, theorem_samples // 5), seed=0)
+    # decided rigorously: 'satisfied' only when proven, 'violated' only with a sampled witness; the
+    # proof (branch and bound, ~30 ms a leaf) runs only for a condition no witness has violated
+    theorem = theorem1_certified(calm_sc.model, gains, calm_sc.q0, calm_sc.qd, phi_true=calm_sc.plant.phi,
+                                 samples=theorem_samples, chi_samples=max(50, theorem_samples // 5),
+                                 mass_leaves=THEOREM_LEAVES, chi_leaves=THEOREM_LEAVES, seed=0)
     judged = {**{k: calm[k] for k in paper}, **{f"{k} (impulse)": kicked[k] for k in paper}}
     verdicts = {
         "C1": V.verdict_c1(calm["TCAC"]["settling"], calm["AC"]["settling"], both_done),

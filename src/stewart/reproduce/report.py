@@ -343,6 +343,14 @@ def _details(ev: dict) -> list[tuple]:
             v = ev[base]["verdicts"][c]
             items.append(f"`{base}`: **{v['verdict']}**. Numbers: `{json.dumps(_round(v['numbers']))}`")
         out.append(("ul", items))
+        if c == "C6":
+            out.append(("p", "How Theorem 1 was decided: 'satisfied' only when a condition is proven with the rigorous "
+                             "constants (m_bar, m_low and xi_chi bounded by branch and bound in ball arithmetic over the "
+                             "region, stewart.certify), 'violated' only when it fails already with a sampled witness (a "
+                             "value at a pose of the region, which every valid constant is at least), 'not decidable' "
+                             "otherwise."))
+            out.append(("ul", [f"`{base}`, {cond['name'].split(':')[0]}: **{cond['status']}**. {cond['how']}"
+                               for base in ("paper-literal", "paper") for cond in ev[base]["theorem1"]]))
     return out
 
 
@@ -381,6 +389,10 @@ def _findings(n: dict, pap: dict, lit: dict) -> list[tuple]:
                  "the 5e5 N limit for gains that in fact never come near it.")
     th = {c["name"].split(":")[0]: c for c in lit["theorem1"]}
     c1 = th["Condition 1"]
-    items.append(f"With Table 1's epsilon = 500, Condition 1 needs m_bar eps^2 = {c1['lhs']:.3g} <= {c1['rhs']:.3g}: "
-                 "(24) is not even positive definite on this plant.")
+    if c1["status"] == "violated":  # a witness: the sampled m_bar already breaks it
+        items.append(f"With Table 1's epsilon = 500, Condition 1 needs m_bar eps^2 <= {c1['rhs']:.3g}, but already the "
+                     f"m_bar met at a pose of the region gives {c1['lhs']:.3g}: (24) is not even positive definite on "
+                     "this plant.")
+    else:
+        items.append(f"With Table 1's epsilon = 500, Condition 1 is {c1['status']}: {c1['how']}")
     return [("h2", "What else the runs show"), ("ul", items)]

@@ -122,12 +122,15 @@ def verdict_c5(bound_min_margin: float, bound_at_q0: float, peak_measured: float
 
 def verdict_c6(conditions: list[dict]) -> dict:
     """C6, Theorem 1's conditions hold for the gains used. Rule: holds if all three are satisfied;
-    fails if any is violated; cannot be decided otherwise."""
-    rule = "Conditions 1-3 all satisfied -> holds; any violated -> fails"
+    fails if any is violated; cannot be decided otherwise. The conditions come decided rigorously
+    (:func:`stewart.certify.theorem.theorem1_certified`): 'satisfied' proven with the rigorous
+    constants, 'violated' shown by a sampled witness."""
+    rule = ("Conditions 1-3 all satisfied (proven with the rigorous m_bar, m_low and xi_chi) -> holds; any violated "
+            "(by a sampled witness, or by the gains alone) -> fails")
     nums = {c["name"].split(":")[0]: {"status": c["status"], "lhs": c["lhs"], "rhs": c["rhs"]} for c in conditions}
     status = [c["status"] for c in conditions]
     if "violated" in status:
         return _v(FAILS, rule, nums, "violated: " + ", ".join(k for k, v in nums.items() if v["status"] == "violated"))
     if all(s == "satisfied" for s in status):
         return _v(HOLDS, rule, nums, "all three satisfied")
-    return _v(UNDECIDED, rule, nums, "a condition could not be decided from the estimates")
+    return _v(UNDECIDED, rule, nums, "a condition is neither proven nor violated by a witness")

@@ -1,0 +1,151 @@
+"""Theorem 1 decided rigorously: 'satisfied' only when proven, 'violated' only with a witness.
+
+Each verdict is checked against an independent truth: numpy's eigenvalues of M and of sym S(q)
+at fresh seeded poses (never above the proven constants), the witness pose's own eigenvalue, chi
+evaluated directly with Christoffel C, and cases constructed so that the true constants lie
+between the sampled and the proven ones.
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import stewart as st
+from stewart.analysis.theorem import V_M, chi, chi_matrix, default_region, theorem1_conditions
+from stewart.certify.theorem import theorem1_certified, v_m_upper
+from stewart.errors import ValidationError
+from conftest import PAPER_Q0, PAPER_QD, table1_gains
+
+QD = PAPER_QD
+Q0 = QD + 0.02 * np.array([1, -1, 1, -1, 1, -1])  # a small region, clear of singular poses
+FAST = dict(samples=400, chi_samples=80, mass_leaves=40, chi_leaves=40, seed=0)
+P1 = 5e4  # lambda_min(LP1) lambda_min(KP1^-1) with LP1 = 5e4, KP1 = 1 (the `paper` gains)
+
+
+@pytest.fixture(scope="module")
+def plant():
+    return st.presets.mathworks()
+
+
+@pytest.fixture(scope="module")
+def proven(plant):
+    """Conditions 1 and 3 proven: the `paper` LP1 with epsilon = 0.1, LD = 1e8, KD = 2."""
+    g = table1_gains(LP1=P1, epsilon=0.1, LD=1e8, KD=2.0)
+    return g, theorem1_certified(plant, g, Q0, QD, **FAST)
+
+
+def _fresh_poses(n=200, seed=7):
+    lo, hi = default_region(Q0, QD)
+    return lo, hi, np.random.default_rng(seed).uniform(lo, hi, (n, 6))
+
+
+def test_proven_conditions_are_satisfied_and_the_constants_bound_fresh_samples(plant, proven):
+    g, (c1, c2, c3) = proven
+    json.dumps([c1, c2, c3], allow_nan=False)
+    assert [c1["status"], c3["status"]] == ["satisfied", "satisfied"]
+    n1, n3 = c1["numbers"], c3["numbers"]
+    assert "Proven" in c1["how"] and "Proven" in c3["how"]
+    # independent truth: no pose of the region has lambda_max(M) above the proven m_bar, nor
+    # rho(sym S) above the proven xi_chi, nor lambda_min(M) below the proven m_low > 0
+    _, _, Q = _fresh_poses()
+    eig = np.array([np.linalg.eigvalsh(st.mass_matrix(plant, q)) for q in Q])
+    rho = np.array([np.abs(np.linalg.eigvalsh(chi_matrix(plant, g, q, QD))).max() for q in Q])
+    assert eig[:, -1].max() <= n1["m_bar_proven"] and eig[:, 0].min() >= n1["m_low_proven"] > 0
+    assert rho.max() <= n3["xi_chi_proven"]
+    assert n1["m_bar_sampled"] <= n1["m_bar_proven"] <= 1.05 * n1["m_bar_sampled"]  # tight, not vacuous
+    # chi itself (Christoffel C, no S) at random velocities obeys |chi| <= xi_chi ||q'||^2
+    qdot = np.random.default_rng(3).normal(size=(Q.shape[0], 6))
+    assert all(abs(chi(plant, g, q, v, QD)) <= n3["xi_chi_proven"] * (v @ v) for q, v in zip(Q[:30], qdot))
+    # the inequalities themselves, recomputed in floats from the proven constants
+    assert c1["lhs"] == pytest.approx(n1["m_bar_proven"] * 0.1**2, rel=1e-12) and c1["lhs"] <= P1
+    lhs3 = 1e8 * 2.0 / (2 * 0.1 * n3["xi_chi_proven"])
+    vm0 = V_M(g, n3["m_bar_proven"], n3["m_bar_proven"], Q0 - QD, np.zeros(6), g.phi0 - plant.phi)
+    assert n3["V_M0_proven"] >= vm0 and n3["V_M0_proven"] == pytest.approx(vm0, rel=1e-2)
+    assert c3["lhs"] == pytest.approx(lhs3, rel=1e-12) and c3["lhs"] >= c3["rhs"]
+
+
+def test_table1_epsilon_is_violated_with_a_witness(plant):
+    g = table1_gains()  # epsilon = 500
+    c1, c2, c3 = theorem1_certified(plant, g, Q0, QD, **FAST)
+    assert [c["status"] for c in (c1, c2, c3)] == ["violated"] * 3
+    assert "witness" in c1["how"] and "witness" in c3["how"]
+    assert "m_bar_proven" not in c1["numbers"]  # decided without the proof
+    # independent truth: the witness pose's own eigenvalue already breaks Condition 1 ...
+    lam = np.linalg.eigvalsh(st.mass_matrix(plant, c1["numbers"]["q_m_bar"]))[-1]
+    assert lam * 500.0**2 > 1e6
+    # ... and its rho(sym S) makes Condition 3's lhs fall below 1, the rhs for q'(0) = 0 as m_bar -> inf
+    rho = np.abs(np.linalg.eigvalsh(chi_matrix(plant, g, c3["numbers"]["q_xi_chi"], QD))).max()
+    assert 4.5e4 * 1.0 / (2 * 500.0 * rho) < 1.0
+    assert c3["numbers"]["rhs_floor"] <= 1.0 and c3["numbers"]["rhs_floor"] == pytest.approx(1.0, rel=1e-15)
+
+
+def test_between_the_sampled_and_the_proven_constants_is_not_decidable(plant, proven):
+    g, (c1, _, c3) = proven
+    m_s, m_p = c1["numbers"]["m_bar_sampled"], c1["numbers"]["m_bar_proven"]
+    m_s = min(m_s, c1["numbers"]["m_bar"])
+    eps = np.sqrt(P1 / np.sqrt(m_s * m_p))  # m_s eps^2 < P1 < m_p eps^2
+    r1 = theorem1_certified(plant, table1_gains(LP1=P1, epsilon=eps, LD=1.0), Q0, QD, **FAST)[0]
+    assert r1["numbers"]["m_bar"] * eps**2 < P1 < r1["numbers"]["m_bar_proven"] * eps**2
+    assert r1["status"] == "not decidable" and "between" in r1["how"]
+    # the sampled decision alone would have passed it (margin aside): it is the proof that is missing
+    assert theorem1_conditions(plant, table1_gains(LP1=P1, epsilon=eps, LD=1.0), Q0, QD,
+                               samples=400, chi_samples=80)[0]["lhs"] < P1
+    # Condition 3: KD (only in the lhs) tuned so that the proven lhs is 1 % short of the proven rhs
+    # while the sampled lhs clears the floor; xi_chi and V_M(0) do not depend on KD
+    xi_p, rhs_p = c3["numbers"]["xi_chi_proven"], c3["rhs"]
+    kd = 0.99 * 2 * 0.1 * xi_p * rhs_p / 1e8
+    r3 = theorem1_certified(plant, table1_gains(LP1=P1, epsilon=0.1, LD=1e8, KD=kd), Q0, QD, **FAST)[2]
+    assert r3["numbers"]["xi_chi_proven"] == xi_p and r3["rhs"] == rhs_p
+    assert r3["lhs"] < r3["rhs"] and 1e8 * kd / (2 * 0.1 * r3["numbers"]["xi_chi"]) >= r3["numbers"]["rhs_floor"]
+    assert r3["status"] == "not decidable"
+
+
+def test_a_region_too_wide_for_the_proof_is_not_decidable_with_the_reason(plant):
+    # the `paper` scenario's own region (twist from -0.1 to 1.1 rad, det J changing sign inside):
+    # within this budget the ball enclosure of M is too wide to prove M positive definite there
+    g = table1_gains(LP1=P1, epsilon=0.1, LD=1e8, KD=2.0)
+    c1, _, c3 = theorem1_certified(plant, g, PAPER_Q0, PAPER_QD, samples=200, chi_samples=50,
+                                   mass_leaves=20, chi_leaves=20)
+    assert c1["status"] == c3["status"] == "not decidable"
+    assert "m_low could not be proven > 0" in c1["how"] or "not come out finite" in c1["how"]
+    json.dumps([c1, c3], allow_nan=False)
+    # the sampled estimate alone calls Condition 1 satisfied here: that verdict was not a proof
+    assert theorem1_conditions(plant, g, PAPER_Q0, PAPER_QD, samples=200, chi_samples=50)[0]["status"] == "satisfied"
+
+
+def test_v_m_upper_bounds_the_float_formula():
+    g = table1_gains(LP1=P1, epsilon=0.1)
+    dq, qdot, pt = np.array([0.3, -0.2, 0.1, 0.0, 0.05, -0.4]), np.linspace(-1, 1, 6), np.array([-5.0, 1.0, 2.0])
+    ball = v_m_upper(g, 1500.0, 1500.0, dq, qdot, pt)
+    f = V_M(g, 1500.0, 1500.0, dq, qdot, pt)
+    assert float(ball.upper()) >= f and float(ball.upper()) == pytest.approx(f, rel=1e-2)
+
+
+def test_bad_budgets_are_refused(plant):
+    with pytest.raises(ValidationError, match="mass_leaves"):
+        theorem1_certified(plant, table1_gains(), Q0, QD, mass_leaves=0)
+    with pytest.raises(ValidationError, match="gains"):
+        theorem1_certified(plant, {"epsilon": 1}, Q0, QD)
+
+
+def test_stewart_check_prints_the_rigorous_verdicts(tmp_path):
+    # `paper` with epsilon = 0.1: the sampled estimates alone called Condition 1 satisfied over the
+    # scenario's region, but M is not proven positive definite there (m_low > 0 is not proven
+    # within check's budget), so `check` now says "not decidable"
+    from typer.testing import CliRunner
+
+    from stewart.cli import app
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "scenarios" / "paper.toml").read_text(encoding="utf-8")
+    path = tmp_path / "eps.toml"
+    path.write_text(text.replace("epsilon = 500.0", "epsilon = 0.1"), encoding="utf-8")
+    res = CliRunner().invoke(app, ["check", str(path), "--samples", "300"])
+    assert res.exit_code == 0, res.output
+    lines = [ln for ln in res.output.splitlines() if ln.strip().startswith("Condition")]
+    assert len(lines) == 6  # TCAC and AC
+    assert all("not decidable" in ln for ln in lines if ln.strip().startswith(("Condition 1", "Condition 3")))
+    assert all("satisfied" in ln for ln in lines if ln.strip().startswith("Condition 2"))  # 0.1 <= 0.5, exact
+    assert "decided rigorously" in res.output
+    assert "m_low could not be proven > 0" in res.output or "proven not finite" in res.output
