@@ -236,7 +236,7 @@ def _blocks(n: dict, plan: list[Variant], sc: Scenario) -> list[tuple]:
                   f"legs {p.lower_leg.mass:g} kg + {p.upper_leg.mass:g} kg, home height {p.home_height:g} m, limit {sc.force_limit:.0e} N. "
                   "The task-space model is exact except for the legs' spin about their own axis (a relative inertia change below "
                   "2.2e-6 within +-0.3 m / +-0.3 rad of home; docs/model.md).",
-                  f"`paper-literal`: Section 4 and Table 1 exactly. Its straight path from q(0) to q_d "
+                  "`paper-literal`: Section 4 and Table 1 exactly. Its straight path from q(0) to q_d "
                   + (f"crosses det J = 0 at s = {lit['path']['crossings_s'][0]:.3f} (delta = {lit['path']['crossing_q'][5]:.2f} rad)"
                      if lit["path"]["crosses_singularity"] else "has no singular crossing")
                   + ", and the Table 1 gains command "
