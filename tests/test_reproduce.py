@@ -255,3 +255,14 @@ def test_reproduce_refuses_a_plant_mujoco_cannot_simulate_before_any_run(tmp_pat
     with pytest.raises(ValidationError, match="lower_leg.mass") as err:
         variants(folder)
     assert err.value.source == str(path)
+
+
+def test_html_check_never_overwrites_a_file_and_writes_nothing_in_the_current_folder(tmp_path, monkeypatch):
+    from stewart.reproduce.html_check import main
+    shot = tmp_path / "mine.png"
+    shot.write_bytes(b"not a screenshot")
+    monkeypatch.chdir(tmp_path)
+    assert main([str(tmp_path / "report.html"), "--screenshot", str(shot)]) == 2
+    assert shot.read_bytes() == b"not a screenshot"
+    main([str(tmp_path / "missing.html")])  # Chromium missing or the page missing: either way no file here
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.png"]

@@ -1,6 +1,6 @@
 """Render report.html in headless Chromium: check that every figure decoded, take a screenshot.
 
-    python -m stewart.reproduce.html_check results/report.html [--screenshot shot.png]
+    python -m stewart.reproduce.html_check results/report.html [--screenshot shot.png [--force]]
 
 The page sets ``data-images-loaded="<loaded>/<total>"`` on <body> once it has loaded (see
 :mod:`stewart.reproduce.document`); Chromium's ``--dump-dom`` shows the DOM after that.
@@ -61,12 +61,24 @@ def check_html(html: Path, screenshot: Path, width: int = 1280, height: int = 60
             "screenshot_shape": list(pixels.shape), "screenshot_pixel_std": float(pixels.std())}
 
 
-def main() -> int:
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("html", type=Path)
-    ap.add_argument("--screenshot", type=Path, default=Path("report-screenshot.png"))
-    args = ap.parse_args()
-    res = check_html(args.html, args.screenshot)
+    ap.add_argument("--screenshot", type=Path, default=None,
+                    help="where to write the screenshot (a new file); default: a new temporary folder")
+    ap.add_argument("--force", action="store_true", help="let --screenshot replace an existing regular file")
+    args = ap.parse_args(argv)
+    from ..errors import StewartError
+    from ..io import check_new_file
+    try:
+        if args.screenshot is None:  # never into the current folder, nor into the report's (a stewart output)
+            args.screenshot = Path(tempfile.mkdtemp(prefix="stewart-html-check-")) / "report-screenshot.png"
+        else:
+            check_new_file(args.screenshot, args.force, option="--screenshot")
+        res = check_html(args.html, args.screenshot)
+    except (StewartError, RuntimeError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     print(res)
     ok = res["images_total"] > 0 and res["images_loaded"] == res["images_total"] == res["img_tags"]
     print("all images rendered" if ok else "MISSING IMAGES")
