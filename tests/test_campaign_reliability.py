@@ -575,3 +575,55 @@ def test_zz_malformed_counts():
     print("malformed campaigns per family:", json.dumps(COUNTS))
     if len(COUNTS) == len(FAMILIES):
         assert sum(COUNTS.values()) >= 300, COUNTS
+
+
+def test_the_watchdog_ignores_the_groups_ctrl_c_and_forgets_pids_of_a_closed_pool():
+    """Ctrl-C reaches the whole process group: the forked watchdog must not unwind a second copy of
+    the sweep (it did, and the sweep then died of BrokenPipeError), and it must never SIGKILL a pid
+    it was told is gone (a reused pid may be anyone's)."""
+    import signal as _signal
+    import time as _time
+
+    from stewart.campaign.runner import _Reaper
+    victim = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        reaper = _Reaper()
+
+        class FakePool:
+            _processes = {victim.pid: None}
+        reaper.watch(FakePool())
+        reaper.forget()  # that pool was shut down
+        os.kill(reaper.pid, _signal.SIGINT)
+        _time.sleep(0.3)
+        assert _proc_alive(reaper.pid), "the watchdog died of the group's SIGINT"
+        os.kill(reaper.pid, _signal.SIGKILL)  # as if the sweep were gone without saying 'done' ...
+        os.waitpid(reaper.pid, 0)
+        reaper.close()  # ... and close() copes with a watchdog that is gone
+        assert victim.poll() is None  # a forgotten pid is left alone
+    finally:
+        victim.kill()
+        victim.wait()
+
+
+def _proc_alive(pid):
+    from stewart._proc import pid_alive
+    return pid_alive(pid)
+
+
+def test_out_below_a_dangling_symlink_is_a_clean_error(tmp_path):
+    (tmp_path / "dl").symlink_to(tmp_path / "nowhere")
+    res = _sweep(str(_campaign(tmp_path, "")), "--out", str(tmp_path / "dl" / "x"))
+    assert res.exit_code == 2, res.output
+    assert "Traceback" not in res.output and "error:" in res.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.toml", "dl"]
+
+
+def test_summary_repair_refuses_a_folder_that_is_not_a_campaign(tmp_path):
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "runs" / "part-000000.parquet").write_bytes(b"my bytes")
+    (tmp_path / ".lock").write_text("a user's file")
+    res = _sweep("--summary", str(tmp_path), "--repair")
+    assert res.exit_code == 2, res.output
+    assert (tmp_path / ".lock").read_text() == "a user's file"
+    assert (tmp_path / "runs" / "part-000000.parquet").read_bytes() == b"my bytes"
+    assert not (tmp_path / "corrupt").exists()

@@ -196,14 +196,15 @@ def terminate_pool(pool, timeout: float = 5.0) -> None:
         pool.shutdown(wait=False, cancel_futures=True)
         for proc in procs:
             if pid_alive(proc.pid):
-                proc.terminate()
+                with contextlib.suppress(OSError):
+                    proc.terminate()
     deadline = time.monotonic() + timeout
     for proc in procs:
         while pid_alive(proc.pid) and time.monotonic() < deadline:
             time.sleep(0.01)
         if pid_alive(proc.pid):
-            with contextlib.suppress(ProcessLookupError):
-                os.kill(proc.pid, signal.SIGKILL)
+            with contextlib.suppress(OSError):  # through the Process: it will not signal a reaped pid
+                proc.kill()
 
 
 def pid_alive(pid: int | None) -> bool:

@@ -33,11 +33,13 @@ there.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import json
 import math
 import os
 import shutil
+import signal
 import time
 import uuid
 from collections import deque
@@ -153,9 +155,9 @@ def _check_out(out: Path) -> dict | None:
                                       "(no campaign.json in it)")
             return None
         anc = out.parent
-        while not anc.exists() and anc != anc.parent:
+        while not anc.exists() and not anc.is_symlink() and anc != anc.parent:
             anc = anc.parent
-        if not anc.is_dir():
+        if not anc.is_dir():  # a file, or a dangling symlink on the way
             raise ValidationError("--out", str(out), f"a path in a folder ({anc} is {path_kind(anc)})")
     except OSError as err:
         raise ValidationError("--out", str(out), f"a folder stewart can read ({err.strerror or err})") from None
@@ -274,20 +276,28 @@ class _Reaper:
         read_end, self._write = os.pipe()
         self.pid = os.fork()
         if self.pid == 0:  # the watchdog: only os calls from here on, then _exit
-            os.close(self._write)
-            pids, buf, done = set(), b"", False
-            while chunk := os.read(read_end, 4096):
-                buf += chunk
-                *lines, buf = buf.split(b"\n")
-                done = done or b"done" in lines
-                pids.update(int(x) for x in lines if x.isdigit())
-            if not done:
-                for pid in pids:
-                    try:
-                        os.kill(pid, 9)
-                    except OSError:
-                        pass
-            os._exit(0)
+            try:
+                # Ctrl-C and SIGTERM to the process group are the sweep's to handle: a forked copy
+                # that raised them would unwind the sweep's own stack a second time.
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
+                signal.signal(signal.SIGTERM, signal.SIG_IGN)
+                os.close(self._write)
+                pids, buf, done = set(), b"", False
+                while chunk := os.read(read_end, 4096):
+                    buf += chunk
+                    *lines, buf = buf.split(b"\n")
+                    done = done or b"done" in lines
+                    for x in lines:  # "+pid": a worker started; "-pid": it is gone, forget it
+                        if x[:1] in (b"+", b"-") and x[1:].isdigit():
+                            (pids.add if x[:1] == b"+" else pids.discard)(int(x[1:]))
+                if not done:
+                    for pid in pids:
+                        try:
+                            os.kill(pid, 9)
+                        except OSError:
+                            pass
+            finally:
+                os._exit(0)
         os.close(read_end)
         self._sent = set()
 
@@ -295,15 +305,28 @@ class _Reaper:
         """Tell the watchdog about the pool's workers started since the last call."""
         new = set(getattr(pool, "_processes", None) or {}) - self._sent  # pid -> Process (CPython's executor)
         if new:
-            os.write(self._write, "".join(f"{pid}\n" for pid in new).encode())
+            self._send("".join(f"+{pid}\n" for pid in new))
             self._sent |= new
+
+    def forget(self) -> None:
+        """The pool told about so far is shut down: its pids may be reused, never kill them."""
+        if self._sent:
+            self._send("".join(f"-{pid}\n" for pid in self._sent))
+            self._sent = set()
+
+    def _send(self, text: str) -> None:
+        try:
+            os.write(self._write, text.encode())
+        except BrokenPipeError:  # the watchdog is gone: nothing left to tell it
+            pass
 
     def close(self) -> None:
         try:
-            os.write(self._write, b"done\n")
+            self._send("done\n")
         finally:
             os.close(self._write)
-            os.waitpid(self.pid, 0)
+            with contextlib.suppress(ChildProcessError):  # already reaped
+                os.waitpid(self.pid, 0)
 
 
 def _drive_pool(batches, n, sample, names, keep, tols, sink) -> None:
@@ -367,6 +390,7 @@ def _drive_pool(batches, n, sample, names, keep, tols, sink) -> None:
                     sink.finished(item[0], f.result())
             inflight.clear()
             pool.shutdown(wait=True, cancel_futures=True)
+            reaper.forget()
             sink.store.log(event="pool_broken", session=sink.session, batches=[i for i, _ in lost])
             for i, batch in lost:
                 breaks[i] = breaks.get(i, 0) + 1

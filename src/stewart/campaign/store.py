@@ -98,7 +98,11 @@ def _scan(parts_dir: Path, repair: bool) -> tuple[dict[str, str], list[tuple[Pat
 
 
 def _lock(root: Path):
-    handle = open(root / ".lock", "w")
+    try:  # never through a symlink, never truncating: the file only carries the flock
+        fd = os.open(root / ".lock", os.O_WRONLY | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
+    except OSError as err:
+        raise ValidationError("--out", str(root), f"a campaign folder stewart can write to ({err.strerror})") from None
+    handle = os.fdopen(fd, "w")
     try:
         fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
@@ -110,6 +114,9 @@ def _lock(root: Path):
 def repair_parts(root: Path) -> list[tuple[Path, Path]]:
     """Set every unreadable part file of ``root`` aside (see the module docstring); return the moves."""
     root = Path(root)
+    read_manifest(root)  # only a campaign folder: refuse any other before touching it
+    if (root / CORRUPT).is_symlink():
+        raise ValidationError("--repair", str(root / CORRUPT), "a folder, not a symlink (nothing is moved through it)")
     if not (root / "runs").is_dir():
         return []
     handle = _lock(root)
