@@ -149,3 +149,14 @@ def test_stewart_check_prints_the_rigorous_verdicts(tmp_path):
     assert all("satisfied" in ln for ln in lines if ln.strip().startswith("Condition 2"))  # 0.1 <= 0.5, exact
     assert "decided rigorously" in res.output
     assert "m_low could not be proven > 0" in res.output or "proven not finite" in res.output
+
+
+def test_condition_2_is_decided_exactly_where_floats_would_round_it_the_wrong_way(plant):
+    """0.1 (a double slightly above 1/10) against 1 * (1/10) / 1: in doubles 1/10 rounds to the same
+    double and the float test passes; in exact arithmetic epsilon is larger, so it is violated."""
+    from fractions import Fraction
+    g = table1_gains(LP1=1.0, LP2=1.0, KP1=10.0, LD=1.0, epsilon=0.1)
+    assert 0.1 <= 1.0 * (1 / 10.0) / 1.0  # what a float comparison says
+    assert Fraction(0.1) > Fraction(1) / Fraction(10)  # the truth
+    _, c2, _ = theorem1_certified(plant, g, Q0, QD, samples=50, chi_samples=20, mass_leaves=2, chi_leaves=2)
+    assert c2["status"] == "violated"

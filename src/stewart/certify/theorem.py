@@ -79,6 +79,20 @@ def _integral_upper(d: float, k: float, alpha: float, steps: int) -> arb:
     return total * h
 
 
+def _magnitude_up(x: np.ndarray) -> np.ndarray:
+    """``x`` with each magnitude one ulp larger (same signs): covers the rounding of a float difference."""
+    x = np.asarray(x, dtype=float)
+    return np.copysign(np.nextafter(np.abs(x), np.inf), x)
+
+
+def _condition2_exact(gains: BoundedGains) -> tuple[bool, float]:
+    """Condition 2, ``epsilon <= lambda_min(LP1) lambda_min(KP1^-1) / lambda_min(LD)``, decided in
+    exact rationals (the gains are doubles, so no rounding can flip it); also the rhs as a float."""
+    from fractions import Fraction
+    rhs = Fraction(float(gains.LP1.min())) / Fraction(float(gains.KP1.max())) / Fraction(float(gains.LD.min()))
+    return Fraction(float(gains.epsilon)) <= rhs, float(rhs)
+
+
 def v_m_upper(gains: BoundedGains, m_bar: float, mu_M: float, dq, qdot, phi_tilde,
               steps: int = INTEGRAL_STEPS) -> arb:
     """V_M (the bound under Theorem 1, as :func:`stewart.analysis.theorem.V_M` writes it) in ball
@@ -164,6 +178,9 @@ def theorem1_certified(platform: Platform, gains: BoundedGains, q0, qd, qdot0=No
     sampled = theorem1_conditions(platform, gains, q0, qd, qdot0=qdot0, phi_true=phi_true, region=(lower, upper),
                                   samples=samples, chi_samples=chi_samples, seed=seed)
     c1s, c2, c3s = sampled
+    holds2, rhs2 = _condition2_exact(gains)
+    c2 = {**c2, "status": SATISFIED if holds2 else VIOLATED, "rhs": rhs2,
+          "how": "Exact: gains only, decided in rational arithmetic (no rounding)."}
     # what was sampled, without the sampled-only decision rule (a 10 % margin) that this replaces
     sampled_m = c1s["how"].split(";")[0]
     sampled_3 = c3s["how"].split(" A lower xi_chi")[0]
@@ -236,8 +253,9 @@ def theorem1_certified(platform: Platform, gains: BoundedGains, q0, qd, qdot0=No
     n3 = c3s["numbers"]
     num3 = arb(float(n3["lambda_min_LD"])) * arb(float(n3["lambda_min_KD"]))
     xi_s = float(n3["xi_chi"])
-    nq = arb(float(np.linalg.norm(qdot0))) if np.any(qdot0) else arb(0)
-    nk0 = sum(((arb(float(k)) * arb(float(d))) ** 2 for k, d in zip(g.KP1, q0 - qd)), arb(0)).sqrt()
+    nq = sum((arb(float(v)) ** 2 for v in qdot0), arb(0)).sqrt()  # in balls: a float norm may round up
+    nk0 = sum(((arb(float(k)) * (arb(float(a)) - arb(float(b)))) ** 2 for k, a, b in zip(g.KP1, q0, qd)),
+              arb(0)).sqrt()  # q0 - qd in balls too: the floor must not round up
     floor3 = (1 + (nq**2 / 4 + eps * nk0 * nq / 2).sqrt()) ** 2  # the rhs as m_bar -> inf
     if float(g.epsilon) == 0:
         lhs3_s_up = np.inf  # 2 eps xi_chi = 0: the lhs is infinite for every xi_chi
@@ -272,7 +290,10 @@ def theorem1_certified(platform: Platform, gains: BoundedGains, q0, qd, qdot0=No
         lhs3_p = rhs3_p = None
         if problem is None:
             m_p = arb(mc.m_bar)
-            vm0 = v_m_upper(g, mc.m_bar, mc.m_bar, q0 - qd, qdot0, np.asarray(g.phi0) - phi_true)
+            # V_M grows with every |dq_i| and |phi_tilde_k|: one ulp up on each float difference
+            # covers its rounding (a float difference is within half an ulp of the exact one)
+            vm0 = v_m_upper(g, mc.m_bar, mc.m_bar, _magnitude_up(q0 - qd), qdot0,
+                            _magnitude_up(np.asarray(g.phi0) - phi_true))
             rhs3_p = (1 + (arb(_upper(vm0)) / (2 * m_p)).sqrt()) ** 2
             lhs3_p = num3 / (2 * eps * arb(cache["xi"].xi_chi)) if float(g.epsilon) > 0 else None
             c3["numbers"]["V_M0_proven"] = _upper(vm0)
