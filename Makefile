@@ -18,11 +18,12 @@ $(STAMP): $(PY) pyproject.toml
 
 install: $(STAMP)
 
+# Two workers, whole files each (module fixtures are built once): the suite fits in 10 minutes on 2 cores.
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2 --dist loadfile
 
 test-quick: $(STAMP)
-	$(PY) -m pytest -q -m 'not slow'
+	$(PY) -m pytest -q -n 2 --dist loadfile -m 'not slow'
 
 reproduce: $(STAMP)
 	$(VENV)/bin/stewart reproduce --out results
@@ -33,6 +34,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_plants.py
 	$(PY) benchmarks/bench_campaign.py
 	$(PY) benchmarks/bench_certify.py
+	$(PY) benchmarks/bench_envelope.py
 
 clean:
 	rm -rf $(VENV) build dist src/*.egg-info

@@ -189,3 +189,31 @@ def test_a_sigterm_dropped_inside_a_callback_from_c_arrives_again():
     finally:
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
         sys.unraisablehook = hook
+
+
+def test_sigterm_turned_into_another_error_by_a_library_still_exits_143(monkeypatch):
+    """numba's cache writer, interrupted by SIGTERM mid-compile, raises RuntimeError instead of
+    letting Terminated through: the command must still end as terminated (143), not as a crash."""
+    import stewart.cli as cli
+    from stewart import _proc
+
+    def app():
+        try:
+            _proc._raise_terminated(15, None)
+        except _proc.Terminated:
+            raise RuntimeError("no compiled object yet") from None
+
+    monkeypatch.setattr(_proc, "terminate_as_interrupt", lambda: None)  # keep pytest's own handlers
+    monkeypatch.setattr(cli, "app", app)
+    monkeypatch.setattr(_proc, "_TERMINATION_SEEN", [])
+    with pytest.raises(SystemExit) as exc:
+        cli.main()
+    assert exc.value.code == _proc.EXIT_SIGTERM
+
+    def crash():
+        raise RuntimeError("a plain bug")
+
+    monkeypatch.setattr(cli, "app", crash)
+    monkeypatch.setattr(_proc, "_TERMINATION_SEEN", [])
+    with pytest.raises(RuntimeError, match="a plain bug"):  # without SIGTERM, an error stays an error
+        cli.main()

@@ -8,19 +8,28 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from stewart.reproduce import figures as F
 from stewart.reproduce import reproduce
 from stewart.reproduce import verdicts as V
 from stewart.reproduce.html_check import check_html, find_chromium
 from stewart.reproduce.report import build_report
 from stewart.reproduce.runs import variants
+from stewart.reproduce.certified import CertifyBudget
+from stewart.reproduce.sensitivity import Grid
 
 AXES = ("X", "Y", "Z", "beta", "gamma", "delta")
+#: A reduced sensitivity grid (the full one is tested in test_reproduce_sensitivity.py, as slow):
+#: two points, one of them the scenario's own gains.
+SMALL_GRID = Grid(gamma=(0.5, 5.0), epsilon=(500.0,), lp_scale=(1.0,))
+#: A smaller proof budget for the `certified` column's certificates (about 6 s each instead of 12
+#: on this machine; the shipped certified.toml is still certified with it, with a looser bound).
+TEST_BUDGET = CertifyBudget(max_leaves=128, mass_leaves=30, xi_leaves=30)
 
 
 @pytest.fixture(scope="module")
 def repro(tmp_path_factory):
     out = tmp_path_factory.mktemp("repro") / "results"
-    numbers = reproduce(out, theorem_samples=300)
+    numbers = reproduce(out, theorem_samples=300, sensitivity=SMALL_GRID, certify_budget=TEST_BUDGET)
     return out, numbers
 
 
@@ -43,7 +52,7 @@ def test_outputs_exist(repro):
     for name in ("report.md", "report.html", "report.json"):
         assert (out / name).stat().st_size > 1000
     for stem in ("fig2_errors", "fig3_forces", "fig4_estimates", "fig5_errors_impulse", "fig6_forces_impulse",
-                 "fig_literal", "fig_long"):
+                 "fig_literal", "fig_long", "fig_sensitivity"):
         assert (out / f"{stem}.png").exists() and (out / f"{stem}.svg").exists()
     for key in ("paper-literal", "paper-literal-impulse", "paper", "paper-impulse", "paper-long"):
         for name in ("TCAC", "AC"):
@@ -99,7 +108,7 @@ def test_verdict_flips_when_the_data_change(repro, tmp_path):
     rows[-1][phi] = "200.0"  # above phi_max = 108
     with open(path, "w", newline="") as fh:
         csv.writer(fh).writerows(rows)
-    changed = build_report(copy, variants(), theorem_samples=300)
+    changed = build_report(copy, variants(), theorem_samples=300, sensitivity=SMALL_GRID)
     assert changed["evidence"]["paper"]["verdicts"]["C1"]["verdict"] == V.FAILS
     assert changed["evidence"]["paper"]["verdicts"]["C3"]["verdict"] == V.FAILS
     assert "**fails**" in (copy / "report.md").read_text()
@@ -114,6 +123,44 @@ def test_report_json_is_valid_and_states_every_verdict(repro):
             assert v["verdict"] in (V.HOLDS, V.FAILS, V.UNDECIDED) and v["rule"]
     html = (out / "report.html").read_text()
     assert html.count("<img ") == len(numbers["figures"]) and "data:image/png;base64," in html
+
+
+def test_sensitivity_section_states_the_counts_of_report_json(repro):
+    """The section's sentence counts the verdicts of report.json; the point with the scenario's own
+    gains gives the same runs, so the same C1, as `paper` itself."""
+    out, numbers = repro
+    data = json.loads((out / "report.json").read_text())
+    sens = data["sensitivity"]
+    assert sens["total"] == len(sens["points"]) == SMALL_GRID.size
+    assert sens["axes"] == {"Gamma": [0.5, 5.0], "epsilon": [500.0], "lp_scale": [1.0]}
+    n = {v: sum(p["verdict"] == v for p in sens["points"]) for v in (V.HOLDS, V.FAILS, V.UNDECIDED)}
+    sentence = (f"C1 holds at {n[V.HOLDS]} of the {sens['total']} grid points, fails at {n[V.FAILS]} "
+                f"and cannot be decided at {n[V.UNDECIDED]}")
+    md, html = (out / "report.md").read_text(), (out / "report.html").read_text()
+    assert "## Sensitivity of C1 to the gains" in md and "<h2>Sensitivity of C1 to the gains</h2>" in html
+    assert sentence in md and sentence in html
+    assert numbers["figures"]["sensitivity"] == ["fig_sensitivity.png", "fig_sensitivity.svg"]
+    assert "](fig_sensitivity.png)" in md
+    (own,) = [p for p in sens["points"] if p["own"]]
+    c1 = data["evidence"]["paper"]["verdicts"]["C1"]
+    assert own["key"] == sens["own_point"] and own["settling"] == c1["numbers"] and own["verdict"] == c1["verdict"]
+    for p in sens["points"]:
+        for name in ("TCAC", "AC"):
+            assert _read(out / "runs" / "sensitivity" / p["key"] / f"{name}.csv").keys() == {"t", *(f"e_{a}" for a in AXES)}
+
+
+def test_figures_give_the_same_bytes_every_time(tmp_path):
+    """PNG and SVG alike: matplotlib stamps an SVG with the date and salts its ids at random unless
+    told not to, and a reproduction must give the same bytes from the same runs."""
+    t = np.linspace(0.0, 1.0, 50)
+    tables = {name: {"t": t, **{f"phi_hat_{k}": 1000.0 / k + s * t for k in (1, 2, 3)}}
+              for name, s in (("TCAC", 1.0), ("AC", 2.0))}
+    for sub in ("a", "b"):
+        (tmp_path / sub).mkdir()
+        names = F.fig_estimates(tables, [900, 400, 300], [1100, 600, 400], [1000, 500, 333], tmp_path / sub / "fig",
+                                "estimates")
+    for name in names:
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
 
 
 @pytest.mark.skipif(find_chromium() is None, reason="Debian's chromium is not installed")
@@ -266,3 +313,216 @@ def test_html_check_never_overwrites_a_file_and_writes_nothing_in_the_current_fo
     assert shot.read_bytes() == b"not a screenshot"
     main([str(tmp_path / "missing.html")])  # Chromium missing or the page missing: either way no file here
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.png"]
+
+
+# -- the `certified` column ---------------------------------------------------------------------
+def _certify_dict(scenario, name: str, budget: CertifyBudget) -> dict:
+    from stewart.certify.envelope import certify_scenario
+    from stewart.reproduce.evidence import without_wall_clock
+    return without_wall_clock(json.loads(json.dumps(certify_scenario(scenario, name, **budget.kwargs()).to_dict())))
+
+
+@pytest.mark.slow  # 6-14 s: it recomputes the report or the certificates
+def test_certified_column_has_six_verdicts_and_the_envelopes_of_certify_scenario(repro):
+    """The column judges C1-C6; its envelopes are certify_scenario's own (recomputed here, in the
+    package's pool, with the same budget), and the report shows their verdicts."""
+    from stewart.reproduce.pool import run_in_pool
+    from stewart.reproduce.runs import SCENARIO_DIR
+    from stewart.simulation import load_scenario
+    out, _ = repro
+    data = json.loads((out / "report.json").read_text())
+    verdicts = data["evidence"]["certified"]["verdicts"]
+    assert set(verdicts) == {"C1", "C2", "C3", "C4", "C5", "C6"}
+    assert all(v["verdict"] in (V.HOLDS, V.FAILS, V.UNDECIDED) and v["rule"] and v["why"] for v in verdicts.values())
+    cert = data["certified"]
+    assert cert["present"] is True and cert["scenario_file"] == "certified.toml"
+    assert cert["budget"] == {"max_iterations": 6, "rel_gap": 0.05, **TEST_BUDGET.kwargs()}
+    sc = load_scenario(SCENARIO_DIR / "certified.toml")
+    names = ("TCAC", "AC")
+    fresh = dict(zip(names, (d for _, d in sorted(run_in_pool(_certify_dict, [(sc, n, TEST_BUDGET) for n in names])))))
+    md = (out / "report.md").read_text()
+    assert "| claim | paper-literal | paper | certified |" in md
+    for name in names:
+        assert cert["envelopes"][name] == fresh[name]  # every number, the verdict included
+        shown = cert["envelopes"][name]["verdict"]
+        assert (shown if fresh[name]["certified"] else shown.removeprefix("not certified: ")) in md
+    # C6 there is decided over TCAC's certified region, not the default one
+    assert data["evidence"]["certified"]["theorem1"] == fresh["TCAC"]["theorem1"]
+    assert verdicts["C6"]["numbers"] == V.verdict_c6(fresh["TCAC"]["theorem1"])["numbers"]
+
+
+def test_certified_runs_stay_inside_their_certificates(repro):
+    """Every run of the column (calm and kicked, analytic and MuJoCo plants): the peak commanded
+    force and max |e_i| of report.json are those of the CSVs, and below the certified bound and
+    radius; C5 says so."""
+    out, _ = repro
+    data = json.loads((out / "report.json").read_text())
+    cert, ev = data["certified"], data["evidence"]["certified"]
+    assert set(cert["variants"]) == {"certified", "certified-impulse", "certified-mujoco", "certified-impulse-mujoco"}
+    assert all(e["certified"] for e in cert["envelopes"].values()), (
+        "TEST_BUDGET no longer certifies scenarios/certified.toml: raise it (`stewart reproduce` uses the default)")
+    checks = ev["certificate_checks"]
+    assert len(checks) == 8
+    for key in cert["variants"]:
+        for name in ("TCAC", "AC"):
+            tab = _read(out / "runs" / key / f"{name}.csv")
+            peak = np.abs(np.column_stack([tab[f"tau_cmd_{i}"] for i in range(1, 7)])).max()
+            err = np.abs(np.column_stack([tab[f"e_{a}"] for a in AXES])).max(axis=0)
+            c, env = checks[f"{key}/{name}"], cert["envelopes"][name]
+            assert c["status"] == "completed"
+            assert c["peak_commanded"] == pytest.approx(peak, rel=1e-12)
+            assert c["max_abs_error"] == pytest.approx(err.tolist(), rel=1e-12)
+            assert peak <= env["force_bound"] < env["force_limit"]
+            assert np.all(err <= np.array(env["radius"]))
+    c5 = ev["verdicts"]["C5"]
+    assert c5["verdict"] == V.HOLDS and "every run stayed inside" in c5["why"]
+    assert f"C5 on `certified`: **holds**: {c5['why']}" in (out / "report.md").read_text()
+
+
+@pytest.mark.slow  # 6-14 s: it recomputes the report or the certificates
+def test_the_report_gives_the_same_bytes_from_the_same_runs(repro, tmp_path):
+    """report.json, .md and .html rebuilt from the same runs and certificates are byte-identical
+    (they used to carry the wall-clock seconds of the Theorem 1 proofs)."""
+    out, _ = repro
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    build_report(copy, variants(), theorem_samples=300, sensitivity=SMALL_GRID)
+    for name in ("report.json", "report.md", "report.html"):
+        assert (copy / name).read_bytes() == (out / name).read_bytes(), name
+    assert "_seconds" not in (out / "report.json").read_text()
+
+
+@pytest.mark.slow  # 6-14 s: it recomputes the report or the certificates
+def test_a_scenario_folder_without_certified_toml_gives_a_report_that_says_the_column_is_absent(repro, tmp_path):
+    """No certified.toml: no such runs, no certificates, and a report whose `certified` column and
+    section say it is absent (the other columns are unchanged)."""
+    from stewart.reproduce.runs import SCENARIO_DIR
+    out, numbers = repro
+    folder = tmp_path / "sc"
+    folder.mkdir()
+    for name in ("paper.toml", "paper-literal.toml"):
+        shutil.copy(SCENARIO_DIR / name, folder / name)
+    plan = variants(folder)
+    assert not [v for v in plan if v.key.startswith("certified")]
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy, ignore=shutil.ignore_patterns("certificates", "certified*"))
+    changed = build_report(copy, plan, theorem_samples=300, sensitivity=None)  # no grid: fewer figures to draw
+    assert changed["certified"]["present"] is False and "certified.toml" in changed["certified"]["why"]
+    assert "certified" not in changed["evidence"]
+    for base in ("paper-literal", "paper"):
+        assert changed["evidence"][base]["verdicts"] == numbers["evidence"][base]["verdicts"]
+    md = (copy / "report.md").read_text()
+    assert md.count("**absent**: no certified.toml in the scenario folder") == 6  # one cell per claim
+    assert "Absent: the scenario folder has no certified.toml" in md
+    assert not [k for k in changed["plant_comparison"] if k.startswith("certified")]
+
+
+def test_c5_certified_rule():
+    env = {"TCAC": {"certified": True, "force_bound": 1e5, "radius": [0.05] * 6, "verdict": "certified: ..."}}
+    run = lambda peak, err, status="completed": {"r/TCAC": {"controller": "TCAC", "status": status,  # noqa: E731
+                                                         "peak_commanded": peak, "max_abs_error": [err] * 6}}
+    assert V.verdict_c5_certified(env, run(5e4, 0.04), 5e5)["verdict"] == V.HOLDS
+    over = V.verdict_c5_certified(env, run(1.2e5, 0.04), 5e5)
+    assert over["verdict"] == V.FAILS and "r/TCAC" in over["why"] and "1.2e+05 N" in over["why"]
+    assert V.verdict_c5_certified(env, run(5e4, 0.06), 5e5)["verdict"] == V.FAILS
+    assert V.verdict_c5_certified(env, run(float("nan"), 0.04), 5e5)["verdict"] == V.FAILS
+    assert V.verdict_c5_certified(env, run(5e4, 0.04, "stopped"), 5e5)["verdict"] == V.UNDECIDED
+    failed = {"TCAC": {"certified": False, "force_bound": None, "radius": [None] * 6,
+                       "verdict": "not certified: force under the limit: proven |tau_i| <= 6e5 N"}}
+    res = V.verdict_c5_certified(failed, run(5e4, 0.04), 5e5)
+    assert res["verdict"] == V.FAILS and "no certified gains" in res["why"] and "force under the limit" in res["why"]
+
+
+def test_maneuver_is_measured_against_papers():
+    from dataclasses import replace
+
+    from stewart.reproduce.certified import maneuver
+    from stewart.reproduce.runs import SCENARIO_DIR
+    from stewart.simulation import load_scenario
+    pap = load_scenario(SCENARIO_DIR / "paper.toml")
+    small = replace(pap, q0=pap.qd + 0.25 * (pap.q0 - pap.qd))
+    m = maneuver(small, pap)
+    assert m["collinear"] and m["same_qd"] and m["fraction"] == pytest.approx(0.25, rel=1e-12)
+    skew = replace(pap, q0=pap.qd + np.array([0.1, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    m = maneuver(skew, pap)
+    assert not m["collinear"] and m["ratio_range"] == pytest.approx([0.0, 0.1 / 0.3])
+
+
+def test_the_design_record_is_quoted_and_a_broken_one_is_refused_before_any_run(repro, tmp_path):
+    """certified.design.json beside certified.toml: its provenance keys are quoted in the section;
+    a file that is not a JSON object stops `stewart reproduce` with exit 2, writing nothing."""
+    from typer.testing import CliRunner
+
+    from stewart.cli import app
+    from stewart.reproduce.report import _certified_section
+    from stewart.reproduce.runs import SCENARIO_DIR, read_provenance
+    out, _ = repro
+    folder = tmp_path / "sc"
+    shutil.copytree(SCENARIO_DIR, folder, ignore=shutil.ignore_patterns("*.json"))
+    assert read_provenance(folder) is None
+    entry = lambda name: {"controller": name, "trials": 200, "feasible": 114, "seed": 7,  # noqa: E731
+                          "study": f"s-{name}", "command": f"stewart design x.toml --controller {name}"}
+    record = {"maneuver_fraction": 0.04, "maneuver_rule": "q0 = q_d + 0.04 (q0_paper - q_d)", "other": "not quoted",
+              "controllers": [entry("TCAC"), entry("AC")]}
+    (folder / "certified.design.json").write_text(json.dumps(record))
+    prov = read_provenance(folder)
+    assert list(prov) == ["maneuver_rule", "controllers"]
+    assert [list(e) for e in prov["controllers"]] == [["controller", "trials", "seed", "study", "command"]] * 2
+    n = json.loads((out / "report.json").read_text())
+    n["certified"] = {**n["certified"], "provenance": prov, "provenance_file": "certified.design.json"}
+    (intro,) = [b[1] for b in _certified_section(n) if b[0] == "p" and "comes from" in b[1]]
+    assert ("as certified.design.json beside it records: maneuver_rule = q0 = q_d + 0.04 (q0_paper - q_d); "
+            "controller = TCAC, trials = 200, seed = 7, study = s-TCAC, command = `stewart design x.toml --controller "
+            "TCAC`; controller = AC, trials = 200, seed = 7, study = s-AC, command = `stewart design x.toml "
+            "--controller AC`.") in intro
+    assert "hand-set" not in intro and "not quoted" not in intro and "feasible" not in intro
+    # a flat record (one controller) is quoted the same way
+    (folder / "certified.design.json").write_text(json.dumps(entry("TCAC")))
+    assert read_provenance(folder) == {k: v for k, v in entry("TCAC").items() if k != "feasible"}
+    (folder / "certified.design.json").write_text("[1, 2]")
+    res = CliRunner().invoke(app, ["reproduce", "--out", str(tmp_path / "never"), "--scenarios", str(folder)])
+    assert res.exit_code == 2 and "certified.design.json" in res.output and "Traceback" not in res.output
+    assert not (tmp_path / "never").exists()
+
+
+def test_an_envelope_that_is_not_certified_is_shown_with_its_failing_link(repro):
+    """If a controller's gains are not certified, C5 on the column fails naming the first failing
+    link, the envelope list says so, and its runs are shown with no bound to compare against."""
+    from stewart.reproduce.report import _certified_section
+    out, _ = repro
+    n = json.loads((out / "report.json").read_text())
+    text = "M is not proven positive definite and bounded over R (m_low = -inf, m_bar = inf)"
+    failed = {**n["certified"]["envelopes"]["AC"], "certified": False, "force_bound": None, "radius": [None] * 6,
+              "verdict": f"not certified: mass: {text}"}
+    n["certified"]["envelopes"]["AC"] = failed
+    ev = n["evidence"]["certified"]
+    ev["verdicts"]["C5"] = V.verdict_c5_certified(n["certified"]["envelopes"], ev["certificate_checks"],
+                                                  n["certified"]["force_budget"])
+    assert ev["verdicts"]["C5"]["verdict"] == V.FAILS
+    assert ev["verdicts"]["C5"]["why"] == f"no certified gains: AC: not certified: mass: {text}"
+    blocks = _certified_section(n)
+    (items,) = [b[1] for b in blocks if b[0] == "ul"]
+    assert f"AC: **not certified**, failing link: mass: {text}" in items
+    (table,) = [b for b in blocks if b[0] == "table"]
+    ac_rows = [r for r in table[2] if r[1] == "AC"]
+    assert len(ac_rows) == 4 and all(r[4] == "none (not certified)" and r[-1] == V.NOT_APPLICABLE for r in ac_rows)
+    assert all(r[-1] == "yes" for r in table[2] if r[1] == "TCAC")
+
+
+def test_evidence_is_the_same_every_time_when_theorem_1_gets_proven():
+    """With epsilon = 0.1 the proofs of Theorem 1 run (no witness violates Conditions 1 and 3), and
+    the evidence used to carry their wall-clock seconds: report.json then differed from run to run."""
+    from dataclasses import replace
+
+    from stewart.reproduce.evidence import scenario_evidence
+    from stewart.reproduce.runs import SCENARIO_DIR
+    from stewart.simulation import load_scenario, simulate
+    sc = load_scenario(SCENARIO_DIR / "paper.toml")
+    sc = replace(sc, duration=0.05, controllers=tuple(replace(c, params={**c.params, "epsilon": 0.1}) for c in sc.controllers))
+    calm, kicked = sc.without_disturbances(), replace(sc, disturbances=(replace(sc.disturbances[0], start=0.02, stop=0.03),))
+    runs = {key: {c.name: simulate(s, c.name) for c in s.controllers} for key, s in (("calm", calm), ("kicked", kicked))}
+    args = [{k: r.table for k, r in runs[key].items()} for key in ("calm", "kicked")] + \
+           [{k: r.status for k, r in runs[key].items()} for key in ("calm", "kicked")]
+    first, second = (json.dumps(scenario_evidence(calm, (0.02, 0.03), *args, theorem_samples=50)) for _ in range(2))
+    assert '"satisfied"' in first or '"not decidable"' in first  # a proof did run
+    assert first == second and "seconds" not in first

@@ -23,7 +23,7 @@ import sys
 import threading
 import time
 
-__all__ = ["Terminated", "die_with_parent", "terminate_as_interrupt", "init_worker", "terminate_pool",
+__all__ = ["Terminated", "termination_seen", "die_with_parent", "terminate_as_interrupt", "init_worker", "terminate_pool",
            "signals_deferred", "EXIT_SIGTERM", "EXIT_SIGINT", "pid_alive"]
 
 #: The signals a command turns into exceptions (KeyboardInterrupt, :class:`Terminated`).
@@ -41,7 +41,18 @@ class Terminated(BaseException):
     so that ``except Exception`` blocks do not swallow it)."""
 
 
+_TERMINATION_SEEN = []
+
+
+def termination_seen() -> bool:
+    """Has SIGTERM reached this process's handler? A library that catches the ``Terminated`` raised
+    inside it (numba's cache writer does) may surface another error instead: the command still
+    ends as terminated."""
+    return bool(_TERMINATION_SEEN)
+
+
 def _raise_terminated(signum, frame):  # noqa: ARG001 (signal handler signature)
+    _TERMINATION_SEEN.append(signum)
     raise Terminated(f"terminated by signal {signum}")
 
 

@@ -3,28 +3,46 @@ a-priori force bounds against the limit, and Theorem 1's conditions, for each co
 
 Theorem 1 is decided rigorously (:func:`stewart.certify.theorem.theorem1_certified`): "satisfied"
 only when proven with the rigorous constants, "violated" only with a witness, "not decidable"
-otherwise."""
+otherwise. For each failing bound or violated condition, :mod:`stewart.analysis.advice` says which
+gain to change and to what (each suggestion re-checked before it is given)."""
 
 from __future__ import annotations
+
+import json
 
 import numpy as np
 
 from .analysis import default_region, force_bound, force_bound_along, force_bound_over_box
+from .analysis.advice import advise_controller
 from .certify.theorem import theorem1_certified
 from .control import BoundedController
+from .errors import ValidationError
 from .kinematics import scan_path
 from .simulation import Scenario, build_controller
 
-__all__ = ["check_scenario"]
+__all__ = ["check_scenario", "report_json"]
 
 
 #: Leaf budgets of the proven m_bar, m_low and xi_chi (about 30 ms a leaf, spent only on a
 #: condition the sampled witness has not already violated).
 MASS_LEAVES, CHI_LEAVES = 60, 60
+#: Samples of the sampled xi_chi (each costs an eigen-decomposition of S(q) and dM/dq).
+CHI_SAMPLES = 400
 
 
-def check_scenario(sc: Scenario, samples: int = 2000, seed: int = 0) -> dict:
+def check_scenario(sc: Scenario, samples: int = 2000, seed: int = 0, mass_leaves: int = MASS_LEAVES,
+                   chi_leaves: int = CHI_LEAVES, chi_samples: int = CHI_SAMPLES) -> dict:
     """Pre-flight checks of a scenario.
+
+    Parameters
+    ----------
+    sc : Scenario
+    samples, seed : int
+        Sample count of the sampled m_bar and box bounds, and the seed of every sample.
+    mass_leaves, chi_leaves : int
+        Leaf budgets of the proven m_bar, m_low and xi_chi (only their tightness depends on them).
+    chi_samples : int
+        Samples of the sampled xi_chi.
 
     Returns
     -------
@@ -33,8 +51,14 @@ def check_scenario(sc: Scenario, samples: int = 2000, seed: int = 0) -> dict:
         ``controllers``: for each bounded-family controller, the bounds at q0, along the path and
         over the region box, whether they exceed the limit, and Theorem 1's three conditions
         decided rigorously (the layout of ``theorem1_conditions``, proven and sampled numbers
-        side by side).
+        side by side);
+        ``advice``: a list, for each controller's failing bound (at q0 or along the path) and violated
+        condition, of suggested gain changes (:meth:`stewart.analysis.advice.Advice.as_dict`: the
+        controller, the item fixed, the gain, its current and suggested value, the exact boundary
+        value, the scenario keys to change and a one-line text); empty when nothing fails.
     """
+    if isinstance(chi_samples, bool) or not isinstance(chi_samples, (int, np.integer)) or chi_samples < 1:
+        raise ValidationError("chi_samples", chi_samples, "an integer >= 1", "check_scenario")
     scan = scan_path(sc.model, sc.q0, sc.qd)
     out = {
         "scenario": sc.name,
@@ -48,6 +72,7 @@ def check_scenario(sc: Scenario, samples: int = 2000, seed: int = 0) -> dict:
             "worst_q": scan.worst_q.tolist(),
         },
         "controllers": {},
+        "advice": [],
     }
     lower, upper = default_region(sc.q0, sc.qd)
     path_q = sc.q0 + np.linspace(0, 1, 201)[:, None] * (sc.qd - sc.q0)
@@ -77,7 +102,18 @@ def check_scenario(sc: Scenario, samples: int = 2000, seed: int = 0) -> dict:
             entry["tau_at_t0_max"] = float(np.max(np.abs(tau0)))
             if ctrl.adaptive:
                 entry["theorem1"] = theorem1_certified(sc.model, g, sc.q0, sc.qd, phi_true=sc.plant.phi,
-                                                       samples=samples, seed=seed, mass_leaves=MASS_LEAVES,
-                                                       chi_leaves=CHI_LEAVES, mass_cache=mass_cache)
+                                                       samples=samples, chi_samples=chi_samples, seed=seed,
+                                                       mass_leaves=mass_leaves,
+                                                       chi_leaves=chi_leaves, mass_cache=mass_cache)
+            advice = advise_controller(sc.model, spec.name, spec.type, g, sc.q0, path_q, sc.force_limit,
+                                       entry["bounds"], entry.get("theorem1"))
+            out["advice"] += [a.as_dict() for a in advice]
         out["controllers"][spec.name] = entry
     return out
+
+
+def report_json(report: dict) -> str:
+    """``check_scenario``'s report as strict JSON text: a number that is not finite (a bound at a
+    singular pose) becomes ``null``, arrays become lists."""
+    from .io.output import json_ready
+    return json.dumps(json_ready(report), indent=2, allow_nan=False)

@@ -100,9 +100,12 @@ def run(scenario: Path = typer.Argument(..., help="Scenario TOML file."),
 @app.command()
 def check(scenario: Path = typer.Argument(..., help="Scenario TOML file."),
           samples: int = typer.Option(2000, help="Samples for the sampled maxima (m_bar, xi_chi, box bounds)."),
-          seed: int = typer.Option(0, help="Seed of those samples.")) -> None:
-    """Before simulating: the path's singularities, the a-priori force bounds, Theorem 1's conditions."""
-    from .checks import check_scenario
+          seed: int = typer.Option(0, help="Seed of those samples."),
+          as_json: bool = typer.Option(False, "--json", help="Print the whole report, advice list included, as JSON.")
+          ) -> None:
+    """Before simulating: the path's singularities, the a-priori force bounds, Theorem 1's conditions,
+    and for whatever fails, which gain to change and to what."""
+    from .checks import check_scenario, report_json
     from .errors import ValidationError
     from .simulation import load_scenario
     try:
@@ -114,6 +117,9 @@ def check(scenario: Path = typer.Argument(..., help="Scenario TOML file."),
         rep = check_scenario(sc, samples=samples, seed=seed)
     except StewartError as err:
         _fail(err)
+    if as_json:
+        typer.echo(report_json(rep))
+        return
     out = out_console()
     p = rep["path"]
     out.print(f"[bold]{rep['scenario']}[/]: straight path q0 -> q_d")
@@ -151,6 +157,11 @@ def check(scenario: Path = typer.Argument(..., help="Scenario TOML file."),
             if sides:
                 out.print("      " + "; ".join(sides))
             out.print(f"      {cond['how']}")
+        advice = [a for a in rep["advice"] if a["controller"] == name]
+        if advice:  # after the failing checks: what to change (stewart.analysis.advice)
+            out.print("  [bold]advice[/] (one change at a time, all else equal; each re-checked before it is given):")
+            for a in advice:
+                out.print(f"    - {escape(a['text'])}", highlight=False)
 
 
 def _pose_list(text: str, what: str) -> list[float]:
@@ -169,32 +180,47 @@ def certify(scenario: Path = typer.Argument(..., help="Scenario TOML file."),
             controller: list[str] | None = typer.Option(None, "--controller", help="Certify only these (repeatable); "
                                                         "default: every tcac, ac and tpd controller."),
             box: tuple[str, str] | None = typer.Option(None, "--box", help="LOWER UPPER, six numbers each, "
-                                                       "e.g. --box '0.2,0.1,0.5,0.1,0.4,0.9' '0.4,0.3,0.7,0.3,0.6,1.1'; "
-                                                       "default: q0 to q_d, padded by 10 % (as `check`)."),
+                                                       "e.g. --box '0.2,0.1,0.5,0.1,0.4,0.9' '0.4,0.3,0.7,0.3,0.6,1.1': "
+                                                       "certify the force over this box of poses only; default: the "
+                                                       "certified envelope of the motion."),
             rel_gap: float = typer.Option(0.05, "--rel-gap", help="Stop refining when proven / found <= 1 + this."),
-            max_leaves: int = typer.Option(512, "--max-leaves", help="Sub-boxes at most, per controller.")) -> None:
-    """Prove, over a box of poses, that each controller's force stays under the limit (exit 0), or not (exit 3)."""
+            max_leaves: int = typer.Option(512, "--max-leaves", help="Sub-boxes at most, per force certificate."),
+            mass_leaves: int = typer.Option(60, "--mass-leaves", help="Sub-boxes at most for M's eigenvalue bounds, "
+                                                                       "per region (envelope only).")) -> None:
+    """Prove that the motion stays in a region and the force under the limit (exit 0), or say which link fails (exit 3).
+
+    Without --box: the certified envelope (Theorem 1's sublevel set, docs/certify.md). With --box: the
+    force over that box of poses, whatever the motion does."""
     from .certify.box import certify_box, scenario_box
+    from .certify.envelope import certify_scenario
     from .errors import ValidationError
     from .simulation import load_scenario
     try:
         if not 0 < rel_gap <= 10:
             raise ValidationError("--rel-gap", rel_gap, "a number in (0, 10]")
-        if not 1 <= max_leaves <= 1_000_000:
-            raise ValidationError("--max-leaves", max_leaves, "a whole number from 1 to 1000000")
+        for key, value in (("--max-leaves", max_leaves), ("--mass-leaves", mass_leaves)):
+            if not 1 <= value <= 1_000_000:
+                raise ValidationError(key, value, "a whole number from 1 to 1000000")
         sc = load_scenario(scenario)
-        lower, upper = (None, None) if box is None else (_pose_list(box[0], "--box LOWER"),
-                                                          _pose_list(box[1], "--box UPPER"))
-        lower, upper = scenario_box(sc, lower, upper)
         bounded = [c.name for c in sc.controllers if c.type in ("tcac", "ac", "tpd")]
         names = list(controller or bounded)
         if not names:
             raise ValidationError("controller", [c.name for c in sc.controllers], "at least one controller of the "
                                   "bounded family (tcac, ac, tpd) to certify", sc.source)
-        verdicts, mass = certify_box(sc, names, lower, upper, rel_gap=rel_gap, max_leaves=max_leaves)
+        if box is None:
+            envelopes = [certify_scenario(sc, name, rel_gap=rel_gap, max_leaves=max_leaves, mass_leaves=mass_leaves)
+                         for name in names]
+        else:
+            lower, upper = scenario_box(sc, _pose_list(box[0], "--box LOWER"), _pose_list(box[1], "--box UPPER"))
+            verdicts, mass = certify_box(sc, names, lower, upper, rel_gap=rel_gap, max_leaves=max_leaves)
     except StewartError as err:
         _fail(err)
     out = out_console()
+    if box is None:
+        _print_envelopes(out, sc, envelopes)
+        if not all(e.certified for e in envelopes):
+            raise typer.Exit(code=3)
+        return
     fmt = lambda v: "[" + ", ".join(f"{x:.4g}" for x in v) + "]"  # noqa: E731
     out.print(f"[bold]{escape(sc.name)}[/]: box {fmt(lower)} .. {fmt(upper)} [m, rad]; limit {sc.force_limit:.6g} N")
     out.print("  proven over every pose of the box (outward-rounded ball arithmetic); 'found' is a pose's value")
@@ -208,9 +234,66 @@ def certify(scenario: Path = typer.Argument(..., help="Scenario TOML file."),
     low = f"{mass.m_low:.6g}" if mass.m_low > 0 else f"{mass.m_low:.6g} (not proven > 0)"
     out.print(f"eig(M) over the box: m_bar <= {mass.m_bar:.6g} (found {mass.m_bar_sampled:.6g}), "
               f"m_low >= {low} (found {mass.m_low_sampled:.6g})")
-    out.print("This certifies the box, not the motion: that a run stays inside the box is not proven here.")
+    out.print("This certifies the box, not the motion: without --box, `certify` proves the region the motion stays in.")
     if not all(v.certified for v in verdicts):
         raise typer.Exit(code=3)
+
+
+def _print_envelopes(out, sc, envelopes) -> None:
+    """The certified envelope of each controller: its links, constants and verdict."""
+    fmt = lambda v: "[" + ", ".join(f"{x:.4g}" for x in v) + "]"  # noqa: E731
+    out.print(f"[bold]{escape(sc.name)}[/]: q_d = {fmt(sc.qd)}, q0 = {fmt(sc.q0)} [m, rad]; limit {sc.force_limit:.6g} N")
+    for e in envelopes:
+        out.print(f"[bold]{escape(e.controller)}[/]: region R = q_d +- {fmt(e.region[1] - e.qd)} after {e.iterations} "
+                  f"iteration(s), {e.seconds:.1f} s; proven m_bar <= {e.m_bar:.6g}, m_low >= {e.m_low:.6g}, "
+                  f"xi_chi <= {e.xi_chi:.6g}")
+        for link in e.links:
+            mark = "[green]holds[/]" if link.holds else "[red]fails[/]"
+            out.print(f"  {escape(link.name)}: {mark}: {escape(link.text)}")
+        if e.theorem1:
+            out.print("  Theorem 1 over R (reported, not used by the chain): "
+                      + "; ".join(f"{escape(c['name'])} {escape(c['status'])}" for c in e.theorem1))
+        colour = "green" if e.certified else "red"
+        out.print(f"  [{colour}]{escape(e.verdict)}[/]")
+
+
+@app.command()
+def design(scenario: Path = typer.Argument(..., help="Scenario TOML file."),
+           controller: str = typer.Option(..., "--controller", help="The controller to tune (type tcac or ac)."),
+           out: Path = typer.Option(..., "--out", help="Output folder: new, empty, or an earlier stewart output "
+                                                        "(written atomically)."),
+           trials: int = typer.Option(200, "--trials", help="Finished trials wanted in all (a resumed study's count)."),
+           draws: int = typer.Option(2, "--draws", help="Seeded payload draws besides the nominal plant."),
+           seed: int = typer.Option(0, "--seed", help="Seed of the payload draws and the samplers."),
+           storage: str | None = typer.Option(None, "--storage", help="Optuna RDB URL (default: sqlite:///OUT.optuna.db, "
+                                                                      "beside --out); rerun with it to resume."),
+           study_name: str | None = typer.Option(None, "--study-name", help="Default: SCENARIO-CONTROLLER."),
+           workers: int | None = typer.Option(None, "--workers", help="Worker processes (default: CPUs)."),
+           dask: str | None = typer.Option(None, "--dask", help="local:N or tcp://HOST:PORT: run the trials on Dask."),
+           box: tuple[str, str] | None = typer.Option(None, "--box", help="LOWER UPPER, six numbers each [m, rad]: the "
+                                                      "region the envelope is proven over (default: its own choice)."),
+           force: bool = typer.Option(False, "--force", help="Replace a non-empty --out folder that is not a stewart "
+                                                             "output (never a file, nor a folder holding an input)."),
+           progress: bool = typer.Option(True, "--progress/--no-progress", help="Show the progress bar.")) -> None:
+    """Tune a controller's gains under the certified envelope (Optuna): designed TOML, trials.csv, pareto.png."""
+    from .design import DesignOptions
+    from .design import design as run_design
+    from .design.cli import progress_bar
+    console = wide_console()
+    try:
+        region = None if box is None else (_pose_list(box[0], "--box LOWER"), _pose_list(box[1], "--box UPPER"))
+        opts = DesignOptions(controller=controller, trials=trials, draws=draws, seed=seed, storage=storage,
+                             study_name=study_name, workers=workers, dask=dask, box=region, force=force)
+        with progress_bar(console, progress) as bar:
+            res = run_design(scenario, out, opts, progress=bar)
+    except StewartError as err:
+        _fail(err)
+    console.print(f"{res.study_name}: {res.trials} trials ({res.new_trials} new) in {res.seconds:.1f} s; "
+                  f"study in {res.storage}", markup=False)
+    console.print(res.verdict, markup=False)
+    console.print(f"wrote {out}/" + ", ".join(res.files), markup=False)
+    if res.exit_code:
+        raise typer.Exit(code=res.exit_code)
 
 
 @app.command()
@@ -218,19 +301,20 @@ def reproduce(out: Path = typer.Option(Path("results"), "--out", help="Output fo
                                                                      "stewart output (written atomically)."),
               force: bool = typer.Option(False, "--force", help="Replace a non-empty --out folder that is not a "
                                                                 "stewart output (never a file, nor one holding an input)."),
-              scenarios: Path | None = typer.Option(None, help="Folder with paper.toml and paper-literal.toml."),
-              mujoco: bool = typer.Option(True, "--mujoco/--no-mujoco", help="Also run `paper` on the MuJoCo plant.")) -> None:
+              scenarios: Path | None = typer.Option(None, help="Folder with paper.toml, paper-literal.toml and "
+                                                              "(optional) certified.toml."),
+              mujoco: bool = typer.Option(True, "--mujoco/--no-mujoco", help="Also run `paper` and `certified` on "
+                                                                             "the MuJoCo plant.")) -> None:
     """Reproduce the paper: all runs, Figs. 2-6 analogues, report.md and report.html with verdicts."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from .reproduce import reproduce as run_reproduction
-    from .reproduce.runs import SCENARIO_DIR
+    from .reproduce.runs import SCENARIO_DIR, reproduction_inputs
     console = wide_console()
     try:
         from .io import check_output_target
         folder = scenarios or SCENARIO_DIR
-        inputs = [folder / f"{n}.toml" for n in ("paper", "paper-literal")]
-        check_output_target(out, force, inputs)  # at once, not after compiling
+        check_output_target(out, force, reproduction_inputs(folder))  # at once, not after compiling
         with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                       console=console) as bar:
             task = bar.add_task("compiling kernels (first run only) and running", total=None)
@@ -244,10 +328,12 @@ def reproduce(out: Path = typer.Option(Path("results"), "--out", help="Output fo
         _fail(err)
     from rich.table import Table
     t = Table(title="Verdicts (details in report.md)")
-    for col in ("claim", "paper-literal", "paper"):
+    columns = ("paper-literal", "paper", "certified")
+    for col in ("claim", *columns):
         t.add_column(col)
     for c, text in numbers["claims"].items():
-        t.add_row(f"{c} {text}", *(numbers["evidence"][b]["verdicts"][c]["verdict"] for b in ("paper-literal", "paper")))
+        t.add_row(f"{c} {text}", *(numbers["evidence"].get(b, {}).get("verdicts", {}).get(c, {}).get("verdict", "absent")
+                                   for b in columns))
     console.print(t)
     console.print(f"wrote {out}/report.md, {out}/report.html, figures and runs/")
 
@@ -261,12 +347,18 @@ def main() -> None:
     """Entry point. SIGTERM unwinds like Ctrl-C (temporary outputs are removed) and exits 143."""
     import sys
 
-    from ._proc import EXIT_SIGTERM, Terminated, terminate_as_interrupt
+    from ._proc import EXIT_SIGTERM, Terminated, terminate_as_interrupt, termination_seen
     terminate_as_interrupt()
     try:
         app()
     except Terminated:
         sys.exit(EXIT_SIGTERM)
+    except BaseException:
+        # SIGTERM landed inside a library that turned it into an error of its own (numba's cache
+        # writer raises RuntimeError when interrupted mid-compile): still a terminated command
+        if termination_seen():
+            sys.exit(EXIT_SIGTERM)
+        raise
 
 
 if __name__ == "__main__":

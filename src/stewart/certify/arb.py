@@ -17,7 +17,8 @@ from flint import arb, arb_mat, ctx
 
 from ..errors import ValidationError
 
-__all__ = ["box_balls", "upper_abs", "lower_bound", "upper_bound", "to_arb_mat", "midpoints", "radii",
+__all__ = ["box_balls", "upper_abs", "lower_bound", "upper_bound", "ball_upper", "ball_lower", "to_arb_mat",
+           "midpoints", "radii",
            "check_box", "WORKING_PREC"]
 
 #: Working precision of the balls [bits]. Doubles carry 53; a few more keep the radii from growing
@@ -66,6 +67,16 @@ def upper_bound(balls) -> np.ndarray:
 def lower_bound(balls) -> np.ndarray:
     """Floats <= every value of each ball (rounded down), same shape."""
     return -upper_bound(-np.asarray(balls, dtype=object))
+
+
+def ball_upper(x) -> float:
+    """The upper end of one ball, as a float rounded up."""
+    return float(upper_bound([x])[0])
+
+
+def ball_lower(x) -> float:
+    """The lower end of one ball, as a float rounded down."""
+    return float(lower_bound([x])[0])
 
 
 def upper_abs(balls) -> np.ndarray:

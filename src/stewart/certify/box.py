@@ -1,10 +1,10 @@
-"""What ``stewart certify`` decides for a scenario: over a box of poses, is the force each
-controller can command proven to stay under the actuator limit?
+"""What ``stewart certify --box`` decides for a scenario: over a given box of poses, is the force
+each controller can command proven to stay under the actuator limit?
 
-This certifies the box, not yet the motion: it proves ``|tau_i| <= upper_i`` for every pose of the
-box (the row-wise bound of the family (17), whatever the velocities and estimates), and proves
-Theorem 1's ``m_bar`` and ``m_low`` over it. That the motion stays in the box is a further step
-(the certified envelope), which this module does not take; its report says so.
+This certifies the box, not the motion: it proves ``|tau_i| <= upper_i`` for every pose of the box
+(the row-wise bound of the family (17), whatever the velocities and estimates), and proves Theorem
+1's ``m_bar`` and ``m_low`` over it. That the motion stays in a region is the certified envelope
+(:mod:`.envelope`), which ``stewart certify`` proves without ``--box``.
 """
 
 from __future__ import annotations

@@ -94,7 +94,8 @@ from ..control.gains import BoundedGains
 from ..dynamics.model import _mass_matrix
 from ..errors import ValidationError
 from ..platform import Platform
-from .arb import box_balls, check_box, lower_bound, midpoints, radii, to_arb_mat, upper_abs, upper_bound
+from .arb import (ball_lower, ball_upper, box_balls, check_box, lower_bound, midpoints, radii, to_arb_mat, upper_abs,
+                  upper_bound)
 from .dual import dual_box, gradients, values
 
 __all__ = ["MassConstants", "mass_constants", "XiChiBound", "xi_chi_bound", "leaf_xi_chi_bound",
@@ -154,14 +155,6 @@ class MassConstants:
         return self.m_low_sampled / self.m_low if self.m_low > 0 else float("inf")
 
 
-def _ball_upper(x: arb) -> float:
-    return float(upper_bound([x])[0])
-
-
-def _ball_lower(x: arb) -> float:
-    return float(lower_bound([x])[0])
-
-
 def symmetric_eigen_range(A: np.ndarray) -> tuple[float, float]:
     """Floats ``(lo, hi)`` with ``lo <= lambda_min(A)`` and ``lambda_max(A) <= hi`` for a symmetric
     float matrix A (n, n): numpy's eigenvectors, Gershgorin on ``V^T A V`` and Ostrowski's theorem
@@ -191,11 +184,11 @@ def spectral_radius_bound(R: np.ndarray) -> float:
         return 0.0
     n = R.shape[0]
     row_sums = [sum((arb(R[i, j]) for j in range(n)), arb(0)) for i in range(n)]
-    inf_norm = max(_ball_upper(s) for s in row_sums)
+    inf_norm = max(ball_upper(s) for s in row_sums)
     _, V = np.linalg.eigh(R)
     x = np.abs(V[:, -1])
     x = np.maximum(x, 1e-3 * x.max())  # any positive x gives an upper bound; keep it positive
-    cw = max(_ball_upper(sum((arb(R[i, j]) * arb(x[j]) for j in range(n)), arb(0)) / arb(x[i]))
+    cw = max(ball_upper(sum((arb(R[i, j]) * arb(x[j]) for j in range(n)), arb(0)) / arb(x[i]))
              for i in range(n))
     return min(inf_norm, cw)
 
@@ -240,7 +233,7 @@ def _scaled_gershgorin(B: np.ndarray) -> tuple[float, float]:
                     r = e * sum((arb(x) for x in a[i]), arb(0))
                 else:
                     r = arb(a[i, k]) / e + sum((arb(a[i, j]) for j in range(n) if j != k), arb(0))
-                ends.append(_ball_upper(d + r))
+                ends.append(ball_upper(d + r))
             if sign > 0:
                 best_hi = min(best_hi, max(ends))
             else:
@@ -256,7 +249,7 @@ def _orthogonality_defect(Va: arb_mat, n: int) -> arb:
     """A ball-exact float ``eta >= ||V^T V - I||_F >= ||V^T V - I||_2``."""
     G = Va.transpose() * Va - _identity_mat(n)
     eta = sum((G[i, j] ** 2 for i in range(n) for j in range(n)), arb(0)).sqrt()
-    return arb(_ball_upper(eta))
+    return arb(ball_upper(eta))
 
 
 def _ostrowski(b_lo: float, b_hi: float, eta: arb) -> tuple[float, float]:
@@ -266,7 +259,7 @@ def _ostrowski(b_lo: float, b_hi: float, eta: arb) -> tuple[float, float]:
         return -np.inf, np.inf
     hi_A = arb(b_hi) / ((1 - eta) if b_hi >= 0 else (1 + eta))
     lo_A = arb(b_lo) / ((1 + eta) if b_lo >= 0 else (1 - eta))
-    return _ball_lower(lo_A), _ball_upper(hi_A)
+    return ball_lower(lo_A), ball_upper(hi_A)
 
 
 def _to_object(A: arb_mat) -> np.ndarray:
@@ -316,7 +309,7 @@ def symmetric_ball_spectrum(Sb: np.ndarray) -> tuple[float, float]:
     R = np.maximum(R, R.T)  # |E_ij| <= R_ij and |E_ji| <= R_ji, E symmetric: both <= the larger
     rho = spectral_radius_bound(R)
     lam_lo, lam_hi = symmetric_eigen_range(Sc)
-    weyl = (_ball_lower(arb(lam_lo) - arb(rho)), _ball_upper(arb(lam_hi) + arb(rho)))
+    weyl = (ball_lower(arb(lam_lo) - arb(rho)), ball_upper(arb(lam_hi) + arb(rho)))
     _, V = np.linalg.eigh(Sc)
     Va = to_arb_mat(V)
     b_lo, b_hi = _scaled_gershgorin(_symmetric_enclosure(_to_object(Va.transpose() * to_arb_mat(Sb) * Va)))
@@ -523,7 +516,7 @@ def _xi_leaf(platform, gains, qd, lo, hi) -> tuple[float, np.ndarray]:
             S[i, j] = row_scale[i] * M_box[i, j] + sum((half_tanh[k] * D[k, i, j] for k in range(6)), arb(0))
     sym = np.array([[(S[i, j] + S[j, i]) / 2 for j in range(6)] for i in range(6)], dtype=object)
     lo_s, hi_s = symmetric_ball_spectrum(sym)
-    return _ball_upper(abs(arb(lo_s)).max(abs(arb(hi_s)))), scores
+    return ball_upper(abs(arb(lo_s)).max(abs(arb(hi_s)))), scores
 
 
 def xi_chi_bound(platform: Platform, gains: BoundedGains, qd, lower, upper, max_leaves: int = 500,

@@ -39,7 +39,7 @@ from ..analysis.theorem import SATISFIED, UNDECIDED, VIOLATED, default_region, t
 from ..control.gains import BoundedGains
 from ..errors import ValidationError
 from ..platform import Platform
-from .arb import lower_bound, upper_bound
+from .arb import ball_lower, ball_upper
 from .inertia import mass_constants, xi_chi_bound
 
 __all__ = ["theorem1_certified", "v_m_upper", "WITNESS_SLACK", "INTEGRAL_STEPS"]
@@ -49,16 +49,6 @@ _SOURCE = "theorem1_certified"
 WITNESS_SLACK = 1e-9
 #: Sub-intervals of the upper Riemann sum that bounds ``int_0^dq Tanh(KP2 sig(r)^alpha) dr``.
 INTEGRAL_STEPS = 256
-
-
-def _upper(x: arb) -> float:
-    """The upper end of a ball, as a float rounded up."""
-    return float(upper_bound([x])[0])
-
-
-def _lower(x: arb) -> float:
-    """The lower end of a ball, as a float rounded down."""
-    return float(lower_bound([x])[0])
 
 
 def _json(x: float) -> float | None:
@@ -108,7 +98,7 @@ def v_m_upper(gains: BoundedGains, m_bar: float, mu_M: float, dq, qdot, phi_tild
     out += arb(float(g.LP1.max())) / arb(float(g.KP1.min())) * lncosh
     integ = [_integral_upper(d, float(k), float(g.alpha), steps) for d, k in zip(dq, g.KP2)]
     # each component's upper end, squared: the 2-norm is monotone in the components' magnitudes
-    norm_int = sum((arb(_upper(x)) ** 2 for x in integ), arb(0)).sqrt()
+    norm_int = sum((arb(ball_upper(x)) ** 2 for x in integ), arb(0)).sqrt()
     out += arb(float(g.LP2.max())) * norm_int
     active = g.Gamma > 0
     if np.any(active):
@@ -221,7 +211,7 @@ def theorem1_certified(platform: Platform, gains: BoundedGains, q0, qd, qdot0=No
     c1 = {**c1s, "numbers": dict(c1s["numbers"])}
     m_s = float(c1s["numbers"]["m_bar"])
     lhs1_s = arb(m_s) * low_slack * eps**2
-    if np.isfinite(m_s) and _lower(lhs1_s) > _upper(p1):
+    if np.isfinite(m_s) and ball_lower(lhs1_s) > ball_upper(p1):
         c1["status"] = VIOLATED
         c1["how"] = ("Violated with a witness: the sampled m_bar, a value of lambda_max(M) at a pose of the region and "
                      "so a lower bound of every valid m_bar, already gives m_bar eps^2 > lambda_min(LP1) "
@@ -233,17 +223,17 @@ def theorem1_certified(platform: Platform, gains: BoundedGains, q0, qd, qdot0=No
         problem = mass_problem(mc)
         lhs1_p = arb(mc.m_bar) * eps**2 if np.isfinite(mc.m_bar) else None
         c1["numbers"]["lhs_sampled"] = c1s["lhs"]
-        if problem is None and _upper(lhs1_p) <= _lower(p1):
-            c1["status"], c1["lhs"] = SATISFIED, _upper(lhs1_p)
+        if problem is None and ball_upper(lhs1_p) <= ball_lower(p1):
+            c1["status"], c1["lhs"] = SATISFIED, ball_upper(lhs1_p)
             c1["numbers"]["decided_by"] = "proven m_bar"
             c1["how"] = (f"Proven: m_bar eps^2 <= lambda_min(LP1) lambda_min(KP1^-1) with the {how_proof_m}, "
                          "evaluated in ball arithmetic; M proven positive definite (m_low > 0).")
         else:
             c1["status"] = UNDECIDED
             if lhs1_p is not None:
-                c1["lhs"] = _upper(lhs1_p)
+                c1["lhs"] = ball_upper(lhs1_p)
             why = problem or (f"the sampled m_bar passes (lhs {c1s['lhs']:.4g}) but the proven m_bar does not "
-                              f"(lhs {_upper(lhs1_p):.4g} > rhs {c1s['rhs']:.4g}): the true sup lies between them")
+                              f"(lhs {ball_upper(lhs1_p):.4g} > rhs {c1s['rhs']:.4g}): the true sup lies between them")
             c1["numbers"]["decided_by"] = None
             which = f"the {how_proof_m}" if lhs1_p is not None else "the sampled m_bar (no finite proven one)"
             c1["how"] = f"Not decidable: {why}. lhs is with {which}; sampled side: {sampled_m}."
@@ -261,9 +251,9 @@ def theorem1_certified(platform: Platform, gains: BoundedGains, q0, qd, qdot0=No
         lhs3_s_up = np.inf  # 2 eps xi_chi = 0: the lhs is infinite for every xi_chi
     else:
         xi_low = arb(xi_s) * low_slack
-        lhs3_s_up = _upper(num3 / (2 * eps * xi_low)) if np.isfinite(xi_s) and xi_s > 0 else np.inf
-    c3["numbers"]["rhs_floor"] = _lower(floor3)
-    if lhs3_s_up < _lower(floor3):
+        lhs3_s_up = ball_upper(num3 / (2 * eps * xi_low)) if np.isfinite(xi_s) and xi_s > 0 else np.inf
+    c3["numbers"]["rhs_floor"] = ball_lower(floor3)
+    if lhs3_s_up < ball_lower(floor3):
         c3["status"] = VIOLATED
         c3["numbers"]["decided_by"] = "sampled xi_chi (witness) against the floor"
         c3["how"] = ("Violated with a witness: with the sampled xi_chi (a value of rho(sym S) at a pose of the region, a "
@@ -294,12 +284,12 @@ def theorem1_certified(platform: Platform, gains: BoundedGains, q0, qd, qdot0=No
             # covers its rounding (a float difference is within half an ulp of the exact one)
             vm0 = v_m_upper(g, mc.m_bar, mc.m_bar, _magnitude_up(q0 - qd), qdot0,
                             _magnitude_up(np.asarray(g.phi0) - phi_true))
-            rhs3_p = (1 + (arb(_upper(vm0)) / (2 * m_p)).sqrt()) ** 2
+            rhs3_p = (1 + (arb(ball_upper(vm0)) / (2 * m_p)).sqrt()) ** 2
             lhs3_p = num3 / (2 * eps * arb(cache["xi"].xi_chi)) if float(g.epsilon) > 0 else None
-            c3["numbers"]["V_M0_proven"] = _upper(vm0)
-            c3["rhs"] = _upper(rhs3_p)
-            c3["lhs"] = float("inf") if lhs3_p is None else _lower(lhs3_p)
-        if problem is None and (lhs3_p is None or _lower(lhs3_p) >= _upper(rhs3_p)):
+            c3["numbers"]["V_M0_proven"] = ball_upper(vm0)
+            c3["rhs"] = ball_upper(rhs3_p)
+            c3["lhs"] = float("inf") if lhs3_p is None else ball_lower(lhs3_p)
+        if problem is None and (lhs3_p is None or ball_lower(lhs3_p) >= ball_upper(rhs3_p)):
             c3["status"] = SATISFIED
             c3["numbers"]["decided_by"] = "proven xi_chi and proven m_bar"
             c3["how"] = (f"Proven: the condition holds with the {how_xi}the {how_proof_m}, mu_M = proven m_bar, "

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["FORMATS", "write_table", "write_summary"]
+__all__ = ["FORMATS", "write_table", "write_summary", "json_ready"]
 
 FORMATS = ("csv", "parquet", "mat")
 
@@ -63,21 +63,25 @@ def _mat_bytes(table: dict[str, np.ndarray], cols: list[str]) -> bytes:
     return bytes(data)
 
 
+def json_ready(x):
+    """``x`` with numpy scalars and arrays made plain Python, and NaN and inf as ``None`` (JSON has
+    neither); dict keys become strings."""
+    if isinstance(x, dict):
+        return {str(k): json_ready(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [json_ready(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return json_ready(x.tolist())
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (np.floating, float)):
+        return float(x) if np.isfinite(x) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
+
+
 def write_summary(summary: dict, path: Path) -> Path:
     """Write a JSON summary; NaN and inf become null (JSON has neither)."""
-    def clean(x):
-        if isinstance(x, dict):
-            return {str(k): clean(v) for k, v in x.items()}
-        if isinstance(x, (list, tuple)):
-            return [clean(v) for v in x]
-        if isinstance(x, np.ndarray):
-            return clean(x.tolist())
-        if isinstance(x, (np.floating, float)):
-            return float(x) if np.isfinite(x) else None
-        if isinstance(x, np.integer):
-            return int(x)
-        if isinstance(x, np.bool_):
-            return bool(x)
-        return x
-    Path(path).write_text(json.dumps(clean(summary), indent=2, sort_keys=False) + "\n", encoding="utf-8")
+    Path(path).write_text(json.dumps(json_ready(summary), indent=2, sort_keys=False) + "\n", encoding="utf-8")
     return Path(path)

@@ -3,60 +3,21 @@ verdict on each claim (see :mod:`stewart.reproduce.verdicts` for the rules)."""
 
 from __future__ import annotations
 
-import contextlib
-import json
 from pathlib import Path
 
 from ..io import atomic_output_dir
+from . import certified as C
+from .pool import RunJob, run_jobs
 from .report import build_report
-from .runs import SCENARIO_DIR, variants
+from .runs import CERTIFIED, SCENARIO_DIR, read_provenance, reproduction_inputs, variants
+from .sensitivity import DEFAULT_GRID, Grid, grid_jobs, grid_points
 
 __all__ = ["reproduce"]
 
 
-def _one_run(variant, name: str, folder: Path) -> dict:
-    from ..io import write_table
-    from ..simulation import simulate
-    res = simulate(variant.scenario, name)
-    write_table(res.table, folder / f"{name}.csv")
-    return {"status": res.status, "message": res.message, **res.meta}
-
-
-def _run_all(by_key: dict, jobs: list, tmp: Path):
-    """Yield (variant key, controller, status entry) as runs finish, on every core. The workers are
-    forked after the warm-up, so they start with the kernels already compiled in memory.
-
-    The workers die with this process, even by SIGKILL. If this generator is closed before the
-    last run (an interrupt, SIGTERM, an error: close it with ``contextlib.closing``), the pool is
-    stopped at once, running jobs included, so that no worker is left writing into ``tmp`` while
-    it is removed.
-    """
-    import multiprocessing
-    import os
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
-    from .._proc import init_worker, signals_deferred, terminate_pool
-    workers = min(os.cpu_count() or 1, len(jobs))
-    if workers < 2 or "fork" not in multiprocessing.get_all_start_methods():
-        for key, name in jobs:
-            yield key, name, _one_run(by_key[key], name, tmp / "runs" / key)
-        return
-    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"), initializer=init_worker,
-                               initargs=(os.getpid(),))
-    try:
-        with signals_deferred():  # the first submit forks every worker: no signal may be lost in there
-            futures = {pool.submit(_one_run, by_key[key], name, tmp / "runs" / key): (key, name) for key, name in jobs}
-        for f in as_completed(futures):
-            key, name = futures[f]
-            yield key, name, f.result()
-    except BaseException:  # KeyboardInterrupt, Terminated, GeneratorExit, a failed run
-        terminate_pool(pool)
-        raise
-    pool.shutdown()
-
-
 def reproduce(out: Path, scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, ...] = ("mujoco",),
-              progress=None, theorem_samples: int = 1000, force: bool = False) -> dict:
+              progress=None, theorem_samples: int = 1000, force: bool = False,
+              sensitivity: Grid | None = DEFAULT_GRID, certify_budget: C.CertifyBudget = C.DEFAULT_BUDGET) -> dict:
     """Run the plan, write CSVs, figures and the report into ``out`` (atomically). Returns the
     numbers of ``report.json``.
 
@@ -67,33 +28,39 @@ def reproduce(out: Path, scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, 
     force : bool
         Let ``out`` replace a non-empty folder that is not a stewart output (see
         :func:`stewart.io.check_output_target`; a folder holding the scenario files never is).
+    sensitivity : Grid or None
+        The gain grid on which C1 is judged again (:mod:`stewart.reproduce.sensitivity`); None:
+        no sensitivity runs and no such section.
+    certify_budget : CertifyBudget
+        The proof budget of the `certified` column's certificates
+        (:mod:`stewart.reproduce.certified`); by default that of ``stewart certify``.
     """
     from .._jit.warmup import warm_in_parallel
     plan = variants(Path(scenario_dir), engines)  # bad scenario files fail here, before any compiling
+    provenance = read_provenance(Path(scenario_dir))  # and a broken design record, too
+    by_key = {v.key: v for v in plan}
+    jobs = [RunJob(v.key, v.scenario, spec.name) for v in plan for spec in v.scenario.controllers]
+    certificates = C.certificate_jobs(plan, certify_budget)
+    # The grid's runs are short: queued after the variants, they keep both cores busy to the end.
+    # Its gains are checked here, before any compiling, too.
+    if sensitivity is not None:
+        jobs += grid_jobs(grid_points(by_key["paper"].scenario, sensitivity))
     if progress:
         progress("compiling kernels (cached after the first run)", 0, None)
     warm_in_parallel()
-    jobs = [(v.key, spec.name) for v in plan for spec in v.scenario.controllers]
-    total = len(jobs) + 1
+    total = len(jobs) + len(certificates) + 1
     if progress:
         progress(f"{total - 1} runs to do", 0, total)
-    inputs = [Path(scenario_dir) / f"{name}.toml" for name in ("paper", "paper-literal")]
+    inputs = reproduction_inputs(scenario_dir)
     with atomic_output_dir(out, force, inputs, kind="reproduce") as tmp:
-        by_key = {v.key: v for v in plan}
-        for v in plan:
-            (tmp / "runs" / v.key).mkdir(parents=True)
-        status: dict[str, dict] = {v.key: {} for v in plan}
-        # closing(): an exception raised here, between two results, stops the pool before the
-        # temporary folder is removed.
-        with contextlib.closing(_run_all(by_key, jobs, tmp)) as finished:
-            for key, name, entry in finished:
-                status[key][name] = entry
-                if progress:
-                    progress(f"{key}: {name} {entry['status']}", 1, total)
-        for v in plan:  # controllers in the scenario's order, whatever order the runs finished in
-            ordered = {spec.name: status[v.key][spec.name] for spec in v.scenario.controllers}
-            (tmp / "runs" / v.key / "status.json").write_text(json.dumps(ordered, indent=2) + "\n", encoding="utf-8")
-        numbers = build_report(tmp, plan, theorem_samples=theorem_samples)
+        def done(job, entry: dict) -> None:
+            if progress:
+                where = job.folder if isinstance(job, RunJob) else f"{CERTIFIED} certificate"
+                progress(f"{where}: {job.controller} {entry['status']}", 1, total)
+        run_jobs(jobs, tmp / "runs", done, certificates, tmp / C.FOLDER)
+        if certificates:
+            C.write_about(tmp / C.FOLDER, certify_budget, provenance)
+        numbers = build_report(tmp, plan, theorem_samples=theorem_samples, sensitivity=sensitivity)
         if progress:
             progress("report written", 1, total)
     return numbers

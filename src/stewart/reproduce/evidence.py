@@ -11,7 +11,7 @@ from ..simulation import AXES, Scenario, build_controller
 from . import verdicts as V
 
 __all__ = ["run_numbers", "impulse_response", "bound_margin", "scenario_evidence", "TOLERANCES", "PAPER_CONTROLLERS",
-           "ADAPTIVE_TYPES", "BOUNDED_TYPES", "controller_types"]
+           "ADAPTIVE_TYPES", "BOUNDED_TYPES", "controller_types", "without_wall_clock"]
 
 TOLERANCES = (1e-2, 1e-3, 1e-4)
 #: The two controllers the paper's claims are about: the verdicts use their runs only. A scenario
@@ -23,6 +23,16 @@ ADAPTIVE_TYPES = ("tcac", "ac")
 THEOREM_LEAVES = 60
 #: Controller types of the bounded family (17), for which the force bound (39) exists (claim C5).
 BOUNDED_TYPES = ("tcac", "ac", "tpd")
+
+
+def without_wall_clock(x):
+    """``x`` (nested dicts and lists) without the keys ``seconds`` and ``*_seconds``: how long a
+    proof took is not a result, and the report must give the same bytes from the same inputs."""
+    if isinstance(x, dict):
+        return {k: without_wall_clock(v) for k, v in x.items() if not (k == "seconds" or k.endswith("_seconds"))}
+    if isinstance(x, (list, tuple)):
+        return [without_wall_clock(v) for v in x]
+    return x
 
 
 def controller_types(scenario: Scenario) -> dict[str, str]:
@@ -105,7 +115,8 @@ def bound_margin(scenario: Scenario, name: str, table) -> dict:
 
 
 def scenario_evidence(calm_sc: Scenario, window: tuple[float, float], tables: dict, kicked_tables: dict,
-                      statuses: dict, kicked_statuses: dict, theorem_samples: int = 2000) -> dict:
+                      statuses: dict, kicked_statuses: dict, theorem_samples: int = 2000,
+                      theorem1: list | None = None) -> dict:
     """All numbers and the six verdicts for one scenario.
 
     Parameters
@@ -117,6 +128,9 @@ def scenario_evidence(calm_sc: Scenario, window: tuple[float, float], tables: di
     tables, kicked_tables : dict of controller name to table
         The runs without and with the impulse (as read back from their CSVs).
     statuses, kicked_statuses : dict of controller name to status
+    theorem1 : list of dict, optional
+        Theorem 1's conditions for TCAC's gains, already decided (a certified envelope's, over its
+        region); None: decided here, over the default region.
 
     The verdicts judge :data:`PAPER_CONTROLLERS` only; any other controller of the scenario gets
     its metrics, its impulse response and, in the bounded family, its bound (39).
@@ -136,9 +150,9 @@ def scenario_evidence(calm_sc: Scenario, window: tuple[float, float], tables: di
     gains = build_controller(calm_sc.controller("TCAC")).gains
     # decided rigorously: 'satisfied' only when proven, 'violated' only with a sampled witness; the
     # proof (branch and bound, ~30 ms a leaf) runs only for a condition no witness has violated
-    theorem = theorem1_certified(calm_sc.model, gains, calm_sc.q0, calm_sc.qd, phi_true=calm_sc.plant.phi,
-                                 samples=theorem_samples, chi_samples=max(50, theorem_samples // 5),
-                                 mass_leaves=THEOREM_LEAVES, chi_leaves=THEOREM_LEAVES, seed=0)
+    theorem = theorem1 if theorem1 is not None else without_wall_clock(theorem1_certified(
+        calm_sc.model, gains, calm_sc.q0, calm_sc.qd, phi_true=calm_sc.plant.phi, samples=theorem_samples,
+        chi_samples=max(50, theorem_samples // 5), mass_leaves=THEOREM_LEAVES, chi_leaves=THEOREM_LEAVES, seed=0))
     judged = {**{k: calm[k] for k in paper}, **{f"{k} (impulse)": kicked[k] for k in paper}}
     verdicts = {
         "C1": V.verdict_c1(calm["TCAC"]["settling"], calm["AC"]["settling"], both_done),

@@ -18,7 +18,7 @@ import numpy as np  # noqa: E402
 from ..plots import AXIS_LABELS  # noqa: E402
 from ..simulation import AXES  # noqa: E402
 
-__all__ = ["fig_errors", "fig_forces", "fig_estimates", "fig_literal", "fig_long"]
+__all__ = ["fig_errors", "fig_forces", "fig_estimates", "fig_literal", "fig_long", "fig_sensitivity"]
 
 _STYLE = {"AC": dict(ls="-", color="C0"), "TCAC": dict(ls="--", color="C3")}
 _ORDER = ("AC", "TCAC")
@@ -62,6 +62,11 @@ def _line(ax, t, y, *, log: bool = False, **kw):
     return (ax.semilogy if log else ax.plot)(tt, yy, **kw)
 
 
+#: Metadata of the saved files: none that changes from one run to the next (matplotlib stamps an
+#: SVG with the date by default), so that the same runs give the same bytes.
+_METADATA = {"png": {}, "svg": {"Date": None}}
+
+
 def _save(fig, stem: Path) -> list[str]:
     # Lay out once, then freeze it: otherwise each format re-runs the constrained layout.
     fig.draw_without_rendering()  # runs the layout (text extents) without rasterising
@@ -69,7 +74,10 @@ def _save(fig, stem: Path) -> list[str]:
     names = []
     for ext in ("png", "svg"):
         path = stem.with_suffix(f".{ext}")
-        fig.savefig(path, dpi=90)
+        # the SVG's ids (clip paths, markers) are hashes salted with a random number unless the
+        # salt is fixed; it is, for this save only
+        with matplotlib.rc_context({"svg.hashsalt": stem.name}):
+            fig.savefig(path, dpi=90, metadata=_METADATA[ext])
         names.append(path.name)
     plt.close(fig)
     return names
@@ -195,5 +203,53 @@ def fig_long(tables: dict, phi_true, stem: Path, title: str, estimates: tuple[st
         ax.grid(True, alpha=0.3)
         ax.set_xlabel("t [s]")
     axes[0].legend()
+    fig.suptitle(title)
+    return _save(fig, stem)
+
+
+#: The verdicts' colours in the sensitivity figure (holds, fails, cannot be decided).
+_VERDICT_COLOURS = {"holds": "#8fd19e", "fails": "#f1948a", "cannot be decided": "#d5d8dc"}
+
+
+def _settle_text(x) -> str:
+    return "never" if x is None else f"{x:.2f}"
+
+
+def fig_sensitivity(numbers: dict, stem: Path, title: str) -> list[str]:
+    """C1 over the gain grid: one panel per LP scale, Gamma across and epsilon up, each cell
+    coloured by the verdict and annotated with TCAC's and AC's overall settling times [s] at each
+    tolerance; the scenario's own gains outlined in black.
+
+    ``numbers``: as :func:`stewart.reproduce.sensitivity.sensitivity_numbers` returns them.
+    """
+    from matplotlib.colors import to_rgb
+    from matplotlib.patches import Patch, Rectangle
+    ax_ = numbers["axes"]
+    gammas, epsilons, scales = ax_["Gamma"], ax_["epsilon"], ax_["lp_scale"]
+    cell = {(r["lp_scale"], r["Gamma"], r["epsilon"]): r for r in numbers["points"]}
+    width = max(4.0, 1.9 * len(gammas))
+    fig, axes = plt.subplots(1, len(scales), figsize=(width * len(scales), 1.3 * len(epsilons) + 1.6),
+                             constrained_layout=True, squeeze=False)
+    for ax, s in zip(axes[0], scales):
+        rgb = np.array([[to_rgb(_VERDICT_COLOURS[cell[s, g, e]["verdict"]]) for g in gammas] for e in epsilons])
+        ax.imshow(rgb, origin="lower", aspect="auto")
+        for i, e in enumerate(epsilons):
+            for j, g in enumerate(gammas):
+                r = cell[s, g, e]
+                lines = [r["verdict"], "tol: TCAC | AC [s]"] + [
+                    f"{k}: {_settle_text(r['settling']['TCAC'][k])} | {_settle_text(r['settling']['AC'][k])}"
+                    for k in numbers["tolerances"]]
+                ax.text(j, i, "\n".join(lines), ha="center", va="center", fontsize=7, family="monospace")
+                if r["own"]:
+                    ax.add_patch(Rectangle((j - 0.48, i - 0.48), 0.96, 0.96, fill=False, lw=2.5, ec="k"))
+        ax.set_xticks(range(len(gammas)), [f"{g:g}" for g in gammas])
+        ax.set_yticks(range(len(epsilons)), [f"{e:g}" for e in epsilons])
+        ax.set_xlabel("Gamma")
+        ax.set_ylabel("epsilon")
+        ax.set_title(f"LP scale {s:g}")
+    handles = [Patch(fc=c, ec="0.4", label=v) for v, c in _VERDICT_COLOURS.items()]
+    if numbers["own_point"] is not None:
+        handles.append(Patch(fc="none", ec="k", lw=2.5, label="the scenario's own gains"))
+    fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), fontsize=8)
     fig.suptitle(title)
     return _save(fig, stem)

@@ -14,14 +14,20 @@ import numpy as np
 from .. import __version__
 from ..io import write_summary
 from ..simulation import AXES, Scenario
+from . import certified as Cert
 from . import figures as F
+from . import sensitivity as S
 from .document import to_html, to_markdown
 from ..kinematics import scan_path
 from .evidence import ADAPTIVE_TYPES, PAPER_CONTROLLERS, TOLERANCES, controller_types, run_numbers, scenario_evidence
 from .verdicts import NOT_APPLICABLE
-from .runs import Variant, read_csv_table
+from .runs import CERTIFIED, Variant, read_csv_table
 
-__all__ = ["build_report", "load_runs", "CLAIMS", "ERRATA"]
+__all__ = ["build_report", "load_runs", "CLAIMS", "ERRATA", "COLUMNS"]
+
+#: The verdict columns: the paper's own numbers, the feasible counterpart, and certified gains
+#: (the last one absent when the scenario folder has no certified.toml).
+COLUMNS = ("paper-literal", "paper", CERTIFIED)
 
 CLAIMS = {
     "C1": "TCAC converges faster than AC",
@@ -66,8 +72,12 @@ def _settle(x):
     return "never" if x is None else f"{x:.3f} s"
 
 
-def build_report(out: Path, plan: list[Variant], theorem_samples: int = 2000) -> dict:
-    """Compute the evidence, draw the figures, write report.json / .md / .html into ``out``."""
+def build_report(out: Path, plan: list[Variant], theorem_samples: int = 2000,
+                 sensitivity: S.Grid | None = S.DEFAULT_GRID) -> dict:
+    """Compute the evidence, draw the figures, write report.json / .md / .html into ``out``.
+
+    ``sensitivity``: the gain grid whose runs are in ``out/runs/sensitivity``
+    (:mod:`stewart.reproduce.sensitivity`); None: the report has no sensitivity section."""
     tables, statuses = load_runs(out, plan)
     by_key = {v.key: v for v in plan}
     fig_dir = out
@@ -100,23 +110,36 @@ def build_report(out: Path, plan: list[Variant], theorem_samples: int = 2000) ->
     }
     # The figures draw in worker processes while this one computes the evidence.
     with _FigurePool(jobs) as figures:
+        sens = None
+        if sensitivity is not None:  # first: its figure then draws while the rest is computed
+            sens = S.sensitivity_numbers(out / "runs", sc, sensitivity)
+            figures.submit("sensitivity", (F.fig_sensitivity, sens, fig_dir / "fig_sensitivity",
+                                           f"C1 on `{sc.name}` across the gain grid (no disturbance, {sc.duration:g} s)"))
         evidence = {}
         for base in ("paper-literal", "paper"):
             calm, kicked = by_key[base], by_key[f"{base}-impulse"]
             d = kicked.scenario.disturbances[0]
             evidence[base] = scenario_evidence(calm.scenario, (d.start, d.stop), tables[base], tables[f"{base}-impulse"],
                                                statuses[base], statuses[f"{base}-impulse"], theorem_samples)
+        certified = Cert.certified_numbers(plan, out / Cert.FOLDER)
+        if certified["present"]:
+            evidence[CERTIFIED] = Cert.certified_evidence(by_key, tables, statuses, certified["envelopes"],
+                                                          theorem_samples)
         long = {k: _long_numbers(t, sc, k in adaptive) for k, t in tables["paper-long"].items()}
         engines = {v.key: v for v in plan if v.scenario.engine != "analytic"}
         faults = {v.key: {k: run_numbers(t, sc.force_limit, statuses[v.key][k], k in adaptive)
                           for k, t in tables[v.key].items()}
                   for v in plan if v.key.startswith("fault-")}
-        plant_cmp = {key: _plant_comparison(tables["paper"], tables[key]) for key in engines}
+        # each against the same variant on the analytic plant ("paper-mujoco" against "paper")
+        plant_cmp = {key: _plant_comparison(tables[key.removesuffix(f"-{v.scenario.engine}")], tables[key])
+                     for key, v in engines.items()}
         figs = figures.result()
 
     numbers = {"version": __version__, "evidence": evidence, "long_horizon": long, "plant_comparison": plant_cmp,
                "faults": faults, "fault_titles": {v.key: v.title for v in plan if v.key.startswith("fault-")},
-               "statuses": statuses, "figures": figs, "claims": CLAIMS}
+               "statuses": statuses, "figures": figs, "claims": CLAIMS, CERTIFIED: certified}
+    if sens is not None:
+        numbers["sensitivity"] = sens
     write_summary(numbers, out / "report.json")
     blocks = _blocks(numbers, plan, sc)
     (out / "report.md").write_text(to_markdown(blocks), encoding="utf-8")
@@ -141,6 +164,12 @@ class _FigurePool:
         self.pool = ProcessPoolExecutor(workers) if workers >= 2 else None
         self.futures = {k: self.pool.submit(_draw, j) for k, j in self.jobs.items()} if self.pool else {}
         return self
+
+    def submit(self, key: str, job: tuple) -> None:
+        """One more figure, for numbers known only after the pool started."""
+        self.jobs = {**self.jobs, key: job}
+        if self.pool is not None:
+            self.futures[key] = self.pool.submit(_draw, job)
 
     def result(self) -> dict:
         if self.pool is None:
@@ -195,7 +224,10 @@ def _verdict_rows(evidence: dict) -> list[list[str]]:
     rows = []
     for c, text in CLAIMS.items():
         cells = [f"**{c}** {text}"]
-        for base in ("paper-literal", "paper"):
+        for base in COLUMNS:
+            if base not in evidence:
+                cells.append(f"**absent**: no {base}.toml in the scenario folder")
+                continue
             v = evidence[base]["verdicts"][c]
             cells.append(f"**{v['verdict']}**: {v['why']}")
         rows.append(cells)
@@ -204,7 +236,7 @@ def _verdict_rows(evidence: dict) -> list[list[str]]:
 
 def _metrics_rows(evidence: dict) -> list[list[str]]:
     rows = []
-    for base in ("paper-literal", "paper"):
+    for base in (b for b in COLUMNS if b in evidence):
         for label, runs in ((base, evidence[base]["runs"]), (f"{base} + impulse", evidence[base]["runs_impulse"])):
             for name, r in runs.items():
                 s = r["settling"]
@@ -228,9 +260,11 @@ def _blocks(n: dict, plan: list[Variant], sc: Scenario) -> list[tuple]:
                       ("p", "Zhao, Spurgeon, Liang, Li and Zhu: TCAC against AC on the MathWorks Stewart platform. "
                             f"Every number below comes from the runs in `runs/` (stewart {n['version']}); `report.json` has them all.")]
     b += [("h2", "Verdicts"),
-          ("p", "Each claim is judged on the paper's own numbers (`paper-literal`) and on the feasible counterpart "
-                "(`paper`). The rule behind each verdict is stated under Details."),
-          ("table", ["claim", "paper-literal", "paper"], _verdict_rows(ev))]
+          ("p", "Each claim is judged on the paper's own numbers (`paper-literal`), on the feasible counterpart "
+                f"(`paper`) and on gains that the certified envelope covers (`{CERTIFIED}`, next section). The rule "
+                "behind each verdict is stated under Details."),
+          ("table", ["claim", *COLUMNS], _verdict_rows(ev))]
+    b += _certified_section(n)
     b += [("h2", "Setup"),
           ("ul", [f"Plant: the `mathworks` preset, the MathWorks SimMechanics demo's numbers: platform {p.top.mass:g} kg, "
                   f"legs {p.lower_leg.mass:g} kg + {p.upper_leg.mass:g} kg, home height {p.home_height:g} m, limit {sc.force_limit:.0e} N. "
@@ -267,12 +301,47 @@ def _blocks(n: dict, plan: list[Variant], sc: Scenario) -> list[tuple]:
                 "long": "`paper` over the long horizon: where the terminal error and the estimates go."}
     for key, cap in captions.items():
         b.append(("img", n["figures"][key][0], cap))
-    b += _details(ev)
+    b += _details(ev, n[CERTIFIED].get("envelopes"))
+    if "sensitivity" in n:
+        b += _sensitivity_section(n["sensitivity"], n["figures"]["sensitivity"][0])
     b += _fault_section(n, ev)
     b += _plant_section(n)
     b += _findings(n, pap, lit)
     b += [("h2", "Errata of the paper (implemented corrected)"), ("ul", [f"{i + 1}. {e}" for i, e in enumerate(ERRATA)])]
     return b
+
+
+def _sensitivity_section(sens: dict, figure: str) -> list[tuple]:
+    """C1 over the gain grid: what the grid is, the counts, the figure and one row per point."""
+    ax = sens["axes"]
+    lp = "; ".join(f"{name}'s {', '.join(f'{k} = {_gain(v)}' for k, v in gains.items())}"
+                   for name, gains in sens["scaled_gains"].items())
+    own = sens["own_point"]
+    rows = [[_f(r["lp_scale"], "g"), _f(r["Gamma"], "g"), _f(r["epsilon"], "g"),
+             f"**{r['verdict']}**" + (" (the scenario's own gains)" if r["own"] else ""),
+             *(f"{_settle(r['settling']['TCAC'][k])} / {_settle(r['settling']['AC'][k])}" for k in sens["tolerances"]),
+             r["why"] if all(s == "completed" for s in r["status"].values())
+             else r["why"] + ": " + ", ".join(f"{k} {s}" for k, s in r["status"].items())]
+            for r in sens["points"]]
+    by_scale = "; ".join(
+        f"LP scale {s:g}: " + ", ".join(f"{sum(r['verdict'] == v and r['lp_scale'] == s for r in sens['points'])} {v}"
+                                        for v in S.VERDICTS)
+        for s in ax["lp_scale"])
+    return [("h2", "Sensitivity of C1 to the gains"),
+            ("p", f"C1 judged again, by the same rule, on `paper` without the disturbance ({_f(sens['duration'], 'g')} s, "
+                  f"analytic plant) over a grid of {sens['total']} gain points: Gamma in {{{', '.join(f'{x:g}' for x in ax['Gamma'])}}} "
+                  f"and epsilon in {{{', '.join(f'{x:g}' for x in ax['epsilon'])}}}, set in both TCAC and AC, and an LP scale in "
+                  f"{{{', '.join(f'{x:g}' for x in ax['lp_scale'])}}} multiplying {lp}. Every other gain is the scenario's own. "
+                  + ("The scenario's own gains are outlined in black." if own else
+                     "The scenario's own gains are not a point of this grid.")),
+            ("p", f"{S.summary_sentence(sens)} By LP scale: {by_scale}."),
+            ("img", figure, ("C1 over the gain grid, one panel per LP scale: each cell is coloured by the verdict and shows "
+                             "TCAC's and AC's overall settling times at each tolerance (never: not settled by the end).")),
+            ("table", ["LP scale", "Gamma", "epsilon", "C1", *(f"settle {k} TCAC / AC" for k in sens["tolerances"]), "why"], rows)]
+
+
+def _gain(v) -> str:
+    return ", ".join(f"{x:g}" for x in v) if isinstance(v, list) else f"{v:g}"
 
 
 def _not_adaptive_note(ev: dict) -> str:
@@ -333,13 +402,23 @@ def _plant_section(n: dict) -> list[tuple]:
             ("ul", items)]
 
 
-def _details(ev: dict) -> list[tuple]:
+def _other_envelope_conditions(envelopes: dict) -> list[str]:
+    """Theorem 1 as the other controllers' envelopes decide it: shown, not judged (C6 takes TCAC's
+    gains, on every column)."""
+    return [f"`{CERTIFIED}`, {name}'s envelope (shown, not judged), {cond['name'].split(':')[0]}: **{cond['status']}**."
+            for name, e in envelopes.items() if name != "TCAC" for cond in (e.get("theorem1") or [])]
+
+
+def _details(ev: dict, envelopes: dict | None = None) -> list[tuple]:
     out = [("h2", "Details: the rule and the numbers behind each verdict")]
+    bases = [b for b in COLUMNS if b in ev]
     for c, text in CLAIMS.items():
         out.append(("h3", f"{c}: {text}"))
         out.append(("p", f"Rule: {ev['paper']['verdicts'][c]['rule']}."))
+        if CERTIFIED in ev and ev[CERTIFIED]["verdicts"][c]["rule"] != ev["paper"]["verdicts"][c]["rule"]:
+            out.append(("p", f"Rule on `{CERTIFIED}`: {ev[CERTIFIED]['verdicts'][c]['rule']}."))
         items = []
-        for base in ("paper-literal", "paper"):
+        for base in bases:
             v = ev[base]["verdicts"][c]
             items.append(f"`{base}`: **{v['verdict']}**. Numbers: `{json.dumps(_round(v['numbers']))}`")
         out.append(("ul", items))
@@ -348,10 +427,98 @@ def _details(ev: dict) -> list[tuple]:
                              "constants (m_bar, m_low and xi_chi bounded by branch and bound in ball arithmetic over the "
                              "region, stewart.certify), 'violated' only when it fails already with a sampled witness (a "
                              "value at a pose of the region, which every valid constant is at least), 'not decidable' "
-                             "otherwise."))
+                             "otherwise."
+                             + (f" On `{CERTIFIED}` the conditions are decided over {ev[CERTIFIED]['theorem1_region']}."
+                                if CERTIFIED in ev else "")))
             out.append(("ul", [f"`{base}`, {cond['name'].split(':')[0]}: **{cond['status']}**. {cond['how']}"
-                               for base in ("paper-literal", "paper") for cond in ev[base]["theorem1"]]))
+                               for base in bases for cond in ev[base]["theorem1"]]
+                        + _other_envelope_conditions(envelopes or {})))
     return out
+
+
+#: How the report names an engine.
+_ENGINE_NAMES = {"mujoco": "MuJoCo"}
+
+
+def _quoted(entry: dict) -> str:
+    """``key = value, ...``; a command in backticks, so that it reads as one."""
+    return ", ".join(f"{k} = " + (f"`{v}`" if k == "command" else v if isinstance(v, str) else json.dumps(v))
+                     for k, v in entry.items())
+
+
+def _provenance(prov: dict) -> str:
+    """The design record's quoted keys (:func:`stewart.reproduce.runs.read_provenance`) as text."""
+    parts = [_quoted({k: v for k, v in prov.items() if k != "controllers"})]
+    parts += [_quoted(e) for e in prov.get("controllers", [])]
+    parts = [p for p in parts if p]
+    return "; ".join(parts) if parts else "none of the keys quoted here (controller, trials, seed, study, command)"
+
+
+def _percent(x: float) -> str:
+    return f"{100 * x:.3g} %"
+
+
+def _maneuver_sentence(m: dict) -> str:
+    """What `certified`'s maneuver is, relative to `paper`'s (:func:`stewart.reproduce.certified.maneuver`)."""
+    size = f"largest |q_i(0) - q_d,i| {m['max_abs']['certified']:.3g} against `paper`'s {m['max_abs']['paper']:.3g} [m, rad]"
+    target = "toward the same q_d" if m["same_qd"] else "toward its own q_d (not `paper`'s)"
+    if m["collinear"]:
+        return (f"Its maneuver is {_percent(m['fraction'])} of `paper`'s, {target}: q(0) - q_d = {m['fraction']:.4g} "
+                f"(q_paper(0) - q_d) ({size}).")
+    lo, hi = m["ratio_range"] or (float("nan"), float("nan"))
+    return (f"Its maneuver, {target}, is not along `paper`'s: per axis it is {_percent(lo)} to {_percent(hi)} of "
+            f"`paper`'s, {_percent(m['fraction'])} by least squares ({size}).")
+
+
+def _certified_section(n: dict) -> list[tuple]:
+    """What the `certified` column is, and each certificate against the runs it covers."""
+    cert = n[CERTIFIED]
+    head = [("h2", f"The `{CERTIFIED}` column: gains under a certificate")]
+    if not cert["present"]:
+        return head + [("p", f"Absent: {cert['why']}. Put a {CERTIFIED}.toml (for example one written by "
+                             "`stewart design`) beside paper.toml to get it.")]
+    ev = n["evidence"][CERTIFIED]
+    prov = cert["provenance"]
+    if prov is not None:
+        origin = f"The gains come from `stewart design`, as {cert['provenance_file']} beside it records: {_provenance(prov)}."
+    else:
+        origin = f"No {CERTIFIED}.design.json lies beside it: the gains are hand-set."
+    others = [e for e in cert["engines"] if e != "analytic"]
+    sc_runs = ", ".join(f"`{k}`" for k in cert["variants"])
+    budget = ", ".join(f"{k} = {v}" for k, v in (cert["budget"] or {}).items())
+    intro = (f"This column comes from `{cert['scenario_file']}` in the scenario folder. {_maneuver_sentence(cert['maneuver'])} "
+             f"Both TCAC and AC face the same force budget, the actuator limit of {cert['force_budget']:.6g} N per leg, "
+             f"and each is certified against it by `stewart.certify` (certify_scenario; proof budget {budget}). {origin} "
+             "The certificate covers the continuous-time closed loop (the law applied at every instant, q and q' exact, "
+             f"the impulse included); the runs check it in sampled data (a {cert['control_period'] * 1e3:g} ms zero-order "
+             "hold) on the analytic plant" + (f" and on the {' and '.join(_ENGINE_NAMES.get(e, e) for e in others)} one"
+                                            if others else "")
+             + f", without and with the impulse: {sc_runs}. "
+             "C1-C4 use the same rules as the other columns; C5 uses the certificate in place of (39) and C6 "
+             "takes Theorem 1's conditions over the certified region.")
+    items = []
+    for name, e in cert["envelopes"].items():
+        items.append(f"{name}: **{e['verdict']}**" if e["certified"] else
+                     f"{name}: **not certified**, failing link: {e['verdict'].removeprefix('not certified: ')}")
+    rows = []
+    for label, c in ev["certificate_checks"].items():
+        e = cert["envelopes"][c["controller"]]
+        if e["certified"]:
+            ratios = [x / r for x, r in zip(c["max_abs_error"], e["radius"])]
+            inside = c["peak_commanded"] <= e["force_bound"] and all(q <= 1 for q in ratios)
+            cells = [_f(e["force_bound"], ".6g", " N"), f"{c['peak_commanded'] / e['force_bound']:.3g}",
+                     _f(max(e["radius"]), ".4g"), f"{max(ratios):.3g} ({AXES[int(np.argmax(ratios))]})",
+                     "yes" if inside else "**no: it left the certificate**"]
+        else:
+            cells = ["none (not certified)", NOT_APPLICABLE, NOT_APPLICABLE, NOT_APPLICABLE, NOT_APPLICABLE]
+        rows.append([f"`{c['variant']}`", c["controller"], c["status"], _f(c["peak_commanded"], ".4g", " N"),
+                     cells[0], cells[1], _f(max(c["max_abs_error"]), ".3g"), *cells[2:]])
+    v5 = ev["verdicts"]["C5"]
+    return head + [("p", intro), ("ul", items),
+                   ("table", ["run", "controller", "status", "peak commanded", "certified bound", "peak / bound",
+                              "max abs(e_i)", "certified radius (largest)", "max_t abs(e_i) / r_i (worst axis)",
+                              "inside"], rows),
+                   ("p", f"C5 on `{CERTIFIED}`: **{v5['verdict']}**: {v5['why']}.")]
 
 
 def _round(x):

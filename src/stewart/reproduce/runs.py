@@ -15,10 +15,22 @@ import numpy as np
 from ..errors import ValidationError
 from ..simulation import Scenario, load_scenario
 
-__all__ = ["Variant", "variants", "read_csv_table", "SCENARIO_DIR", "LONG_HORIZON"]
+__all__ = ["Variant", "variants", "certified_variants", "read_csv_table", "SCENARIO_DIR", "LONG_HORIZON", "CERTIFIED",
+           "DESIGN_FILE", "read_provenance"]
 
 #: The shipped scenarios (repo checkout) .
 SCENARIO_DIR = Path(__file__).resolve().parents[3] / "scenarios"
+#: The scenario of the report's third column (``<scenario dir>/certified.toml``): gains that the
+#: certified envelope (:func:`stewart.certify.envelope.certify_scenario`) covers. Optional: without
+#: it the column says it is absent.
+CERTIFIED = "certified"
+#: Beside it, the provenance of its gains as ``stewart design`` records it (optional too).
+DESIGN_FILE = "certified.design.json"
+#: The keys of :data:`DESIGN_FILE` the report quotes, in this order: of the file itself, or of each
+#: entry of its ``controllers`` list (one per designed controller).
+PROVENANCE_KEYS = ("controller", "trials", "seed", "study", "command")
+#: Keys of the file itself that say how the maneuver was chosen, quoted too.
+MANEUVER_KEYS = ("maneuver_rule", "maneuver_why")
 #: Length of the long-horizon run of `paper` [s].
 LONG_HORIZON = 20.0
 
@@ -74,8 +86,9 @@ def _fault(sc: Scenario, key: str) -> Scenario:
 
 def variants(scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, ...] = ("mujoco",)) -> list[Variant]:
     """The run plan: `paper-literal` and `paper`, each without and with the impulse, a
-    long-horizon `paper`, `paper` under each fault of :data:`FAULTS`, and `paper` on each other
-    plant in ``engines`` (by default the MuJoCo one)."""
+    long-horizon `paper`, `paper` under each fault of :data:`FAULTS`, `paper` on each other
+    plant in ``engines`` (by default the MuJoCo one), and, if the folder has one, the
+    :func:`certified_variants`."""
     lit, pap = _load("paper-literal", scenario_dir), _load("paper", scenario_dir)
     out = [
         Variant("paper-literal", "paper-literal (Section 4, Table 1), no disturbance", lit.without_disturbances(), False),
@@ -94,6 +107,74 @@ def variants(scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, ...] = ("muj
             check_platform_for_mujoco(pap.plant, pap.force_limit, str(scenario_dir / "paper.toml"))
         out.append(Variant(f"paper-{engine}", f"paper on the {engine} plant, no disturbance",
                            replace(pap.without_disturbances(), engine=engine), False))
+    return out + certified_variants(scenario_dir, engines)
+
+
+def certified_variants(scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, ...] = ("mujoco",)) -> list[Variant]:
+    """`certified` without and with its impulse, on the analytic plant and on each plant in
+    ``engines``; [] if the folder has no ``certified.toml``.
+
+    Unlike `paper`, both runs go to the other plants too: the column checks the certificate (force
+    bound and region), which covers the disturbed motion as well as the calm one, on both plants.
+    """
+    path = scenario_dir / f"{CERTIFIED}.toml"
+    if not path.is_file():
+        return []
+    sc = _load(CERTIFIED, scenario_dir)
+    if not sc.disturbances:
+        raise ValidationError("disturbance", [], "at least one [[disturbance]] (the impulse run of the column)", str(path))
+    calm = sc.without_disturbances()
+    d = sc.disturbances[0]
+    kick = f"the {_magnitude(d.force)} N impulse at {d.start:g} s"
+    out = [Variant(CERTIFIED, f"{CERTIFIED}, no disturbance", calm, False),
+           Variant(f"{CERTIFIED}-impulse", f"{CERTIFIED} with {kick}", sc, True)]
+    for engine in engines:
+        if engine == "mujoco":
+            from ..mujoco_plant.requirements import check_platform_for_mujoco
+            check_platform_for_mujoco(sc.plant, sc.force_limit, str(path))
+        out += [Variant(f"{CERTIFIED}-{engine}", f"{CERTIFIED} on the {engine} plant, no disturbance",
+                        replace(calm, engine=engine), False),
+                Variant(f"{CERTIFIED}-impulse-{engine}", f"{CERTIFIED} on the {engine} plant with {kick}",
+                        replace(sc, engine=engine), True)]
+    return out
+
+
+def _magnitude(force) -> str:
+    """A disturbance's force per leg, as one number if every leg gets the same."""
+    f = np.asarray(force, float)
+    return f"{f[0]:g}" if np.all(f == f[0]) else "[" + ", ".join(f"{x:g}" for x in f) + "]"
+
+
+def read_provenance(scenario_dir: Path = SCENARIO_DIR) -> dict | None:
+    """What :data:`DESIGN_FILE` says of how `certified`'s gains were found; None if there is no
+    such file.
+
+    Returns
+    -------
+    dict or None
+        The file's :data:`MANEUVER_KEYS` and :data:`PROVENANCE_KEYS` that are present, in that
+        order, and, if it has a ``controllers`` list, ``controllers``: the
+        :data:`PROVENANCE_KEYS` of each entry. Nothing else of the file is quoted.
+
+    Raises
+    ------
+    ValidationError
+        If the file is not a JSON object (it is refused before anything runs).
+    """
+    import json
+    path = scenario_dir / DESIGN_FILE
+    if not path.is_file():
+        return None
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValidationError("file", path.name, f"a JSON object written by `stewart design` ({err})", str(path)) from None
+    if not isinstance(data, dict):
+        raise ValidationError("file", type(data).__name__, "a JSON object written by `stewart design`", str(path))
+    out = {k: data[k] for k in (*MANEUVER_KEYS, *PROVENANCE_KEYS) if k in data}
+    entries = data.get("controllers")
+    if isinstance(entries, list):
+        out["controllers"] = [{k: e[k] for k in PROVENANCE_KEYS if k in e} for e in entries if isinstance(e, dict)]
     return out
 
 
@@ -102,3 +183,11 @@ def read_csv_table(path: Path) -> dict[str, np.ndarray]:
     import pyarrow.csv as pacsv
     tab = pacsv.read_csv(path)
     return {c: tab.column(c).to_numpy().astype(float) for c in tab.column_names}
+
+
+def reproduction_inputs(scenario_dir: Path = SCENARIO_DIR) -> list[Path]:
+    """The files a reproduction reads from ``scenario_dir``: ``paper.toml``, ``paper-literal.toml``,
+    and ``certified.toml`` with its design record where they exist. No output may replace them."""
+    folder = Path(scenario_dir)
+    optional = [folder / f"{CERTIFIED}.toml", folder / DESIGN_FILE]
+    return [folder / "paper.toml", folder / "paper-literal.toml", *(p for p in optional if p.exists())]

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 __all__ = ["HOLDS", "FAILS", "UNDECIDED", "NOT_APPLICABLE", "verdict_c1", "verdict_c2", "verdict_c3", "verdict_c4",
-           "verdict_c5", "verdict_c6"]
+           "verdict_c5", "verdict_c5_certified", "verdict_c6"]
 
 HOLDS, FAILS, UNDECIDED = "holds", "fails", "cannot be decided"
 #: What the report says of a number that a controller type does not have (the estimates of a
@@ -118,6 +118,62 @@ def verdict_c5(bound_min_margin: float, bound_at_q0: float, peak_measured: float
     if bound_at_q0 > limit:
         return _v(FAILS, rule, nums, f"(39) is a valid bound but at q0 it is {bound_at_q0:.3g} N > limit: it does not certify the limit")
     return _v(HOLDS, rule, nums, "(39) is valid and certifies the limit")
+
+
+def verdict_c5_certified(envelopes: dict, checks: dict, limit: float) -> dict:
+    """C5 judged on the certificate instead of (39): the certified envelope of each controller
+    (:func:`stewart.certify.envelope.certify_scenario`) against every run it covers.
+
+    Parameters
+    ----------
+    envelopes : dict
+        controller -> ``Envelope.to_dict()`` (``certified``, ``verdict``, ``force_bound`` [N],
+        ``radius`` (6,) [m, rad], ``links``).
+    checks : dict
+        run label -> ``controller``, ``status``, ``peak_commanded`` [N] (max over legs and time of
+        the force before the clip) and ``max_abs_error`` (6,) [m, rad] (max over time, per axis).
+    limit : float
+        The actuator limit [N].
+
+    Rule: holds if every controller's envelope is certified (its proven bound under the limit) and
+    no run goes outside it: peak commanded <= the certified bound and max |e_i| <= the certified
+    radius on every axis. Fails if an envelope is not certified (the limit is not certified a
+    priori; the first failing link is named), or if a run goes outside its certificate (named,
+    with its numbers). Cannot be decided if a run did not complete and none went outside.
+    """
+    rule = ("each controller's envelope certified (a proven |tau_i| bound under the limit, a proven region), and every "
+            "run it covers (calm and impulse, analytic and MuJoCo plants) commands at most the certified bound and keeps "
+            "max |e_i| <= the certified radius on every axis -> holds; an envelope not certified, or a run outside its "
+            "certificate -> fails")
+    env_nums = {k: {"certified": e["certified"], "force_bound": e["force_bound"], "radius": e["radius"]}
+                for k, e in envelopes.items()}
+    run_nums, outside, unfinished = {}, [], []
+    for label, c in checks.items():
+        e = envelopes[c["controller"]]
+        entry = {"status": c["status"], "peak_commanded": c["peak_commanded"], "max_abs_error": c["max_abs_error"]}
+        if e["certified"]:
+            bound, radius = e["force_bound"], e["radius"]
+            entry["force_over_bound"] = c["peak_commanded"] / bound
+            entry["error_over_radius"] = max(x / r for x, r in zip(c["max_abs_error"], radius))
+            # NaN (a run that blew up) compares False: it counts as outside, as it should
+            if not (c["peak_commanded"] <= bound and all(x <= r for x, r in zip(c["max_abs_error"], radius))):
+                outside.append(f"{label} (commanded {c['peak_commanded']:.4g} N against {bound:.4g} N, max |e_i| "
+                               f"{entry['error_over_radius']:.3g} of the radius)")
+            elif c["status"] != "completed":
+                unfinished.append(f"{label} ({c['status']})")
+        run_nums[label] = entry
+    nums = {"envelopes": env_nums, "runs": run_nums, "limit": limit}
+    failed = [f"{k}: {e['verdict']}" for k, e in envelopes.items() if not e["certified"]]
+    if failed:
+        return _v(FAILS, rule, nums, "no certified gains: " + "; ".join(failed))
+    if outside:
+        return _v(FAILS, rule, nums, "a run left its certificate: " + "; ".join(outside))
+    if unfinished:
+        return _v(UNDECIDED, rule, nums, "inside so far, but a run did not complete: " + ", ".join(unfinished))
+    worst_f = max(r["force_over_bound"] for r in run_nums.values())
+    worst_e = max(r["error_over_radius"] for r in run_nums.values())
+    return _v(HOLDS, rule, nums, f"both envelopes certified; every run stayed inside (at most {worst_f:.0%} of the "
+                                 f"certified force bound and {worst_e:.0%} of the certified radius)")
 
 
 def verdict_c6(conditions: list[dict]) -> dict:

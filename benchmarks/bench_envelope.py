@@ -1,0 +1,53 @@
+"""The certified envelope: the cost of `certify_scenario` on `scenarios/certified.toml`, of building a
+`DesignRegion`, and of re-evaluating the chain for a new gain set on it. Prints medians.
+
+Run: .venv/bin/python benchmarks/bench_envelope.py [repeats]
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+import stewart as st
+from stewart.certify.envelope import DesignRegion, certify_scenario
+from stewart.simulation import build_controller
+
+SCENARIO = Path(__file__).parents[1] / "scenarios" / "certified.toml"
+
+
+def main(repeats: int = 3) -> None:
+    sc = st.load_scenario(SCENARIO)
+    for name in ("TCAC", "AC"):
+        secs = []
+        for _ in range(repeats):
+            env = certify_scenario(sc, name, theorem=False)
+            secs.append(env.seconds)
+        print(f"certify_scenario {name}: median {np.median(secs):.1f} s over {repeats}; {env.iterations} iteration(s); "
+              f"|tau| <= {env.force_bound:.4g} N (a pose reaches {np.max(env.force.lower):.4g} N, gap "
+              f"{env.force.gap:.3f}); R = q_d +- {env.radius.max():.4f}")
+    env = certify_scenario(sc, "AC", theorem=False)
+    t0 = time.perf_counter()
+    region = DesignRegion.build(sc, "AC", *env.region, max_leaves=1024)
+    print(f"DesignRegion.build over the AC region: {time.perf_counter() - t0:.1f} s, "
+          f"{region.enclosure.n_leaves} leaves")
+    gains = build_controller(sc.controller("AC")).bound_gains(sc.model)
+    rng = np.random.default_rng(0)
+    times, certified = [], 0
+    for _ in range(200):
+        s = np.exp(rng.uniform(-0.5, 0.5, 3))
+        g = replace(gains, LP1=gains.LP1 * s[0], LD=gains.LD * s[1], KD=gains.KD * s[2])
+        t0 = time.perf_counter()
+        e = region.envelope(g)
+        times.append(time.perf_counter() - t0)
+        certified += e.certified
+    print(f"DesignRegion.envelope on 200 random gain sets: median {1e3 * np.median(times):.2f} ms, "
+          f"{certified} certified")
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 3)

@@ -1,0 +1,485 @@
+"""The certified envelope: a region the motion provably stays in, and the force bound over it.
+
+For a controller of the bounded family (17) (tcac, ac, tpd) and a scenario that starts at rest at
+q0 and holds the set point q_d, the chain of docs/certify.md ("The certified envelope") runs:
+
+1. region R = q_d + [-w, w] -> proven constants over R (m_bar, m_low, xi_chi, |J|);
+2. V(0) (24) -> plus the disturbance's energy -> a level ``V_bar`` that V cannot reach while q is
+   in R (:func:`~.lyapunov.sublevel_value`);
+3. ``{V <= V_bar}`` -> a box q_d + [-r, r] (:func:`~.lyapunov.sublevel_radius`) and speed bounds;
+4. V' <= 0 on that set (:func:`~.lyapunov.dissipation_margin`), the legs inside their stroke, and
+   the force the law can command there below the actuator limit (so the clip never acts and the
+   closed loop is (23));
+5. if the box fits strictly inside R, the motion never leaves it (the first exit would need V to
+   reach V_bar first): certified. Otherwise R grows to the box and the chain is run again (a fixed
+   point), up to ``max_iterations`` times.
+
+:func:`certify_scenario` runs it with every proof made for the region at hand (seconds).
+:class:`DesignRegion` makes the gain-free proofs once over a fixed R and re-evaluates the chain
+for a new gain set in milliseconds, for the search of ``stewart design``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..analysis.theorem import default_region, mass_bounds
+from ..control import BoundedController
+from ..control.gains import BoundedGains
+from ..errors import ValidationError
+from ..dynamics import mass_matrix
+from ..kinematics.legs import jacobian
+from ..simulation import Scenario, build_controller
+from .arb import ball_upper
+from .bound import Certificate, certify_gains, enclose_box, force_bound
+from .enclose import BoxEnclosure
+from .inertia import mass_constants, xi_chi_bound
+from .lyapunov import (condition1_margin, disturbance_growth, dissipation_margin, effective_gains,
+                       lyapunov_start_upper, speed_bound, sublevel_radius, sublevel_value)
+from .region import disturbance_speed, legs_within_stroke, mass_partial_norms
+
+__all__ = ["Link", "Envelope", "certify_scenario", "DesignRegion", "scenario_assumptions", "LEVEL_MARGIN",
+           "REGION_GROWTH"]
+
+_SOURCE = "certify_scenario"
+#: Relative margin on V_bar (makes "V never reaches V_bar" strict).
+LEVEL_MARGIN = 1e-6
+#: Each new region is the last sublevel box (or region) widened by this fraction.
+REGION_GROWTH = 0.05
+#: The first region is the sampled guess of the sublevel box widened by this fraction (the proven
+#: constants are a little worse than the sampled ones, so the guess alone is usually too small).
+FIRST_GROWTH = 0.15
+#: DesignRegion's default region: the sampled guess of the sublevel box of the scenario's own gains,
+#: widened by this factor (room for other gains; much wider and M's enclosure needs many more leaves).
+DESIGN_GROWTH = 1.3
+#: Relative gap at which the proofs of m_bar, m_low and xi_chi stop: the chain needs m_low > 0 and
+#: uses m_bar only through eps^2 m_bar, so a loose but valid bound costs little.
+CONSTANT_GAP = 0.5
+#: Violation reported for a link that cannot be evaluated at all (Optuna needs a finite number).
+UNBOUNDED_VIOLATION = 1e6
+
+
+@dataclass(frozen=True)
+class Link:
+    """One inequality of the chain: ``holds``, a dimensionless ``violation`` (<= 0 iff it holds) and a sentence."""
+
+    name: str
+    holds: bool
+    violation: float
+    text: str
+
+    def to_dict(self) -> dict:
+        v = float(self.violation)
+        return {"name": self.name, "holds": bool(self.holds), "violation": v if np.isfinite(v) else None,
+                "text": self.text}
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """The certified envelope of one controller on one scenario.
+
+    Attributes
+    ----------
+    controller : str
+    certified : bool
+        Every link holds: for every motion from the initial state (any true parameters in the
+        projection bounds that the constants were proven for), the pose stays in
+        ``q_d + [-radius, radius]`` and ``|tau_i| <= force_bound``.
+    links : tuple of Link
+        In the order of the chain.
+    region : (lower, upper)
+        The region R over which the constants are proven [m, rad].
+    radius : ndarray, shape (6,)
+        Half-widths of the sublevel box around q_d [m, rad] (``inf`` if not reached).
+    speed : ndarray, shape (6,)
+        Proven speed bounds on the sublevel set [m/s, rad/s].
+    V0, V_bar : float
+        Upper bounds of V(0) and the level V stays below [J].
+    m_bar, m_low, xi_chi : float
+        The proven constants over R.
+    force : Certificate or None
+        The force certificate over the sublevel box, with the effective gains.
+    force_limit : float [N]
+    theorem1 : list of dict or None
+        Theorem 1's conditions over R, decided rigorously (:func:`.theorem.theorem1_certified`),
+        reported beside the chain (the chain does not rest on them: docs/certify.md says why).
+    iterations : int
+    seconds : float
+    """
+
+    controller: str
+    certified: bool
+    links: tuple
+    region: tuple
+    radius: np.ndarray
+    speed: np.ndarray
+    V0: float
+    V_bar: float
+    m_bar: float
+    m_low: float
+    xi_chi: float
+    force: Certificate | None
+    force_limit: float
+    qd: np.ndarray
+    theorem1: list | None = None
+    iterations: int = 1
+    seconds: float = 0.0
+
+    @property
+    def force_bound(self) -> float:
+        """The proven bound of ``max_i |tau_i|`` over the envelope [N] (``inf`` without one)."""
+        return float(np.max(self.force.upper)) if self.force is not None else float("inf")
+
+    @property
+    def violation(self) -> float:
+        """The largest violation of any link (<= 0 iff certified); finite."""
+        return float(min(max(link.violation for link in self.links), UNBOUNDED_VIOLATION))
+
+    @property
+    def failed_link(self) -> Link | None:
+        """The first link of the chain that does not hold."""
+        return next((link for link in self.links if not link.holds), None)
+
+    @property
+    def verdict(self) -> str:
+        if self.certified:
+            r = np.round(self.radius, 6).tolist()
+            return (f"certified: |tau_i| <= {self.force_bound:.6g} N < limit {self.force_limit:.6g} N for every motion "
+                    f"from this initial state, and the pose stays in R = q_d +- {r} [m, rad]")
+        link = self.failed_link
+        return f"not certified: {link.name}: {link.text}"
+
+    def to_dict(self) -> dict:
+        fin = lambda a: [float(x) if np.isfinite(x) else None for x in np.asarray(a, float)]  # noqa: E731
+        return {"controller": self.controller, "certified": self.certified, "verdict": self.verdict,
+                "links": [link.to_dict() for link in self.links],
+                "region": {"lower": fin(self.region[0]), "upper": fin(self.region[1])},
+                "qd": fin(self.qd), "radius": fin(self.radius), "speed": fin(self.speed),
+                "V0": self.V0, "V_bar": self.V_bar, "m_bar": self.m_bar, "m_low": self.m_low,
+                "xi_chi": self.xi_chi if np.isfinite(self.xi_chi) else None,
+                "force_bound": self.force_bound if np.isfinite(self.force_bound) else None,
+                "force_limit": self.force_limit, "theorem1": self.theorem1, "iterations": self.iterations,
+                "seconds": self.seconds}
+
+
+def _link(name: str, violation: float, text: str) -> Link:
+    v = float(violation) if not np.isnan(violation) else np.inf
+    return Link(name, bool(v <= 0), v, text)
+
+
+def _strict(ratio: float) -> float:
+    """The violation of a strict inequality ``x < y`` from ``ratio = x / y - 1``: equality fails it."""
+    return ratio if ratio < 0 else max(ratio, 1e-12)
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """What the chain needs from the scenario and the controller."""
+
+    name: str
+    gains: BoundedGains  #: the bound gains (tpd: phi = the model's masses)
+    q0: np.ndarray
+    qd: np.ndarray
+    phi_tilde0: np.ndarray
+    windows: tuple  #: (start, stop, force (6,)) of each disturbance
+    limit: float
+    model: object = field(repr=False)
+    plant: object = field(repr=False)
+
+
+def scenario_assumptions(scenario: Scenario, name: str) -> tuple[_Problem, list[str]]:
+    """The chain's inputs for controller ``name``, and every assumption of the chain the scenario breaks.
+
+    The chain assumes exact measurements (Assumption 1), a set point held from rest (Assumption 2),
+    true parameters inside the projection bounds (Assumption 3), healthy actuators, and a model with
+    the plant's geometry; a non-adapted parameter must equal the plant's (its gravity error would be
+    a persistent force).
+    """
+    if not isinstance(scenario, Scenario):
+        raise ValidationError("scenario", type(scenario).__name__, "a Scenario (stewart.load_scenario)", _SOURCE)
+    spec = scenario.controller(name)
+    ctrl = build_controller(spec)
+    if not isinstance(ctrl, BoundedController):
+        raise ValidationError("controller", name, "a controller of the bounded family (17): tcac, ac or tpd; "
+                              f"{name!r} is of type {spec.type!r}", scenario.source)
+    gains = ctrl.bound_gains(scenario.model)
+    phi_true = np.asarray(scenario.plant.phi, float)
+    broken = []
+    if np.any(scenario.noise_q > 0) or np.any(scenario.noise_qdot > 0) or np.any(scenario.bias_q != 0) \
+            or np.any(scenario.bias_qdot != 0) or scenario.stale_periods > 0 or scenario.measure != "pose":
+        broken.append("the sensor is not exact (noise, bias, stale samples or leg measurement): the chain assumes "
+                      "q and q' measured exactly")
+    if scenario.actuator_faults:
+        broken.append("the scenario has actuator faults")
+    ref = getattr(scenario, "reference", None)
+    if ref is not None:
+        broken.append("the scenario tracks a reference: the chain holds a set point (q_d constant)")
+    if not (np.array_equal(scenario.model.base_points, scenario.plant.base_points)
+            and np.array_equal(scenario.model.top_points, scenario.plant.top_points)):
+        broken.append("the controller's model and the plant differ in geometry")
+    adapted = gains.Gamma > 0
+    outside = adapted & ((phi_true < gains.phi_min) | (phi_true > gains.phi_max))
+    if np.any(outside):
+        broken.append(f"the plant's masses {phi_true.tolist()} are outside the projection bounds "
+                      f"[{gains.phi_min.tolist()}, {gains.phi_max.tolist()}] (Assumption 3)")
+    fixed = ~adapted & (gains.phi0 != phi_true)
+    if np.any(fixed):
+        broken.append(f"the non-adapted masses {gains.phi0[fixed].tolist()} differ from the plant's "
+                      f"{phi_true[fixed].tolist()}: their gravity error is a persistent force")
+    windows = tuple((d.start, d.stop, np.asarray(d.force, float)) for d in scenario.disturbances)
+    phi_tilde0 = np.where(adapted, gains.phi0 - phi_true, 0.0)
+    return _Problem(name, gains, scenario.q0, scenario.qd, phi_tilde0, windows, float(scenario.force_limit),
+                    scenario.model, scenario.plant), broken
+
+
+def _chain(pb: _Problem, region, m_bar: float, m_low: float, xi: float, speeds, force_fn, legs_fn,
+           complete: bool = False):
+    """One pass of the chain over region R with its proven constants. Returns the links and the
+    numbers. The force and the legs are evaluated only when the pose part of the chain holds, or,
+    with ``complete`` (cheap force functions: a search wants every link's violation), whenever the
+    radius is finite, over the part of the sublevel box inside R."""
+    g, (lo, hi) = pb.gains, region
+    w = np.minimum(pb.qd - lo, hi - pb.qd)
+    links = []
+    nums = {"radius": np.full(6, np.inf), "speed": np.full(6, np.inf), "V0": float("inf"), "V_bar": float("inf"),
+            "force": None}
+    if not (np.isfinite(m_bar) and m_low > 0):
+        links.append(_link("mass", UNBOUNDED_VIOLATION, f"M is not proven positive definite and bounded over R "
+                           f"(m_low = {m_low:.6g}, m_bar = {m_bar:.6g}): R may be too wide for the enclosure"))
+        return links, nums
+    links.append(_link("mass", -1.0, f"m_low = {m_low:.6g} > 0 and m_bar = {m_bar:.6g} proven over R"))
+    c1 = condition1_margin(g, m_bar)
+    links.append(_link("condition 1 (per axis)", float(c1.max() - 1.0),
+                       f"max_i eps^2 m_bar KP1_i / LP1_i = {c1.max():.6g} (must be <= 1)"))
+    if not links[-1].holds:
+        return links, nums
+    V0 = lyapunov_start_upper(g, pb.q0 - pb.qd, pb.phi_tilde0)
+    growth = disturbance_growth([(a, b, s) for (a, b, _), s in zip(pb.windows, speeds)])
+    V_bar = sublevel_value(V0, growth, LEVEL_MARGIN)
+    r = sublevel_radius(g, m_bar, V_bar)
+    v = speed_bound(g, V_bar, m_low, r)
+    nums.update(radius=r, speed=v, V0=ball_upper(V0), V_bar=ball_upper(V_bar))
+    inside = float(np.max(r / w) - 1.0) if np.all(w > 0) else float("inf")
+    links.append(_link("sublevel box inside R", _strict(inside),
+                       f"V(0) <= {ball_upper(V0):.6g} J, V stays below {ball_upper(V_bar):.6g} J; "
+                       f"the sublevel box q_d +- "
+                       f"{np.round(r, 6).tolist()} must lie strictly inside R = q_d +- {np.round(w, 6).tolist()}"))
+    if g.epsilon > 0:
+        dm = dissipation_margin(g, xi, v)
+        scale = g.epsilon * xi if g.epsilon * xi > 0 else 1.0
+        links.append(_link("V' <= 0 on the sublevel set", float(np.max(-dm / scale)),
+                           f"min_i [min(h_i(KD_i), h_i(g_i)) - eps xi_chi] = {dm.min():.6g} (must be >= 0; "
+                           f"xi_chi = {xi:.6g}, speeds <= {np.round(v, 6).tolist()})"))
+    else:
+        links.append(_link("V' <= 0 on the sublevel set", -1.0, "eps = 0: V' = -q'^T LD Tanh(KD q') <= 0"))
+    if not (all(link.holds for link in links) or (complete and np.all(np.isfinite(r)))):
+        return links, nums
+    box = (np.maximum(pb.qd - r, lo), np.minimum(pb.qd + r, hi))
+    ok, text = legs_fn(*box)
+    links.append(_link("legs inside their stroke", -1.0 if ok else 1.0, text))
+    cert = force_fn(*box, effective_gains(g, r, v))
+    nums["force"] = cert
+    top = float(np.max(cert.upper))
+    if not np.isfinite(top):
+        text = "the sublevel box may hold a singular pose: the force bound is unbounded"
+        links.append(_link("force under the limit", UNBOUNDED_VIOLATION, text))
+    else:
+        links.append(_link("force under the limit", _strict(top / pb.limit - 1.0),
+                           f"proven |tau_i| <= {top:.6g} N over the sublevel box (a pose there reaches "
+                           f"{float(np.max(cert.lower)):.6g} N); limit {pb.limit:.6g} N"))
+    return links, nums
+
+
+def _envelope(pb, region, links, nums, consts, iterations, seconds, theorem1=None) -> Envelope:
+    certified = bool(links) and all(link.holds for link in links) and links[-1].name == "force under the limit"
+    return Envelope(pb.name, certified, tuple(links), (np.asarray(region[0], float), np.asarray(region[1], float)),
+                    np.asarray(nums["radius"], float), np.asarray(nums["speed"], float), float(nums["V0"]),
+                    float(nums["V_bar"]), float(consts[0]), float(consts[1]), float(consts[2]), nums["force"],
+                    pb.limit, np.asarray(pb.qd, float), theorem1, int(iterations), float(seconds))
+
+
+def _initial_halfwidth(pb: _Problem) -> np.ndarray:
+    """A first guess of the sublevel box, from sampled constants (no proof rests on it)."""
+    lo, hi = default_region(pb.q0, pb.qd)
+    m = mass_bounds(pb.plant, lo, hi, samples=200, seed=0)
+    J = jacobian(pb.model, pb.qd)
+    Minv = np.linalg.inv(mass_matrix(pb.plant, pb.qd))
+    speeds = [(a, b, float(np.sqrt((J.T @ f) @ Minv @ (J.T @ f)))) for a, b, f in pb.windows]
+    V_bar = sublevel_value(lyapunov_start_upper(pb.gains, pb.q0 - pb.qd, pb.phi_tilde0),
+                           disturbance_growth(speeds), LEVEL_MARGIN)
+    if np.max(condition1_margin(pb.gains, m["m_bar"])) > 1:
+        return np.maximum(np.abs(pb.q0 - pb.qd), 1e-3)
+    return np.maximum(sublevel_radius(pb.gains, m["m_bar"], V_bar), 1e-6)
+
+
+def certify_scenario(scenario: Scenario, controller: str, max_iterations: int = 6, rel_gap: float = 0.05,
+                     max_leaves: int = 512, mass_leaves: int = 60, xi_leaves: int = 60,
+                     theorem: bool = True) -> Envelope:
+    """The certified envelope of ``controller`` on ``scenario`` (module docstring).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    controller : str
+        A controller of the scenario, of the bounded family (tcac, ac, tpd).
+    max_iterations : int
+        Regions tried before the fixed point is given up.
+    rel_gap, max_leaves : float, int
+        Budget of the force certificate over the sublevel box (:func:`.force_bound`).
+    mass_leaves, xi_leaves : int
+        Leaf budgets of the proven m_bar, m_low and xi_chi over each region.
+    theorem : bool
+        Also decide Theorem 1's conditions over the final region (reported, not used by the chain).
+
+    Returns
+    -------
+    Envelope
+        ``certified``, ``verdict``, the region, the constants and every link.
+
+    Raises
+    ------
+    ValidationError
+        For a controller outside the bounded family or bad budgets.
+    """
+    t0 = time.perf_counter()
+    for key, value in (("max_iterations", max_iterations), ("max_leaves", max_leaves), ("mass_leaves", mass_leaves),
+                       ("xi_leaves", xi_leaves)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+            raise ValidationError(key, value, "an integer >= 1", _SOURCE)
+    pb, broken = scenario_assumptions(scenario, controller)
+    if broken:
+        link = _link("assumptions", UNBOUNDED_VIOLATION, "; ".join(broken))
+        nan = (np.full(6, np.nan), np.full(6, np.nan))
+        return _envelope(pb, nan, [link], {"radius": np.full(6, np.inf), "speed": np.full(6, np.inf), "V0": np.inf,
+                                           "V_bar": np.inf, "force": None},
+                         (np.inf, 0.0, np.inf), 0, time.perf_counter() - t0)
+    w = _initial_halfwidth(pb) * (1 + FIRST_GROWTH)
+    legs = lambda lo, hi: legs_within_stroke(pb.plant, lo, hi)  # noqa: E731
+    bound = lambda lo, hi, g: force_bound(pb.model, lo, hi, g, rel_gap=rel_gap, max_leaves=max_leaves)  # noqa: E731
+    for it in range(1, int(max_iterations) + 1):
+        region = (pb.qd - w, pb.qd + w)
+        mass = _proven_mass(pb.plant, region, int(mass_leaves))
+        xi = (xi_chi_bound(pb.plant, pb.gains, pb.qd, *region, max_leaves=int(xi_leaves), rel_gap=CONSTANT_GAP,
+                           samples=50).xi_chi
+              if pb.gains.epsilon > 0 and mass.m_low > 0 and np.isfinite(mass.m_bar) else 0.0)
+        speeds = _disturbance_speeds(pb, region, mass.m_low)
+        links, nums = _chain(pb, region, mass.m_bar, mass.m_low, xi, speeds, bound, legs)
+        inside = next((link for link in links if link.name == "sublevel box inside R"), None)
+        if inside is None or inside.holds or it == max_iterations:
+            break
+        w = np.maximum(w, nums["radius"]) * (1 + REGION_GROWTH)
+        if not np.all(np.isfinite(w)):
+            break
+    theorem1 = None
+    if theorem and mass.m_low > 0:
+        from .theorem import theorem1_certified
+        theorem1 = theorem1_certified(pb.plant, pb.gains, pb.q0, pb.qd, phi_true=pb.plant.phi, region=region,
+                                      samples=500, chi_samples=100, mass_leaves=int(mass_leaves),
+                                      chi_leaves=int(xi_leaves))
+    return _envelope(pb, region, links, nums, (mass.m_bar, mass.m_low, xi), it, time.perf_counter() - t0, theorem1)
+
+
+def _proven_mass(plant, region, leaves: int):
+    """Proven m_bar, m_low over the region; the leaf budget is raised fourfold once if m_low > 0 is
+    not shown with the first."""
+    mass = mass_constants(plant, *region, max_leaves=leaves, rel_gap=CONSTANT_GAP, samples=200)
+    if not mass.m_low > 0:
+        mass = mass_constants(plant, *region, max_leaves=4 * leaves, rel_gap=CONSTANT_GAP, samples=200)
+    return mass
+
+
+def _disturbance_speeds(pb: _Problem, region, m_low: float) -> list[float]:
+    """Per disturbance window, a proven ``sup_R sqrt(f^T M^-1 f)`` (``inf`` without a positive m_low)."""
+    if not m_low > 0:
+        return [np.inf for _ in pb.windows]
+    return [disturbance_speed(pb.model, pb.plant, *region, f, m_low) for _, _, f in pb.windows]
+
+
+def _sub_enclosure(enc: BoxEnclosure, lo: np.ndarray, hi: np.ndarray) -> BoxEnclosure:
+    """The leaves of ``enc`` that meet the box [lo, hi]: their bounds hold on them, and they cover it."""
+    keep = np.all((enc.leaves[:, 0] <= hi) & (enc.leaves[:, 1] >= lo), axis=1)
+    return replace(enc, leaves=enc.leaves[keep], JinvT_abs=enc.JinvT_abs[keep], Y_abs=enc.Y_abs[keep],
+                   centre_JinvT_abs=enc.centre_JinvT_abs[keep], centre_Y_abs=enc.centre_Y_abs[keep])
+
+
+@dataclass(frozen=True, eq=False)
+class DesignRegion:
+    """Gain-free proofs over a fixed region R, for re-evaluating the chain on many gain sets.
+
+    ``envelope(gains)`` takes milliseconds: the force uses the kept per-leaf enclosures of
+    ``|J^-T|`` and ``|Y|`` (:func:`.certify_gains` on the leaves that meet the sublevel box), and
+    xi_chi the gain-dependent bound ``max_i KP1_i m_bar + 1/2 sum_j tanh(KP1_j w_j) ||dM/dq_j||``
+    (``rho(sym S) <= ||KP1 Sech^2 M|| + 1/2 ||sum_j T_j dM/dq_j||``, the triangle inequality),
+    looser than :func:`.xi_chi_bound` but valid for every KP1. A gain set certified here is
+    certified by :func:`certify_scenario` too, up to its own choice of region.
+    """
+
+    problem: _Problem
+    region: tuple
+    m_bar: float
+    m_low: float
+    speeds: tuple
+    partial_norms: np.ndarray
+    enclosure: BoxEnclosure
+    legs: tuple
+    broken: tuple
+    seconds: float
+
+    @classmethod
+    def build(cls, scenario: Scenario, controller: str, lower=None, upper=None, rel_gap: float = 0.1,
+              max_leaves: int = 1024, mass_leaves: int = 60) -> "DesignRegion":
+        """Prove the gain-free facts over R = [lower, upper] (default: the sublevel box of the
+        scenario's own gains from sampled constants, widened by ``DESIGN_GROWTH``, and at least 1.2
+        times the maneuver on every axis, centred on q_d)."""
+        t0 = time.perf_counter()
+        pb, broken = scenario_assumptions(scenario, controller)
+        if (lower is None) != (upper is None):
+            raise ValidationError("box", (lower, upper), "both lower and upper, or neither", _SOURCE)
+        if lower is None:
+            w = np.maximum(DESIGN_GROWTH * _initial_halfwidth(pb), 1.2 * np.abs(pb.q0 - pb.qd))
+            w = np.maximum(w, 1e-3)
+            lower, upper = pb.qd - w, pb.qd + w
+        from .arb import check_box
+        lo, hi = check_box(lower, upper, "box", _SOURCE)
+        if not (np.all(lo <= pb.q0) and np.all(pb.q0 <= hi) and np.all(lo < pb.qd) and np.all(pb.qd < hi)):
+            raise ValidationError("box", (lo.tolist(), hi.tolist()), "a box holding q0 and q_d strictly inside",
+                                  _SOURCE)
+        mass = _proven_mass(pb.plant, (lo, hi), int(mass_leaves))
+        enc = enclose_box(pb.model, lo, hi, rel_gap=rel_gap, max_leaves=max_leaves, gains=pb.gains)
+        speeds = tuple(_disturbance_speeds(pb, (lo, hi), mass.m_low))
+        return cls(pb, (lo, hi), float(mass.m_bar), float(mass.m_low), speeds,
+                   mass_partial_norms(pb.plant, lo, hi), enc, legs_within_stroke(pb.plant, lo, hi), tuple(broken),
+                   time.perf_counter() - t0)
+
+    def xi_bound(self, gains: BoundedGains) -> float:
+        """The gain-dependent upper bound of xi_chi over R (class docstring), rounded up."""
+        from flint import arb
+
+        from .arb import upper_bound
+        lo, hi = self.region
+        w = np.maximum(self.problem.qd - lo, hi - self.problem.qd)
+        x = arb(float(np.max(gains.KP1))) * arb(self.m_bar)
+        for k, wj, a in zip(gains.KP1, w, self.partial_norms):
+            x += (arb(float(k)) * arb(float(wj))).tanh() * arb(float(a)) / 2
+        return float(upper_bound([x])[0])
+
+    def envelope(self, gains: BoundedGains) -> Envelope:
+        """The chain for ``gains`` over R (the problem's q0, q_d, disturbances, limit and plant)."""
+        t0 = time.perf_counter()
+        if not isinstance(gains, BoundedGains):
+            raise ValidationError("gains", type(gains).__name__, "a BoundedGains", "DesignRegion.envelope")
+        pb = replace(self.problem, gains=gains)
+        if self.broken:
+            link = _link("assumptions", UNBOUNDED_VIOLATION, "; ".join(self.broken))
+            return _envelope(pb, self.region, [link], {"radius": np.full(6, np.inf), "speed": np.full(6, np.inf),
+                                                       "V0": np.inf, "V_bar": np.inf, "force": None},
+                             (self.m_bar, self.m_low, np.inf), 1, time.perf_counter() - t0)
+        xi = self.xi_bound(gains) if gains.epsilon > 0 else 0.0
+        bound = lambda lo, hi, g: certify_gains(_sub_enclosure(self.enclosure, lo, hi), g)  # noqa: E731
+        # proven over all of R (which holds the box), or else tried on the box itself
+        legs = lambda lo, hi: self.legs if self.legs[0] else legs_within_stroke(pb.plant, lo, hi)  # noqa: E731
+        links, nums = _chain(pb, self.region, self.m_bar, self.m_low, xi, self.speeds, bound, legs, complete=True)
+        return _envelope(pb, self.region, links, nums, (self.m_bar, self.m_low, xi), 1, time.perf_counter() - t0)

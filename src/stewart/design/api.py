@@ -1,0 +1,292 @@
+"""``stewart design`` as a function: validate, open or resume the study, run it, choose, write."""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..errors import ValidationError
+from ..io import atomic_output_dir, check_output_target
+from ..names import check_name
+from ..simulation import load_scenario
+from ..simulation.scenario import MAX_SEED, scenario_from_dict
+from .objective import (
+    FORCE_CAP,
+    OBJECTIVE_NAMES,
+    TOL_FRACTION,
+    payload_draws,
+    tolerance,
+)
+from .output import (
+    designed_toml,
+    toml_text,
+    trial_rows,
+    write_design_json,
+    write_pareto,
+    write_trials,
+)
+from .space import SPAN, search_space
+from .storage import (
+    check_storage,
+    complete_count,
+    create_or_check_study,
+    default_storage,
+    open_storage,
+)
+from .study import DesignJob, build_region, dask_client, parse_dask, run_study
+
+__all__ = ["MAX_DRAWS", "MAX_TRIALS", "MAX_WORKERS", "RECHECK_MAX", "DesignOptions", "DesignResult", "design"]
+
+MAX_TRIALS = 1_000_000
+MAX_DRAWS = 1000
+MAX_WORKERS = 256
+#: Feasible trials, best settling time first, re-checked by certify_scenario before giving up.
+RECHECK_MAX = 3
+
+
+@dataclass(frozen=True)
+class DesignOptions:
+    """Settings of one design run (the command's options).
+
+    Attributes
+    ----------
+    controller : str
+        The scenario's controller to tune (type tcac or ac).
+    trials : int
+        COMPLETE trials the study should hold (those already in it count).
+    draws : int
+        Payload draws besides the nominal plant.
+    seed : int
+        Seeds the payload draws and every sampler.
+    storage : str, optional
+        Optuna RDB URL; default ``sqlite:///<out>.optuna.db``.
+    study_name : str, optional
+        Default ``<scenario>-<controller>``.
+    workers : int, optional
+        Processes; default the CPUs this process may use.
+    dask : str, optional
+        ``local:N`` or ``tcp://HOST:PORT``: run on Dask instead.
+    span : float
+        Factor each way of the gain ranges.
+    box : (lower, upper), optional
+        Six numbers each [m, rad]: the region R over which the envelope's constants are proven
+        (it must hold q0 and q_d strictly inside); default: DesignRegion's own choice.
+    force : bool
+        Replace a non-empty ``--out`` folder that is not a stewart output.
+    """
+
+    controller: str
+    trials: int = 200
+    draws: int = 2
+    seed: int = 0
+    storage: str | None = None
+    study_name: str | None = None
+    workers: int | None = None
+    dask: str | None = None
+    span: float = SPAN
+    box: tuple | None = None
+    force: bool = False
+
+
+@dataclass(frozen=True)
+class DesignResult:
+    """What a design run found.
+
+    Attributes
+    ----------
+    status : str
+        ``"designed"`` (certified gains written), ``"infeasible"`` (no feasible trial) or
+        ``"not_recertified"`` (feasible trials, none confirmed by certify_scenario).
+    trials, new_trials : int
+        COMPLETE trials in the study, and how many this run added.
+    chosen : dict or None
+        The chosen trial's row (trials.csv) when designed.
+    closest : dict or None
+        The trial with the smallest violation when nothing is designed.
+    verdict : str
+        One line.
+    """
+
+    status: str
+    storage: str
+    study_name: str
+    trials: int
+    new_trials: int
+    seconds: float
+    out: Path
+    chosen: dict | None = None
+    closest: dict | None = None
+    verdict: str = ""
+    files: list[str] = field(default_factory=list)
+
+    @property
+    def exit_code(self) -> int:
+        return 0 if self.status == "designed" else 3
+
+
+def _int(option: str, value, low: int, high: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not low <= value <= high:
+        raise ValidationError(option, value, f"a whole number from {low} to {high}")
+    return int(value)
+
+
+def _validate(opts: DesignOptions) -> tuple[int, int, int, int]:
+    trials = _int("--trials", opts.trials, 1, MAX_TRIALS)
+    draws = _int("--draws", opts.draws, 0, MAX_DRAWS)
+    seed = _int("--seed", opts.seed, 0, MAX_SEED)
+    workers = _int("--workers", opts.workers if opts.workers is not None else len(os.sched_getaffinity(0)),
+                   1, MAX_WORKERS)
+    if not (isinstance(opts.span, (int, float)) and np.isfinite(opts.span) and 1 < opts.span <= 1e6):
+        raise ValidationError("span", opts.span, "a number above 1 and at most 1e6")
+    if opts.dask is not None:
+        parse_dask(opts.dask)
+        if opts.workers is not None:
+            raise ValidationError("--workers", opts.workers, "not with --dask (the cluster's worker threads run "
+                                  "the trials)")
+    return trials, draws, seed, workers
+
+
+def _box(box, sc) -> tuple[np.ndarray, np.ndarray] | None:
+    """``--box``: six finite numbers each, lower < upper, q0 and q_d strictly inside."""
+    if box is None:
+        return None
+    try:
+        lower, upper = (np.asarray(b, dtype=float) for b in box)
+    except (TypeError, ValueError):
+        raise ValidationError("--box", box, "LOWER and UPPER, six numbers each [m, rad]") from None
+    if lower.shape != (6,) or upper.shape != (6,) or not (np.all(np.isfinite(lower)) and np.all(np.isfinite(upper))):
+        raise ValidationError("--box", box, "LOWER and UPPER, six finite numbers each [m, rad]")
+    def inside(q):
+        return bool(np.all(lower < q) and np.all(q < upper))
+    if not (np.all(lower < upper) and inside(sc.q0) and inside(sc.qd)):
+        raise ValidationError("--box", [lower.tolist(), upper.tolist()], f"a box holding q0 = {sc.q0.tolist()} and "
+                              f"q_d = {sc.qd.tolist()} strictly inside")
+    return lower, upper
+
+
+def _config(sc, space, draws: np.ndarray, seed: int, tol: float, box) -> dict:
+    """What the study was made for: a rerun must match it to resume."""
+    return {"tool": "stewart design", "scenario": sc.name, "controller": space.controller, "type": space.type,
+            "space": space.describe(), "draws": draws.tolist(), "seed": seed, "tolerance": tol,
+            "duration": sc.duration, "control_period": sc.control_period, "force_limit": sc.force_limit,
+            "q0": sc.q0.tolist(), "qd": sc.qd.tolist(),
+            "box": None if box is None else [box[0].tolist(), box[1].tolist()]}
+
+
+def design(scenario_path: Path, out: Path, opts: DesignOptions, progress=None) -> DesignResult:
+    """Tune ``opts.controller``'s gains under the certified envelope; write ``out``.
+
+    Parameters
+    ----------
+    scenario_path : Path
+        The scenario TOML file.
+    out : Path
+        Output folder, written atomically (new, empty, or an earlier stewart output).
+    opts : DesignOptions
+    progress : callable, optional
+        ``progress(complete, total)`` as trials finish.
+
+    Returns
+    -------
+    DesignResult
+        ``exit_code`` 0 when certified gains were written, 3 when not.
+
+    Raises
+    ------
+    ValidationError
+        Bad input, naming the option; nothing is written then.
+    """
+    t0 = time.perf_counter()
+    trials, n_draws, seed, workers = _validate(opts)
+    scenario_path, out = Path(scenario_path), Path(out)
+    sc = load_scenario(scenario_path)
+    space = search_space(sc, opts.controller, opts.span)
+    box = _box(opts.box, sc)
+    check_output_target(out, opts.force, [scenario_path])
+    url = check_storage(opts.storage if opts.storage is not None else default_storage(out), out,
+                        missing_folder_ok=opts.storage is None)
+    study_name = check_name(opts.study_name or f"{sc.name}-{opts.controller}", "--study-name")
+    spec = sc.controller(opts.controller)
+    draws = payload_draws(spec, n_draws, seed)
+    tol = tolerance(sc)
+    job = DesignJob(sc, opts.controller, url, study_name, trials, draws, float(opts.span), box)
+    with dask_client(opts.dask) as client:
+        if opts.storage is None:  # the default database goes beside --out, whose folder may be new
+            out.absolute().parent.mkdir(parents=True, exist_ok=True)
+        storage = open_storage(url)
+        study = create_or_check_study(storage, study_name, _config(sc, space, draws, seed, tol, box))
+        if not study.trials:  # a new study starts from the scenario's own gains (the centre of the space)
+            study.enqueue_trial(space.centre())
+        done = complete_count(study)
+        serial = client is None and workers == 1
+        region = build_region(sc, opts.controller, box) if serial and done < trials else None
+        report = (lambda n: progress(n, trials)) if progress is not None else None
+        if report is not None:
+            report(done)
+        run_study(job, done, workers, seed, client=client, progress=report, region=region)
+    total = complete_count(study)
+    rows = trial_rows(study.get_trials(deepcopy=False), space.names)
+    return _finish(scenario_path, out, opts, sc, space, rows, url, study_name, total, total - done, draws, seed,
+                   tol, t0)
+
+
+def _finish(scenario_path, out, opts, sc, space, rows, url, study_name, total, new, draws, seed, tol, t0):
+    from ..certify.envelope import certify_scenario
+    feasible = sorted((r for r in rows if r["state"] == "COMPLETE" and r["feasible"]),
+                      key=lambda r: (r["settling_time_s"], r["itae"], r["number"]))
+    name = f"{sc.name}-{opts.controller}-designed"
+    toml_name = f"{name}.toml"
+    chosen = data = None
+    checks = []
+    for r in feasible[:RECHECK_MAX]:
+        values = {k: r[k] for k in space.names}
+        candidate = designed_toml(scenario_path, opts.controller, space.gain_params(values),
+                                  name if len(name) <= 64 else None)
+        designed = scenario_from_dict(candidate, source=str(out / toml_name), base_dir=scenario_path.parent)
+        cert = certify_scenario(designed, opts.controller)
+        checks.append({"trial": r["number"], "certified": bool(cert.certified), "force_bound": float(cert.force_bound),
+                       "verdict": str(cert.verdict)})
+        if cert.certified:
+            chosen, data = r, candidate
+            break
+    done = [r for r in rows if r["state"] == "COMPLETE" and r["violation"] is not None]
+    closest = None if chosen is not None or not done else min(done, key=lambda r: (r["violation"], r["number"]))
+    if chosen is not None:
+        status = "designed"
+        verdict = (f"trial {chosen['number']}: settling {chosen['settling_time_s']:.4g} s, ITAE {chosen['itae']:.4g}; "
+                   f"{checks[-1]['verdict']}")
+    elif feasible:
+        status = "not_recertified"
+        verdict = (f"{len(feasible)} trials passed the envelope but certify_scenario did not confirm the best "
+                   f"{len(checks)}: {checks[0]['verdict']}")
+    else:
+        status = "infeasible"
+        verdict = ("no trial is certified" + ("" if closest is None else
+                   f"; the closest, trial {closest['number']} (violation {closest['violation']:.4g}), fails at "
+                   f"{closest['failed_link']}: {closest['verdict']}"))
+    summary = {
+        "tool": "stewart design", "version": __version__, "scenario": sc.name, "source": str(scenario_path),
+        "controller": opts.controller, "type": space.type, "status": status, "verdict": verdict,
+        "storage": url, "study_name": study_name, "trials_complete": total, "trials_added": new,
+        "trials_feasible": len(feasible), "trials_total_rows": len(rows),
+        "objectives": list(OBJECTIVE_NAMES), "tolerance": tol, "tolerance_rule": f"{TOL_FRACTION:g} x max|q0 - qd|",
+        "force_cap_N": FORCE_CAP * sc.force_limit, "force_limit": sc.force_limit,
+        "seed": seed, "draws_kg": draws, "space": space.describe(), "box": _box(opts.box, sc),
+        "chosen": chosen, "closest": closest, "rechecks": checks, "designed_scenario": toml_name if data else None,
+        "wall_s": time.perf_counter() - t0,
+    }
+    files = ["trials.csv", "pareto.png", "design.json"] + ([toml_name] if data else [])
+    with atomic_output_dir(out, opts.force, [scenario_path], kind="design") as tmp:
+        write_trials(rows, space.names, tmp / "trials.csv")
+        write_pareto(rows, sc.force_limit, chosen["number"] if chosen else None, tmp / "pareto.png",
+                     f"{sc.name} / {opts.controller}: {total} trials")
+        write_design_json(summary, tmp / "design.json")
+        if data is not None:
+            (tmp / toml_name).write_text(toml_text(data), encoding="utf-8")
+    return DesignResult(status, url, study_name, total, new, time.perf_counter() - t0, out, chosen, closest, verdict,
+                        files)

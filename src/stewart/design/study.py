@@ -1,0 +1,282 @@
+"""Running a design study: Optuna's ``study.optimize`` in this process, in worker processes, or on a
+Dask cluster, all on one shared RDB storage.
+
+* ``workers = 1``: in this process (a serial run is reproducible: the sampler is seeded, the
+  payload draws are fixed, the simulation is deterministic);
+* ``workers = W > 1``: W spawned processes, each running ``study.optimize`` on the storage (Optuna's
+  threads would share one GIL). Each dies with this process (:func:`stewart._proc.init_worker`);
+* ``dask = "local:N"`` or ``"tcp://HOST:PORT"``: one optimise chunk per Dask worker thread. The
+  workers must reach the storage (for SQLite: the same file system).
+
+The study wants ``total`` COMPLETE trials. A chunk runs its share of what is missing when the run
+starts, and every worker also stops once the study holds ``total`` (Optuna's
+``MaxTrialsCallback``): a rerun resumes, and trials of a killed run (left RUNNING, later marked
+failed by the heartbeat) do not count. Worker ``w``'s sampler seed is drawn from
+``SeedSequence(seed, spawn_key=(done, w))``, ``done`` the trials complete at the start.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._proc import init_worker, terminate_pool
+from ..errors import ValidationError
+from ..simulation import Scenario
+from .objective import constraints, evaluate, plant_scenarios, tolerance
+from .space import search_space
+from .storage import complete_count, open_storage, open_study, quiet_optuna
+
+__all__ = [
+    "CONNECT_TIMEOUT_S",
+    "N_STARTUP",
+    "DesignJob",
+    "build_region",
+    "dask_client",
+    "optimize_chunk",
+    "parse_dask",
+    "run_study",
+    "sampler_seed",
+    "shares",
+]
+
+#: Random trials before TPE starts modelling (per study).
+N_STARTUP = 10
+#: Name of the trial constraint (Optuna >= 5): the envelope's violation, <= 0 iff certified.
+CONSTRAINT_KEY = "envelope_violation"
+#: Seconds a tcp:// Dask scheduler has to answer.
+CONNECT_TIMEOUT_S = 5.0
+
+
+@dataclass(frozen=True, eq=False)
+class DesignJob:
+    """Everything a worker needs to run trials of one study (picklable).
+
+    Attributes
+    ----------
+    scenario : Scenario
+    controller : str
+    storage : str
+        The RDB URL.
+    study_name : str
+    total : int
+        COMPLETE trials the study should hold.
+    draws : ndarray, shape (K, 3) [kg]
+        Payload masses of the K drawn plants.
+    span : float
+        Factor of the search space (:func:`stewart.design.space.search_space`).
+    box : (lower, upper) of ndarray, shape (6,), or None
+        The region R the envelope's constants are proven over [m, rad]; None: DesignRegion's default.
+    """
+
+    scenario: Scenario
+    controller: str
+    storage: str
+    study_name: str
+    total: int
+    draws: np.ndarray
+    span: float
+    box: tuple | None = None
+
+
+def build_region(scenario: Scenario, controller: str, box: tuple | None = None):
+    """The gain-independent part of the certified envelope over ``box`` (built once per process)."""
+    from ..certify.envelope import DesignRegion
+    lower, upper = (None, None) if box is None else box
+    return DesignRegion.build(scenario, controller, lower, upper)
+
+
+_REGIONS: dict = {}
+
+
+def _region(job: DesignJob):
+    key = (job.storage, job.study_name)
+    if key not in _REGIONS:
+        _REGIONS[key] = build_region(job.scenario, job.controller, job.box)
+    return _REGIONS[key]
+
+
+class _Objective:
+    """Optuna's objective: suggest, measure, record the envelope's numbers as user attributes."""
+
+    def __init__(self, job: DesignJob, region):
+        self.space = search_space(job.scenario, job.controller, job.span)
+        self.spec = job.scenario.controller(job.controller)
+        self.scenarios = plant_scenarios(job.scenario, job.draws)
+        self.tol = tolerance(job.scenario)
+        self.region = region
+        self.set_constraint = set_constraint_supported()
+
+    def __call__(self, trial):
+        values = self.space.suggest(trial)
+        out = evaluate(self.scenarios, self.spec, self.space, values, self.region, self.tol)
+        for key, value in out.attrs().items():
+            trial.set_user_attr(key, value)
+        if self.set_constraint:
+            trial.set_constraint(CONSTRAINT_KEY, out.violation)
+        return out.values
+
+
+def set_constraint_supported() -> bool:
+    """Optuna >= 5 takes constraints from ``Trial.set_constraint`` (and deprecates ``constraints_func``)."""
+    import optuna
+    return hasattr(optuna.trial.Trial, "set_constraint")
+
+
+def make_sampler(seed: int):
+    """TPE, multivariate, with the certificate's violation as the constraint: through
+    ``constraints_func`` (:func:`.objective.constraints`) on Optuna 4, through the trial's
+    ``set_constraint`` on Optuna >= 5."""
+    import optuna
+    quiet_optuna()
+    extra = {} if set_constraint_supported() else {"constraints_func": constraints}
+    return optuna.samplers.TPESampler(seed=int(seed), n_startup_trials=N_STARTUP, multivariate=True, **extra)
+
+
+def optimize_chunk(job: DesignJob, n_trials: int, seed: int, callback: Callable | None = None, region=None) -> int:
+    """Run up to ``n_trials`` trials of the study (stopping early once it holds ``job.total``).
+
+    Returns
+    -------
+    int
+        The study's COMPLETE trials afterwards.
+    """
+    import optuna
+    quiet_optuna()
+    storage = open_storage(job.storage)
+    study = open_study(storage, job.study_name, make_sampler(seed))
+    objective = _Objective(job, region if region is not None else _region(job))
+    callbacks = [optuna.study.MaxTrialsCallback(job.total, states=(optuna.trial.TrialState.COMPLETE,))]
+    if callback is not None:
+        callbacks.append(lambda st, tr: callback(complete_count(st)))
+    if complete_count(study) < job.total:
+        study.optimize(objective, n_trials=n_trials, callbacks=callbacks, gc_after_trial=False)
+    return complete_count(study)
+
+
+def sampler_seed(seed: int, done: int, worker: int) -> int:
+    """Worker ``worker``'s sampler seed, for a run that starts with ``done`` complete trials."""
+    return int(np.random.SeedSequence(seed, spawn_key=(done, worker)).generate_state(1)[0])
+
+
+def shares(remaining: int, workers: int) -> list[int]:
+    """``remaining`` trials split over ``workers`` (none empty)."""
+    n = max(1, min(workers, remaining))
+    return [remaining // n + (i < remaining % n) for i in range(n)]
+
+
+def parse_dask(address: str) -> tuple[str, int | str]:
+    """``local:N`` (a LocalCluster of N processes) or ``tcp://HOST:PORT``."""
+    if isinstance(address, str) and address.startswith("local:"):
+        n = address.split(":", 1)[1]
+        if n.isdigit() and 1 <= int(n) <= 256:
+            return "local", int(n)
+    elif isinstance(address, str) and address.startswith("tcp://") and len(address) > len("tcp://"):
+        return "address", address
+    raise ValidationError("--dask", address, "local:N (N from 1 to 256) or tcp://HOST:PORT")
+
+
+@contextmanager
+def dask_client(address: str | None):
+    """A Dask client for ``address`` (None: none), closed at the end; a ValidationError if it
+    cannot connect within :data:`CONNECT_TIMEOUT_S`."""
+    if address is None:
+        yield None
+        return
+    import logging
+
+    from distributed import Client, LocalCluster
+    kind, arg = parse_dask(address)
+    if kind == "local":
+        with LocalCluster(n_workers=arg, threads_per_worker=1, processes=True, host="127.0.0.1",
+                          dashboard_address=None, silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+            yield client
+        return
+    try:
+        client = Client(arg, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
+    except Exception as err:  # noqa: BLE001 (refused, timed out: the scheduler is not usable)
+        text = str(err).splitlines()[0] if str(err) else ""
+        raise ValidationError("--dask", address, f"a Dask scheduler that answers within {CONNECT_TIMEOUT_S:g} s "
+                              f"({type(err).__name__}: {text})") from None
+    try:
+        yield client
+    finally:
+        client.close()
+
+
+def run_study(job: DesignJob, done: int, workers: int, seed: int, client=None,
+              progress: Callable[[int], None] | None = None, region=None) -> int:
+    """Run the trials missing from the study (``done`` complete at the start); return the count after.
+
+    Parameters
+    ----------
+    job : DesignJob
+    done : int
+        COMPLETE trials when the run starts.
+    workers : int
+        Processes (ignored with ``client``).
+    seed : int
+        The run's seed (:func:`sampler_seed`).
+    client : distributed.Client, optional
+        Run on this Dask cluster instead.
+    progress : callable, optional
+        Called with the COMPLETE count as it grows.
+    region : optional
+        A region already built in this process (serial runs).
+    """
+    remaining = job.total - done
+    if remaining <= 0:
+        return done
+    # the gain-free proofs are made once, here, and shipped to every worker (pickled): seconds of
+    # ball arithmetic per worker saved, and no two workers proving the same region at once
+    region = region if region is not None else _region(job)
+    if client is not None:
+        n = max(1, sum(client.nthreads().values()))
+        parts = shares(remaining, n)
+        futures = [client.submit(optimize_chunk, job, k, sampler_seed(seed, done, w), None, region, pure=False)
+                   for w, k in enumerate(parts)]
+        return _wait(futures, lambda: all(f.done() for f in futures), lambda: [f.result() for f in futures],
+                     job, progress)
+    if workers <= 1:
+        return optimize_chunk(job, remaining, sampler_seed(seed, done, 0), callback=progress, region=region)
+    return _run_pool(job, done, workers, seed, progress, region)
+
+
+def _run_pool(job: DesignJob, done: int, workers: int, seed: int, progress, region) -> int:
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+    parts = shares(job.total - done, workers)
+    # the parent's pid is passed, not read in the worker: a worker still importing when this
+    # process is killed would otherwise read its new parent's pid and never end
+    pool = ProcessPoolExecutor(len(parts), mp_context=mp.get_context("spawn"), initializer=init_worker,
+                               initargs=(os.getpid(),))
+    try:
+        futures = [pool.submit(optimize_chunk, job, k, sampler_seed(seed, done, w), None, region)
+                   for w, k in enumerate(parts)]
+        count = _wait(futures, lambda: all(f.done() for f in futures), lambda: [f.result() for f in futures],
+                      job, progress)
+    except BaseException:  # interrupted, or a worker failed: stop the others now
+        terminate_pool(pool)
+        raise
+    pool.shutdown(wait=True)
+    return count
+
+
+def _wait(futures, all_done, results, job: DesignJob, progress) -> int:
+    """Wait for the chunks, reporting the storage's count meanwhile; raise a chunk's error."""
+    study = open_study(open_storage(job.storage), job.study_name) if progress is not None else None
+    while not all_done():
+        if any(f.done() and f.exception() is not None for f in futures):
+            break  # a chunk failed: raise its error now, not after the others finish
+        if study is not None:
+            progress(complete_count(study))
+        time.sleep(0.5)
+    counts = results()
+    if study is not None:
+        progress(complete_count(study))
+    return max(counts)

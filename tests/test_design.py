@@ -1,0 +1,388 @@
+"""stewart.design: the search space, the objectives, the constraint, storage and resume.
+
+The certified envelope's gain-independent part is replaced here by a small stand-in region
+(:class:`StandInRegion`) wherever a test needs feasible trials: its certificate is (39) at q0
+against the limit, cheap and gain-dependent. The real region (stewart.certify.envelope) is used by
+the command-line tests.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import sqlite3
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import optuna
+import pytest
+from scipy.integrate import trapezoid
+
+from stewart.analysis import force_bound
+from stewart.analysis.metrics import settling_time
+from stewart.control import BoundedGains
+from stewart.design import (
+    DesignOptions,
+    design,
+    evaluate,
+    payload_draws,
+    plant_scenarios,
+    search_space,
+    tolerance,
+)
+from stewart.design.objective import FORCE_CAP, ITAE_PENALTY, VIOLATION_CAP, constraints
+from stewart.design.space import designed_gains, designed_spec
+from stewart.design.storage import check_storage, default_storage
+from stewart.design.study import sampler_seed, shares
+from stewart.errors import ValidationError
+from stewart.platform_io import read_toml
+from stewart.simulation import (
+    build_controller,
+    load_scenario,
+    scenario_from_dict,
+    simulate,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "scenarios" / "paper.toml"
+
+
+def short_scenario_file(folder: Path, duration: float = 1.0, extra_controllers=()) -> Path:
+    """`paper` over ``duration`` seconds (its disturbance moved inside the run), as a new file."""
+    data = read_toml(PAPER, "scenario")
+    data["task"]["duration"] = duration
+    data["disturbance"] = [{"start": duration / 2, "stop": duration / 2 + 0.01, "force": [5e4] * 6}]
+    data["controller"] += list(extra_controllers)
+    import tomli_w
+    path = folder / "short.toml"
+    path.write_text(tomli_w.dumps(data), encoding="utf-8")
+    return path
+
+
+@dataclass(frozen=True)
+class StandInEnvelope:
+    certified: bool
+    force_bound: float
+    violation: float
+    failed_link: str | None
+    verdict: str
+
+
+class StandInRegion:
+    """Certifies a gain set when (39) at q0 is under ``fraction`` of the limit (a stand-in for
+    DesignRegion: same interface, a cheap gain-dependent answer)."""
+
+    def __init__(self, scenario, fraction: float = 1.0):
+        self.scenario, self.limit = scenario, fraction * scenario.force_limit
+
+    def envelope(self, gains: BoundedGains) -> StandInEnvelope:
+        b = force_bound(self.scenario.model, self.scenario.q0, gains).bound39
+        ok = b < self.limit
+        return StandInEnvelope(ok, b, b / self.limit - 1, None if ok else "force",
+                               f"{'certified' if ok else 'not certified'}: (39) = {b:.6g} N")
+
+
+@pytest.fixture
+def stand_in(monkeypatch):
+    """Use StandInRegion (fraction settable) for the search and the final check."""
+    settings = {"fraction": 1.0}
+
+    def build(scenario, controller, box=None):
+        settings["box"] = box
+        return StandInRegion(scenario, settings["fraction"])
+
+    def certify_scenario(scenario, controller):
+        gains = build_controller(scenario.controller(controller)).gains
+        return StandInRegion(scenario, settings["fraction"]).envelope(gains)
+    from stewart.certify import envelope
+    from stewart.design import study
+    monkeypatch.setattr(study, "build_region", build)
+    monkeypatch.setattr("stewart.design.api.build_region", build)
+    monkeypatch.setattr(envelope, "certify_scenario", certify_scenario)
+    return settings
+
+
+# --- the search space -------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name", ["TCAC", "AC"])
+def test_search_space_round_trips_into_valid_gains(name):
+    sc = load_scenario(PAPER)
+    space = search_space(sc, name)
+    spec = sc.controller(name)
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        values = {a.name: float(np.exp(rng.uniform(np.log(a.low), np.log(a.high))) if a.log
+                                else rng.uniform(a.low, a.high)) for a in space.axes}
+        gains = designed_gains(designed_spec(spec, space, values))
+        assert isinstance(gains, BoundedGains)
+        for key, attr in ((("LP1", "LP1"), ("LD", "LD"), ("KP1", "KP1"), ("KD", "KD")) if name == "TCAC" else
+                          (("LP", "LP1"), ("LD", "LD"), ("KP", "KP1"), ("KD", "KD"))):
+            np.testing.assert_array_equal(getattr(gains, attr), [values[f"{key}_trans"]] * 3 + [values[f"{key}_rot"]] * 3)
+        np.testing.assert_allclose(gains.Gamma, values["gamma_scale"] * gains.phi0 ** 2, rtol=1e-15)
+        assert gains.epsilon == values["epsilon"]
+        if name == "TCAC":
+            np.testing.assert_array_equal(gains.LP2, [values["LP2_trans"]] * 3 + [values["LP2_rot"]] * 3)
+            assert gains.alpha == values["alpha"]
+        else:
+            assert np.all(gains.LP2 == 0) and gains.alpha == 1.0
+        # the projection bounds are the scenario's
+        np.testing.assert_array_equal(gains.phi_max, build_controller(spec).gains.phi_max)
+
+
+def test_search_space_is_centred_on_the_scenario_gains():
+    sc = load_scenario(PAPER)
+    space = search_space(sc, "TCAC")
+    own = build_controller(sc.controller("TCAC")).gains
+    centre = space.centre()
+    gains = designed_gains(designed_spec(sc.controller("TCAC"), space, centre))
+    for k in ("LP1", "LP2", "LD", "KP1", "KP2", "KD"):
+        np.testing.assert_allclose(getattr(gains, k), getattr(own, k), rtol=1e-12)
+    assert gains.epsilon == pytest.approx(own.epsilon) and gains.alpha == own.alpha
+    # Gamma = 5 on every parameter: g0 is the geometric mean of 5 / phi0_k^2
+    assert centre["gamma_scale"] == pytest.approx(np.exp(np.mean(np.log(5.0 / own.phi0 ** 2))), rel=1e-12)
+    lp1 = next(a for a in space.axes if a.name == "LP1_rot")
+    assert (lp1.low, lp1.high) == pytest.approx((5e3, 5e5))
+
+
+def test_search_space_refuses_values_outside_it():
+    sc = load_scenario(PAPER)
+    space = search_space(sc, "AC")
+    values = space.centre()
+    values["LD_rot"] = 1e12
+    with pytest.raises(ValidationError) as err:
+        space.gain_params(values)
+    assert err.value.field == "design.LD_rot"
+
+
+def test_search_space_refuses_unknown_and_non_bounded_controllers(tmp_path):
+    path = short_scenario_file(tmp_path, extra_controllers=[{"name": "PD", "type": "pd", "KP": 1e5, "KD": 1e4}])
+    sc = load_scenario(path)
+    for name, words in (("nope", "one of the scenario's controllers"), ("PD", "type tcac or ac")):
+        with pytest.raises(ValidationError) as err:
+            search_space(sc, name)
+        assert err.value.field == "--controller" and words in err.value.allowed
+
+
+# --- objectives and constraint -------------------------------------------------------------------------
+
+def test_payload_draws_are_seeded_and_within_the_projection_bounds():
+    spec = load_scenario(PAPER).controller("TCAC")
+    a, b = payload_draws(spec, 5, 3), payload_draws(spec, 5, 3)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, payload_draws(spec, 5, 4))
+    g = build_controller(spec).gains
+    assert a.shape == (5, 3) and np.all(a >= g.phi_min) and np.all(a <= g.phi_max)
+
+
+def _direct(sc, spec, tol):
+    """Settling time and ITAE of one run, computed here from the table."""
+    res = simulate(sc, build_controller(spec))
+    t = res.table["t"]
+    E = np.column_stack([res.table[f"e_{a}"] for a in ("X", "Y", "Z", "beta", "gamma", "delta")])
+    s = [settling_time(t, E[:, j], tol) for j in range(6)]
+    itae = sum(trapezoid((t - t[0]) * np.abs(E[:, j]), t) for j in range(6))
+    return res.status, (None if any(x is None for x in s) else max(s)), itae
+
+
+def test_objectives_are_the_worst_direct_simulation_over_the_plants(tmp_path):
+    sc = load_scenario(short_scenario_file(tmp_path, duration=2.0))
+    space, spec = search_space(sc, "TCAC"), sc.controller("TCAC")
+    draws = payload_draws(spec, 2, 0)
+    scs = plant_scenarios(sc, draws)
+    tol = tolerance(sc)
+    assert tol == pytest.approx(0.02 * np.max(np.abs(sc.q0 - sc.qd)))
+    assert len(scs) == 3 and scs[0].plant is sc.plant
+    np.testing.assert_allclose(scs[2].plant.phi, draws[1])
+    values = space.centre()
+    out = evaluate(scs, spec, space, values, StandInRegion(sc), tol)
+    new = designed_spec(spec, space, values)
+    direct = [_direct(s, new, tol) for s in scs]
+    assert all(d[0] == "completed" for d in direct) and out.statuses == ("completed",) * 3
+    assert all(d[1] is not None for d in direct)  # the centre settles within 2 s on every plant
+    assert out.settling_time == max(d[1] for d in direct)
+    assert out.itae == pytest.approx(max(d[2] for d in direct), rel=1e-12)
+    b = force_bound(sc.model, sc.q0, build_controller(new).gains).bound39
+    assert out.force_bound == b and out.force_objective == b
+    assert out.values == (out.settling_time, out.itae, out.force_objective)
+
+
+def test_a_run_that_ends_early_gets_a_finite_penalty(tmp_path):
+    sc = load_scenario(short_scenario_file(tmp_path, duration=0.5))
+    sc = replace(sc, singular_cond=2.0)  # cond_F(J) >= 6 always: every run stops at its first sample
+    space, spec = search_space(sc, "AC"), sc.controller("AC")
+    out = evaluate(plant_scenarios(sc, payload_draws(spec, 1, 0)), spec, space, space.centre(),
+                   StandInRegion(sc), tolerance(sc))
+    assert out.statuses == ("singular", "singular")
+    assert out.settling_time == 2 * sc.duration
+    assert out.itae == pytest.approx(ITAE_PENALTY * np.sum(np.abs(sc.q0 - sc.qd)) * sc.duration ** 2 / 2)
+    assert all(math.isfinite(v) for v in out.values)
+
+
+def test_unbounded_force_bound_is_capped_and_recorded_as_none(tmp_path):
+    sc = load_scenario(short_scenario_file(tmp_path, duration=0.5))
+
+    class Unbounded:
+        def envelope(self, gains):
+            return StandInEnvelope(False, math.inf, math.nan, "force", "not certified: unbounded")
+    space, spec = search_space(sc, "AC"), sc.controller("AC")
+    out = evaluate(plant_scenarios(sc, np.zeros((0, 3))), spec, space, space.centre(), Unbounded(), tolerance(sc))
+    assert out.force_objective == FORCE_CAP * sc.force_limit
+    assert out.violation == VIOLATION_CAP  # NaN violation: recorded as the cap, never as feasible
+    assert out.attrs()["force_bound"] is None and not out.certified
+
+
+def test_constraints_func_sign():
+    dist = {"x": optuna.distributions.FloatDistribution(0, 1)}
+
+    def frozen(attrs):
+        return optuna.trial.create_trial(params={"x": 0.5}, distributions=dist, values=[1, 2, 3], user_attrs=attrs)
+    assert constraints(frozen({"violation": -0.25})) == (-0.25,)
+    assert constraints(frozen({"violation": 0.5})) == (0.5,)
+    assert constraints(frozen({"violation": 0.0})) == (0.0,)  # on the boundary: feasible for Optuna
+    assert constraints(frozen({})) == (VIOLATION_CAP,)  # no measurement: infeasible
+
+
+# --- storage -------------------------------------------------------------------------------------
+
+def test_storage_default_is_beside_the_output_folder(tmp_path):
+    url = default_storage(tmp_path / "out")
+    assert url == f"sqlite:///{tmp_path}/out.optuna.db"
+    assert check_storage(url, tmp_path / "out") == url
+
+
+@pytest.mark.parametrize("case", ["not-a-url", "memory", "inside-out", "folder", "foreign-file", "missing-folder"])
+def test_storage_refusals_touch_nothing(tmp_path, case):
+    out = tmp_path / "out"
+    foreign = tmp_path / "notes.db"
+    foreign.write_text("my notes\n")
+    url = {"not-a-url": "no such url", "memory": "sqlite://", "inside-out": f"sqlite:///{out}/study.db",
+           "folder": f"sqlite:///{tmp_path}", "foreign-file": f"sqlite:///{foreign}",
+           "missing-folder": f"sqlite:///{tmp_path}/nope/study.db"}[case]
+    before = sorted(p.name for p in tmp_path.iterdir())
+    with pytest.raises(ValidationError) as err:
+        check_storage(url, out)
+    assert err.value.field == "--storage"
+    assert sorted(p.name for p in tmp_path.iterdir()) == before and foreign.read_text() == "my notes\n"
+
+
+def test_storage_accepts_an_existing_optuna_database(tmp_path):
+    db = tmp_path / "s.db"
+    optuna.create_study(storage=f"sqlite:///{db}", study_name="x")
+    assert check_storage(f"sqlite:///{db}", tmp_path / "out") == f"sqlite:///{db}"
+
+
+def test_seeds_and_shares():
+    assert shares(10, 3) == [4, 3, 3] and shares(2, 4) == [1, 1] and sum(shares(199, 2)) == 199
+    assert sampler_seed(0, 0, 0) == sampler_seed(0, 0, 0)
+    assert len({sampler_seed(0, 0, 0), sampler_seed(0, 0, 1), sampler_seed(0, 5, 0), sampler_seed(1, 0, 0)}) == 4
+
+
+# --- whole runs (stand-in region) -------------------------------------------------------------------
+
+def _complete(db: Path) -> int:
+    with sqlite3.connect(db) as con:
+        return con.execute("SELECT COUNT(*) FROM trials WHERE state = 'COMPLETE'").fetchone()[0]
+
+
+def test_design_chooses_the_fastest_feasible_trial_and_writes_a_loadable_scenario(tmp_path, stand_in):
+    path = short_scenario_file(tmp_path, duration=0.5)
+    stand_in["fraction"] = 6.0  # (39) of these gains spans ~1e6..6e6 N: some certified, some not
+    res = design(path, tmp_path / "out", DesignOptions(controller="TCAC", trials=14, draws=1, workers=1))
+    out = tmp_path / "out"
+    assert res.status == "designed" and res.exit_code == 0 and res.trials == 14 and res.new_trials == 14
+    assert sorted(p.name for p in out.iterdir()) == sorted([".stewart-output", "trials.csv", "pareto.png",
+                                                             "design.json", "paper-TCAC-designed.toml"])
+    rows = list(csv.DictReader((out / "trials.csv").open()))
+    assert len(rows) == 14 and all(r["state"] == "COMPLETE" for r in rows)
+    feasible = [r for r in rows if r["feasible"] == "true"]
+    assert feasible and len(feasible) < len(rows)
+    for r in rows:  # the table's feasibility is the violation's sign, and the violation is the stand-in's
+        assert (float(r["violation"]) <= 0) == (r["feasible"] == "true") == (float(r["force_bound_N"]) < 3e6)
+    best = min(feasible, key=lambda r: (float(r["settling_time_s"]), float(r["itae"])))
+    assert res.chosen["number"] == int(best["number"])
+    designed = load_scenario(out / "paper-TCAC-designed.toml")
+    gains = build_controller(designed.controller("TCAC")).gains
+    assert gains.LP1[0] == float(best["LP1_trans"]) and gains.LD[5] == float(best["LD_rot"])
+    assert gains.epsilon == float(best["epsilon"]) and gains.alpha == float(best["alpha"])
+    # the other controller is untouched
+    assert designed.controller("AC").params == load_scenario(path).controller("AC").params
+    study = optuna.load_study(study_name=res.study_name, storage=res.storage)
+    assert study.trials[0].params == search_space(load_scenario(path), "TCAC").centre()  # the scenario's own gains
+    info = json.loads((out / "design.json").read_text())
+    assert info["status"] == "designed" and info["chosen"]["number"] == res.chosen["number"]
+    assert stand_in["box"] is None and info["box"] is None  # DesignRegion's own region
+    assert info["rechecks"][-1]["certified"] is True
+    # Optuna holds the same constraint: feasible for Optuna <=> violation <= 0
+    study = optuna.load_study(study_name=res.study_name, storage=res.storage)
+    for t in study.trials:
+        assert all(v == t.user_attrs["violation"] for v in t.constraints.values())
+        assert (max(t.constraints.values()) <= 0) == (t.user_attrs["violation"] <= 0)
+
+
+def test_no_feasible_trial_exits_3_names_the_link_and_still_writes_the_table(tmp_path, stand_in):
+    path = short_scenario_file(tmp_path, duration=0.5)
+    stand_in["fraction"] = 1e-6  # nothing is certified
+    res = design(path, tmp_path / "out", DesignOptions(controller="AC", trials=4, draws=0, workers=1))
+    assert res.status == "infeasible" and res.exit_code == 3
+    assert "fails at force" in res.verdict and f"trial {res.closest['number']}" in res.verdict
+    names = sorted(p.name for p in (tmp_path / "out").iterdir())
+    assert names == [".stewart-output", "design.json", "pareto.png", "trials.csv"]
+    assert len(list(csv.DictReader((tmp_path / "out" / "trials.csv").open()))) == 4
+
+
+def test_a_serial_run_is_reproducible(tmp_path, stand_in):
+    path = short_scenario_file(tmp_path, duration=0.5)
+    params = []
+    for k in range(2):
+        res = design(path, tmp_path / f"out{k}", DesignOptions(controller="AC", trials=12, draws=1, workers=1, seed=7))
+        study = optuna.load_study(study_name=res.study_name, storage=res.storage)
+        params.append([(t.params, t.values) for t in study.trials])
+    assert len(params[0]) == 12 and params[0] == params[1]  # past the 10 random startup trials too
+
+
+def test_box_reaches_the_region_and_is_part_of_the_study(tmp_path, stand_in):
+    path = short_scenario_file(tmp_path, duration=0.5)
+    sc = load_scenario(path)
+    box = ((np.minimum(sc.q0, sc.qd) - 0.1).tolist(), (np.maximum(sc.q0, sc.qd) + 0.1).tolist())
+    res = design(path, tmp_path / "out", DesignOptions(controller="AC", trials=1, draws=0, workers=1, box=box))
+    np.testing.assert_array_equal(stand_in["box"][0], box[0])
+    np.testing.assert_array_equal(stand_in["box"][1], box[1])
+    assert json.loads((tmp_path / "out" / "design.json").read_text())["box"] == [list(box[0]), list(box[1])]
+    with pytest.raises(ValidationError) as err:  # another region is another problem: not the same study
+        design(path, tmp_path / "out", DesignOptions(controller="AC", trials=2, draws=0, workers=1))
+    assert err.value.field == "--study-name" and "'box'" in err.value.allowed
+    assert res.trials == 1
+
+
+def test_a_rerun_resumes_the_study_and_a_changed_one_is_refused(tmp_path, stand_in):
+    path = short_scenario_file(tmp_path, duration=0.5)
+    out = tmp_path / "out"
+    first = design(path, out, DesignOptions(controller="AC", trials=3, draws=0, workers=1))
+    again = design(path, out, DesignOptions(controller="AC", trials=5, draws=0, workers=1))
+    assert (first.new_trials, again.trials, again.new_trials) == (3, 5, 2)
+    assert _complete(tmp_path / "out.optuna.db") == 5
+    same = design(path, out, DesignOptions(controller="AC", trials=4, draws=0, workers=1))
+    assert (same.trials, same.new_trials) == (5, 0)  # already there: nothing run
+    with pytest.raises(ValidationError) as err:
+        design(path, out, DesignOptions(controller="AC", trials=6, draws=2, workers=1))
+    assert err.value.field == "--study-name" and "'draws'" in err.value.allowed
+    assert _complete(tmp_path / "out.optuna.db") == 5
+
+
+def test_scenario_from_designed_toml_keeps_a_relative_plant_file_working(tmp_path, stand_in):
+    from stewart.platform_io import save_platform
+    from stewart.presets import by_name
+    (tmp_path / "plants").mkdir()
+    save_platform(by_name("mathworks"), tmp_path / "plants" / "m.toml")
+    data = read_toml(short_scenario_file(tmp_path, duration=0.5), "scenario")
+    data["plant"] = {"file": "plants/m.toml"}
+    import tomli_w
+    path = tmp_path / "rel.toml"
+    path.write_text(tomli_w.dumps(data), encoding="utf-8")
+    stand_in["fraction"] = 10.0  # everything certified
+    res = design(path, tmp_path / "elsewhere" / "out", DesignOptions(controller="AC", trials=2, draws=0, workers=1))
+    assert res.status == "designed"
+    designed = tmp_path / "elsewhere" / "out" / "paper-AC-designed.toml"
+    assert scenario_from_dict(read_toml(designed, "scenario")).controller("AC").type == "ac"
