@@ -35,6 +35,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_campaign.py
 	$(PY) benchmarks/bench_certify.py
 	$(PY) benchmarks/bench_envelope.py
+	$(PY) benchmarks/bench_python_loop.py
 
 clean:
 	rm -rf $(VENV) build dist src/*.egg-info

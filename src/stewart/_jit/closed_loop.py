@@ -24,7 +24,8 @@ from .sampling import (RUNAWAY_RATE, STATUS_COMPLETED, STATUS_DIVERGED, STATUS_F
                        STATUS_SINGULAR, STATUS_STOPPED, leg_lengths_into, record_stroke_violation, runaway,
                        sample_step)
 
-__all__ = ["run_rk4", "run_rk4_chunked", "run_rk4_periods", "CHUNK_RK4_STEPS", "control_step", "disturbance_at",
+__all__ = ["advance_interval", "run_rk4", "run_rk4_chunked", "run_rk4_periods", "CHUNK_RK4_STEPS", "control_step",
+           "disturbance_at",
            "leg_lengths_into", "RUNAWAY_RATE", "STATUS_NAMES", "STATUS_RUNNING", "STATUS_COMPLETED",
            "STATUS_SINGULAR", "STATUS_DIVERGED", "STATUS_STOPPED", "STATUS_FK_FAILED"]
 
@@ -85,6 +86,26 @@ STATUS_RUNNING = -1
 #: wall time here, whatever the steps per period (the per-sample work makes one step a period the
 #: dearest). A signal that arrives during a compiled call is handled when the call returns.
 CHUNK_RK4_STEPS = 8192
+
+
+@njit(cache=True)
+def advance_interval(model_plant, x, tau, t, t_end, Tc, substeps, d_start, d_stop, d_force, edges, ws,
+                     k1, k2, k3, k4, xt, force, dist):
+    """Advance the state x (12,) in place over [t, t_end] with the held leg force ``tau`` (6,) plus
+    the disturbance, by RK4 (``substeps`` steps) on each piece that no disturbance edge splits.
+    ``force`` and ``dist`` (6,) are work arrays. False if the mass matrix failed on the way."""
+    seg0 = t
+    for e in range(edges.shape[0] + 1):
+        seg1 = edges[e] if e < edges.shape[0] else t_end
+        if e < edges.shape[0] and (seg1 <= seg0 + 1e-12 * Tc or seg1 > t_end - 1e-12 * Tc):
+            continue
+        disturbance_at(0.5 * (seg0 + seg1), d_start, d_stop, d_force, dist)
+        for i in range(6):
+            force[i] = tau[i] + dist[i]
+        if not _rk4_segment(model_plant, x, force, seg0, seg1, substeps, ws, k1, k2, k3, k4, xt):
+            return False
+        seg0 = seg1
+    return True
 
 
 @njit(cache=True)
@@ -158,6 +179,8 @@ def run_rk4_periods(k_begin, k_end, x, guess, model_ctrl, model_plant, kind, par
             return status, k + 1
         if k == n_steps:
             break
+        # advance_interval, written out: calling it here made the set-point loop 7 % slower
+        # (benchmarks/bench_sim.py), inlined or not; tests/test_python_loop.py holds the two equal
         t, t_end = k * Tc, (k + 1) * Tc
         seg0 = t
         for e in range(edges.shape[0] + 1):

@@ -31,9 +31,10 @@ from .._jit import pack
 from .._jit.closed_loop import STATUS_NAMES, run_rk4_chunked
 from ..control import Controller
 from ..errors import ValidationError
+from .python_loop import is_python_controller, run_python
 from .scenario import Scenario, build_controller
 
-__all__ = ["SimResult", "simulate", "AXES", "table_columns"]
+__all__ = ["SimResult", "simulate", "AXES", "table_columns", "DRIVERS"]
 
 AXES = ("X", "Y", "Z", "beta", "gamma", "delta")
 _STATUS = STATUS_NAMES
@@ -119,33 +120,71 @@ def _disturbance_arrays(scenario: Scenario):
     return start, stop, force, edges
 
 
-def _controller(scenario: Scenario, controller) -> Controller:
-    """A fresh controller for one of the scenario's names, or the given Controller instance."""
-    if isinstance(controller, Controller):
-        return controller
+def _controller(scenario: Scenario, controller):
+    """A fresh controller for one of the scenario's names, or the given controller object."""
     if isinstance(controller, str):
         return build_controller(scenario.controller(controller))  # an unknown name: ValidationError
+    if isinstance(controller, Controller) or is_python_controller(controller):
+        return controller
     names = [c.name for c in scenario.controllers]
-    raise ValidationError("controller", controller, f"one of {names} (a name of the scenario's controllers) "
-                          "or a stewart.control.Controller", scenario.source)
+    raise ValidationError("controller", controller, f"one of {names} (a name of the scenario's controllers), "
+                          "a stewart.control.Controller, or an object with reset(platform, q0, qd, "
+                          "control_period) and step(t, q, qdot) -> 6 leg forces", scenario.source)
 
 
-def simulate(scenario: Scenario, controller: str | Controller) -> SimResult:
-    """Run ``scenario`` with one of its controllers (by ``name``) or a Controller instance.
+def _kernel(ctrl):
+    """The compiled description of a controller, or None if it has none (a Python controller)."""
+    spec = getattr(ctrl, "kernel_spec", None)
+    if not callable(spec):
+        return None
+    try:
+        return spec()
+    except NotImplementedError:
+        return None
+
+
+DRIVERS = ("auto", "compiled", "python")
+
+
+def simulate(scenario: Scenario, controller, driver: str = "auto") -> SimResult:
+    """Run ``scenario`` with one of its controllers (by ``name``) or a controller object.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    controller : str or object
+        A name of the scenario's controllers, a :class:`stewart.control.Controller`, or any object
+        with ``reset(platform, q0, qd, control_period)`` and ``step(t, q, qdot)`` returning the six
+        leg forces [N] (optionally ``name``, ``type`` and ``phi_hat``).
+    driver : {"auto", "compiled", "python"}
+        ``"auto"``: the compiled loop when the controller describes itself to it (``kernel_spec``,
+        the built-in laws), else the Python loop (:mod:`.python_loop`: the controller's ``step`` is
+        called every period; the analytic plant with RK4 only). ``"python"`` forces the Python loop.
 
     Raises
     ------
     ValidationError
-        ``controller`` is neither a name of the scenario's controllers nor a Controller.
+        ``controller`` is none of these, ``driver`` is unknown, or the Python loop is asked for on
+        the MuJoCo plant or with DOP853.
 
     Returns
     -------
     SimResult
         ``.status`` and ``.table`` (columns of :func:`table_columns`, one row per period).
     """
+    if driver not in DRIVERS:
+        raise ValidationError("driver", driver, f"one of {', '.join(DRIVERS)}", scenario.source)
     ctrl = _controller(scenario, controller)
     ctrl.reset(scenario.model, scenario.q0, scenario.qd, scenario.control_period)
-    kind, params, state = ctrl.kernel_spec()
+    kernel = _kernel(ctrl) if driver != "python" else None
+    if kernel is None and driver == "compiled":
+        raise ValidationError("driver", driver, "'auto' or 'python' for a controller without a compiled kernel "
+                              "(no kernel_spec)", scenario.source)
+    if kernel is None and (scenario.engine != "analytic" or scenario.integrator != "rk4"):
+        raise ValidationError("controller", getattr(ctrl, "name", type(ctrl).__name__),
+                              "a built-in controller on this plant: a Python controller runs on the analytic plant "
+                              f"with rk4 (this scenario: engine {scenario.engine!r}, integrator "
+                              f"{scenario.integrator!r})", scenario.source)
     n = scenario.n_steps
     rows = n + 2  # one spare for the row that records a stroke violation
     T, COND = np.zeros(rows), np.zeros(rows)
@@ -155,20 +194,22 @@ def simulate(scenario: Scenario, controller: str | Controller) -> SimResult:
     L_min, L_max = scenario.plant.stroke or (-np.inf, np.inf)
     d_start, d_stop, d_force, edges = _disturbance_arrays(scenario)
     noise = _noise(scenario, rows)
-    args = (pack(scenario.model), pack(scenario.plant), kind, params, state, x0, scenario.qd,
-            scenario.control_period, n, scenario.substeps, *_force_bounds(scenario, rows),
+    rest = (x0, scenario.qd, scenario.control_period, n, scenario.substeps, *_force_bounds(scenario, rows),
             d_start, d_stop, d_force, edges, noise, _sensor_source(scenario, rows), scenario.measure == "legs",
-            scenario.singular_cond, L_min, L_max, scenario.stop_error,
-            T, Q, QD, TAU_CMD, TAU, PHI, COND)
+            scenario.singular_cond, L_min, L_max, scenario.stop_error, T, Q, QD, TAU_CMD, TAU, PHI, COND)
     extra = {}
-    if scenario.engine == "mujoco":
-        from .mujoco_loop import run_mujoco
-        code, used = run_mujoco(*args, platform=scenario.plant, stats=extra)
-    elif scenario.integrator == "rk4":
-        code, used = run_rk4_chunked(*args)  # calls of < 0.1 s: Ctrl-C and SIGTERM act at once
+    if kernel is None:
+        code, used = run_python(ctrl, pack(scenario.model), pack(scenario.plant), *rest)
     else:
-        from .reference import run_dop853
-        code, used = run_dop853(*args, rtol=scenario.rtol, atol=scenario.atol)
+        args = (pack(scenario.model), pack(scenario.plant), *kernel, *rest)
+        if scenario.engine == "mujoco":
+            from .mujoco_loop import run_mujoco
+            code, used = run_mujoco(*args, platform=scenario.plant, stats=extra)
+        elif scenario.integrator == "rk4":
+            code, used = run_rk4_chunked(*args)  # calls of < 0.1 s: Ctrl-C and SIGTERM act at once
+        else:
+            from .reference import run_dop853
+            code, used = run_dop853(*args, rtol=scenario.rtol, atol=scenario.atol)
     table = _table(T, Q, QD, TAU_CMD, TAU, PHI, COND, scenario.qd, used)
     status = _STATUS[code]
     message = {"completed": f"ran {scenario.duration:g} s",
@@ -176,8 +217,10 @@ def simulate(scenario: Scenario, controller: str | Controller) -> SimResult:
                "diverged": f"stopped at t = {T[used - 1]:.6g} s: non-finite state or force, or a leg outside its stroke",
                "stopped": f"stopped at t = {T[used - 1]:.6g} s: max |q - q_d| > stop_error = {scenario.stop_error:g}",
                "fk_failed": f"stopped at t = {T[used - 1]:.6g} s: forward kinematics of the measured leg lengths did not converge"}[status]
-    return SimResult(status, table, ctrl.name, message, scenario.name,
-                     meta={"type": ctrl.type, "integrator": scenario.integrator, "engine": scenario.engine,
+    name = str(getattr(ctrl, "name", type(ctrl).__name__))
+    return SimResult(status, table, name, message, scenario.name,
+                     meta={"type": str(getattr(ctrl, "type", type(ctrl).__name__)), "integrator": scenario.integrator,
+                           "engine": scenario.engine, "driver": "python" if kernel is None else "compiled",
                            "warnings": _warnings(table), **extra})
 
 
