@@ -337,3 +337,17 @@ def test_packed_model_is_cached_per_platform_and_released():
     del heavy
     gc.collect()
     assert len(fast._MODELS) == n_before - 1
+
+
+def test_parameter_layouts_are_contiguous_and_pack_checks_every_field():
+    from stewart._jit.control_law import BOUNDED_LAYOUT, PD_LAYOUT, PID_LAYOUT, layout_offsets, pack_params
+    for layout in (BOUNDED_LAYOUT, PID_LAYOUT, PD_LAYOUT):
+        offsets = layout_offsets(layout)
+        ends = [offsets[name] + size for name, size in layout]
+        assert [offsets[name] for name, _ in layout] == [0, *ends[:-1]]  # no gap, no overlap
+    v = pack_params(PD_LAYOUT, KP=np.arange(6.0), KD=np.full(6, 7.0))
+    np.testing.assert_array_equal(v, np.r_[np.arange(6.0), np.full(6, 7.0)])
+    with pytest.raises(ValueError, match="KD"):
+        pack_params(PD_LAYOUT, KP=np.arange(6.0), KD=np.ones(5))
+    with pytest.raises(ValueError, match="layout"):
+        pack_params(PD_LAYOUT, KP=np.arange(6.0))

@@ -3,11 +3,16 @@
 
 Controller description (from ``Controller.kernel_spec()``)
 ----------------------------------------------------------
-``kind`` 0, the bounded family (17) (TCAC, AC, TPD); ``params`` =
-``[LP1(6), LP2(6), LD(6), KP1(6), KP2(6), KD(6), alpha, epsilon, Gamma(3), phi_min(3), phi_max(3),
-adaptive]``, ``state`` = ``phi_hat(3)``.
-``kind`` 1, per-leg PID; ``params`` = ``[Kp, Ki, Kd, L_d(6)]``, ``state`` = ``[phi(3), integral(6)]``.
-``kind`` 2, linear PD with exact gravity; ``params`` = ``[KP(6), KD(6)]``, ``state`` = ``phi(3)``.
+``(kind, params, state)``. ``params`` is laid out by the kind's layout below (named fields in
+order; :func:`pack_params` builds it, and the offsets the laws read are derived from the same
+tuple, so no offset is counted by hand):
+
+* ``KIND_BOUNDED`` (0), the family (17) (TCAC, AC, TPD): :data:`BOUNDED_LAYOUT`, ``state`` = ``phi_hat(3)``;
+* ``KIND_PID`` (1), per-leg PID: :data:`PID_LAYOUT`, ``state`` = ``[phi(3), integral(6)]``;
+* ``KIND_LINEAR_PD`` (2), linear PD with exact gravity: :data:`PD_LAYOUT`, ``state`` = ``phi(3)``.
+
+The layouts live in this file on purpose: numba freezes module constants into its cached machine
+code and only notices a change to the file the kernel is in.
 """
 
 from __future__ import annotations
@@ -20,7 +25,53 @@ from numba import njit
 from .kernels import _gravity_from_regressor, _regressor_from_geometry, _workspace
 from .kernels import pose_geometry as _pose_geometry
 
-__all__ = ["control_step", "inverse_or_none"]
+__all__ = ["control_step", "inverse_or_none", "KIND_BOUNDED", "KIND_PID", "KIND_LINEAR_PD", "BOUNDED_LAYOUT",
+           "PID_LAYOUT", "PD_LAYOUT", "layout_offsets", "pack_params"]
+
+KIND_BOUNDED, KIND_PID, KIND_LINEAR_PD = 0, 1, 2
+
+#: (field, length) of each kind's parameter vector, in order.
+BOUNDED_LAYOUT = (("LP1", 6), ("LP2", 6), ("LD", 6), ("KP1", 6), ("KP2", 6), ("KD", 6), ("alpha", 1),
+                  ("epsilon", 1), ("Gamma", 3), ("phi_min", 3), ("phi_max", 3), ("adaptive", 1))
+PID_LAYOUT = (("Kp", 1), ("Ki", 1), ("Kd", 1), ("L_d", 6))
+PD_LAYOUT = (("KP", 6), ("KD", 6))
+
+
+def layout_offsets(layout) -> dict[str, int]:
+    """Each field's first index in the parameter vector."""
+    out, at = {}, 0
+    for name, size in layout:
+        out[name] = at
+        at += size
+    return out
+
+
+def pack_params(layout, **fields) -> np.ndarray:
+    """The parameter vector of ``layout`` from its fields (each a scalar or an array of its length).
+
+    Raises
+    ------
+    ValueError
+        A field is missing, extra, or of the wrong length (a programming error, not user input).
+    """
+    names = [name for name, _ in layout]
+    if set(fields) != set(names):
+        raise ValueError(f"fields {sorted(fields)} != layout {names}")
+    parts = []
+    for name, size in layout:
+        v = np.atleast_1d(np.asarray(fields[name], dtype=float))
+        if v.shape != (size,):
+            raise ValueError(f"{name}: shape {v.shape}, layout wants ({size},)")
+        parts.append(v)
+    return np.concatenate(parts)
+
+
+_B, _P, _D = layout_offsets(BOUNDED_LAYOUT), layout_offsets(PID_LAYOUT), layout_offsets(PD_LAYOUT)
+B_LP1, B_LP2, B_LD, B_KP1, B_KP2, B_KD = _B["LP1"], _B["LP2"], _B["LD"], _B["KP1"], _B["KP2"], _B["KD"]
+B_ALPHA, B_EPS, B_GAMMA, B_PHI_MIN, B_PHI_MAX, B_ADAPTIVE = (_B["alpha"], _B["epsilon"], _B["Gamma"], _B["phi_min"],
+                                                             _B["phi_max"], _B["adaptive"])
+P_KP, P_KI, P_KD, P_LD = _P["Kp"], _P["Ki"], _P["Kd"], _P["L_d"]
+D_KP, D_KD = _D["KP"], _D["KD"]
 
 
 @njit(cache=True)
@@ -32,11 +83,11 @@ def control_step(kind, params, state, model, q, qdot, qd, dt, tau):
     """
     R, E, Iw, S, a, u, L, trig, c1, h, G, rhs, J, M, C, Y = _workspace()
     _pose_geometry(model, q, R, E, trig, a, L, u, J)
-    if kind == 1:
+    if kind == KIND_PID:
         # PID on leg lengths: e = L_d - L, e' = -J q'.
-        Kp, Ki, Kd = params[0], params[1], params[2]
+        Kp, Ki, Kd = params[P_KP], params[P_KI], params[P_KD]
         for i in range(6):
-            e = params[3 + i] - L[i]
+            e = params[P_LD + i] - L[i]
             Ldot = 0.0
             for j in range(6):
                 Ldot += J[i, j] * qdot[j]
@@ -50,30 +101,30 @@ def control_step(kind, params, state, model, q, qdot, qd, dt, tau):
     cond = _cond_frobenius_inv(J, Jinv)
     _regressor_from_geometry(model, E, a, L, u, Y)
     w = rhs
-    if kind == 2:
+    if kind == KIND_LINEAR_PD:
         # PD with exact gravity: w = G(q) - KP dq - KD q'.
         _gravity_from_regressor(model, Y, G)
         for j in range(6):
-            w[j] = G[j] - params[j] * (q[j] - qd[j]) - params[6 + j] * qdot[j]
+            w[j] = G[j] - params[D_KP + j] * (q[j] - qd[j]) - params[D_KD + j] * qdot[j]
     else:
-        alpha, eps = params[36], params[37]
-        adaptive = params[47] > 0.5
+        alpha, eps = params[B_ALPHA], params[B_EPS]
+        adaptive = params[B_ADAPTIVE] > 0.5
         for j in range(6):
             dq = q[j] - qd[j]  # (16)
             yphi = Y[j, 0] * state[0] + Y[j, 1] * state[1] + Y[j, 2] * state[2]
             sig = abs(dq) ** alpha * np.sign(dq)  # (7)
             # (17): Y phi_hat - LP1 Tanh(KP1 dq) - LP2 Tanh(KP2 sig(dq)^alpha) - LD Tanh(KD q')
-            w[j] = (yphi - params[j] * tanh(params[18 + j] * dq)
-                    - params[6 + j] * tanh(params[24 + j] * sig)
-                    - params[12 + j] * tanh(params[30 + j] * qdot[j]))
+            w[j] = (yphi - params[B_LP1 + j] * tanh(params[B_KP1 + j] * dq)
+                    - params[B_LP2 + j] * tanh(params[B_KP2 + j] * sig)
+                    - params[B_LD + j] * tanh(params[B_KD + j] * qdot[j]))
         if adaptive:
             # (19)-(21): phi_hat += dt Omega, Omega = -Gamma Y^T (q' + eps Tanh(KP1 dq)), then clip.
             for k in range(3):
                 acc = 0.0
                 for j in range(6):
-                    acc += Y[j, k] * (qdot[j] + eps * tanh(params[18 + j] * (q[j] - qd[j])))
-                x = state[k] - dt * params[38 + k] * acc
-                state[k] = min(max(x, params[41 + k]), params[44 + k])
+                    acc += Y[j, k] * (qdot[j] + eps * tanh(params[B_KP1 + j] * (q[j] - qd[j])))
+                x = state[k] - dt * params[B_GAMMA + k] * acc
+                state[k] = min(max(x, params[B_PHI_MIN + k]), params[B_PHI_MAX + k])
     # tau = J^-T w   (erratum 1)
     for i in range(6):
         acc = 0.0

@@ -16,6 +16,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+# the compiled kinds and their parameter layouts: one definition, beside the kernels that read them
+from .._jit.control_law import (BOUNDED_LAYOUT, KIND_BOUNDED, KIND_LINEAR_PD, KIND_PID, PD_LAYOUT, PID_LAYOUT,
+                                pack_params)
 from ..dynamics import gravity, gravity_regressor
 from ..errors import ValidationError
 from ..kinematics import jacobian, leg_lengths
@@ -26,10 +29,6 @@ from .laws import adaptive_rate, bounded_wrench, lift_to_legs, project_step
 
 __all__ = ["Controller", "BoundedController", "LegPID", "LinearPD", "KIND_BOUNDED", "KIND_PID",
            "KIND_LINEAR_PD"]
-
-KIND_BOUNDED = 0  #: TCAC, AC and TPD: the family (17)
-KIND_PID = 1  #: per-leg PID on leg lengths
-KIND_LINEAR_PD = 2  #: PD with exact gravity compensation
 
 
 class Controller:
@@ -112,8 +111,9 @@ class BoundedController(Controller):
 
     def kernel_spec(self):
         g = self.gains
-        params = np.concatenate([g.LP1, g.LP2, g.LD, g.KP1, g.KP2, g.KD, [g.alpha, g.epsilon],
-                                 g.Gamma, g.phi_min, g.phi_max, [1.0 if self.adaptive else 0.0]])
+        params = pack_params(BOUNDED_LAYOUT, LP1=g.LP1, LP2=g.LP2, LD=g.LD, KP1=g.KP1, KP2=g.KP2, KD=g.KD,
+                             alpha=g.alpha, epsilon=g.epsilon, Gamma=g.Gamma, phi_min=g.phi_min, phi_max=g.phi_max,
+                             adaptive=1.0 if self.adaptive else 0.0)
         return KIND_BOUNDED, params, self._phi_hat.copy()
 
 
@@ -149,7 +149,7 @@ class LinearPD(Controller):
         return lift_to_legs(jacobian(self.platform, q), w)
 
     def kernel_spec(self):
-        return KIND_LINEAR_PD, np.concatenate([self.KP, self.KD]), self._phi_hat.copy()
+        return KIND_LINEAR_PD, pack_params(PD_LAYOUT, KP=self.KP, KD=self.KD), self._phi_hat.copy()
 
 
 @dataclass
@@ -201,5 +201,5 @@ class LegPID(Controller):
         return tau
 
     def kernel_spec(self):
-        params = np.concatenate([[self.Kp, self.Ki, self.Kd], self.L_d])
+        params = pack_params(PID_LAYOUT, Kp=self.Kp, Ki=self.Ki, Kd=self.Kd, L_d=self.L_d)
         return KIND_PID, params, np.concatenate([self._phi_hat, self.integral])
