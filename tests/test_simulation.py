@@ -184,3 +184,23 @@ def test_scenario_errors_name_the_key():
     bad = {**base, "task": {**base["task"], "control_period": 2.0}}
     with pytest.raises(ValidationError, match="task.control_period"):
         scenario_from_dict(bad)
+
+
+def test_result_arrays_give_the_table_and_the_leg_columns_are_the_plant_legs():
+    """L_* are the plant's leg lengths at the recorded poses, Ldot_* their rates J q', which agree
+    with the time differences of L_* (an independent check); qd_* is the set point."""
+    from dataclasses import replace as _replace
+
+    import stewart as st
+    sc = _replace(st.load_scenario(Path(__file__).parents[1] / "scenarios" / "paper.toml"), duration=0.5)
+    res = st.simulate(sc, "TCAC")
+    t = res.table
+    assert list(t) == st.simulation.table_columns()
+    k = [0, 100, 500, 1000]
+    L = np.array([st.leg_lengths(sc.plant, res.q[i]) for i in k])
+    np.testing.assert_allclose(np.column_stack([t[f"L_{i}"] for i in range(1, 7)])[k], L, rtol=1e-14)
+    Ld = np.column_stack([t[f"Ldot_{i}"] for i in range(1, 7)])
+    fd = np.gradient(res.L, res.t, axis=0)
+    assert np.max(np.abs(Ld[5:-5] - fd[5:-5])) < 1e-3 * np.max(np.abs(Ld))
+    np.testing.assert_array_equal(t["qd_X"], np.full(res.rows, sc.qd[0]))
+    np.testing.assert_array_equal(res.e, np.column_stack([t[f"e_{a}"] for a in st.simulation.AXES]))

@@ -21,7 +21,7 @@ from .control_law import control_step, inverse_or_none
 from .kernels import _workspace
 from .kernels import pose_geometry as _pose_geometry
 
-__all__ = ["STATUS_COMPLETED", "STATUS_SINGULAR", "STATUS_DIVERGED", "STATUS_STOPPED", "STATUS_FK_FAILED",
+__all__ = ["legs_along", "STATUS_COMPLETED", "STATUS_SINGULAR", "STATUS_DIVERGED", "STATUS_STOPPED", "STATUS_FK_FAILED",
            "RUNAWAY_RATE", "STATUS_NAMES", "sample_step", "runaway", "leg_lengths_into", "fk_newton"]
 
 STATUS_COMPLETED, STATUS_SINGULAR, STATUS_DIVERGED, STATUS_STOPPED, STATUS_FK_FAILED = 0, 1, 2, 3, 4
@@ -51,6 +51,28 @@ def leg_lengths_into(model, q, L):
     """Leg lengths at pose q into L (6,) [m]."""
     R, E, Iw, S, a, u, _L, trig, c1, h, G, rhs, J, M, C, Y = _workspace()
     _pose_geometry(model, q, R, E, trig, a, L, u, J)
+
+
+@njit(cache=True)
+def legs_along(model, Q, QD, L_out, Ldot_out):
+    """Leg lengths L(q) [m] and rates J(q) q' [m/s] at every row of a run (Q, QD (n, 6)), into
+    L_out, Ldot_out (n, 6); NaN on a row whose state is not finite."""
+    R, E, Iw, S, a, u, L, trig, c1, h, G, rhs, J, M, C, Y = _workspace()
+    for k in range(Q.shape[0]):
+        ok = True
+        for i in range(6):
+            ok &= np.isfinite(Q[k, i]) and np.isfinite(QD[k, i])
+        if not ok:
+            L_out[k, :] = np.nan
+            Ldot_out[k, :] = np.nan
+            continue
+        _pose_geometry(model, Q[k], R, E, trig, a, L, u, J)
+        for i in range(6):
+            L_out[k, i] = L[i]
+            acc = 0.0
+            for j in range(6):
+                acc += J[i, j] * QD[k, j]
+            Ldot_out[k, i] = acc
 
 
 @njit(cache=True)

@@ -24,11 +24,13 @@ Every status keeps the rows up to the stop. The stop row's applied force is NaN:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
 from .._jit import pack
 from .._jit.closed_loop import STATUS_NAMES, run_rk4_chunked
+from .._jit.sampling import legs_along
 from ..control import Controller
 from ..errors import ValidationError
 from .python_loop import is_python_controller, run_python
@@ -45,35 +47,98 @@ def table_columns() -> list[str]:
     cols = ["t"] + [f"e_{a}" for a in AXES] + [f"tau_{i}" for i in range(1, 7)] + [f"phi_hat_{i}" for i in range(1, 4)]
     cols += [f"q_{a}" for a in AXES] + [f"qdot_{a}" for a in AXES]
     cols += [f"tau_cmd_{i}" for i in range(1, 7)] + ["cond_J"]
+    cols += [f"qd_{a}" for a in AXES] + [f"L_{i}" for i in range(1, 7)] + [f"Ldot_{i}" for i in range(1, 7)]
     return cols
 
 
 @dataclass
 class SimResult:
-    """Outcome of :func:`simulate`.
+    """Outcome of :func:`simulate`: the run's arrays, one row per control period (``rows`` of them).
 
     Attributes
     ----------
     status : str
-        "completed", "singular" or "diverged".
-    table : dict of str to ndarray, each shape (rows,)
-        One row per control period (see :func:`table_columns`). ``e_*`` = q - q_d [m, rad];
-        ``tau_*`` applied forces after the clip, before the disturbance [N]; ``tau_cmd_*`` the
-        controller's forces before the clip [N]; ``cond_J`` is cond_F(J) at the sampled pose.
+        "completed", "singular", "diverged", "stopped" or "fk_failed".
     controller : str
-    message : str
+    t : ndarray, shape (rows,) [s]
+    q, qdot : ndarray, shape (rows, 6) [m, rad], [m/s, rad/s]
+        The true state at each sample.
+    qd, qd_dot : ndarray, shape (rows, 6)
+        The desired pose and its rate at each sample (a set point: constant, and zero).
+    tau_cmd : ndarray, shape (rows, 6) [N]
+        The controller's forces, before the actuator limit.
+    tau : ndarray, shape (rows, 6) [N]
+        The applied forces, after the limit and faults, before the disturbance (NaN on a stop row).
+    phi_hat : ndarray, shape (rows, 3) [kg]
+        The estimate as used at each sample.
+    cond_J : ndarray, shape (rows,)
+        cond_F(J) at the pose the controller saw.
+    message, scenario : str
+    meta : dict
+
+    ``e`` (q - q_d), ``L`` and ``Ldot`` (leg lengths and rates of the plant) are derived, and so is
+    ``table``: a mapping from the column names of :func:`table_columns` to 1-D arrays, from which
+    every output file is written.
     """
 
     status: str
-    table: dict[str, np.ndarray]
     controller: str
+    t: np.ndarray
+    q: np.ndarray
+    qdot: np.ndarray
+    qd: np.ndarray
+    qd_dot: np.ndarray
+    tau_cmd: np.ndarray
+    tau: np.ndarray
+    phi_hat: np.ndarray
+    cond_J: np.ndarray
     message: str = ""
     scenario: str = ""
     meta: dict = field(default_factory=dict)
+    plant_packed: np.ndarray | None = field(default=None, repr=False)  #: for L and Ldot (the plant's legs)
 
     @property
     def rows(self) -> int:
-        return len(self.table["t"])
+        return int(self.t.shape[0])
+
+    @property
+    def e(self) -> np.ndarray:
+        """``q - q_d`` at each sample, shape (rows, 6) [m, rad]."""
+        return self.q - self.qd
+
+    @cached_property
+    def _legs(self) -> tuple[np.ndarray, np.ndarray]:
+        L, Ldot = np.full((self.rows, 6), np.nan), np.full((self.rows, 6), np.nan)
+        if self.plant_packed is not None and self.rows:
+            legs_along(self.plant_packed, self.q, self.qdot, L, Ldot)
+        return L, Ldot
+
+    @property
+    def L(self) -> np.ndarray:
+        """The plant's leg lengths at each sample, shape (rows, 6) [m]."""
+        return self._legs[0]
+
+    @property
+    def Ldot(self) -> np.ndarray:
+        """The plant's leg rates J(q) q' at each sample, shape (rows, 6) [m/s]."""
+        return self._legs[1]
+
+    @cached_property
+    def table(self) -> dict[str, np.ndarray]:
+        """The columns of :func:`table_columns`, each shape (rows,), built from the arrays."""
+        out = {"t": self.t.copy()}
+        E = self.e
+        groups = [("e_", AXES, E), ("tau_", range(1, 7), self.tau), ("phi_hat_", range(1, 4), self.phi_hat),
+                  ("q_", AXES, self.q), ("qdot_", AXES, self.qdot), ("tau_cmd_", range(1, 7), self.tau_cmd)]
+        for prefix, names, A in groups:
+            for j, a in enumerate(names):
+                out[f"{prefix}{a}"] = A[:, j].copy()
+        out["cond_J"] = self.cond_J.copy()
+        legs = (("qd_", AXES, self.qd), ("L_", range(1, 7), self.L), ("Ldot_", range(1, 7), self.Ldot))
+        for prefix, names, A in legs:
+            for j, a in enumerate(names):
+                out[f"{prefix}{a}"] = A[:, j].copy()
+        return out
 
 
 def _noise(scenario: Scenario, n_rows: int) -> np.ndarray:
@@ -210,7 +275,6 @@ def simulate(scenario: Scenario, controller, driver: str = "auto") -> SimResult:
         else:
             from .reference import run_dop853
             code, used = run_dop853(*args, rtol=scenario.rtol, atol=scenario.atol)
-    table = _table(T, Q, QD, TAU_CMD, TAU, PHI, COND, scenario.qd, used)
     status = _STATUS[code]
     message = {"completed": f"ran {scenario.duration:g} s",
                "singular": f"stopped at t = {T[used - 1]:.6g} s: cond_F(J) = {COND[used - 1]:.3g} > {scenario.singular_cond:.3g}",
@@ -218,41 +282,25 @@ def simulate(scenario: Scenario, controller, driver: str = "auto") -> SimResult:
                "stopped": f"stopped at t = {T[used - 1]:.6g} s: max |q - q_d| > stop_error = {scenario.stop_error:g}",
                "fk_failed": f"stopped at t = {T[used - 1]:.6g} s: forward kinematics of the measured leg lengths did not converge"}[status]
     name = str(getattr(ctrl, "name", type(ctrl).__name__))
-    return SimResult(status, table, name, message, scenario.name,
+    qd = np.broadcast_to(np.asarray(scenario.qd, dtype=float), (used, 6)).copy()
+    return SimResult(status, name, T[:used].copy(), Q[:used].copy(), QD[:used].copy(), qd, np.zeros((used, 6)),
+                     TAU_CMD[:used].copy(), TAU[:used].copy(), PHI[:used].copy(), COND[:used].copy(), message,
+                     scenario.name,
                      meta={"type": str(getattr(ctrl, "type", type(ctrl).__name__)), "integrator": scenario.integrator,
                            "engine": scenario.engine, "driver": "python" if kernel is None else "compiled",
-                           "warnings": _warnings(table), **extra})
+                           "warnings": _warnings(T[:used], COND[:used]), **extra},
+                     plant_packed=pack(scenario.plant))
 
 
 #: cond_F(J) above which a run gets a warning (it stops at ``singular_cond``).
 SINGULAR_WARN = 1e3
 
 
-def _warnings(table: dict) -> list[str]:
+def _warnings(t: np.ndarray, cond: np.ndarray) -> list[str]:
     """Warnings about the run: so far, passing close to a singularity."""
     out = []
-    cond = table["cond_J"]
     over = np.flatnonzero(cond > SINGULAR_WARN)
     if over.size:
-        out.append(f"cond_F(J) went above {SINGULAR_WARN:g} at t = {table['t'][over[0]]:.4g} s "
+        out.append(f"cond_F(J) went above {SINGULAR_WARN:g} at t = {t[over[0]]:.4g} s "
                    f"({over.size} samples, max {np.nanmax(cond):.3g}): forces near a singularity are unreliable")
-    return out
-
-
-def _table(T, Q, QD, TAU_CMD, TAU, PHI, COND, qd, used) -> dict[str, np.ndarray]:
-    out = {"t": T[:used].copy()}
-    E = Q[:used] - qd
-    for j, a in enumerate(AXES):
-        out[f"e_{a}"] = E[:, j].copy()
-    for i in range(6):
-        out[f"tau_{i + 1}"] = TAU[:used, i].copy()
-    for i in range(3):
-        out[f"phi_hat_{i + 1}"] = PHI[:used, i].copy()
-    for j, a in enumerate(AXES):
-        out[f"q_{a}"] = Q[:used, j].copy()
-    for j, a in enumerate(AXES):
-        out[f"qdot_{a}"] = QD[:used, j].copy()
-    for i in range(6):
-        out[f"tau_cmd_{i + 1}"] = TAU_CMD[:used, i].copy()
-    out["cond_J"] = COND[:used].copy()
     return out
