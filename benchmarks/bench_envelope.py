@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 import stewart as st
-from stewart.certify.envelope import DesignRegion, certify_scenario
+from stewart.certify.design_region import DesignRegion
+from stewart.certify.envelope import certify_scenario
 from stewart.simulation import build_controller
 
 SCENARIO = Path(__file__).parents[1] / "scenarios" / "certified.toml"

@@ -11,7 +11,8 @@ from typer.testing import CliRunner
 
 import stewart as st
 from stewart.analysis.theorem import xi_chi_estimate
-from stewart.certify.envelope import DesignRegion, certify_scenario
+from stewart.certify.design_region import DesignRegion
+from stewart.certify.envelope import certify_scenario
 from stewart.cli import app
 from stewart.simulation import AXES, build_controller
 

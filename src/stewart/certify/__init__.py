@@ -13,7 +13,8 @@ model's J, Y and M, force bounds proven over a box, and the constants of Theorem
 
 from .bound import Certificate, certify_gains, enclose_box, force_bound
 from .enclose import BoxEnclosure
-from .envelope import DesignRegion, Envelope, certify_scenario
+from .design_region import DesignRegion
+from .envelope import Envelope, certify_scenario
 from .inertia import MassConstants, XiChiBound, mass_constants, xi_chi_bound
 
 __all__ = ["BoxEnclosure", "Certificate", "DesignRegion", "Envelope", "certify_scenario", "certify_gains",

@@ -86,7 +86,7 @@ class DesignJob:
 
 def build_region(scenario: Scenario, controller: str, box: tuple | None = None):
     """The gain-independent part of the certified envelope over ``box`` (built once per process)."""
-    from ..certify.envelope import DesignRegion
+    from ..certify.design_region import DesignRegion
     lower, upper = (None, None) if box is None else box
     return DesignRegion.build(scenario, controller, lower, upper)
 
