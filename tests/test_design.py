@@ -252,19 +252,23 @@ def test_storage_default_is_beside_the_output_folder(tmp_path):
     assert check_storage(url, tmp_path / "out") == url
 
 
-@pytest.mark.parametrize("case", ["not-a-url", "memory", "inside-out", "folder", "foreign-file", "missing-folder"])
+@pytest.mark.parametrize("case", ["not-a-url", "memory", "inside-out", "folder", "foreign-file", "missing-folder",
+                                  "empty-file"])
 def test_storage_refusals_touch_nothing(tmp_path, case):
     out = tmp_path / "out"
     foreign = tmp_path / "notes.db"
     foreign.write_text("my notes\n")
+    empty = tmp_path / "placeholder.db"
+    empty.touch()
     url = {"not-a-url": "no such url", "memory": "sqlite://", "inside-out": f"sqlite:///{out}/study.db",
            "folder": f"sqlite:///{tmp_path}", "foreign-file": f"sqlite:///{foreign}",
-           "missing-folder": f"sqlite:///{tmp_path}/nope/study.db"}[case]
+           "missing-folder": f"sqlite:///{tmp_path}/nope/study.db", "empty-file": f"sqlite:///{empty}"}[case]
     before = sorted(p.name for p in tmp_path.iterdir())
     with pytest.raises(ValidationError) as err:
         check_storage(url, out)
     assert err.value.field == "--storage"
     assert sorted(p.name for p in tmp_path.iterdir()) == before and foreign.read_text() == "my notes\n"
+    assert empty.stat().st_size == 0
 
 
 def test_storage_accepts_an_existing_optuna_database(tmp_path):

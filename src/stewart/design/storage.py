@@ -3,8 +3,8 @@
 The output folder is replaced whole at the end of a run (:func:`stewart.io.atomic_output_dir`), so
 the study database never lives inside it: by default it is ``<out>.optuna.db`` next to ``<out>``,
 and a ``sqlite:///`` path inside ``<out>`` is refused. A file given as SQLite storage must be
-missing, empty, or an Optuna database already (it has Optuna's ``studies`` and ``version_info``
-tables); anything else is refused and never written. Trials send a heartbeat
+missing or an Optuna database already (it has Optuna's ``studies`` and ``version_info`` tables);
+anything else, an empty file included (stewart did not make it), is refused and never written. Trials send a heartbeat
 (:data:`HEARTBEAT_S`), so that the trials of a killed run are marked failed
 (:data:`GRACE_S` after their last beat) and do not count.
 """
@@ -101,7 +101,7 @@ def check_storage(url: str, out: Path | None = None, missing_folder_ok: bool = F
         if not stat.S_ISREG(st.st_mode):
             raise ValidationError("--storage", url, f"a database file; {path} is {path_kind(path)}, which stewart "
                                   "never writes")
-        if st.st_size > 0 and not _is_optuna_db(path):
+        if not _is_optuna_db(path):  # an empty file too: someone else's, not a study stewart began
             raise ValidationError("--storage", url, f"a new file or an Optuna study database; {path} is neither, "
                                   "and stewart never overwrites it")
     return parsed.set(database=str(path)).render_as_string(hide_password=False)
