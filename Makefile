@@ -22,16 +22,17 @@ install: $(STAMP)
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
-# Two workers, whole files each (module fixtures are built once): the suite fits in 10 minutes on 2 cores.
+# Two workers, whole files each (module fixtures are built once), the longest files first
+# (tests/conftest.py, HEAVY_FIRST): the suite fits in 10 minutes on 2 cores.
 test: $(STAMP)
-	$(PY) -m pytest -q -n 2 --dist loadfile
+	$(PY) -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder
 
 # The quick subset: no test marked slow, subprocess or e2e (CONTRIBUTING.md); about a minute on 2
 # cores once the numba cache is warm. `make quick-coverage` checks that it still exercises every module.
 QUICK := not slow and not subprocess and not e2e
 
 test-quick: $(STAMP)
-	$(PY) -m pytest -q -n 2 --dist loadfile -m '$(QUICK)'
+	$(PY) -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder -m '$(QUICK)'
 
 quick-coverage: $(STAMP)
 	$(PY) tests/check_quick_coverage.py -m '$(QUICK)'

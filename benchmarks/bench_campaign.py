@@ -45,12 +45,13 @@ samples = 500
 def _serial_cost(path: Path, n: int = 10) -> float:
     """Median wall time of one run in this process (simulate + metrics), after warm-up [s]."""
     from stewart.campaign.execute import run_one
-    runs = expand(load_campaign(path))[:n]
-    run_one(runs[0], "none", (1e-2, 1e-3, 1e-4))
+    campaign = load_campaign(path)
+    runs, tols = expand(campaign)[:n], campaign.spec.settling
+    run_one(runs[0], "none", tols)
     times = []
     for r in runs:
         t0 = time.perf_counter()
-        run_one(r, "none", (1e-2, 1e-3, 1e-4))
+        run_one(r, "none", tols)
         times.append(time.perf_counter() - t0)
     return statistics.median(times)
 

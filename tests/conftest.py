@@ -46,3 +46,28 @@ def table1_gains(**overrides):
                 phi_min=[1000, 62, 31], phi_max=[1300, 108, 72], phi0=[1000, 62, 31])
     base.update(overrides)
     return BoundedGains(**base)
+
+
+#: Test files that take longest on two workers (about 20 s to 3 min each), heaviest first. `make test`
+#: hands whole files to its two workers in collection order (``--dist loadfile --no-loadscope-reorder``),
+#: so starting with these is longest-processing-time-first scheduling: both workers end together
+#: instead of one waiting for the other's last long file. Measured with ``--durations=0``; the order
+#: only changes how the files are shared, never what runs.
+HEAVY_FIRST = (
+    "test_reproduce.py", "test_certify_bound.py", "test_kill_matrix.py", "test_input_hardening.py",
+    "test_certify_envelope.py", "test_design_cli.py", "test_campaign_reliability.py", "test_certify_inertia.py",
+    "test_campaign.py", "test_analysis_advice.py", "test_reliability.py", "test_certify_lyapunov.py",
+)
+#: Run after everything else: the wheel test copies the numba cache that the other tests have filled
+#: by then (on a fresh clone it is cold at the start, and the installed copy would compile it all).
+LAST = ("test_packaging.py",)
+
+
+def pytest_collection_modifyitems(config, items):
+    def rank(item) -> int:
+        name = item.path.name
+        if name in LAST:
+            return len(HEAVY_FIRST) + 1
+        return HEAVY_FIRST.index(name) if name in HEAVY_FIRST else len(HEAVY_FIRST)
+
+    items.sort(key=rank)  # stable: each file's tests, and the other files, keep their order

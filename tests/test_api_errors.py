@@ -15,7 +15,8 @@ from stewart import fast
 
 P = st.presets.mathworks()
 Q = np.array([0.05, -0.03, 0.1, 0.1, -0.05, 0.2])
-QD = np.array([0.1, 0.2, -0.1, 0.05, 0.1, -0.2])
+QDOT = np.array([0.1, 0.2, -0.1, 0.05, 0.1, -0.2])  # [m/s, rad/s]
+QDDOT = 2.0 * QDOT  # [m/s^2, rad/s^2]
 TAU = np.full(6, 2e4)
 
 # function, its array arguments (name, a valid value) in order
@@ -28,15 +29,15 @@ NUMPY_API = {
     "scan_path": (st.scan_path, [("q_start", Q), ("q_end", -Q)]),
     "forward_kinematics": (st.forward_kinematics, [("lengths", P.home_leg_lengths), ("q_guess", Q)]),
     "mass_matrix": (st.mass_matrix, [("q", Q)]),
-    "coriolis_matrix": (st.coriolis_matrix, [("q", Q), ("qdot", QD)]),
-    "bias_forces": (st.bias_forces, [("q", Q), ("qdot", QD)]),
+    "coriolis_matrix": (st.coriolis_matrix, [("q", Q), ("qdot", QDOT)]),
+    "bias_forces": (st.bias_forces, [("q", Q), ("qdot", QDOT)]),
     "gravity": (st.gravity, [("q", Q)]),
     "gravity_regressor": (st.gravity_regressor, [("q", Q)]),
-    "forward_dynamics": (st.forward_dynamics, [("q", Q), ("qdot", QD), ("tau", TAU)]),
-    "inverse_dynamics": (st.inverse_dynamics, [("q", Q), ("qdot", QD), ("qddot", QD)]),
-    "kinetic_energy": (st.kinetic_energy, [("q", Q), ("qdot", QD)]),
+    "forward_dynamics": (st.forward_dynamics, [("q", Q), ("qdot", QDOT), ("tau", TAU)]),
+    "inverse_dynamics": (st.inverse_dynamics, [("q", Q), ("qdot", QDOT), ("qddot", QDDOT)]),
+    "kinetic_energy": (st.kinetic_energy, [("q", Q), ("qdot", QDOT)]),
     "potential_energy": (st.potential_energy, [("q", Q)]),
-    "total_energy": (st.total_energy, [("q", Q), ("qdot", QD)]),
+    "total_energy": (st.total_energy, [("q", Q), ("qdot", QDOT)]),
 }
 FAST_API = {
     "jacobian": (fast.jacobian, ["q"]),
@@ -46,7 +47,7 @@ FAST_API = {
     "gravity_regressor": (fast.gravity_regressor, ["q"]),
     "forward_dynamics": (fast.forward_dynamics, ["q", "qdot", "tau"]),
 }
-VALID = {"q": Q, "qdot": QD, "tau": TAU}
+VALID = {"q": Q, "qdot": QDOT, "tau": TAU}
 
 
 def _with(value, how: str):
@@ -122,13 +123,13 @@ def test_numpy_api_names_the_first_bad_argument_and_keeps_good_input_working():
     with pytest.raises(st.ValidationError, match="^qdot = "):
         st.forward_dynamics(P, Q, [0.0] * 5, TAU)
     with pytest.raises(st.ValidationError, match="^tau = .*no NaN or inf"):
-        st.forward_dynamics(P, Q, QD, [1.0, 2.0, np.nan, 0.0, 0.0, 0.0])
+        st.forward_dynamics(P, Q, QDOT, [1.0, 2.0, np.nan, 0.0, 0.0, 0.0])
     # lists, integers and read-only arrays are fine, and agree with the compiled side
     ro = Q.copy()
     ro.setflags(write=False)
-    expected = fast.forward_dynamics(P, Q, QD, TAU)
-    np.testing.assert_allclose(st.forward_dynamics(P, ro, QD.tolist(), [20000] * 6), expected, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(fast.forward_dynamics(P, Q.tolist(), QD.tolist(), [20000] * 6), expected, rtol=0, atol=0)
+    expected = fast.forward_dynamics(P, Q, QDOT, TAU)
+    np.testing.assert_allclose(st.forward_dynamics(P, ro, QDOT.tolist(), [20000] * 6), expected, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(fast.forward_dynamics(P, Q.tolist(), QDOT.tolist(), [20000] * 6), expected, rtol=0, atol=0)
 
 
 @pytest.mark.parametrize("offset", [0.0, 1e-12, -1e-9, 5e-7])
@@ -140,7 +141,7 @@ def test_singular_mass_matrix_is_a_singular_pose_on_both_sides(offset):
     assert abs(np.cos(q[3])) <= EULER_SINGULAR_COS
     for fn in (st.forward_dynamics, fast.forward_dynamics):
         with pytest.raises(st.SingularPoseError, match="Euler-rate map is singular"):
-            fn(P, q, QD, TAU)
+            fn(P, q, QDOT, TAU)
     batch = np.tile(Q, (3, 1))
     batch[1] = q
     with pytest.raises(st.SingularPoseError, match="state 1"):
@@ -149,7 +150,7 @@ def test_singular_mass_matrix_is_a_singular_pose_on_both_sides(offset):
 
 def test_just_off_the_singular_pose_both_sides_agree():
     q = np.array([0.0, 0.0, 0.0, np.pi / 2 - 1e-3, 0.3, 0.0])
-    a, b = st.forward_dynamics(P, q, QD, TAU), fast.forward_dynamics(P, q, QD, TAU)
+    a, b = st.forward_dynamics(P, q, QDOT, TAU), fast.forward_dynamics(P, q, QDOT, TAU)
     assert np.all(np.isfinite(a))
     np.testing.assert_allclose(a, b, rtol=1e-7, atol=1e-7 * np.abs(a).max())
 
@@ -163,5 +164,5 @@ def test_complex_step_inside_the_model_still_works():
         e = np.eye(6)[j] * h
         fd = (st.mass_matrix(P, Q + e) - st.mass_matrix(P, Q - e)) / (2 * h)
         np.testing.assert_allclose(dM[j], fd, rtol=1e-6, atol=1e-6 * np.abs(fd).max())
-    C = st.coriolis_matrix(P, Q, QD)
-    np.testing.assert_allclose(C @ QD, st.bias_forces(P, Q, QD), rtol=1e-10, atol=1e-9)
+    C = st.coriolis_matrix(P, Q, QDOT)
+    np.testing.assert_allclose(C @ QDOT, st.bias_forces(P, Q, QDOT), rtol=1e-10, atol=1e-9)

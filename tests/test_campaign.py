@@ -361,7 +361,7 @@ def _proc_or_none(psutil):
 def test_summary_prints_tables_and_writes_figures(tmp_path):
     camp = _campaign(tmp_path, FORTY.replace("samples = 5", "samples = 2"), T=0.1)
     run_campaign(camp, tmp_path / "out", scheduler="serial", progress=False)
-    res = CliRunner().invoke(app, ["sweep", "--summary", str(tmp_path / "out"), "--tol", "0.01"], env={"COLUMNS": "160"})
+    res = CliRunner().invoke(app, ["sweep", "--summary", str(tmp_path / "out"), "--tol", "1e-3m_1e-3rad"], env={"COLUMNS": "160"})
     assert res.exit_code == 0, res.output
     assert "plant.actual.m_top" in res.output and "task.q0.5" in res.output and "TCAC" in res.output
     figs = sorted(p.name for p in (tmp_path / "out" / "figures").glob("*.png"))
@@ -374,9 +374,9 @@ def test_summary_prints_tables_and_writes_figures(tmp_path):
         mine = [r for r in rows if r["controller"] == c]
         assert s["per_controller"][c]["runs"] == len(mine) == 8
         assert s["per_controller"][c]["succeeded"] == sum(
-            r["status"] == "completed" and r["settling_1e-2"] is not None for r in mine
+            r["status"] == "completed" and r["settling_2pct"] is not None for r in mine
         )
-    res = CliRunner().invoke(app, ["sweep", "--summary", str(tmp_path / "out"), "--tol", "0.5"])
+    res = CliRunner().invoke(app, ["sweep", "--summary", str(tmp_path / "out"), "--tol", "0.5%"])
     assert res.exit_code == 2 and "--tol" in res.output
 
 

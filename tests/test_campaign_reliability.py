@@ -74,7 +74,9 @@ def test_integer_seeds_beyond_2_53_are_two_runs(tmp_path):
 # --- 2. tolerances that would share a column ---------------------------------------------------------
 
 
-@pytest.mark.parametrize("tols", ["[1e-3, 0.001]", "[1e-2, 1.0000001e-2]", "[1e-3, 1e-4, 1.0e-3]"])
+@pytest.mark.parametrize("tols", ["[{translation = 1e-3, rotation = 1e-3}, {translation = 0.001, rotation = 1e-3}]",
+                                  "[{translation = 1e-2, rotation = 1e-3}, {translation = 1.00000001e-2, rotation = 1e-3}]",
+                                  '["2%", "1%", "2.0%"]', '["scenario", "scenario"]'])
 def test_tolerances_that_share_a_column_are_refused(tmp_path, tols):
     camp = _campaign(tmp_path, f"tolerances = {tols}\n" + TWO)
     out = tmp_path / "out"
@@ -375,7 +377,7 @@ def test_sigkill_right_after_start_leaves_no_worker(tmp_path, scheduler):
 # --- acceptance: generated malformed campaigns --------------------------------------------------------
 
 COUNTS: dict[str, int] = {}
-VALID = {"seed": "0", "keep": '"none"', "tolerances": "[1e-2, 1e-3]"}
+VALID = {"seed": "0", "keep": '"none"', "tolerances": '["2%", {translation = 1e-3, rotation = 1e-3}]'}
 GRID = '[[axis]]\npath = "plant.actual.m_top"\nvalues = [1000.0, 1100.0]\n'
 RAND = '[[axis]]\npath = "task.q0.0"\ndistribution = "uniform"\nlow = 0.5\nhigh = 0.7\nsamples = 2\n'
 HUGE = str(10**400)
@@ -461,7 +463,8 @@ def bad_numbers(draw):
         key = draw(st.sampled_from(["samples", "batch_size"]))
         return _case(f"{key} = {draw(st.sampled_from([HUGE, '0', '-3', str(2**64)]))}\n"), key
     if kind == 5:
-        return _case(f"tolerances = [1e-3, {draw(st.sampled_from(['1e400', '-1e-3', '0.0', 'nan', HUGE]))}]\n"), "tolerances"
+        bad = draw(st.sampled_from(['1e400', '-1e-3', '0.0', 'nan', HUGE]))
+        return _case(f'tolerances = ["2%", {{translation = 1e-3, rotation = {bad}}}]\n'), "tolerances[1].rotation"
     return _case(
         axes=f'[[axis]]\npath = "plant.actual.m_top"\nvalues = [1000.0, {draw(st.sampled_from(["-5.0", "0.0"]))}]\n'
     ), "m_top"
@@ -610,7 +613,7 @@ def duplicate_tolerances(draw):
     t = m * 10.0**e
     twin = draw(st.sampled_from([repr(t), f"{t:.3e}", f"{t * (1 + 1e-12)!r}", f"{t:.10f}" if e > -6 else repr(t)]))
     others = draw(st.lists(st.sampled_from(["0.5", "0.25"]), max_size=2, unique=True))
-    items = [repr(t), *others, twin]
+    items = [f"{{translation = {x}, rotation = 0.5}}" for x in (repr(t), *others, twin)]
     return _case(f"tolerances = [{', '.join(items)}]\n"), "tolerances"
 
 

@@ -21,7 +21,6 @@ import pytest
 from scipy.integrate import trapezoid
 
 from stewart.analysis import force_bound
-from stewart.analysis.metrics import settling_time
 from stewart.control import BoundedGains
 from stewart.design import (
     DesignOptions,
@@ -49,10 +48,16 @@ ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "scenarios" / "paper.toml"
 
 
-def short_scenario_file(folder: Path, duration: float = 1.0, extra_controllers=()) -> Path:
-    """`paper` over ``duration`` seconds (its disturbance moved inside the run), as a new file."""
+def short_scenario_file(folder: Path, duration: float = 1.0, extra_controllers=(), move: float = 1.0) -> Path:
+    """`paper` over ``duration`` seconds (its disturbance moved inside the run), as a new file.
+
+    ``move`` < 1 brings q0 that fraction of the way from q_d (``q0 = q_d + move (q0 - q_d)``): the
+    region the envelope is proven over shrinks with the maneuver, and its proof from about 20 s to
+    a few seconds, for tests of the command's processes rather than of its certificates."""
     data = read_toml(PAPER, "scenario")
     data["task"]["duration"] = duration
+    if move != 1.0:
+        data["task"]["q0"] = [d + move * (q - d) for q, d in zip(data["task"]["q0"], data["task"]["qd"])]
     data["disturbance"] = [{"start": duration / 2, "stop": duration / 2 + 0.01, "force": [5e4] * 6}]
     data["controller"] += list(extra_controllers)
     import tomli_w
@@ -176,14 +181,26 @@ def test_payload_draws_are_seeded_and_within_the_projection_bounds():
     assert a.shape == (5, 3) and np.all(a >= g.phi_min) and np.all(a <= g.phi_max)
 
 
+AXES = ("X", "Y", "Z", "beta", "gamma", "delta")
+
+
+def _hand_settling(t: np.ndarray, E: np.ndarray, tol: np.ndarray) -> float | None:
+    """Overall settling time under one tolerance per axis, by numpy from the table: each axis from
+    the sample after its last |e_j| >= tol_j (0 if none), None if the last sample is outside."""
+    outside = ~(np.abs(E) < tol)  # (N, 6)
+    if outside[-1].any():
+        return None
+    last = [np.flatnonzero(outside[:, j]) for j in range(6)]
+    return max((float(t[k[-1] + 1] - t[0]) if k.size else 0.0) for k in last)
+
+
 def _direct(sc, spec, tol):
-    """Settling time and ITAE of one run, computed here from the table."""
+    """Status, settling time (None: unsettled), ITAE and table of one run, computed here from the table."""
     res = simulate(sc, build_controller(spec))
     t = res.table["t"]
-    E = np.column_stack([res.table[f"e_{a}"] for a in ("X", "Y", "Z", "beta", "gamma", "delta")])
-    s = [settling_time(t, E[:, j], tol) for j in range(6)]
+    E = np.column_stack([res.table[f"e_{a}"] for a in AXES])
     itae = sum(trapezoid((t - t[0]) * np.abs(E[:, j]), t) for j in range(6))
-    return res.status, (None if any(x is None for x in s) else max(s)), itae
+    return res.status, _hand_settling(t, E, np.asarray(tol)), itae, (t, E)
 
 
 def test_objectives_are_the_worst_direct_simulation_over_the_plants(tmp_path):
@@ -192,11 +209,12 @@ def test_objectives_are_the_worst_direct_simulation_over_the_plants(tmp_path):
     draws = payload_draws(spec, 2, 0)
     scs = plant_scenarios(sc, draws)
     tol = tolerance(sc)
-    assert tol == pytest.approx(0.02 * np.max(np.abs(sc.q0 - sc.qd)))
+    # paper moves 0.6 m (Z) and 1.0 rad (delta) at most: 2 % of each unit group's largest move
+    np.testing.assert_allclose(tol, [0.012] * 3 + [0.02] * 3, rtol=1e-15)
     assert len(scs) == 3 and scs[0].plant is sc.plant
     np.testing.assert_allclose(scs[2].plant.phi, draws[1])
     values = space.centre()
-    out = evaluate(scs, spec, space, values, StandInRegion(sc), tol)
+    out = evaluate(scs, spec, space, values, StandInRegion(sc), axis_tolerance=tol)
     new = designed_spec(spec, space, values)
     direct = [_direct(s, new, tol) for s in scs]
     assert all(d[0] == "completed" for d in direct) and out.statuses == ("completed",) * 3
@@ -206,6 +224,70 @@ def test_objectives_are_the_worst_direct_simulation_over_the_plants(tmp_path):
     b = force_bound(sc.model, sc.q0, build_controller(new).gains).bound39
     assert out.force_bound == b and out.force_objective == b
     assert out.values == (out.settling_time, out.itae, out.force_objective)
+
+
+def rotation_scenario_file(folder: Path, duration: float = 2.0, tolerance=None) -> Path:
+    """`paper` with q0 = q_d but gamma 0.05 rad off, no disturbance, the controllers' phi0 the
+    plant's masses (so that the translation errors, kicked only by the rotation, die out)."""
+    data = read_toml(PAPER, "scenario")
+    q0 = list(data["task"]["qd"])
+    q0[4] += 0.05
+    data["task"].update(q0=q0, duration=duration)
+    if tolerance is not None:
+        data["task"]["tolerance"] = list(tolerance)
+    data.pop("disturbance")
+    phi = [float(m) for m in load_scenario(PAPER).plant.phi]
+    for table in data["controller"]:
+        table["phi0"] = phi
+    import tomli_w
+    path = folder / "rotation.toml"
+    path.write_text(tomli_w.dumps(data), encoding="utf-8")
+    return path
+
+
+def test_a_pure_rotation_is_judged_in_metres_to_the_floor_and_in_radians_to_2_percent(tmp_path):
+    sc = load_scenario(rotation_scenario_file(tmp_path))
+    tol = tolerance(sc)
+    move = abs(sc.q0[4] - sc.qd[4])  # 0.05 rad, to rounding
+    assert move == pytest.approx(0.05, rel=1e-14) and np.all(sc.q0[[0, 1, 2, 3, 5]] == sc.qd[[0, 1, 2, 3, 5]])
+    np.testing.assert_array_equal(tol, [1e-6] * 3 + [0.02 * move] * 3)  # the floor on X, Y, Z
+    space, spec = search_space(sc, "TCAC"), sc.controller("TCAC")
+    new = designed_spec(spec, space, space.centre())
+    status, settle, _, (t, E) = _direct(sc, new, tol)
+    assert status == "completed" and settle is not None
+    out = evaluate(plant_scenarios(sc, np.zeros((0, 3))), spec, space, space.centre(), StandInRegion(sc), tol)
+    assert out.settling_time == settle
+    assert out.settling_time == evaluate(plant_scenarios(sc, np.zeros((0, 3))), spec, space, space.centre(),
+                                         StandInRegion(sc)).settling_time  # None: the scenario's own, the same
+    # the rotation kicks the translation well past 1 um: a tolerance of 1e-3 on every axis (m and rad
+    # alike) would settle at another time
+    assert np.abs(E[:, :3]).max() > 10 * tol[0]
+    assert _hand_settling(t, E, np.full(6, 1e-3)) < settle / 2
+
+
+def test_an_unsettled_run_scores_its_final_error_in_tolerances(tmp_path):
+    sc = load_scenario(rotation_scenario_file(tmp_path, duration=1.0))
+    space, spec = search_space(sc, "AC"), sc.controller("AC")
+    new = designed_spec(spec, space, space.centre())
+    tol = np.array([1e-4] * 3 + [2e-4] * 3)
+    _, settle, _, (_, E) = _direct(sc, new, tol)
+    assert settle is None  # AC's Z error is still some mm after 1 s
+    miss = np.max(np.abs(E[-1]) / tol)
+    out = evaluate(plant_scenarios(sc, np.zeros((0, 3))), spec, space, space.centre(), StandInRegion(sc), tol)
+    assert out.settling_time == pytest.approx(sc.duration * (1 + min(1.0, miss / 50)), rel=1e-15)
+    tight = evaluate(plant_scenarios(sc, np.zeros((0, 3))), spec, space, space.centre(), StandInRegion(sc), tol / 1e3)
+    assert tight.settling_time == 2 * sc.duration  # 1000 times further in tolerances: capped at 2 T
+
+
+def test_a_scenario_tolerance_is_used_exactly(tmp_path):
+    given = [2e-5, 3e-5, 4e-5, 5e-4, 6e-4, 7e-4]
+    sc = load_scenario(rotation_scenario_file(tmp_path, tolerance=given))
+    tol = tolerance(sc)
+    assert tol.tolist() == given
+    space, spec = search_space(sc, "TCAC"), sc.controller("TCAC")
+    _, settle, _, _ = _direct(sc, designed_spec(spec, space, space.centre()), np.array(given))
+    out = evaluate(plant_scenarios(sc, np.zeros((0, 3))), spec, space, space.centre(), StandInRegion(sc))
+    assert settle is not None and out.settling_time == settle
 
 
 def test_a_run_that_ends_early_gets_a_finite_penalty(tmp_path):
@@ -376,6 +458,35 @@ def test_a_rerun_resumes_the_study_and_a_changed_one_is_refused(tmp_path, stand_
         design(path, out, DesignOptions(controller="AC", trials=6, draws=2, workers=1))
     assert err.value.field == "--study-name" and "'draws'" in err.value.allowed
     assert _complete(tmp_path / "out.optuna.db") == 5
+
+
+@pytest.mark.parametrize("given", [None, [2e-5, 3e-5, 4e-5, 5e-4, 6e-4, 7e-4]])
+def test_design_json_and_the_study_record_the_tolerance_per_axis(tmp_path, stand_in, given):
+    path = rotation_scenario_file(tmp_path, duration=0.5, tolerance=given)
+    stand_in["fraction"] = 10.0  # everything certified
+    res = design(path, tmp_path / "out", DesignOptions(controller="AC", trials=1, draws=0, workers=1))
+    want = given if given is not None else [1e-6] * 3 + [0.02 * 0.05] * 3  # the floor; 2 % of gamma's 0.05 rad
+    info = json.loads((tmp_path / "out" / "design.json").read_text())["tolerance"]
+    np.testing.assert_allclose(info["values"], want, rtol=1e-14)
+    assert info["units"] == ["m", "m", "m", "rad", "rad", "rad"]
+    assert info["axes"] == list(AXES)
+    assert info["source"] == ("scenario" if given is not None else "2% of the maneuver")
+    study = optuna.load_study(study_name=res.study_name, storage=res.storage)
+    assert study.user_attrs["stewart_design"]["tolerance"] == info["values"]
+
+
+def test_a_study_begun_with_one_tolerance_for_all_axes_is_refused(tmp_path, stand_in):
+    path = short_scenario_file(tmp_path, duration=0.5)
+    out = tmp_path / "out"
+    res = design(path, out, DesignOptions(controller="AC", trials=1, draws=0, workers=1))
+    study = optuna.load_study(study_name=res.study_name, storage=res.storage)
+    old = dict(study.user_attrs["stewart_design"], tolerance=0.02)  # what stewart design recorded before
+    study.set_user_attr("stewart_design", old)
+    with pytest.raises(ValidationError) as err:
+        design(path, out, DesignOptions(controller="AC", trials=2, draws=0, workers=1))
+    assert err.value.field == "--study-name"
+    assert "older stewart design" in err.value.allowed and "one tolerance for all six axes" in err.value.allowed
+    assert _complete(tmp_path / "out.optuna.db") == 1
 
 
 def test_scenario_from_designed_toml_keeps_a_relative_plant_file_working(tmp_path, stand_in):

@@ -97,7 +97,7 @@ def _group_alive(pgid: int) -> list[int]:
 def test_sigkill_of_the_whole_command_and_a_rerun_resume_the_study(tmp_path):
     """SIGKILL of the command alone: its workers die with it. SIGKILL of the whole group: the same
     command resumes, counting the finished trials, and ends with exactly --trials of them."""
-    path = short_scenario_file(tmp_path, duration=0.5)
+    path = short_scenario_file(tmp_path, duration=0.5, move=0.02)  # a small region: three processes prove it
     total = 8
     cmd = [sys.executable, "-m", "stewart", "design", str(path), "--controller", "AC", "--out", str(tmp_path / "out"),
            "--trials", str(total), "--draws", "0", "--workers", "2", "--no-progress"]
@@ -143,7 +143,7 @@ def test_sigkill_of_the_whole_command_and_a_rerun_resume_the_study(tmp_path):
 
 @pytest.mark.slow
 def test_dask_local_cluster_runs_the_trials_on_the_shared_storage(tmp_path):
-    path = short_scenario_file(tmp_path, duration=0.5)
+    path = short_scenario_file(tmp_path, duration=0.5, move=0.02)
     res = runner.invoke(app, ["design", str(path), "--controller", "AC", "--out", str(tmp_path / "out"),
                               "--trials", "3", "--draws", "0", "--dask", "local:1", "--no-progress"])
     assert res.exit_code in (0, 3), res.output

@@ -74,7 +74,8 @@ def _scenario_dir(folder: Path, duration: float, substeps: int) -> Path:
 def _campaign(folder: Path, duration: float, substeps: int, runs: int) -> Path:
     base = _write(folder / "base.toml", _paper(duration, substeps))
     text = (f'name = "kill"\nbase = "{base.name}"\ncontrollers = ["TCAC"]\nseed = 0\nkeep = "none"\n'
-            f"batch_size = 1\ntolerances = [1e-2]\n\n[[axis]]\npath = \"controller.TCAC.LP2\"\n"
+            f"batch_size = 1\ntolerances = [{{translation = 1e-2, rotation = 1e-2}}]\n\n"
+            f"[[axis]]\npath = \"controller.TCAC.LP2\"\n"
             f"values = {[2.5e4 + 5e3 * i for i in range(runs)]}\n")
     path = folder / "campaign.toml"
     path.write_text(text)

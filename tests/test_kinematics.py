@@ -116,6 +116,28 @@ def test_singularity_measures_agree_with_svd(platform):
     sv = np.linalg.svd(st.jacobian(platform, q), compute_uv=False)
     assert m.cond == pytest.approx(sv[0] / sv[-1], rel=1e-12)
     assert m.sigma_min == pytest.approx(sv[-1], rel=1e-12)
+    J = st.jacobian(platform, q)  # cond_F from the matrix and its inverse, not from singular values
+    assert m.cond_F == pytest.approx(np.linalg.norm(J, "fro") * np.linalg.norm(np.linalg.inv(J), "fro"), rel=1e-12)
+    assert m.cond <= m.cond_F <= 6 * m.cond
+
+
+def test_a_pose_is_judged_at_load_by_the_number_the_run_stops_on():
+    """simulation.singular_cond between cond_2(J) and cond_F(J) of q0: the run would stop at its first
+    sample on cond_F, so the loader refuses q0 and names cond_F; just above cond_F it loads and runs."""
+    from stewart.errors import ValidationError
+    from stewart.simulation import load_scenario, scenario_from_dict
+    sc = load_scenario("paper")
+    m = st.singularity_measures(sc.plant, sc.q0)
+    assert m.cond < m.cond_F
+    data = {"plant": {"preset": "mathworks"}, "task": {"q0": sc.q0.tolist(), "qd": sc.q0.tolist(), "duration": 0.01,
+                     "control_period": 5e-4, "force_limit": 5e5},
+            "controller": [{"name": "PD", "type": "pd", "KP": 1e5, "KD": 1e4}],
+            "simulation": {"singular_cond": (m.cond + m.cond_F) / 2}}
+    with pytest.raises(ValidationError, match=r"task\.q0.*cond_F\(J\) = "):
+        scenario_from_dict(data)
+    data["simulation"]["singular_cond"] = m.cond_F * 1.001
+    res = st.simulate(scenario_from_dict(data), "PD")
+    assert res.status == "completed", res.message
 
 
 def test_path_scan_finds_the_twist_singularity_of_paper_literal():

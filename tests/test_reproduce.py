@@ -14,8 +14,9 @@ from stewart.reproduce import verdicts as V
 from stewart.reproduce.certified import CertifyBudget
 from stewart.reproduce.html_check import check_html, find_chromium
 from stewart.reproduce.report import build_report
-from stewart.reproduce.runs import variants
+from stewart.reproduce.runs import SCENARIO_DIR, variants
 from stewart.reproduce.sensitivity import Grid
+from stewart.simulation import load_scenario
 
 AXES = ("X", "Y", "Z", "beta", "gamma", "delta")
 #: A reduced sensitivity grid (the full one is tested in test_reproduce_sensitivity.py, as slow):
@@ -115,6 +116,31 @@ def test_verdict_flips_when_the_data_change(repro, tmp_path):
     assert changed["evidence"]["paper"]["verdicts"]["C1"]["verdict"] == V.FAILS
     assert changed["evidence"]["paper"]["verdicts"]["C3"]["verdict"] == V.FAILS
     assert "**fails**" in (copy / "report.md").read_text()
+
+
+@pytest.mark.e2e
+def test_the_tracking_section_is_in_the_report_with_the_numbers_of_its_csvs(repro):
+    """The shipped demo files run in the reproduction: report.json holds the tracking numbers
+    (an RMS recomputed here from the CSV), and report.md and report.html show the section with its
+    three figures. (tests/test_reproduce_tracking.py tests the section itself on shortened runs.)"""
+    out, numbers = repro
+    data = json.loads((out / "report.json").read_text())
+    assert data["tracking"] == json.loads(json.dumps(numbers["tracking"])) and data["tracking"]["present"] is True
+    r = data["tracking"]["scenarios"]["demo"]["runs"]["TCAC"]
+    tab = _read(out / "runs" / "demo" / "TCAC.csv")
+    transient = load_scenario(SCENARIO_DIR / "demo.toml").transient
+    w = tab["t"] >= transient  # the time-average RMS by trapezoids, written out
+    t, e = tab["t"][w], tab["e_delta"][w]
+    rms = np.sqrt(np.sum(0.5 * (e[1:] ** 2 + e[:-1] ** 2) * np.diff(t)) / (t[-1] - t[0]))
+    assert r["rms"]["delta"] == pytest.approx(rms, rel=1e-9)
+    md, html = (out / "report.md").read_text(), (out / "report.html").read_text()
+    assert "\n## Tracking: the MathWorks demo's motion\n" in md
+    assert f"| `demo` | TCAC | {r['status']} | {r['rms']['X']:.3g} / {r['max_abs']['X']:.3g} |" in md
+    for key in ("tracking_errors", "tracking_forces", "tracking_kick"):
+        png = numbers["figures"][key][0]
+        assert (out / png).stat().st_size > 10_000 and f"]({png})" in md
+    assert html.count("<img ") == len(numbers["figures"])
+    assert "<h3><code>demo-literal</code>: the demo as its files define it</h3>" in html
 
 
 @pytest.mark.e2e

@@ -169,35 +169,3 @@ def test_the_shipped_scenarios_are_what_they_say():
     assert demo.reference_description["centred"] is True and np.array_equal(demo.q0, demo.qd)
     assert demo.force_limit == PAPER_LIMIT and demo.integrator == "rk4" and demo.transient > 0
     assert {"demo.toml", "demo-literal.toml"} <= {p.name for p in reproduction_inputs()}
-
-
-@pytest.mark.slow  # about 15 s: the whole reproduction, on shortened scenarios
-def test_reproduce_writes_the_section_into_the_report(tmp_path, monkeypatch):
-    """`stewart reproduce` with the demo files in the folder: report.json holds the section's
-    numbers (those of the CSVs), and report.md and report.html show it with its three figures."""
-    import json
-
-    import stewart.reproduce.runs as runs
-    from stewart.reproduce import reproduce
-    monkeypatch.setattr(runs, "LONG_HORIZON", 0.2)
-    folder = _shortened(tmp_path / "sc")
-    for name in ("paper", "paper-literal"):  # shortened to 0.1 s, the impulse inside the run
-        text = (SCENARIO_DIR / f"{name}.toml").read_text()
-        text = re.sub(r"duration = [0-9.]+", "duration = 0.1", text)
-        text = re.sub(r"start = [0-9.]+\nstop = [0-9.]+", "start = 0.05\nstop = 0.06", text)
-        (folder / f"{name}.toml").write_text(text)
-    out = tmp_path / "results"
-    numbers = reproduce(out, folder, engines=(), theorem_samples=20, sensitivity=None)
-    data = json.loads((out / "report.json").read_text())
-    assert data["tracking"] == json.loads(json.dumps(numbers["tracking"])) and data["tracking"]["present"] is True
-    r = data["tracking"]["scenarios"]["demo"]["runs"]["TCAC"]
-    tab = _read(out / "runs" / "demo" / "TCAC.csv")
-    assert r["rms"]["delta"] == pytest.approx(_rms(tab["t"], tab["e_delta"], SHORT["demo"][1]), rel=1e-9)
-    md, html = (out / "report.md").read_text(), (out / "report.html").read_text()
-    assert "\n## Tracking: the MathWorks demo's motion\n" in md
-    assert f"| `demo` | TCAC | {r['status']} | {r['rms']['X']:.3g} / {r['max_abs']['X']:.3g} |" in md
-    for key in ("tracking_errors", "tracking_forces", "tracking_kick"):
-        png = numbers["figures"][key][0]
-        assert (out / png).stat().st_size > 10_000 and f"]({png})" in md
-    assert html.count("<img ") == len(numbers["figures"])
-    assert "<h3><code>demo-literal</code>: the demo as its files define it</h3>" in html

@@ -21,6 +21,7 @@ from stewart.shipped import (
     resolve_campaign,
     resolve_scenario,
     shipped,
+    shipped_dir,
 )
 from stewart.simulation import load_scenario
 
@@ -160,3 +161,19 @@ def test_the_list_modules_import_no_numerical_library():
             "print(sorted(m for m in set(sys.modules) - before if m.split('.')[0] in ('numpy', 'scipy', 'numba')))")
     res = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0 and res.stdout.strip() == "[]", res.stdout + res.stderr
+
+
+def test_a_campaign_base_may_be_a_shipped_name_and_a_file_beside_it_wins(tmp_path):
+    """`base = "paper"` with no such file beside the campaign is the shipped paper.toml; a file of
+    that name beside the campaign is used instead; an unknown name names `base` and the shipped names."""
+    text = 'base = "{base}"\ncontrollers = ["TCAC"]\n[set]\n"task.duration" = 0.1\n'
+    (tmp_path / "c.toml").write_text(text.format(base="paper"))
+    campaign = load_campaign(tmp_path / "c.toml")
+    assert campaign.base_path.resolve() == (shipped_dir("scenario") / "paper.toml").resolve()
+    own = tmp_path / "paper"  # a local file named exactly as written wins, as on the command line
+    own.write_text((shipped_dir("scenario") / "paper.toml").read_text().replace('name = "paper"', 'name = "mine"'))
+    assert load_campaign(tmp_path / "c.toml").base_path == own
+    (tmp_path / "d.toml").write_text(text.format(base="papr"))
+    with pytest.raises(ValidationError) as err:
+        load_campaign(tmp_path / "d.toml")
+    assert err.value.field == "base" and "paper-literal" in err.value.allowed and "did you mean 'paper'" in str(err.value)

@@ -22,7 +22,9 @@ def sweep(campaign: Path | None = typer.Argument(None, help="Campaign TOML file 
                                              "(trusted network only: workers receive pickles), tls://HOST:PORT, or serial."),
           workers: int | None = typer.Option(None, "--workers", help="Pool size for --scheduler processes (default: CPUs)."),
           summary: Path | None = typer.Option(None, "--summary", help="Summarise this campaign folder: tables and figures."),
-          tol: float | None = typer.Option(None, "--tol", help="Settling tolerance that defines success in the summary."),
+          tol: str | None = typer.Option(None, "--tol", help="Settling tolerance that defines success in the summary, "
+                                         "by its label (the column after settling_): 2% or 2pct, 1e-3m_1e-3rad, "
+                                         "scenario; default: the campaign's first."),
           repair: bool = typer.Option(False, "--repair", help="Move unreadable part files into DIR/corrupt/ "
                                       "(kept); the sweep computes their runs again."),
           tls_ca_file: Path | None = typer.Option(None, "--tls-ca-file", help="tls://: PEM file of the CA that signed "

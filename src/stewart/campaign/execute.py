@@ -8,8 +8,10 @@ A row holds the run's identity (``run_id``, ``controller``, ``type``, one column
 column                      meaning                                                      unit
 ==========================  ===========================================================  ======
 ``samples``, ``t_end``      rows of the run's table, time of its last row                -, s
-``settling_<tol>``          overall settling time to ``tol`` (e.g. ``settling_1e-3``);   s
-                            null if some axis never settles
+``settling_<label>``        overall settling time to each of the campaign's tolerances   s
+                            (``settling_2pct``, ``settling_1e-3m_1e-3rad``,
+                            ``settling_scenario``: :mod:`.spec`), each axis to its own
+                            tolerance in its own unit; null if some axis never settles
 ``iae_sum``, ``itae_sum``   IAE and ITAE summed over the six axes                        SI*s, SI*s^2
 ``peak_abs_tau``            max_i,k |tau_i(t_k)| (applied, after the clip)               N
 ``force_limit``             the run's actuator limit                                     N
@@ -39,14 +41,15 @@ import numpy as np
 from .._proc import init_worker
 from ..simulation import Scenario, build_controller, simulate
 from .expand import RunSpec
-from .spec import tol_name
+from .spec import SettlingTolerance, tol_name
 
-__all__ = ["run_one", "run_batch", "error_batch", "warm_up", "metric_names", "tol_name", "trajectory_path"]
+__all__ = ["run_one", "run_batch", "error_batch", "warm_up", "metric_names", "tol_name", "trajectory_path",
+           "axis_tolerance"]
 
 
 def metric_names(tolerances) -> list[str]:
-    """The float metric columns, in order."""
-    return (["t_end"] + [tol_name(t) for t in tolerances]
+    """The float metric columns, in order (``tolerances``: :class:`~.spec.SettlingTolerance`)."""
+    return (["t_end"] + [t.column for t in tolerances]
             + ["iae_sum", "itae_sum", "peak_abs_tau", "force_limit", "time_at_limit", "fraction_at_limit",
                "final_error_max_abs", "final_phi_hat_1", "final_phi_hat_2", "final_phi_hat_3",
                "worst_cond_J", "bound39_q0"])
@@ -62,6 +65,35 @@ def _clean(x):
         return None
     x = float(x)
     return None if math.isnan(x) else x
+
+
+def _desired_rows(sc: Scenario, table: dict) -> np.ndarray:
+    """What the maneuver is measured to [m, rad]: the set point qd, shape (6,), or for a run on a
+    reference its table's ``qd_*`` rows, shape (n, 6) (rows that are not finite left out)."""
+    from ..analysis.metrics import AXES
+    if sc.reference is None:
+        return np.asarray(sc.qd, dtype=float)
+    rows = np.column_stack([np.asarray(table[f"qd_{a}"], dtype=float) for a in AXES])
+    rows = rows[np.isfinite(rows).all(axis=1)]
+    return rows if rows.size else np.asarray(sc.q0, dtype=float)  # no finite row: no move, the floor
+
+
+def axis_tolerance(tol: SettlingTolerance, sc: Scenario, table: dict) -> np.ndarray:
+    """The per-axis settling tolerance of one run, shape (6,) [m, m, m, rad, rad, rad].
+
+    ``"axes"``: translation on X, Y, Z and rotation on beta, gamma, delta; ``"percent"``:
+    :func:`~stewart.analysis.metrics.maneuver_tolerance` of the run with that fraction;
+    ``"scenario"``: ``sc.tolerance`` when set, else 2 % of the maneuver.
+    """
+    from ..analysis.metrics import maneuver_tolerance
+    if tol.kind == "axes":
+        return np.array([tol.translation] * 3 + [tol.rotation] * 3)
+    if tol.kind == "scenario" and sc.tolerance is not None:
+        return np.asarray(sc.tolerance, dtype=float)
+    if tol.kind not in ("percent", "scenario"):
+        raise ValueError(f"a campaign runs per-axis or relative tolerances, not {tol.kind!r}")
+    fraction = tol.percent / 100.0 if tol.kind == "percent" else 0.02
+    return maneuver_tolerance(sc.q0, _desired_rows(sc, table), fraction)
 
 
 def _bound39(sc: Scenario, controller: str):
@@ -80,7 +112,8 @@ def run_one(run: RunSpec, keep: str, tolerances) -> tuple[dict[str, Any], dict |
     run : RunSpec
     keep : {"all", "failed", "none"}
         Whether the table is returned: always, when the status is not ``completed``, or never.
-    tolerances : sequence of float [m or rad]
+    tolerances : sequence of SettlingTolerance
+        One ``settling_<label>`` column each (:func:`axis_tolerance`).
 
     Returns
     -------
@@ -98,9 +131,12 @@ def run_one(run: RunSpec, keep: str, tolerances) -> tuple[dict[str, Any], dict |
     try:
         res = simulate(run.scenario, run.controller)
         status, message, table = res.status, res.message, res.table
-        m = run_metrics(table, run.scenario.force_limit, tolerances)
-        st = m["settling_time"]
-        metrics.update({tol_name(t): st[f"{t:g}"]["overall"] for t in tolerances})
+        vectors = [axis_tolerance(t, run.scenario, table) for t in tolerances]
+        m = run_metrics(table, run.scenario.force_limit, (), axis_tolerance=vectors[0])
+        metrics[tolerances[0].column] = m["settling"]["time"]["overall"]
+        for t, v in zip(tolerances[1:], vectors[1:]):  # run_metrics judges one per-axis tolerance per call
+            again = run_metrics(table, run.scenario.force_limit, (), axis_tolerance=v)
+            metrics[t.column] = again["settling"]["time"]["overall"]
         phi = m["final_phi_hat"]
         metrics.update(t_end=table["t"][-1], iae_sum=sum(m["iae"].values()), itae_sum=sum(m["itae"].values()),
                        peak_abs_tau=m["peak_abs_tau"]["overall"], force_limit=m["force_limit"],

@@ -258,12 +258,18 @@ def load_campaign(path: str | Path) -> Campaign:
     ValidationError
         Naming the campaign file and the key (``axis[i].path`` for a path the scenario lacks).
     """
-    from ..shipped import resolve_campaign
+    from ..shipped import resolve_campaign, resolve_scenario
     path = resolve_campaign(path)
     source = str(path)
     spec = campaign_spec_from_dict(read_campaign_toml(path, "campaign", "CAMPAIGN"), source)
     base_path = (path.parent / spec.base) if not Path(spec.base).is_absolute() else Path(spec.base)
     try:
+        if not base_path.exists() and Path(spec.base).name == spec.base and not spec.base.endswith(".toml"):
+            # a bare name that is no file beside the campaign: a shipped scenario (`base = "paper"`)
+            try:
+                base_path = resolve_scenario(spec.base, "base")
+            except ValidationError as err:
+                raise ValidationError("base", spec.base, err.allowed, source) from None
         if not base_path.is_file():
             raise ValidationError("base", spec.base, f"an existing scenario file (looked for {base_path})", source)
         raw = base_path.read_bytes()

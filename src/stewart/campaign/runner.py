@@ -538,7 +538,7 @@ def run_campaign(
     old = _check_out(out)
     campaign = load_campaign(campaign_path)
     runs = expand(campaign)
-    schema = row_schema(_param_types(campaign, runs), metric_names(campaign.spec.tolerances))
+    schema = row_schema(_param_types(campaign, runs), metric_names(campaign.spec.settling))
     _check_same_campaign(out, old, campaign)
     with ExitStack() as stack:
         client = _connect(arg, security, connect_timeout) if kind == "address" else None
@@ -599,7 +599,7 @@ def _run(campaign, runs, store, out, kind, arg, client, scheduler, repair, conso
         )
         sink = _Sink(store, session, bar, task, counts)
         sample, names = (pending[0].scenario, campaign.controllers) if pending else (None, ())
-        keep, tols = campaign.spec.keep, campaign.spec.tolerances
+        keep, tols = campaign.spec.keep, campaign.spec.settling
         if not batches:
             pass
         elif kind == "serial":

@@ -3,13 +3,13 @@
 Layout::
 
     name = "payload"                      # optional; default: the file's stem
-    base = "../scenarios/paper.toml"      # relative to the campaign file
+    base = "../scenarios/paper.toml"      # relative to the campaign file, or a shipped name ("paper")
     controllers = ["TCAC", "AC"]          # optional; default: every controller of the base
     seed = 0                              # campaign seed (random axes and per-draw sensor seeds)
     samples = 100                         # optional: number of random draws (see below)
     keep = "failed"                       # trajectories kept: "all" | "failed" | "none" (default)
     batch_size = 16                       # optional: runs per task and per part file
-    tolerances = [1e-2, 1e-3, 1e-4]       # settling tolerances of the metrics [m or rad]
+    tolerances = ["2%", {translation = 1e-3, rotation = 1e-3}]  # settling tolerances (see below)
 
     [set]                                 # optional fixed overrides of the base, by dotted path
     "task.duration" = 2.0
@@ -53,13 +53,35 @@ Semantics
   string. Integers stay within 64 bits (``0 <= seed < 2**64``, values within int64), numbers are finite,
   a uniform or normal axis must draw finite values (``low = -1e308, high = 1e308`` is refused).
   ``name`` is a safe name (:mod:`stewart.names`); strings are capped (paths 256 characters, string
-  values 256, ``base`` 4096). Tolerances must give distinct column names (``1e-3`` and ``0.001``
-  are the same tolerance, refused).
+  values 256, ``base`` 4096).
+* **Settling tolerances** (``tolerances``, at most 100) are per axis or relative to the maneuver,
+  never one number for all six axes (it would be metres on X, Y, Z and radians on beta, gamma,
+  delta at once). Each entry is one of:
+
+  - a table ``{translation = 1e-3, rotation = 1e-3}``: X, Y, Z settle to ``translation`` [m] and
+    beta, gamma, delta to ``rotation`` [rad] (both keys, each > 0 and finite); column
+    ``settling_1e-3m_1e-3rad``;
+  - a percentage ``"2%"`` (a number in (0, 100], then ``%``): each run's
+    :func:`stewart.analysis.metrics.maneuver_tolerance` with that fraction, i.e. that share of the
+    largest move of each unit group (from ``q0`` to ``qd``, or along a moving reference the run's
+    ``qd_*`` rows), never below 1e-6 m or 1e-6 rad; column ``settling_2pct`` (``"0.5%"``:
+    ``settling_0.5pct``);
+  - ``"scenario"``: the run's ``[task] tolerance`` when the scenario sets one, else 2 % of the
+    maneuver, as ``stewart run`` judges it; column ``settling_scenario``.
+
+  A bare number is refused. Labels (the column name after ``settling_``) must be distinct
+  (``1e-3`` and ``0.001``, ``"2%"`` and ``"2.0%"`` are the same, refused). The default
+  :data:`DEFAULT_TOLERANCES`, ``["2%", {translation = 1e-3, rotation = 1e-3}]``: 2 % first (the
+  summary's default success criterion) because it means the same for a 1 cm and a 1 m maneuver and
+  is what ``stewart run`` uses when the scenario sets no tolerance; then 1 mm and 1 mrad, one fixed
+  yardstick for runs whose maneuvers differ (an axis on ``task.q0`` moves the 2 % band with it).
 """
 
 from __future__ import annotations
 
 import math
+import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
@@ -77,6 +99,10 @@ __all__ = [
     "campaign_spec_from_dict",
     "split_path",
     "tol_name",
+    "SettlingTolerance",
+    "DEFAULT_TOLERANCES",
+    "parse_tolerance",
+    "parse_tolerances",
     "check_value",
     "read_campaign_toml",
 ]
@@ -95,11 +121,134 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
 
 
+def _sci(x: float) -> str:
+    """``0.001`` -> ``"1e-3"``: 7 significant digits, trailing zeros dropped."""
+    mant, exp = f"{x:.6e}".split("e")
+    return f"{mant.rstrip('0').rstrip('.')}e{int(exp)}"
+
+
+def _plain(x: float) -> str:
+    """``2.0`` -> ``"2"``, ``0.5`` -> ``"0.5"``, ``1e-05`` -> ``"1e-5"``: 7 significant digits."""
+    return re.sub(r"e([+-])0*(\d)", lambda m: f"e{m.group(1).lstrip('+')}{m.group(2)}", f"{x:.7g}")
+
+
 def tol_name(tol: float) -> str:
-    """Column name of a settling tolerance: ``1e-3`` -> ``"settling_1e-3"`` (7 significant digits)."""
-    mant, exp = f"{tol:.6e}".split("e")
-    mant = mant.rstrip("0").rstrip(".")
-    return f"settling_{mant}e{int(exp)}"
+    """Column name of an older campaign's one-number tolerance: ``1e-3`` -> ``"settling_1e-3"``."""
+    return f"settling_{_sci(tol)}"
+
+
+#: The settling tolerances of a campaign that names none (why these: the module docstring).
+DEFAULT_TOLERANCES = ("2%", {"translation": 1e-3, "rotation": 1e-3})
+_PERCENT = re.compile(r"(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?%")
+_FORMS = ('a table {translation = M, rotation = R} [m, rad] (each > 0), a percentage of the maneuver '
+          'in (0, 100] such as "2%", or "scenario"')
+
+
+@dataclass(frozen=True)
+class SettlingTolerance:
+    """One settling tolerance of a campaign, parsed (see the module docstring).
+
+    ``kind`` is ``"axes"`` (``translation`` [m] for X, Y, Z and ``rotation`` [rad] for beta, gamma,
+    delta), ``"percent"`` (``percent`` [%] of each run's maneuver), ``"scenario"`` (the run's
+    ``[task] tolerance``, else 2 % of its maneuver) or ``"number"``: the one number [m and rad] of a
+    folder written by an older stewart, read by the summary only (a campaign file refuses it).
+    """
+
+    kind: Literal["axes", "percent", "scenario", "number"]
+    translation: float | None = None
+    rotation: float | None = None
+    percent: float | None = None
+    number: float | None = None
+
+    @property
+    def label(self) -> str:
+        """The column name after ``settling_``: ``1e-3m_1e-3rad``, ``2pct``, ``scenario``, ``1e-3``."""
+        if self.kind == "axes":
+            return f"{_sci(self.translation)}m_{_sci(self.rotation)}rad"
+        if self.kind == "percent":
+            return f"{_plain(self.percent)}pct"
+        return "scenario" if self.kind == "scenario" else _sci(self.number)
+
+    @property
+    def column(self) -> str:
+        """The dataset's column of the overall settling time [s] to this tolerance."""
+        return f"settling_{self.label}"
+
+    @property
+    def value(self) -> Any:
+        """As a campaign file (and ``campaign.json``) spells it, canonically."""
+        if self.kind == "axes":
+            return {"translation": self.translation, "rotation": self.rotation}
+        if self.kind == "percent":  # repr: exact, so the runs use the number the digest saw
+            text = repr(self.percent)
+            return f"{text[:-2] if text.endswith('.0') else text}%"
+        return "scenario" if self.kind == "scenario" else self.number
+
+    @property
+    def meaning(self) -> str:
+        """In words, with units."""
+        if self.kind == "axes":
+            return f"{_sci(self.translation)} m on X, Y, Z and {_sci(self.rotation)} rad on beta, gamma, delta"
+        if self.kind == "percent":
+            return f"{_plain(self.percent)} % of each run's maneuver, per unit group"
+        if self.kind == "scenario":
+            return "each run's [task] tolerance, else 2 % of its maneuver"
+        return f"{_sci(self.number)} on every axis, m and rad alike (a folder of an older stewart)"
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _not_a_number(value: float) -> str:
+    """Why a bare number is refused, and the table that keeps the meaning it had."""
+    same = (f"; for the meaning it had, one tolerance per unit, write {{translation = {_sci(value)}, "
+            f"rotation = {_sci(value)}}}") if math.isfinite(value) and value > 0 else ""
+    return f"; not a bare number, which would be used as both metres (X, Y, Z) and radians (beta, gamma, delta){same}"
+
+
+class _AxesTolerance(_Strict):
+    translation: float = Field(gt=0, description="Settling tolerance of X, Y, Z [m].")
+    rotation: float = Field(gt=0, description="Settling tolerance of beta, gamma, delta [rad].")
+
+
+def parse_tolerance(value: Any, field: str, source: str | None = None, legacy: bool = False) -> SettlingTolerance:
+    """One entry of ``tolerances``; ``legacy`` also takes an older folder's bare number.
+
+    Raises
+    ------
+    ValidationError
+        Naming ``field`` (``tolerances[i]``), for a bare number (one number would be metres and
+        radians at once; the message spells out the table of the same meaning) or any other value
+        that is not one of the three forms.
+    """
+    number = _is_number(value)
+    if number and legacy:
+        return SettlingTolerance("number", number=float(value))
+    if number:
+        raise ValidationError(field, value, _FORMS + _not_a_number(value), source)
+    if isinstance(value, dict):
+        try:
+            table = _AxesTolerance.model_validate(value)
+        except PydanticValidationError as err:
+            raise_from_pydantic(err, _AxesTolerance, source, prefix=f"{field}.")
+        return SettlingTolerance("axes", translation=table.translation, rotation=table.rotation)
+    if value == "scenario":
+        return SettlingTolerance("scenario")
+    if isinstance(value, str) and _PERCENT.fullmatch(value) and 0 < float(value[:-1]) <= 100:
+        return SettlingTolerance("percent", percent=float(value[:-1]))
+    raise ValidationError(field, value, _FORMS, source)
+
+
+def parse_tolerances(values, source: str | None = None, legacy: bool = False) -> tuple[SettlingTolerance, ...]:
+    """Every entry of ``tolerances`` (:func:`parse_tolerance`), refusing two of one label."""
+    tols = tuple(parse_tolerance(v, f"tolerances[{i}]", source, legacy) for i, v in enumerate(values))
+    labels = [t.label for t in tols]
+    same = sorted({x for x in labels if labels.count(x) > 1})
+    if same:  # one column per tolerance: two of one label would make two columns of one name
+        raise ValidationError("tolerances", list(values), f"distinct tolerances (to 7 significant digits, one "
+                              f"column each); these repeat: {', '.join(same)}", source)
+    return tols
 
 
 def check_value(value: Any, where: str, source: str | None = None, depth: int = 0) -> None:
@@ -192,7 +341,9 @@ class CampaignSpec(_Strict):
     """The campaign file, validated (see the module docstring for the semantics)."""
 
     name: SafeName | None = Field(None, description="The campaign's name; unset: the file's stem.")
-    base: str = Field(min_length=1, max_length=4096, description="The base scenario file, relative to the campaign file.")
+    base: str = Field(min_length=1, max_length=4096,
+                      description="The base scenario file, relative to the campaign file; a bare name that is no "
+                                  "file there is a shipped scenario (`stewart list`).")
     controllers: list[SafeName] | None = Field(
         None, min_length=1, max_length=1000, description="The base's controllers to run; unset: all of them."
     )
@@ -207,14 +358,21 @@ class CampaignSpec(_Strict):
     batch_size: int | None = Field(
         None, ge=1, le=10_000, description="Runs per task and per part file; unset: chosen from the runs and the workers."
     )
-    tolerances: list[float] = Field(
-        [1e-2, 1e-3, 1e-4],
+    tolerances: list[Any] = Field(
+        list(DEFAULT_TOLERANCES),
         min_length=1,
         max_length=100,
-        description="Settling tolerances of the metrics [m or rad], > 0, distinct to 6 digits.",
+        description='Settling tolerances, one column each: tables {translation = M, rotation = R} [m, rad], '
+        'percentages of the maneuver ("2%"), or "scenario" (its [task] tolerance, else 2 %); never a bare '
+        'number. Default: ["2%", {translation = 1e-3, rotation = 1e-3}]; the first is the summary\'s success.',
     )
     set: dict[str, Any] = Field({}, description="Fixed overrides of the base: dotted path = value.")
     axis: list[AxisSpec] = Field([], description="The grid and random axes.")
+
+    @property
+    def settling(self) -> tuple[SettlingTolerance, ...]:
+        """``tolerances``, parsed (valid once :func:`campaign_spec_from_dict` has checked them)."""
+        return parse_tolerances(self.tolerances)
 
     @property
     def draws(self) -> int:
@@ -233,31 +391,23 @@ def split_path(path: str) -> list[str]:
 
 def campaign_spec_from_dict(data: dict[str, Any], source: str | None = None) -> CampaignSpec:
     """Validate a parsed campaign mapping; errors are :class:`ValidationError` naming the key."""
+    if isinstance(data, dict) and _is_number(data.get("tolerances")):  # `tolerances = 1e-3`: say why, not just "a list"
+        value = data["tolerances"]
+        raise ValidationError("tolerances", value, f"a list [...] whose entries are each {_FORMS}{_not_a_number(value)}",
+                              source)
     try:
         spec = CampaignSpec.model_validate(data)
     except PydanticValidationError as err:
         raise_from_pydantic(err, CampaignSpec, source)
+    tols = parse_tolerances(spec.tolerances, source)
+    # canonical spelling ("2.0%" as "2%"): the digest and campaign.json see the tolerance, not its text
+    spec = spec.model_copy(update={"tolerances": [t.value for t in tols]})
     _check_consistent(spec, source)
     return spec
 
 
 def _check_consistent(spec: CampaignSpec, source: str | None) -> None:
-    """What involves several keys: overlapping paths, the number of draws, repeated names."""
-    bad = [t for t in spec.tolerances if t <= 0]
-    if bad:
-        raise ValidationError("tolerances", spec.tolerances, "tolerances > 0", source)
-    # the column name (7 digits) and run_metrics' key (f"{t:g}", 6 digits) must both be one per tolerance
-    columns = [tol_name(t) for t in spec.tolerances]
-    keys = [f"{t:g}" for t in spec.tolerances]
-    same = sorted({c for c, k in zip(columns, keys) if columns.count(c) > 1 or keys.count(k) > 1})
-    if same:
-        # one column per tolerance: two that round to the same name would make two columns of one name
-        raise ValidationError(
-            "tolerances",
-            spec.tolerances,
-            f"distinct tolerances (to 6 significant digits); these repeat: {', '.join(same)}",
-            source,
-        )
+    """What involves several keys: overlapping paths, the number of draws, repeated names (tolerances: above)."""
     for key, value in spec.set.items():
         if len(key) > MAX_STR:
             raise ValidationError("set", key, f"a path of at most {MAX_STR} characters", source)

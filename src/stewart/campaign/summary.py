@@ -1,8 +1,11 @@
 """What a campaign found: a table per controller and per axis, and figures.
 
-A run **succeeds** at tolerance ``tol`` when its status is ``completed`` and its overall settling
-time to ``tol`` exists (every axis ends inside ``|e| < tol``). The default ``tol`` is the
-campaign's loosest tolerance.
+A run **succeeds** at a tolerance when its status is ``completed`` and its overall settling time
+to that tolerance exists (every axis ends inside ``|e| < tol``, each in its own unit). The
+tolerance is chosen by its label, the column name after ``settling_`` (``--tol 2%`` or ``2pct``,
+``--tol 1e-3m_1e-3rad``, ``--tol scenario``); the default is the campaign's first tolerance. A
+folder written by an older stewart, whose tolerances were single numbers, keeps its labels
+(``--tol 1e-3``, or the number ``0.001``).
 
 Figures (``DIR/figures/``, PNG):
 
@@ -24,13 +27,14 @@ matplotlib.use("Agg")  # files only; never needs a display
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from rich.console import Console  # noqa: E402
+from rich.markup import escape  # noqa: E402
 from rich.table import Table  # noqa: E402
 
 from ..errors import ValidationError  # noqa: E402
-from .execute import tol_name  # noqa: E402
+from .spec import SettlingTolerance, parse_tolerances  # noqa: E402
 from .store import read_manifest, read_runs  # noqa: E402
 
-__all__ = ["summarize", "load_columns"]
+__all__ = ["summarize", "load_columns", "pick_tolerance"]
 
 _BINS = 5
 
@@ -75,7 +79,29 @@ def _groups(axis: dict, values: list) -> list[tuple[str, float, np.ndarray]]:
     return out
 
 
-def summarize(root: Path, console: Console | None = None, tol: float | None = None, figures: bool = True) -> dict:
+def pick_tolerance(tols: tuple[SettlingTolerance, ...], text: str | None) -> SettlingTolerance:
+    """The tolerance ``--tol`` names: its label (``2pct``, also ``2%``; ``1e-3m_1e-3rad``;
+    ``scenario``; an older folder's ``1e-3`` or its number); None: the first."""
+    if text is None:
+        return tols[0]
+    word = text.strip()
+    word = word[:-1] + "pct" if word.endswith("%") else word
+    for t in tols:
+        if word == t.label or (t.kind == "percent" and word.endswith("pct") and _same_number(word[:-3], t.percent)) \
+                or (t.kind == "number" and _same_number(word, t.number)):
+            return t
+    labels = ", ".join(t.label + (f" (or {t.value})" if t.kind == "percent" else "") for t in tols)
+    raise ValidationError("--tol", text, f"the label of one of the campaign's tolerances: {labels}")
+
+
+def _same_number(text: str, x: float) -> bool:
+    try:
+        return bool(np.isclose(float(text), x, rtol=1e-12, atol=0))
+    except ValueError:
+        return False
+
+
+def summarize(root: Path, console: Console | None = None, tol: str | None = None, figures: bool = True) -> dict:
     """Print the summary tables of a campaign folder and write its figures.
 
     Parameters
@@ -83,8 +109,9 @@ def summarize(root: Path, console: Console | None = None, tol: float | None = No
     root : Path
         A campaign output folder.
     console : rich.console.Console, optional
-    tol : float, optional [m or rad]
-        The settling tolerance that defines success; one of the campaign's tolerances.
+    tol : str, optional
+        The label of the settling tolerance that defines success (:func:`pick_tolerance`); unset:
+        the campaign's first.
     figures : bool
         Write ``root/figures/*.png``.
 
@@ -92,15 +119,14 @@ def summarize(root: Path, console: Console | None = None, tol: float | None = No
     -------
     dict
         ``per_controller[name]`` with ``runs``, ``completed``, ``succeeded``, ``settling_median``
-        [s], ``peak_median`` and ``peak_max`` [N]; ``figures``: the paths written.
+        [s], ``peak_median`` and ``peak_max`` [N]; ``tol``: the label of the tolerance;
+        ``figures``: the paths written.
     """
     console = console or Console(soft_wrap=True)
     man, cols = load_columns(root)
-    tols = man["tolerances"]
-    tol = max(tols) if tol is None else tol
-    if not any(np.isclose(tol, t, rtol=1e-12, atol=0) for t in tols):
-        raise ValidationError("--tol", tol, f"one of the campaign's tolerances {tols}")
-    key = tol_name(next(t for t in tols if np.isclose(tol, t, rtol=1e-12, atol=0)))
+    tols = parse_tolerances(man["tolerances"], str(Path(root) / "campaign.json"), legacy=True)
+    chosen = pick_tolerance(tols, tol)
+    key = chosen.column
     ctrl = np.array(cols["controller"])
     status = np.array(cols["status"])
     settle = _f(cols[key])
@@ -108,7 +134,9 @@ def summarize(root: Path, console: Console | None = None, tol: float | None = No
     peak, limit = _f(cols["peak_abs_tau"]), _f(cols["force_limit"])
     names = [c for c in man["controllers"] if np.any(ctrl == c)]
 
-    t = Table(title=f"{man['name']}: {len(ctrl)} runs of {man['runs']} (success = completed and settled to {tol:g})")
+    console.print(_tolerance_table(tols, chosen))
+    t = Table(title=f"{man['name']}: {len(ctrl)} runs of {man['runs']} (success = completed and settled to "
+              f"{chosen.label}: {escape(chosen.meaning)})")
     for c in ("ctrl", "runs", "compl.", "success", "t_s med", "t_s p90", "peak med", "peak max", "at limit",
               "(39) q0 med"):
         t.add_column(c, justify="right", no_wrap=True)
@@ -150,10 +178,22 @@ def summarize(root: Path, console: Console | None = None, tol: float | None = No
         fig_dir.mkdir(exist_ok=True)
         for i, axis in enumerate(man["axes"]):
             written.append(_axis_figure(fig_dir / f"axis-{i}.png", axis, cols[axis["path"]], ctrl, names,
-                                        success, settle, tol))
+                                        success, settle, chosen.label))
         written.append(_peak_figure(fig_dir / "peak_force.png", ctrl, names, peak, limit))
         console.print(f"wrote {len(written)} figures in {fig_dir}")
-    return {"per_controller": per, "tol": tol, "figures": [str(p) for p in written]}
+    return {"per_controller": per, "tol": chosen.label, "figures": [str(p) for p in written]}
+
+
+def _tolerance_table(tols, chosen) -> Table:
+    """The campaign's settling columns, what each tolerance is, and its units."""
+    units = {"axes": "m (X, Y, Z), rad (beta, gamma, delta)", "percent": "% of the maneuver",
+             "scenario": "m, rad ([task] tolerance) or % of the maneuver", "number": "m and rad alike"}
+    t = Table(title="settling tolerances (--tol LABEL)")
+    for c in ("label", "column", "tolerance", "unit", "success"):
+        t.add_column(c)
+    for x in tols:
+        t.add_row(x.label, x.column, escape(x.meaning), escape(units[x.kind]), "yes" if x == chosen else "")
+    return t
 
 
 #: Units of the campaign axes that a path's last key names (the scenario's keys and units).
@@ -162,7 +202,7 @@ _UNITS = {"m_top": "kg", "m_lower": "kg", "m_upper": "kg", "start": "s", "stop":
           "noise_qdot": "m/s or rad/s", "bias_q": "m or rad", "bias_qdot": "m/s or rad/s", "stale_start": "s",
           "stale_periods": "periods", "seed": "1", "substeps": "1", "bandwidth": "Hz", "rate_limit": "N/s",
           "amplitude": "m or rad", "omega": "rad/s", "phase": "rad", "offset": "m or rad", "ramp": "s",
-          "q0": "m or rad", "qd": "m or rad", "transient": "s", "tolerance": "m or rad",
+          "q0": "m or rad", "qd": "m or rad", "transient": "s", "tolerance": "m, rad",
           # the gains of (17): each L a force or torque, KP 1/m or 1/rad, KD s/m or s/rad
           "LP1": "N or N m", "LP2": "N or N m", "LP": "N or N m", "LD": "N or N m", "KP1": "1/m or 1/rad",
           "KP2": "1/m^alpha or 1/rad^alpha", "KP": "1/m or 1/rad", "KD": "s/m or s/rad", "alpha": "1",
@@ -170,9 +210,14 @@ _UNITS = {"m_top": "kg", "m_lower": "kg", "m_upper": "kg", "start": "s", "stop":
 
 
 def _axis_label(path: str) -> str:
-    """The axis's path with its unit, when the last key has one."""
-    last = path.rsplit(".", 1)[-1].split("[")[0]
+    """The axis's path with its unit, when the last key has one; one element of a 6-vector whose
+    unit is a (translation, rotation) pair (``task.tolerance.4``, ``task.q0.5``) gets its axis's."""
+    keys = path.split(".")
+    last = keys[-1].split("[")[0]
     unit = _UNITS.get(last)
+    if unit is None and last.isdigit() and len(keys) > 1:
+        pair = _UNITS.get(keys[-2], "").replace(" or ", ", ").split(", ")
+        unit = pair[int(last) >= 3] if len(pair) == 2 and int(last) < 6 else None
     return f"{path} [{unit}]" if unit else path
 
 
@@ -226,7 +271,7 @@ def _axis_figure(path, axis, values, ctrl, names, success, settle, tol) -> Path:
             ax[1, j].xaxis.set_major_locator(MaxNLocator(5))  # no overlapping tick labels
             ax[1, j].tick_params(axis="x", labelrotation=20)
     ax[0, 0].set_ylabel("success rate [1]")
-    ax[1, 0].set_ylabel(f"settling time to {tol:g} [s]")
+    ax[1, 0].set_ylabel(f"settling time to {tol} [s]")
     fig.suptitle(f"{axis['path']} ({axis['kind']})")
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -20,9 +20,9 @@ from ..simulation.scenario import MAX_SEED, scenario_from_dict
 from .objective import (
     FORCE_CAP,
     OBJECTIVE_NAMES,
-    TOL_FRACTION,
     payload_draws,
     tolerance,
+    tolerance_record,
 )
 from .output import (
     designed_toml,
@@ -178,10 +178,11 @@ def _box(box, sc) -> tuple[np.ndarray, np.ndarray] | None:
     return lower, upper
 
 
-def _config(sc, space, draws: np.ndarray, seed: int, tol: float, box, sets: tuple[str, ...]) -> dict:
-    """What the study was made for: a rerun must match it to resume."""
+def _config(sc, space, draws: np.ndarray, seed: int, tol: np.ndarray, box, sets: tuple[str, ...]) -> dict:
+    """What the study was made for: a rerun must match it to resume. ``tolerance`` is the six
+    per-axis numbers [m, m, m, rad, rad, rad] (a study begun when it was one number is refused)."""
     config = {"tool": "stewart design", "scenario": sc.name, "controller": space.controller, "type": space.type,
-              "space": space.describe(), "draws": draws.tolist(), "seed": seed, "tolerance": tol,
+              "space": space.describe(), "draws": draws.tolist(), "seed": seed, "tolerance": tol.tolist(),
               "duration": sc.duration, "control_period": sc.control_period, "force_limit": sc.force_limit,
               "q0": sc.q0.tolist(), "qd": sc.qd.tolist(),
               "box": None if box is None else [box[0].tolist(), box[1].tolist()]}
@@ -249,7 +250,7 @@ def design(scenario_path: Path, out: Path, opts: DesignOptions, progress=None) -
     study_name = check_name(opts.study_name or f"{sc.name}-{opts.controller}", "--study-name")
     spec = sc.controller(opts.controller)
     draws = payload_draws(spec, n_draws, seed)
-    tol = tolerance(sc)
+    tol = tolerance(sc)  # (6,) [m, m, m, rad, rad, rad]
     job = DesignJob(sc, opts.controller, url, study_name, trials, draws, float(opts.span), box)
     with dask_client(opts.dask) as client:
         if opts.storage is None:  # the default database goes beside --out, whose folder may be new
@@ -268,10 +269,10 @@ def design(scenario_path: Path, out: Path, opts: DesignOptions, progress=None) -
     total = complete_count(study)
     rows = trial_rows(study.get_trials(deepcopy=False), space.names)
     return _finish(scenario_path, data, out, opts, sc, space, rows, url, study_name, total, total - done, draws,
-                   seed, tol, t0)
+                   seed, t0)
 
 
-def _finish(scenario_path, data, out, opts, sc, space, rows, url, study_name, total, new, draws, seed, tol, t0):
+def _finish(scenario_path, data, out, opts, sc, space, rows, url, study_name, total, new, draws, seed, t0):
     from ..certify.envelope import certify_scenario
     feasible = sorted((r for r in rows if r["state"] == "COMPLETE" and r["feasible"]),
                       key=lambda r: (r["settling_time_s"], r["itae"], r["number"]))
@@ -311,7 +312,7 @@ def _finish(scenario_path, data, out, opts, sc, space, rows, url, study_name, to
         "controller": opts.controller, "type": space.type, "status": status, "verdict": verdict,
         "storage": url, "study_name": study_name, "trials_complete": total, "trials_added": new,
         "trials_feasible": len(feasible), "trials_total_rows": len(rows),
-        "objectives": list(OBJECTIVE_NAMES), "tolerance": tol, "tolerance_rule": f"{TOL_FRACTION:g} x max|q0 - qd|",
+        "objectives": list(OBJECTIVE_NAMES), "tolerance": tolerance_record(sc),
         "force_cap_N": FORCE_CAP * sc.force_limit, "force_limit": sc.force_limit,
         "seed": seed, "draws_kg": draws, "space": space.describe(), "box": _box(opts.box, sc),
         "chosen": chosen, "closest": closest, "rechecks": checks, "designed_scenario": toml_name if written else None,

@@ -5,14 +5,17 @@ and ITAE on the nominal plant and on seeded payload draws.
   masses ``phi = (m_top, m_lower, m_upper)`` are drawn uniformly within the controller's
   ``[phi_min, phi_max]`` by ``numpy.random.default_rng(seed)``. The same draws serve every trial
   of a study. Runs use the compiled loop on the analytic plant (:func:`stewart.simulate`).
-* **Tolerance.** ``TOL_FRACTION`` (2 %) of the maneuver size ``max_j |q0_j - qd_j|``, one number
-  for all six axes in their own units (as :func:`stewart.analysis.run_metrics`).
+* **Tolerance.** One per axis, shape (6,) [m, m, m, rad, rad, rad] (:func:`tolerance`): the
+  scenario's ``[task] tolerance`` when it sets one, else :func:`stewart.analysis.maneuver_tolerance`
+  with ``TOL_FRACTION`` (2 %): 2 % of the largest move of the axis's unit group, never below
+  1e-6 m or 1e-6 rad. Each plant's run is judged under its scenario's own tolerance.
 * **Objectives** (all minimised), each the worst over the plants:
 
-  1. settling time [s] to that tolerance. A run that completes without settling scores
-     ``T (1 + min(1, e_end / e0))`` (T the duration, e_end its final max error, e0 the maneuver
-     size), so that nearer misses score better; a run that ends early (diverged, singular,
-     stopped) scores ``2 T``;
+  1. settling time [s]: the overall settling time of ``run_metrics(..., axis_tolerance=)`` (the
+     latest axis's). A run that completes without settling scores ``T (1 + min(1, miss /
+     MISS_SCALE))``, T the duration and ``miss = max_j |e_end_j| / tol_j`` its final error in
+     tolerances (unit-free, >= 1 on an axis that has not settled), so that nearer misses score
+     better; a run that ends early (diverged, singular, stopped) scores ``2 T``;
   2. ITAE summed over the six axes [m s^2, rad s^2]; a run that ends early scores
      ``ITAE_PENALTY`` times the ITAE of the initial error held for the whole run;
   3. the certified force bound [N] of the envelope, capped at ``FORCE_CAP`` times the limit
@@ -30,6 +33,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..analysis import run_metrics
+from ..analysis.metrics import AXES, AXIS_UNITS, maneuver_tolerance
 from ..errors import StewartError
 from ..simulation import ControllerSpec, Scenario, build_controller, simulate
 from .space import SearchSpace, designed_spec
@@ -37,6 +41,7 @@ from .space import SearchSpace, designed_spec
 __all__ = [
     "FORCE_CAP",
     "ITAE_PENALTY",
+    "MISS_SCALE",
     "OBJECTIVE_NAMES",
     "TOL_FRACTION",
     "VIOLATION_CAP",
@@ -47,10 +52,13 @@ __all__ = [
     "plant_scenarios",
     "run_objectives",
     "tolerance",
+    "tolerance_record",
 ]
 
-#: Settling tolerance as a fraction of the maneuver size max_j |q0_j - qd_j|.
+#: Settling tolerance, when the scenario sets none, as a fraction of each unit group's largest move.
 TOL_FRACTION = 0.02
+#: A run that ends unsettled this many tolerances away (or more) scores twice the duration.
+MISS_SCALE = 1 / TOL_FRACTION
 #: A run that ends early scores this many times the ITAE of its initial error held for the whole run.
 ITAE_PENALTY = 10.0
 #: An unbounded (or failed) force bound scores this many times the actuator limit.
@@ -103,9 +111,22 @@ class Outcome:
                 "failed_link": self.failed_link, "verdict": self.verdict, "statuses": list(self.statuses)}
 
 
-def tolerance(scenario: Scenario) -> float:
-    """The settling tolerance [m or rad]: ``TOL_FRACTION`` of max_j |q0_j - qd_j|."""
-    return TOL_FRACTION * float(np.max(np.abs(scenario.q0 - scenario.qd)))
+def tolerance(scenario: Scenario) -> np.ndarray:
+    """The settling tolerance per axis, shape (6,) [m, m, m, rad, rad, rad].
+
+    The scenario's ``[task] tolerance`` when it sets one; else ``TOL_FRACTION`` of the largest
+    move of each unit group, ``maneuver_tolerance(q0, qd, TOL_FRACTION)`` (at least 1e-6 m and 1e-6 rad).
+    """
+    if scenario.tolerance is not None:
+        return np.array(scenario.tolerance, dtype=float)
+    return maneuver_tolerance(scenario.q0, scenario.qd, TOL_FRACTION)
+
+
+def tolerance_record(scenario: Scenario) -> dict:
+    """The tolerance as ``design.json`` records it: per axis with units, and where it came from."""
+    tol = tolerance(scenario)
+    source = "scenario" if scenario.tolerance is not None else f"{TOL_FRACTION:.0%} of the maneuver"
+    return {"values": tol.tolist(), "axes": list(AXES), "units": list(AXIS_UNITS), "source": source}
 
 
 def payload_draws(spec: ControllerSpec, count: int, seed: int) -> np.ndarray:
@@ -122,11 +143,14 @@ def plant_scenarios(scenario: Scenario, draws: np.ndarray) -> tuple[Scenario, ..
     return (base, *(replace(base, plant=scenario.model.with_masses(*map(float, m))) for m in draws))
 
 
-def run_objectives(scenarios, spec: ControllerSpec, tol: float) -> tuple[float, float, tuple[str, ...]]:
-    """Settling time and ITAE (the worst over ``scenarios``) of ``spec`` and each run's status."""
+def run_objectives(scenarios, spec: ControllerSpec, axis_tolerance=None) -> tuple[float, float, tuple[str, ...]]:
+    """Settling time [s] and ITAE (the worst over ``scenarios``) of ``spec`` and each run's status.
+
+    ``axis_tolerance``, shape (6,) [m, m, m, rad, rad, rad]: the settling tolerance of every run;
+    None: each scenario's own (:func:`tolerance`).
+    """
     base = scenarios[0]
     T = base.duration
-    e0 = float(np.max(np.abs(base.q0 - base.qd)))
     itae_cap = ITAE_PENALTY * float(np.sum(np.abs(base.q0 - base.qd))) * T ** 2 / 2
     settle, itae, statuses = [], [], []
     for sc in scenarios:
@@ -136,10 +160,12 @@ def run_objectives(scenarios, spec: ControllerSpec, tol: float) -> tuple[float, 
             settle.append(2 * T)
             itae.append(itae_cap)
             continue
-        m = run_metrics(res.table, sc.force_limit, tolerances=(tol,))
-        s = m["settling_time"][f"{tol:g}"]["overall"]
+        tol = tolerance(sc) if axis_tolerance is None else np.asarray(axis_tolerance, dtype=float)
+        m = run_metrics(res.table, sc.force_limit, tolerances=(), axis_tolerance=tol)
+        s = m["settling"]["time"]["overall"]
         if s is None:
-            s = T * (1 + min(1.0, m["final_error_max_abs"] / e0))
+            miss = float(np.max(np.abs([m["final_error"][a] for a in AXES]) / tol))  # NaN stays NaN
+            s = T * (1 + (miss / MISS_SCALE if miss < MISS_SCALE else 1.0))  # NaN: 2 T
         settle.append(float(s))
         total = float(sum(m["itae"].values()))
         itae.append(total if math.isfinite(total) else itae_cap)
@@ -157,15 +183,17 @@ def _envelope(region, gains, limit: float):
         return math.inf, VIOLATION_CAP, False, "envelope", f"the envelope could not be computed: {err}"
 
 
-def evaluate(scenarios, spec: ControllerSpec, space: SearchSpace, values: dict, region, tol: float) -> Outcome:
-    """Measure one gain set ``values`` (see the module docstring)."""
+def evaluate(scenarios, spec: ControllerSpec, space: SearchSpace, values: dict, region,
+             axis_tolerance=None) -> Outcome:
+    """Measure one gain set ``values`` (see the module docstring); ``axis_tolerance`` as for
+    :func:`run_objectives`."""
     new = designed_spec(spec, space, values)
     limit = scenarios[0].force_limit
     fb, viol, certified, link, verdict = _envelope(region, build_controller(new).gains, limit)
     viol = VIOLATION_CAP if not math.isfinite(viol) else min(viol, VIOLATION_CAP)
     cap = FORCE_CAP * limit
     force_obj = cap if not (math.isfinite(fb) and fb < cap) else fb
-    settle, itae, statuses = run_objectives(scenarios, new, tol)
+    settle, itae, statuses = run_objectives(scenarios, new, axis_tolerance)
     return Outcome(settle, itae, force_obj, fb, viol, certified, link, verdict, statuses)
 
 

@@ -194,6 +194,13 @@ def create_or_check_study(storage, study_name: str, config: dict):
         return study
     if not isinstance(old, dict):
         raise ValidationError("--study-name", study_name, "a new study name, or a study made by stewart design")
+    if isinstance(old.get("tolerance"), (int, float)) and not isinstance(config.get("tolerance"), (int, float)):
+        # its settling times were measured to one number for all six axes (m and rad mixed): not comparable
+        raise ValidationError("--study-name", study_name, f"a new study name (or another --storage): this study was "
+                              f"begun by an older stewart design that scored settling to one tolerance for all six "
+                              f"axes alike, {_short(old['tolerance'])} m on X, Y, Z and rad on the angles; this one "
+                              f"scores it per axis, {_short(config.get('tolerance'))} [m, m, m, rad, rad, rad], and "
+                              f"the two sets of trials cannot be mixed in one study")
     key = _first_difference(old, config)
     if key is not None:
         raise ValidationError("--study-name", study_name, f"a new study name, or one made with the same settings: "

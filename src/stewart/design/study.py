@@ -108,13 +108,13 @@ class _Objective:
         self.space = search_space(job.scenario, job.controller, job.span)
         self.spec = job.scenario.controller(job.controller)
         self.scenarios = plant_scenarios(job.scenario, job.draws)
-        self.tol = tolerance(job.scenario)
+        self.tol = tolerance(job.scenario)  # per axis [m, m, m, rad, rad, rad], as the study records it
         self.region = region
         self.set_constraint = set_constraint_supported()
 
     def __call__(self, trial):
         values = self.space.suggest(trial)
-        out = evaluate(self.scenarios, self.spec, self.space, values, self.region, self.tol)
+        out = evaluate(self.scenarios, self.spec, self.space, values, self.region, axis_tolerance=self.tol)
         for key, value in out.attrs().items():
             trial.set_user_attr(key, value)
         if self.set_constraint:

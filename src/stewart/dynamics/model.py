@@ -38,6 +38,7 @@ from numpy.typing import ArrayLike
 from ..kinematics import leg_geometry
 from ..kinematics.arguments import finite_array
 from ..kinematics.rotation import _euler_rate_matrix_dot
+from ..kinematics.vectors import cross
 from ..platform import Platform
 
 __all__ = ["mass_matrix", "bias_forces", "gravity", "gravity_regressor", "kinetic_energy",
@@ -104,8 +105,8 @@ def _leg_rates(platform: Platform, q, qdot, geometry=None) -> LegRates:
     theta_dot = qdot[3:]
     omega = g.E @ theta_dot
     alpha0 = _euler_rate_matrix_dot(np.asarray(q)[3:], theta_dot) @ theta_dot
-    s_dot = qdot[:3] + np.cross(omega, g.a)
-    s_ddot0 = np.cross(alpha0, g.a) + np.cross(omega, np.cross(omega, g.a))
+    s_dot = qdot[:3] + cross(omega, g.a)
+    s_ddot0 = cross(alpha0, g.a) + cross(omega, cross(omega, g.a))
     L_dot = np.sum(g.u * s_dot, axis=1)
     u_dot = (s_dot - g.u * L_dot[:, None]) / g.L[:, None]
     perp = s_dot - g.u * L_dot[:, None]
@@ -116,7 +117,7 @@ def _leg_rates(platform: Platform, q, qdot, geometry=None) -> LegRates:
 
 def _project_to_task(g, f: np.ndarray) -> np.ndarray:
     """``sum_i J_s,i^T f_i`` for top-vertex forces f (6, 3): shape (6,)."""
-    return np.concatenate([f.sum(axis=0), g.E.T @ np.cross(g.a, f).sum(axis=0)])
+    return np.concatenate([f.sum(axis=0), g.E.T @ cross(g.a, f).sum(axis=0)])
 
 
 def _bias_forces(platform: Platform, q, qdot) -> np.ndarray:
@@ -143,7 +144,7 @@ def _bias_forces(platform: Platform, q, qdot) -> np.ndarray:
     h = _project_to_task(g, f)
     Iw = _platform_inertia_world(platform, g.R)
     alpha0 = _euler_rate_matrix_dot(np.asarray(q)[3:], np.asarray(qdot)[3:]) @ np.asarray(qdot)[3:]
-    h[3:] += g.E.T @ (Iw @ alpha0 + np.cross(r.omega, Iw @ r.omega))
+    h[3:] += g.E.T @ (Iw @ alpha0 + cross(r.omega, Iw @ r.omega))
     return h
 
 
@@ -157,10 +158,14 @@ def _gravity_regressor(platform: Platform, q) -> np.ndarray:
     g_ = leg_geometry(platform, q)
     grav = platform.gravity
     Pez = _EZ[None, :] - g_.u * g_.u[:, 2:3]  # P e_z for every leg
+    # the top-vertex forces of columns 2 and 3, shape (2, 6, 3), mapped to the task space together
+    # (as _project_to_task does for one: sum_i [f_i; E^T (a_i x f_i)])
+    f = np.stack([grav * platform.lower_leg.com_distance * Pez / g_.L[:, None],
+                  grav * (_EZ[None, :] - platform.upper_leg.com_distance * Pez / g_.L[:, None])])
     Y = np.zeros((6, 3), dtype=g_.s.dtype)
     Y[2, 0] = grav
-    Y[:, 1] = _project_to_task(g_, grav * platform.lower_leg.com_distance * Pez / g_.L[:, None])
-    Y[:, 2] = _project_to_task(g_, grav * (_EZ[None, :] - platform.upper_leg.com_distance * Pez / g_.L[:, None]))
+    Y[:3, 1:] = f.sum(axis=1).T
+    Y[3:, 1:] = g_.E.T @ cross(g_.a, f).sum(axis=1).T
     return Y
 
 

@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike
 from ..platform import Platform
 from .arguments import finite_array
 from .rotation import _euler_rate_matrix, _rotation
+from .vectors import cross
 
 __all__ = ["LegGeometry", "leg_geometry", "leg_vectors", "leg_lengths", "leg_unit_vectors",
            "jacobian", "inverse_kinematics", "pose_position"]
@@ -116,5 +117,5 @@ def jacobian(platform: Platform, q: ArrayLike) -> np.ndarray:
 def _jacobian(platform: Platform, q) -> np.ndarray:
     """:func:`jacobian` without the checks."""
     g = leg_geometry(platform, q)
-    return np.hstack([g.u, np.cross(g.a, g.u) @ g.E])
+    return np.hstack([g.u, cross(g.a, g.u) @ g.E])
 

@@ -48,10 +48,12 @@ def _rotation(theta) -> np.ndarray:
     cb, sb = np.cos(beta), np.sin(beta)
     cg, sg = np.cos(gamma), np.sin(gamma)
     cd, sd = np.cos(delta), np.sin(delta)
-    Rx = np.array([[1, 0, 0], [0, cb, -sb], [0, sb, cb]])
-    Ry = np.array([[cg, 0, sg], [0, 1, 0], [-sg, 0, cg]])
-    Rz = np.array([[cd, -sd, 0], [sd, cd, 0], [0, 0, 1]])
-    return Ry @ Rx @ Rz
+    # Ry(gamma) Rx(beta) Rz(delta) multiplied out (one array, not two 3x3 products: a third of the
+    # time, and the same expression for the interval and dual numbers the certifier passes)
+    sb_sd, sb_cd = sb * sd, sb * cd
+    return np.array([[cg * cd + sg * sb_sd, sg * sb_cd - cg * sd, sg * cb],
+                     [cb * sd, cb * cd, -sb],
+                     [cg * sb_sd - sg * cd, sg * sd + cg * sb_cd, cg * cb]])
 
 
 def euler_rate_matrix(theta: ArrayLike) -> np.ndarray:

@@ -18,10 +18,13 @@ class SingularityMeasures(NamedTuple):
     cond: float  #: 2-norm condition number of J (inf when singular)
     sigma_min: float  #: smallest singular value of J [m/m or m/rad, mixed units]
     det: float  #: det J (its sign change marks a crossing)
+    #: Frobenius condition number ||J||_F ||J^-1||_F (inf when singular): the number a closed-loop run
+    #: stops on (``simulation.singular_cond``); cond_2 <= cond_F <= 6 cond_2.
+    cond_F: float = float("inf")
 
 
 def singularity_measures(platform: Platform, q: ArrayLike) -> SingularityMeasures:
-    """cond_2(J), its smallest singular value and det J at pose ``q`` (shape (6,) [m, rad]).
+    """cond_2(J), its smallest singular value, det J and cond_F(J) at pose ``q`` (shape (6,) [m, rad]).
 
     Raises
     ------
@@ -34,8 +37,11 @@ def singularity_measures(platform: Platform, q: ArrayLike) -> SingularityMeasure
 def _measures(platform: Platform, q: np.ndarray) -> SingularityMeasures:
     J = _jacobian(platform, q)
     sv = np.linalg.svd(J, compute_uv=False)
-    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
-    return SingularityMeasures(cond, float(sv[-1]), float(np.linalg.det(J)))
+    if not sv[-1] > 0:
+        return SingularityMeasures(float("inf"), float(sv[-1]), float(np.linalg.det(J)), float("inf"))
+    # ||J||_F^2 = sum s_i^2 and ||J^-1||_F^2 = sum 1 / s_i^2, from the same singular values
+    cond_F = float(np.sqrt(np.sum(sv**2) * np.sum(sv**-2.0)))
+    return SingularityMeasures(float(sv[0] / sv[-1]), float(sv[-1]), float(np.linalg.det(J)), cond_F)
 
 
 class PathScan(NamedTuple):

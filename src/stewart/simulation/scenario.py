@@ -213,7 +213,7 @@ class _Simulation(_Strict):
     rtol: float = Field(1e-10, ge=MIN_RTOL, lt=1, description="Relative tolerance (dop853 only).")
     atol: float = Field(1e-12, gt=0, description="Absolute tolerance (dop853 only).")
     singular_cond: float = Field(1e6, gt=1, description="A sample whose cond_F(J) is above this stops the run "
-                                 "(status singular); given poses must have cond_2(J) below it.")
+                                 "(status singular); given poses must have cond_F(J) below it too.")
     stop_error: float | None = Field(None, gt=0, description="Stop the run when max |q - q_d| exceeds this "
                                      "[m or rad]; unset: never.")
     max_rows: int | None = Field(None, ge=1, le=_physical_memory() // ROW_BYTES, description="Row budget of a run "

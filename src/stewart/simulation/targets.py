@@ -28,11 +28,13 @@ def check_pose(platform: Platform, q: np.ndarray, key: str, singular_cond: float
                               f"stroke {list(stroke)} m", source)
     try:
         with np.errstate(all="ignore"):
-            cond = singularity_measures(platform, q).cond
+            cond = singularity_measures(platform, q).cond_F
     except np.linalg.LinAlgError:
         cond = np.inf
+    # the run stops on cond_F(J) (cheap in the loop), so a pose is judged by the same number: one the
+    # loader accepts never stops the run as singular at its first sample
     if not cond < singular_cond:
-        raise ValidationError(key, q.tolist(), f"a pose away from singularities: cond_2(J) = {cond:.3g} >= "
+        raise ValidationError(key, q.tolist(), f"a pose away from singularities: cond_F(J) = {cond:.3g} >= "
                               f"simulation.singular_cond = {singular_cond:.3g}", source)
 
 
@@ -92,10 +94,11 @@ def check_reference(plant: Platform, t, qd, stroke, singular_cond: float, source
                               "a reference whose beta stays away from +-pi/2 (the Euler-angle singularity)", source)
     idx = np.unique(np.linspace(0, len(t) - 1, REFERENCE_COND_SAMPLES).astype(int))
     with np.errstate(all="ignore"):
-        cond = np.linalg.cond(fast.jacobian(plant, np.ascontiguousarray(qd[idx])))
+        sv = np.linalg.svd(fast.jacobian(plant, np.ascontiguousarray(qd[idx])), compute_uv=False)  # (n, 6)
+        cond = np.sqrt(np.sum(sv**2, axis=1) * np.sum(sv**-2.0, axis=1))  # cond_F(J), the run's stop test
     bad = np.flatnonzero(~(cond < singular_cond))
     if bad.size:
         k = int(idx[bad[0]])
         raise ValidationError("task.reference", f"q_d({t[k]:g} s) = {np.round(qd[k], 6).tolist()}",
-                              f"a reference away from singularities: cond_2(J) = {cond[bad[0]]:.3g} >= "
+                              f"a reference away from singularities: cond_F(J) = {cond[bad[0]]:.3g} >= "
                               f"simulation.singular_cond = {singular_cond:.3g}", source)

@@ -86,8 +86,8 @@ class Reference(ABC):
             raise TypeError(f"{type(self).__name__}.compute returned shapes {[a.shape for a in out]}, "
                             f"expected three arrays of shape {shape}")
         for a in out:
-            bad = ~np.all(np.isfinite(a), axis=1)
-            if bad.any():
+            if not np.isfinite(a).all():  # the common case in one pass; the first bad time only on failure
+                bad = ~np.all(np.isfinite(a), axis=1)
                 raise ValidationError("t", float(times[np.argmax(bad)]),
                                       f"times at which the {self.type} reference is finite")
         return out  # type: ignore[return-value]
