@@ -82,7 +82,10 @@ HEADLINES: dict[str, list[tuple[str, str, str]]] = {
     "bench_tracking.py": [
         ("4 s sine, TCAC, compiled: median run", "s", rf"^compiled TCAC \(tcac\)\s+{_NUM}"),
         ("... PID, compiled: median run", "s", rf"^compiled PID \(pid\)\s+{_NUM}"),
-        ("... TCAC with driver=python, per period", "us", rf"^python TCAC \(driver=python\)(?:\s+\S+){{3}}\s+{_NUM}"),
+        ("... a PD plug-in on the compiled model, per period", "us",
+         rf"^python plug-in PD, compiled model(?:\s+\S+){{3}}\s+{_NUM}"),
+        ("... TCAC with driver=python (NumPy model), per period", "us",
+         rf"^python TCAC \(driver=python\)(?:\s+\S+){{3}}\s+{_NUM}"),
     ],
 }
 

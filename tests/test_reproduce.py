@@ -56,6 +56,10 @@ def test_outputs_exist(repro):
     for stem in ("fig2_errors", "fig3_forces", "fig4_estimates", "fig5_errors_impulse", "fig6_forces_impulse",
                  "fig_literal", "fig_long", "fig_sensitivity"):
         assert (out / f"{stem}.png").exists() and (out / f"{stem}.svg").exists()
+    assert (out / "fig_workspace.png").stat().st_size > 10_000  # raster maps: no SVG
+    md, html = (out / "report.md").read_text(), (out / "report.html").read_text()
+    # the workspace maps are in the report (report.html inlines its images)
+    assert "\n## Workspace\n" in md and "](fig_workspace.png)" in md and "<h2>Workspace</h2>" in html
     for key in ("paper-literal", "paper-literal-impulse", "paper", "paper-impulse", "paper-long"):
         for name in ("TCAC", "AC"):
             assert (out / "runs" / key / f"{name}.csv").exists()

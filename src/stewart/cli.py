@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import re
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -51,12 +50,8 @@ SET_HELP = (
 
 def _platform(spec: str) -> Platform:
     """A preset name, or a path to a platform TOML file."""
-    from .platform_io import load_platform
-    from .presets import PRESETS, by_name
-
-    if spec in PRESETS or not (spec.endswith(".toml") or os.path.exists(spec)):
-        return by_name(spec)
-    return load_platform(spec)
+    from .platform_io import platform_from_spec
+    return platform_from_spec(spec)
 
 
 from .mujoco_plant.cli import model  # noqa: E402

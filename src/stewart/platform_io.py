@@ -56,6 +56,7 @@ __all__ = [
     "load_platform",
     "save_platform",
     "platform_from_dict",
+    "platform_from_spec",
     "platform_to_dict",
     "raise_from_pydantic",
     "read_toml",
@@ -247,6 +248,18 @@ def load_platform(path: str | Path) -> Platform:
 MAX_FILE_BYTES = 16 * 2**20
 #: Deepest nesting of tables and arrays accepted in an input file (real files nest 3 levels).
 MAX_DEPTH = 32
+
+
+def platform_from_spec(spec: str) -> Platform:
+    """The platform a command-line argument names: a preset name, or a path to a platform TOML file.
+
+    A name that is a preset wins unless a file of that name exists or it ends in ``.toml``.
+    """
+    from .presets import PRESETS, by_name
+
+    if spec in PRESETS or not (spec.endswith(".toml") or os.path.exists(spec)):
+        return by_name(spec)
+    return load_platform(spec)
 
 
 def read_toml(path: str | Path, what: str) -> dict[str, Any]:

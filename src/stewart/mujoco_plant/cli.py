@@ -67,8 +67,8 @@ def model(platform: str = typer.Argument(..., help="Preset name (mathworks, liu-
     from rich.table import Table
 
     from ..analysis import plant_summary
-    from ..cli import _platform  # one rule for "a preset name or a platform TOML file"
     from ..io import check_new_file, write_new_file
+    from ..platform_io import platform_from_spec as _platform  # one rule for "a preset name or a TOML file"
     try:
         plat = _platform(platform)
         # refuse a bad --save or --mjcf before printing anything, and write nothing unless all are good
