@@ -185,7 +185,7 @@ def test_out_that_is_not_a_folder_is_refused_untouched(tmp_path, kind):
             os.mkfifo(out)
     before = out.stat()
     line = _error_line(_sweep(str(camp), "--out", str(out), "--scheduler", "serial"))
-    assert "--out" in line and {"file": "a regular file", "fifo": "a FIFO", "device": "a device"}[kind] in line
+    assert "--out" in line and {"file": "a regular file", "fifo": "a FIFO", "device": "a character device"}[kind] in line
     after = out.stat()
     assert (after.st_mode, after.st_size, after.st_mtime_ns) == (before.st_mode, before.st_size, before.st_mtime_ns)
     if kind == "file":

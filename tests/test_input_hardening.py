@@ -108,7 +108,7 @@ def _refused(path: Path, *needles: str) -> str:
 
 def test_a_directory_a_symlink_loop_and_a_missing_file_are_refused(tmp_path):
     (tmp_path / "d.toml").mkdir()
-    _refused(tmp_path / "d.toml", "a directory")
+    _refused(tmp_path / "d.toml", "not a folder")
     os.symlink(tmp_path / "loop.toml", tmp_path / "loop.toml")
     _refused(tmp_path / "loop.toml", "symbolic links")
     _refused(tmp_path / "none.toml", "an existing scenario file")

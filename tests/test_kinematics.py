@@ -139,6 +139,15 @@ def test_a_pose_is_judged_at_load_by_the_number_the_run_stops_on():
     res = st.simulate(scenario_from_dict(data), "PD")
     assert res.status == "completed", res.message
 
+    # a reference is judged by the same number at its sampled poses (here a sine standing at q0)
+    ref = dict(data, task={k: v for k, v in data["task"].items() if k != "qd"})
+    ref["task"]["reference"] = {"type": "sine", "offset": sc.q0.tolist(), "amplitude": [0.0] * 6, "omega": [1.0] * 6}
+    ref["simulation"] = {"singular_cond": (m.cond + m.cond_F) / 2}
+    with pytest.raises(ValidationError, match=r"task\.reference.*cond_F\(J\) = "):
+        scenario_from_dict(ref)
+    ref["simulation"] = {"singular_cond": m.cond_F * 1.001}
+    assert scenario_from_dict(ref).tracking
+
 
 def test_path_scan_finds_the_twist_singularity_of_paper_literal():
     """On the mathworks plant the straight path from the paper's q(0) to q_d crosses a

@@ -87,7 +87,7 @@ def test_an_existing_path_wins_over_a_shipped_name(tmp_path, monkeypatch):
     Path("paper").unlink()
     Path("paper").mkdir()  # whatever is there is the user's: the loader says why it is no scenario
     assert resolve_scenario("paper") == Path("paper")
-    with pytest.raises(ValidationError, match="directory"):
+    with pytest.raises(ValidationError, match="not a folder"):
         load_scenario("paper")
 
 

@@ -48,6 +48,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from pydantic import ValidationError as PydanticValidationError
 
 from .errors import ValidationError
+from .io.safe import file_kind
 from .names import SafeName
 from .platform import GRAVITY, LegBody, Platform, RigidBody
 
@@ -265,7 +266,7 @@ def platform_from_spec(spec: str) -> Platform:
 def read_toml(path: str | Path, what: str) -> dict[str, Any]:
     """Parse a TOML input file (UTF-8, a regular file of at most :data:`MAX_FILE_BYTES`).
 
-    Anything that is not a readable regular file (missing, a directory, a FIFO or a device, a
+    Anything that is not a readable regular file (missing, a folder, a FIFO or a device, a
     symlink loop, no permission), that is not UTF-8, is larger than the cap, is not valid TOML or
     nests deeper than :data:`MAX_DEPTH` is a :class:`ValidationError` naming the file. A FIFO or a
     device is refused from its ``stat``, before it is opened, so that reading it cannot block.
@@ -308,7 +309,7 @@ def open_regular_file(path: Path, what: str, max_bytes: int, source: str | None 
     except (OSError, ValueError) as err:  # ValueError: an embedded NUL byte
         raise refuse(f"a readable {what} file ({getattr(err, 'strerror', None) or err})") from None
     if not stat.S_ISREG(info.st_mode):
-        raise refuse(f"a regular {what} file, not {_file_kind(info.st_mode)}")
+        raise refuse(f"a regular {what} file, not {file_kind(info.st_mode)}")
     if info.st_size > max_bytes:
         raise refuse(f"a {what} file of at most {max_bytes // 2**20} MiB (this one has {info.st_size} bytes)")
     try:
@@ -369,19 +370,6 @@ def _key_at(text: str, line: int) -> tuple[str, int]:
         if eq and key.strip() and "[" not in key and "{" not in key:
             return key.strip()[:200], line
     return "toml", line
-
-
-def _file_kind(mode: int) -> str:
-    for test, kind in (
-        (stat.S_ISDIR, "a directory"),
-        (stat.S_ISFIFO, "a FIFO"),
-        (stat.S_ISCHR, "a character device"),
-        (stat.S_ISBLK, "a block device"),
-        (stat.S_ISSOCK, "a socket"),
-    ):
-        if test(mode):
-            return kind
-    return "a special file"
 
 
 def key_path(parts) -> str:

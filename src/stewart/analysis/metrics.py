@@ -38,7 +38,7 @@ from numpy import trapezoid
 from ..errors import ValidationError
 
 __all__ = ["AXES", "AXIS_UNITS", "TOLERANCE_FLOOR", "hold_intervals", "maneuver_tolerance", "run_metrics",
-           "settling_time", "tracking_errors"]
+           "settling_time", "settling_times", "tracking_errors"]
 
 #: Axis names of the error columns ``e_<axis>``, in the order of q.
 AXES = ("X", "Y", "Z", "beta", "gamma", "delta")
@@ -223,7 +223,21 @@ def _tol_key(tol: float) -> str:
     return f"{tol:g}"
 
 
-def _settling_per_axis(t: np.ndarray, E: np.ndarray, tol: np.ndarray) -> dict[str, float | None]:
+def settling_times(t: np.ndarray, E: np.ndarray, tol: np.ndarray) -> dict[str, float | None]:
+    """:func:`settling_time` of each axis to its own tolerance, and the overall (latest) one.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,) [s]
+    E : ndarray, shape (N, 6) [m, m, m, rad, rad, rad]
+        The errors, columns in the order of :data:`AXES`.
+    tol : ndarray, shape (6,) [m, m, m, rad, rad, rad]
+
+    Returns
+    -------
+    dict
+        ``{axis: s or None, ..., "overall": s or None}`` (None when an axis never settles).
+    """
     per_axis = {a: settling_time(t, E[:, i], float(tol[i])) for i, a in enumerate(AXES)}
     values = list(per_axis.values())
     per_axis["overall"] = None if any(v is None for v in values) else float(max(values))
@@ -284,7 +298,7 @@ def run_metrics(table: Mapping[str, np.ndarray], force_limit: float,
     absE = np.abs(E)
     tracking = tracking_errors(t, E, transient)
 
-    settling = {_tol_key(float(tol)): _settling_per_axis(t, E, np.full(6, float(tol))) for tol in tolerances}
+    settling = {_tol_key(float(tol)): settling_times(t, E, np.full(6, float(tol))) for tol in tolerances}
 
     iae = {a: float(trapezoid(absE[:, i], t)) for i, a in enumerate(AXES)}
     itae = {a: float(trapezoid(s * absE[:, i], t)) for i, a in enumerate(AXES)}
@@ -323,7 +337,7 @@ def run_metrics(table: Mapping[str, np.ndarray], force_limit: float,
     if axis_tol is not None:
         out["settling"] = {"tolerance": {a: float(axis_tol[i]) for i, a in enumerate(AXES)},
                            "unit": dict(zip(AXES, AXIS_UNITS)),
-                           "time": _settling_per_axis(t, E, axis_tol)}
+                           "time": settling_times(t, E, axis_tol)}
     if "cond_J" in table:
         out["worst_cond_J"] = float(np.nanmax(np.asarray(table["cond_J"], dtype=float)))
     return out

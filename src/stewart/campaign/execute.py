@@ -123,6 +123,7 @@ def run_one(run: RunSpec, keep: str, tolerances) -> tuple[dict[str, Any], dict |
         The run's table (:func:`stewart.simulation.table_columns`) if kept.
     """
     from ..analysis import run_metrics
+    from ..analysis.metrics import AXES, settling_times
     row: dict[str, Any] = {"run_id": run.run_id, "controller": run.controller, "type": run.controller_type}
     row.update(run.params)
     row.update(draw=run.draw, seed=run.seed)
@@ -131,12 +132,10 @@ def run_one(run: RunSpec, keep: str, tolerances) -> tuple[dict[str, Any], dict |
     try:
         res = simulate(run.scenario, run.controller)
         status, message, table = res.status, res.message, res.table
-        vectors = [axis_tolerance(t, run.scenario, table) for t in tolerances]
-        m = run_metrics(table, run.scenario.force_limit, (), axis_tolerance=vectors[0])
-        metrics[tolerances[0].column] = m["settling"]["time"]["overall"]
-        for t, v in zip(tolerances[1:], vectors[1:]):  # run_metrics judges one per-axis tolerance per call
-            again = run_metrics(table, run.scenario.force_limit, (), axis_tolerance=v)
-            metrics[t.column] = again["settling"]["time"]["overall"]
+        m = run_metrics(table, run.scenario.force_limit, ())
+        E = np.column_stack([np.asarray(table[f"e_{a}"], dtype=float) for a in AXES])
+        for t in tolerances:  # the settling times alone, not the whole of run_metrics once per tolerance
+            metrics[t.column] = settling_times(table["t"], E, axis_tolerance(t, run.scenario, table))["overall"]
         phi = m["final_phi_hat"]
         metrics.update(t_end=table["t"][-1], iae_sum=sum(m["iae"].values()), itae_sum=sum(m["itae"].values()),
                        peak_abs_tau=m["peak_abs_tau"]["overall"], force_limit=m["force_limit"],

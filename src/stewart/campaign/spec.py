@@ -185,6 +185,17 @@ class SettlingTolerance:
         return "scenario" if self.kind == "scenario" else self.number
 
     @property
+    def short(self) -> str:
+        """A few words with units, for an axis label: ``1e-3 m, 1e-3 rad``, ``2 % of the maneuver``."""
+        if self.kind == "axes":
+            return f"{_sci(self.translation)} m, {_sci(self.rotation)} rad"
+        if self.kind == "percent":
+            return f"{_plain(self.percent)} % of the maneuver"
+        if self.kind == "scenario":
+            return "the scenario's tolerance"
+        return f"{_sci(self.number)} (m and rad alike)"
+
+    @property
     def meaning(self) -> str:
         """In words, with units."""
         if self.kind == "axes":

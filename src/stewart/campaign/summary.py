@@ -178,7 +178,7 @@ def summarize(root: Path, console: Console | None = None, tol: str | None = None
         fig_dir.mkdir(exist_ok=True)
         for i, axis in enumerate(man["axes"]):
             written.append(_axis_figure(fig_dir / f"axis-{i}.png", axis, cols[axis["path"]], ctrl, names,
-                                        success, settle, chosen.label))
+                                        success, settle, chosen.short))
         written.append(_peak_figure(fig_dir / "peak_force.png", ctrl, names, peak, limit))
         console.print(f"wrote {len(written)} figures in {fig_dir}")
     return {"per_controller": per, "tol": chosen.label, "figures": [str(p) for p in written]}
@@ -271,7 +271,7 @@ def _axis_figure(path, axis, values, ctrl, names, success, settle, tol) -> Path:
             ax[1, j].xaxis.set_major_locator(MaxNLocator(5))  # no overlapping tick labels
             ax[1, j].tick_params(axis="x", labelrotation=20)
     ax[0, 0].set_ylabel("success rate [1]")
-    ax[1, 0].set_ylabel(f"settling time to {tol} [s]")
+    ax[1, 0].set_ylabel(f"settling time [s]\nto {tol}")
     fig.suptitle(f"{axis['path']} ({axis['kind']})")
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -279,6 +279,8 @@ def _axis_figure(path, axis, values, ctrl, names, success, settle, tol) -> Path:
 
 
 def _peak_figure(path, ctrl, names, peak, limit) -> Path:
+    from matplotlib.ticker import MaxNLocator
+
     from ..styles import LIMIT_STYLE, controller_style
     one_limit = np.unique(limit[np.isfinite(limit)]).size <= 1
     fig, ax = plt.subplots(1, len(names), figsize=(4.5 * len(names), 3.6), sharex=True, sharey=True,
@@ -292,7 +294,8 @@ def _peak_figure(path, ctrl, names, peak, limit) -> Path:
         ax[0, j].hist(x[m], bins=30, range=(0, hi), color=controller_style(c)["color"])
         if lim is not None:
             ax[0, j].axvline(lim, label="force limit", **LIMIT_STYLE)
-            ax[0, j].legend(loc="upper left")
+            ax[0, j].legend(loc="best")  # clear of the bars, which may stand anywhere left of the limit
+        ax[0, j].yaxis.set_major_locator(MaxNLocator(integer=True))  # counts of runs
         ax[0, j].set_title(c)
         ax[0, j].set_xlabel("peak |tau| [N]" if one_limit else "peak |tau| / force limit")
     ax[0, 0].set_ylabel("runs [1]")

@@ -56,26 +56,28 @@ _AT_FDCWD = -100
 _RENAME_NOREPLACE, _RENAME_EXCHANGE = 1, 2
 
 
-def _kind(mode: int) -> str:
+def file_kind(mode: int) -> str:
+    """What a ``stat`` mode is, in words: "a symlink", "a regular file", "a folder", "a FIFO", "a
+    socket", "a character device", "a block device" (else "a special file"). One wording for the
+    inputs stewart refuses to read and the outputs it refuses to replace."""
     for test, name in (
         (stat.S_ISLNK, "a symlink"),
         (stat.S_ISREG, "a regular file"),
         (stat.S_ISDIR, "a folder"),
         (stat.S_ISFIFO, "a FIFO"),
         (stat.S_ISSOCK, "a socket"),
-        (stat.S_ISCHR, "a device"),
-        (stat.S_ISBLK, "a device"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
     ):
         if test(mode):
             return name
-    return "something that is not a folder"
+    return "a special file"
 
 
 def path_kind(path: Path) -> str:
-    """What is at ``path``, in words ("a file", "a folder", "a symlink", "a FIFO", "a device",
-    "a socket", "nothing"), without following a symlink."""
+    """What is at ``path``, in words (:func:`file_kind`, or "nothing"), without following a symlink."""
     try:
-        return _kind(Path(path).lstat().st_mode)
+        return file_kind(Path(path).lstat().st_mode)
     except FileNotFoundError:
         return "nothing"
     except OSError as err:
@@ -170,7 +172,7 @@ def check_output_target(target: Path, force: bool = False, inputs: Iterable[Path
         raise OutputError(option, str(target), f"a path that can be inspected ({err.strerror})") from None
     if not stat.S_ISDIR(mode):
         raise OutputError(
-            option, str(target), f"a folder; this is {_kind(mode)}, and stewart never replaces it (not even with --force)"
+            option, str(target), f"a folder; this is {file_kind(mode)}, and stewart never replaces it (not even with --force)"
         )
     for inp in inputs:
         if _inside(Path(inp).resolve(), real):
@@ -341,7 +343,7 @@ def check_new_file(path: Path, force: bool = False, option: str = "--save") -> N
     except OSError as err:
         raise OutputError(option, str(path), f"a path that can be inspected ({err.strerror})") from None
     if mode is not None and not stat.S_ISREG(mode):
-        raise OutputError(option, str(path), f"a file path; this is {_kind(mode)}, which stewart never replaces")
+        raise OutputError(option, str(path), f"a file path; this is {file_kind(mode)}, which stewart never replaces")
     if mode is not None and not force:
         raise OutputError(option, str(path), "a path with no file yet (give --force to replace it)")
     if not path.parent.is_dir():
