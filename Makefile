@@ -13,7 +13,7 @@ $(PY):
 	$(PY) -m pip install --quiet uv || true
 
 $(STAMP): $(PY) pyproject.toml
-	$(VENV)/bin/uv pip install --python $(PY) --quiet -e '.[test,video]' || $(PY) -m pip install --quiet -e '.[test,video]'
+	$(VENV)/bin/uv pip install --python $(PY) --quiet -e '.[test,video,xarray]' || $(PY) -m pip install --quiet -e '.[test,video,xarray]'
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -41,6 +41,10 @@ HEADLINES: dict[str, list[tuple[str, str, str]]] = {
         ("... per run, wall", "ms", rf"^median .*?: {_NUM} ms per run wall"),
         ("one run in-process (simulate + metrics)", "ms", rf"^one run in-process.*?: {_NUM} ms"),
     ],
+    "bench_campaign_expand.py": [
+        ("campaign expansion, 1e4 uniform draws: median per run", "us", rf"^median expansion time per run: {_NUM} us"),
+        ("... one run's scenario, built and validated", "ms", rf"^one run's scenario .*?median {_NUM} ms"),
+    ],
     "bench_certify.py": [
         ("force_bound over a box of half-width 0.05: median gap", "1", rf"boxes: median gap {_NUM},"),
         ("... median time", "s", rf"boxes: median gap \S+, median {_NUM} s"),
@@ -61,6 +65,8 @@ HEADLINES: dict[str, list[tuple[str, str, str]]] = {
     ],
     "bench_python_loop.py": [
         ("Python loop, zero-cost plug-in, per period", "us", rf"zero-cost plug-in: median {_NUM} us"),
+        ("Python loop, docs/control.md's sliding-mode plug-in, per period", "us",
+         rf"docs' sliding mode: median {_NUM} us"),
         ("Python loop, TCAC's NumPy step, per period", "us", rf"TCAC's NumPy step: median {_NUM} us"),
         ("compiled loop, TCAC, per period", "us", rf"^compiled loop, TCAC:\s+median {_NUM} us"),
     ],

@@ -19,7 +19,6 @@ Importing this module registers the type, once, so that a scenario may say::
 
 import numpy as np
 
-import stewart as st
 from stewart import fast
 from stewart.control import CONTROLLER_TYPES, ControllerType, register
 from stewart.errors import ValidationError
@@ -54,13 +53,13 @@ class SlidingMode:
         qd, qd_dot, qd_ddot = self.reference.evaluate(np.array([t]))
         return qd[0], qd_dot[0], qd_ddot[0]
 
-    def step(self, t, q, qdot):
+    def step(self, t, q, qdot):  # on the compiled model, stewart.fast: a few us a call, NumPy's 50-100 us
         qd, qd_dot, qd_ddot = self._reference_at(t)
         s = (qdot - qd_dot) + self.lam * (q - qd)
-        wrench = st.gravity(self.platform, q) - self.K * np.clip(s / self.phi, -1.0, 1.0)
-        if self.reference is not None:  # compiled model terms: a few us, against ~100 us for NumPy's
+        wrench = fast.gravity(self.platform, q) - self.K * np.clip(s / self.phi, -1.0, 1.0)
+        if self.reference is not None:  # the feedforward M(q_d) q_d'' + C(q_d, q_d') q_d'
             wrench += fast.mass_matrix(self.platform, qd) @ qd_ddot + fast.bias_forces(self.platform, qd, qd_dot)
-        return np.linalg.solve(st.jacobian(self.platform, q).T, wrench)  # tau = J^-T wrench
+        return np.linalg.solve(fast.jacobian(self.platform, q).T, wrench)  # tau = J^-T wrench
 
 
 if "smc" not in CONTROLLER_TYPES:  # imported twice (as a test module and by name): register once

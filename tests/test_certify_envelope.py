@@ -104,9 +104,14 @@ def test_design_region_refuses_bad_input(scenario):
 
 @pytest.mark.slow
 def test_cli_envelope_exit_codes(tmp_path):
-    res = runner.invoke(app, ["certify", str(CERTIFIED), "--controller", "AC"])
+    # at 10 ms the sampled run leaves the tube: the same certificate must say it covers (23) only
+    res = runner.invoke(app, ["certify", str(CERTIFIED), "--controller", "AC", "--set", "task.control_period=0.01"])
     assert res.exit_code == 0, res.output
-    assert "certified: |tau_i| <=" in res.output and "V' <= 0 on the sublevel set: holds" in res.output
+    text = " ".join(res.output.split())
+    assert "certified for the continuous-time closed loop (23): |tau_i| <=" in text
+    assert "zero-order hold at T_c = 10 ms) is not certified: simulation checks it only" in text
+    assert "for every motion from this initial state" not in text
+    assert "V' <= 0 on the sublevel set: holds" in res.output
     noisy = tmp_path / "noisy.toml"
     noisy.write_text(CERTIFIED.read_text() + "\n[sensor]\nnoise_q = 1e-4\n")
     res = runner.invoke(app, ["certify", str(noisy), "--controller", "TCAC"])

@@ -120,7 +120,7 @@ def test_out_on_the_folder_of_the_input_scenario_is_refused_even_with_force(tmp_
         res = runner.invoke(app, ["run", str(scenario), "--out", str(proj), *extra])
         assert res.exit_code == 2, res.output
         assert scenario.read_bytes() == before
-    assert "does not hold the input" in res.output
+    assert "this folder holds the input" in res.output
 
 
 def test_out_on_the_input_file_itself_is_refused_and_leaves_no_hidden_copy(tmp_path):

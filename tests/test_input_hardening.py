@@ -108,10 +108,10 @@ def _refused(path: Path, *needles: str) -> str:
 
 def test_a_directory_a_symlink_loop_and_a_missing_file_are_refused(tmp_path):
     (tmp_path / "d.toml").mkdir()
-    _refused(tmp_path / "d.toml", "not a folder")
+    _refused(tmp_path / "d.toml", "this is a folder; a regular scenario file is needed")
     os.symlink(tmp_path / "loop.toml", tmp_path / "loop.toml")
     _refused(tmp_path / "loop.toml", "symbolic links")
-    _refused(tmp_path / "none.toml", "an existing scenario file")
+    _refused(tmp_path / "none.toml", "no such file (an existing scenario file is needed)")
 
 
 def test_a_fifo_is_refused_at_once_without_blocking(tmp_path):
@@ -124,13 +124,13 @@ def test_a_fifo_is_refused_at_once_without_blocking(tmp_path):
             pass
     threading.Thread(target=writer, daemon=True).start()
     t0 = time.perf_counter()
-    _refused(fifo, "not a FIFO")
+    _refused(fifo, "this is a FIFO")
     assert time.perf_counter() - t0 < 1.0
 
 
 def test_a_device_is_refused(tmp_path):
     os.symlink("/dev/null", tmp_path / "dev.toml")
-    _refused(tmp_path / "dev.toml", "not a character device")
+    _refused(tmp_path / "dev.toml", "this is a character device")
 
 
 def test_a_file_whose_read_fails_is_refused(tmp_path):

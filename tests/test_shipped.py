@@ -87,7 +87,7 @@ def test_an_existing_path_wins_over_a_shipped_name(tmp_path, monkeypatch):
     Path("paper").unlink()
     Path("paper").mkdir()  # whatever is there is the user's: the loader says why it is no scenario
     assert resolve_scenario("paper") == Path("paper")
-    with pytest.raises(ValidationError, match="not a folder"):
+    with pytest.raises(ValidationError, match="this is a folder"):
         load_scenario("paper")
 
 
@@ -135,7 +135,7 @@ def test_no_output_replaces_the_shipped_folder_given_by_name(tmp_path, monkeypat
     for args in (["run", "paper", "--out", str(folder), "--force"],
                  ["design", "certified", "--controller", "TCAC", "--out", str(folder), "--force", "--trials", "1"]):
         res = runner.invoke(app, args)
-        assert res.exit_code == 2 and f"does not hold the input {folder}" in res.output, (args, res.output)
+        assert res.exit_code == 2 and f"holds the input {folder}" in res.output, (args, res.output)
     assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
 
 

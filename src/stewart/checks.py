@@ -3,7 +3,10 @@ a-priori force bounds against the limit, and Theorem 1's conditions, for each co
 
 Theorem 1 is decided rigorously (:func:`stewart.certify.theorem.theorem1_certified`): "satisfied"
 only when proven with the rigorous constants, "violated" only with a witness, "undecided"
-otherwise. For each failing bound or violated condition, :mod:`stewart.analysis.advice` says which
+otherwise. The theorem is about the continuous-time closed loop (23); the report's ``theorem1_scope``
+says so, names the sampled loop at the scenario's control period as not covered, and lists each way
+the scenario's loop is not the theorem's (:func:`stewart.certify.envelope.loop_assumptions`).
+For each failing bound or violated condition, :mod:`stewart.analysis.advice` says which
 gain to change and to what (each suggestion re-checked before it is given)."""
 
 from __future__ import annotations
@@ -14,13 +17,14 @@ import numpy as np
 
 from .analysis import default_region, force_bound, force_bound_along, force_bound_over_box
 from .analysis.advice import advise_controller
+from .certify.envelope import loop_assumptions, sampled_loop_note
 from .certify.theorem import theorem1_certified
 from .control import BoundedController
 from .errors import ValidationError
 from .kinematics import scan_path
 from .simulation import Scenario, build_controller
 
-__all__ = ["check_scenario", "failed_checks", "report_json", "singular_pose_in_box"]
+__all__ = ["check_scenario", "failed_checks", "report_json", "singular_pose_in_box", "theorem1_scope"]
 
 
 #: Leaf budgets of the proven m_bar, m_low and xi_chi (about 30 ms a leaf, spent only on a
@@ -52,6 +56,8 @@ def check_scenario(sc: Scenario, samples: int = 2000, seed: int = 0, mass_leaves
         over the region box, whether they exceed the limit, and Theorem 1's three conditions
         decided rigorously (the layout of ``theorem1_conditions``, proven and sampled numbers
         side by side);
+        ``theorem1_scope``: ``covers`` (the loop Theorem 1 is about), ``not_covered`` (the sampled
+        loop at the control period, then each way this scenario's loop differs, one sentence each);
         ``advice``: a list, for each controller's failing bound (at q0 or along the path) and violated
         condition, of suggested gain changes (:meth:`stewart.analysis.advice.Advice.as_dict`: the
         controller, the item fixed, the gain, its current and suggested value, the exact boundary
@@ -73,6 +79,7 @@ def check_scenario(sc: Scenario, samples: int = 2000, seed: int = 0, mass_leaves
             "worst_q": scan.worst_q.tolist(),
         },
         "controllers": {},
+        "theorem1_scope": theorem1_scope(sc),
         "advice": [],
     }
     lower, upper = default_region(sc.q0, sc.qd)
@@ -105,7 +112,7 @@ def check_scenario(sc: Scenario, samples: int = 2000, seed: int = 0, mass_leaves
             tau0 = ctrl.step(0.0, sc.q0, np.zeros(6))
             entry["tau_at_t0_max"] = float(np.max(np.abs(tau0)))
             if ctrl.adaptive:
-                entry["theorem1"] = theorem1_certified(sc.model, g, sc.q0, sc.qd, phi_true=sc.plant.phi,
+                entry["theorem1"] = theorem1_certified(sc.model, g, sc.q0, sc.qd, qdot0=sc.qdot0, phi_true=sc.plant.phi,
                                                        samples=samples, chi_samples=chi_samples, seed=seed,
                                                        mass_leaves=mass_leaves,
                                                        chi_leaves=chi_leaves, mass_cache=mass_cache)
@@ -114,6 +121,20 @@ def check_scenario(sc: Scenario, samples: int = 2000, seed: int = 0, mass_leaves
             out["advice"] += [a.as_dict() for a in advice]
         out["controllers"][spec.name] = entry
     return out
+
+
+def theorem1_scope(sc: Scenario) -> dict:
+    """What a "satisfied" of Theorem 1 is about for ``sc``: the loop it covers, and what it does not cover.
+
+    The theorem is read with q'(0) = ``sc.qdot0`` (its V_M(0) carries the initial velocity), so a
+    start in motion is covered; every other difference from the certified envelope's loop
+    (:data:`stewart.certify.envelope.COVERED_LOOP`) is listed, as is the sampled loop itself.
+    """
+    uncovered = [u.reason for u in loop_assumptions(sc) if u.field != "task.qdot0"]
+    return {"covers": "the continuous-time closed loop (23) with exact q and q', an ideal actuator and the analytic "
+                      "plant, from q0 and q'(0) = task.qdot0",
+            "control_period": sc.control_period,
+            "not_covered": [sampled_loop_note(sc.control_period), *uncovered]}
 
 
 def singular_pose_in_box(platform, lower, upper, samples: int = 2000, seed: int = 0) -> list[float] | None:

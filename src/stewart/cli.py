@@ -9,8 +9,8 @@ from typing import TYPE_CHECKING
 import typer
 from rich.markup import escape
 
+from .console import error_console, out_console, wide_console
 from .console import fail as _fail
-from .console import out_console, wide_console
 from .errors import StewartError
 
 # Only typer, rich and light modules at the top: each command imports what it uses in its body,
@@ -226,6 +226,12 @@ def _print_check(out, rep: dict) -> None:
                     seen,
                 )
             )
+            scope = rep.get("theorem1_scope")
+            if scope and "theorem1_scope" not in seen:  # what 'satisfied' is about, once per report
+                seen.add("theorem1_scope")
+                out.print(f"  Theorem 1 is about {escape(scope['covers'])}", highlight=False)
+                for text in scope["not_covered"]:
+                    out.print(f"    [yellow]not covered[/]: {escape(text)}", highlight=False)
         for cond in c.get("theorem1", []):
             colour = {"satisfied": "green", "violated": "red"}.get(cond["status"], "yellow")
             out.print(f"  {cond['name']}: [{colour}]{cond['status']}[/]  lhs = {cond['lhs']:.4g}, rhs = {cond['rhs']:.4g}")
@@ -280,6 +286,9 @@ def certify(
     mass_leaves: int = typer.Option(
         60, "--mass-leaves", help="Sub-boxes at most for M's eigenvalue bounds, per region (envelope only)."
     ),
+    as_json: bool = typer.Option(
+        False, "--json", help="Print the certificates as JSON (a number that is not finite, or not computed, is null)."
+    ),
     sets: list[str] | None = typer.Option(None, "--set", metavar="KEY.PATH=VALUE", help=SET_HELP),
 ) -> None:
     """Prove that the motion stays in a region and the force under the limit (exit 0), or say which link fails (exit 3).
@@ -317,6 +326,29 @@ def certify(
     except StewartError as err:
         _fail(err)
     out = out_console()
+    if as_json:
+        import json
+
+        from .io.output import json_ready
+
+        if box is None:
+            doc = {"scenario": sc.name, "envelopes": [e.to_dict() for e in envelopes]}
+        else:
+            doc = {
+                "scenario": sc.name,
+                "box": {"lower": lower, "upper": upper},
+                "claim": "the force the law commands at every pose of the box; not a claim about the motion",
+                "controllers": [
+                    {"controller": v.controller, "certified": v.certified, "verdict": v.verdict(),
+                     "upper": v.certificate.upper, "upper39": v.certificate.upper39, "found": v.certificate.lower}
+                    for v in verdicts
+                ],
+                "m_bar": mass.m_bar, "m_low": mass.m_low if mass.m_low > 0 else None,
+            }
+        typer.echo(json.dumps(json_ready(doc), indent=2, allow_nan=False))
+        if not all(e.certified for e in (envelopes if box is None else verdicts)):
+            raise typer.Exit(code=3)
+        return
     if box is None:
         _print_envelopes(out, sc, envelopes)
         if not all(e.certified for e in envelopes):
@@ -324,8 +356,9 @@ def certify(
         return
     import numpy as np
 
-    fmt = lambda v: "[" + ", ".join(f"{x:.4g}" for x in v) + "]"  # noqa: E731
-    out.print(f"[bold]{escape(sc.name)}[/]: box {fmt(lower)} .. {fmt(upper)} [m, rad]; limit {sc.force_limit:.6g} N")
+    # escaped: rich would read "[inf, inf, ...]" or "[nan, ...]" as a style tag and drop it
+    fmt = lambda v: escape("[" + ", ".join(f"{x:.4g}" for x in v) + "]")  # noqa: E731
+    out.print(f"[bold]{escape(sc.name)}[/]: box {fmt(lower)} .. {fmt(upper)} \\[m, rad]; limit {sc.force_limit:.6g} N")
     out.print("  proven over every pose of the box (outward-rounded ball arithmetic); 'found' is a pose's value")
     for v in verdicts:
         c = v.certificate
@@ -336,10 +369,10 @@ def certify(
         )
         colour = "green" if v.certified else "red"
         out.print(f"  [{colour}]{escape(v.verdict())}[/]")
-    low = f"{mass.m_low:.6g}" if mass.m_low > 0 else f"{mass.m_low:.6g} (not proven > 0)"
+    low = f"m_low >= {mass.m_low:.6g}" if mass.m_low > 0 else "m_low not proven > 0"
+    high = f"m_bar <= {mass.m_bar:.6g}" if np.isfinite(mass.m_bar) else "m_bar not proven finite"
     out.print(
-        f"eig(M) over the box: m_bar <= {mass.m_bar:.6g} (found {mass.m_bar_sampled:.6g}), "
-        f"m_low >= {low} (found {mass.m_low_sampled:.6g})"
+        f"eig(M) over the box: {high} (found {mass.m_bar_sampled:.6g}), {low} (found {mass.m_low_sampled:.6g})"
     )
     out.print("This certifies the box, not the motion: without --box, `certify` proves the region the motion stays in.")
     if not all(v.certified for v in verdicts):
@@ -348,14 +381,30 @@ def certify(
 
 def _print_envelopes(out, sc, envelopes) -> None:
     """The certified envelope of each controller: its links, constants and verdict."""
-    fmt = lambda v: "[" + ", ".join(f"{x:.4g}" for x in v) + "]"  # noqa: E731
-    out.print(f"[bold]{escape(sc.name)}[/]: q_d = {fmt(sc.qd)}, q0 = {fmt(sc.q0)} [m, rad]; limit {sc.force_limit:.6g} N")
+    import numpy as np
+
+    # escaped: rich would read "[inf, inf, ...]" or "[nan, ...]" as a style tag and drop it
+    fmt = lambda v: escape("[" + ", ".join(f"{x:.4g}" for x in v) + "]")  # noqa: E731
+    out.print(f"[bold]{escape(sc.name)}[/]: q_d = {fmt(sc.qd)}, q0 = {fmt(sc.q0)} \\[m, rad]; limit {sc.force_limit:.6g} N")
     for e in envelopes:
-        out.print(
-            f"[bold]{escape(e.controller)}[/]: region R = q_d +- {fmt(e.region[1] - e.qd)} after {e.iterations} "
-            f"iteration(s), {e.seconds:.1f} s; proven m_bar <= {e.m_bar:.6g}, m_low >= {e.m_low:.6g}, "
-            f"xi_chi <= {e.xi_chi:.6g}"
-        )
+        if e.iterations == 0:  # refused by the assumptions link: no region, nothing proven
+            out.print(f"[bold]{escape(e.controller)}[/]: nothing proven (the scenario breaks the chain's assumptions)")
+        else:
+            # a constant is printed as proven only when it was (a failed proof is inf, one not tried NaN)
+            mass = (
+                f"proven m_bar <= {e.m_bar:.6g}, m_low >= {e.m_low:.6g}"
+                if np.isfinite(e.m_bar) and e.m_low > 0
+                else "m_bar, m_low not proven (M's enclosure over R is not finite or not positive definite)"
+            )
+            xi = (
+                "xi_chi not computed"
+                if np.isnan(e.xi_chi)
+                else (f"proven xi_chi <= {e.xi_chi:.6g}" if np.isfinite(e.xi_chi) else "xi_chi not proven finite")
+            )
+            out.print(
+                f"[bold]{escape(e.controller)}[/]: region R = q_d +- {fmt(e.region[1] - e.qd)} after {e.iterations} "
+                f"iteration(s), {e.seconds:.1f} s; {mass}, {xi}"
+            )
         for link in e.links:
             mark = "[green]holds[/]" if link.holds else "[red]fails[/]"
             out.print(f"  {escape(link.name)}: {mark}: {escape(link.text)}")
@@ -531,7 +580,7 @@ def workspace(
         count = max(len(heights), len(tilts))
         heights += [heights[-1]] * (count - len(heights))
         tilts += [tilts[-1]] * (count - len(tilts))
-        gains = _certified_gains(scenario, controller)
+        gains = _certified_gains(scenario, controller, plat)
         slices = [
             workspace_slice(plat, z=h, tilt=t, x_range=(-span, span), y_range=(-span, span), n=n, payload=payload)
             for h, t in zip(heights, tilts)
@@ -565,28 +614,37 @@ def workspace(
         )
     for m in maps or ():
         con.print(
-            f"{escape(m.controller)}: force proven under {m.force_limit:.4g} N in {m.certified_fraction:.1%} "
-            f"of the cells (outward-rounded interval bounds over each whole cell)"
+            f"{escape(m.controller)}: the commanded force proven under {m.force_limit:.4g} N at every pose of "
+            f"{m.certified_fraction:.1%} of the cells, whatever q' and the estimates (outward-rounded interval bounds "
+            "over each whole cell; a property of the law at each pose, so of the sampled loop's commands too, not a "
+            "claim about where a motion goes or what a lagging actuator delivers)"
         )
     con.print(f"wrote {escape(str(out))}")
 
 
-def _certified_gains(scenario: Path | None, controller: str | None):
-    """The bound gains of --scenario's --controller (both or neither), or None."""
+def _certified_gains(scenario: Path | None, controller: str | None, plat):
+    """The bound gains of --scenario's --controller (both or neither), or None; refused when the
+    map could not bound that law's force over ``plat``'s slices."""
     from .errors import ValidationError
 
     if (scenario is None) != (controller is None):
         raise ValidationError("--controller", controller, "both --scenario and --controller, or neither")
     if scenario is None:
         return None
-    from .control import BoundedController
-    from .simulation import build_controller, load_scenario
+    import numpy as np
+
+    from .certify.box import box_gains
+    from .simulation import load_scenario
 
     sc = load_scenario(scenario)
-    ctrl = build_controller(sc.controller(controller))
-    if not isinstance(ctrl, BoundedController):
-        raise ValidationError("--controller", controller, "a controller of the bounded family (tcac, ac or tpd)", sc.source)
-    return ctrl.bound_gains(sc.model)
+    gains = box_gains(sc, controller)
+    # the law computes J^-T with its model: a map over another platform's poses would bound another law
+    if not (np.array_equal(sc.model.base_points, plat.base_points) and np.array_equal(sc.model.top_points, plat.top_points)):
+        raise ValidationError(
+            "--scenario", str(scenario), f"a scenario whose controllers' model has the geometry of the mapped platform "
+            f"{plat.name!r} (its model is {sc.model.name!r})", sc.source,
+        )
+    return gains
 
 
 from .platform_cli import platform_app  # noqa: E402
@@ -601,6 +659,53 @@ from .viz.cli import animate  # noqa: E402
 app.command()(animate)
 
 
+def _check_environment() -> None:
+    """Refuse, before any work and in one line, what the environment holds that a library would turn
+    into a traceback later; and draw figures with Agg, whatever MPLBACKEND says.
+
+    - the current folder deleted (numba's import and every relative path need it);
+    - NUMBA_NUM_THREADS that is not a whole number >= 1 (numba raises at import for 0 or less and
+      ignores text with a warning; stewart refuses both alike).
+
+    The command line writes its figures to files only, so a display backend in MPLBACKEND (or a
+    misspelt one, which matplotlib refuses at import) has nothing to do with it.
+    """
+    import os
+
+    from .errors import ValidationError
+
+    try:
+        os.getcwd()
+    except OSError as err:
+        _fail(ValidationError("current folder", "<deleted>", f"it cannot be read ({err.strerror}); run stewart from "
+                              "a folder that exists", "environment"))
+    threads = os.environ.get("NUMBA_NUM_THREADS")
+    if threads is not None:
+        try:
+            ok = int(threads) >= 1
+        except ValueError:
+            ok = False
+        if not ok:
+            _fail(ValidationError("NUMBA_NUM_THREADS", threads, "numba's thread count: a whole number >= 1 is "
+                                  "needed, or leave it unset", "environment"))
+    os.environ["MPLBACKEND"] = "Agg"
+
+
+def _write_failed(err: OSError) -> bool:
+    """Whether ``err`` is a write that failed on a full disk or a dead device (ENOSPC, EIO) and that no
+    writer of stewart's turned into an error naming its file: stdout on /dev/full, above all. If
+    so, stdout is pointed at /dev/null, so that Python's own flush at exit fails no second time."""
+    import errno
+    import os
+    import sys
+
+    if err.errno not in (errno.ENOSPC, errno.EIO) or err.filename is not None:
+        return False
+    if sys.stdout is not None:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return True
+
+
 def main() -> None:
     """Entry point. SIGTERM unwinds like Ctrl-C (temporary outputs are removed) and exits 143."""
     import sys
@@ -609,9 +714,19 @@ def main() -> None:
 
     terminate_as_interrupt()
     try:
+        _check_environment()
+    except typer.Exit as stop:  # refused: the one error line is printed
+        sys.exit(stop.exit_code)
+    try:
         app()
     except Terminated:
         sys.exit(EXIT_SIGTERM)
+    except OSError as err:
+        if not _write_failed(err):
+            raise
+        error_console.print(f"error: stdout or an output file: a write failed ({err.strerror or err}); what it "
+                            "held is lost", markup=False, highlight=False)
+        sys.exit(2)
     except BaseException:
         # SIGTERM landed inside a library that turned it into an error of its own (numba's cache
         # writer raises RuntimeError when interrupted mid-compile): still a terminated command

@@ -6,6 +6,7 @@ emoji codes off: a key ``[/]`` or ``:smile:`` is shown as typed, never interpret
 
 from __future__ import annotations
 
+import os
 import shutil
 
 import typer
@@ -14,13 +15,20 @@ from rich.markup import escape
 
 __all__ = ["error_console", "out_console", "wide_console", "fail"]
 
+def _width() -> int | None:
+    """The width to give rich, or None to let it choose: rich takes COLUMNS=0 for a console zero
+    columns wide and then prints nothing at all, not even an error; such a value falls back to 80."""
+    columns = os.environ.get("COLUMNS", "").strip()
+    return 80 if columns.isdigit() and int(columns) == 0 else None
+
+
 #: Where errors go (stderr).
-error_console = Console(stderr=True, soft_wrap=True, emoji=False)
+error_console = Console(stderr=True, soft_wrap=True, emoji=False, width=_width())
 
 
 def out_console() -> Console:
     """A console for results on stdout."""
-    return Console(soft_wrap=True, emoji=False)
+    return Console(soft_wrap=True, emoji=False, width=_width())
 
 
 def wide_console() -> Console:

@@ -7,10 +7,12 @@ them to 1e-12 relative). Every function takes either one state, ``q`` of shape (
 squeezed. Unlike the reference these take real input only (no complex step); inputs are converted
 to C-contiguous float64 (a read-only input array makes numba compile, once, a read-only variant).
 
-The arguments are checked as on the NumPy side: a wrong shape, NaN or inf, or complex input (whose
-imaginary part a cast would drop) raise :class:`~stewart.errors.ValidationError` naming the
-argument (and, for a batch, the first bad state); a state where M is not positive definite raises
-:class:`~stewart.errors.SingularPoseError`. The finiteness test runs inside the compiled call, in the
+The arguments are checked as on the NumPy side: a wrong shape, NaN or inf, complex input (whose
+imaginary part a cast would drop), a masked array, or a pose whose position is past
+:data:`~stewart.kinematics.arguments.POSITION_LIMIT` raise :class:`~stewart.errors.ValidationError`
+naming the argument (and, for a batch, the first bad state), and so does a result that overflowed
+float64 (it names the argument of largest magnitude); a state where M is not positive definite
+raises :class:`~stewart.errors.SingularPoseError`. These tests run inside the compiled call, in the
 same dispatch as the kernel (a NumPy ``isfinite(...).all()`` costs more than the kernel itself),
 and an input that already is C-contiguous float64 is used as it is.
 
@@ -30,7 +32,7 @@ from numba import njit
 
 from ._jit import kernels as _k
 from .errors import SingularPoseError, ValidationError
-from .kinematics.arguments import real_array
+from .kinematics.arguments import POSITION_LIMIT, overflow_error, position_error, real_array
 from .kinematics.rotation import EULER_SINGULAR_COS
 from .platform import Platform
 
@@ -107,11 +109,30 @@ def _shapes(q: np.ndarray, raw_q, others) -> int:
 
 
 def _not_finite(name: str, raw, x: np.ndarray) -> ValidationError:
-    """The error for an argument holding NaN or inf (the compiled check found one)."""
-    where = ""
-    if x.ndim == 2:
-        where = f" (state {int(np.flatnonzero(~np.isfinite(x).all(axis=1))[0])} is not)"
+    """The error for an argument holding NaN or inf, or (a pose) a position past
+    :data:`~stewart.kinematics.arguments.POSITION_LIMIT`: the compiled check found one."""
+    rows = x.reshape(-1, 6) if x.size else x.reshape(0, 6)
+    finite = np.isfinite(rows).all(axis=1)
+    if finite.all():  # only a pose gets here with finite numbers: its position is too far out
+        far = np.flatnonzero(np.abs(rows[:, :3]).max(axis=1) > POSITION_LIMIT)
+        err = position_error(name, raw)
+        if x.ndim == 2:
+            err = ValidationError(name, raw, f"{err.allowed} (state {int(far[0])} is not)")
+        return err
+    where = f" (state {int(np.flatnonzero(~finite)[0])} is not)" if x.ndim == 2 else ""
     return ValidationError(name, raw, f"finite real numbers, no NaN or inf{where}")
+
+
+def _overflow(what: str, out: np.ndarray, arguments) -> ValidationError:
+    """The error for finite arguments whose result ``out`` (one state or a batch) is not finite."""
+    state = None
+    if out.ndim > len(_SHAPES[what]):
+        state = int(np.flatnonzero(~np.isfinite(out.reshape(out.shape[0], -1)).all(axis=1))[0])
+    return overflow_error(what, arguments, state)
+
+
+#: The shape of one state's result, by the name the messages give it.
+_SHAPES = {"J(q)": (6, 6), "M(q)": (6, 6), "G(q)": (6,), "Y(q)": (6, 3), "h = C(q, q') q'": (6,), "q''": (6,)}
 
 
 def _singular(q: np.ndarray, state: int | None = None) -> SingularPoseError:
@@ -125,10 +146,17 @@ def _singular(q: np.ndarray, state: int | None = None) -> SingularPoseError:
 # These call the kernels of stewart._jit.kernels. Numba's cache does not notice a change in a
 # callee defined in another file: after editing kernels.py, clear the __pycache__ of this module
 # too (the closed loop of stewart._jit has the same limitation).
+#
+# Return codes: 0 success; 1, 2, 3 when the first, second, third argument holds NaN or inf (or, a
+# pose, a position past POSITION_LIMIT); 4 when M is not positive definite (forward dynamics);
+# 5 when the result is not finite (it overflowed float64).
+
+_LIMIT = POSITION_LIMIT  # a module global: numba freezes it into the compiled code
+
 
 @njit(cache=True)
 def _finite(x) -> bool:
-    """Every entry of a batch finite."""
+    """Every entry of a batch (or of a result) finite."""
     for v in x.flat:
         if not math.isfinite(v):
             return False
@@ -145,6 +173,25 @@ def _finite_one(x) -> bool:
 
 
 @njit(cache=True)
+def _pose_one(q) -> bool:
+    """One pose (6,): finite, its position within POSITION_LIMIT."""
+    if not _finite_one(q):
+        return False
+    return abs(q[0]) <= _LIMIT and abs(q[1]) <= _LIMIT and abs(q[2]) <= _LIMIT
+
+
+@njit(cache=True)
+def _pose_batch(Q) -> bool:
+    """Every pose of a batch (N, 6): finite, its position within POSITION_LIMIT."""
+    if not _finite(Q):
+        return False
+    for n in range(Q.shape[0]):
+        if not (abs(Q[n, 0]) <= _LIMIT and abs(Q[n, 1]) <= _LIMIT and abs(Q[n, 2]) <= _LIMIT):
+            return False
+    return True
+
+
+@njit(cache=True)
 def _regular(q) -> bool:
     """False where E, and with it M, is singular to working precision."""
     return abs(math.cos(q[3])) > EULER_SINGULAR_COS
@@ -152,93 +199,91 @@ def _regular(q) -> bool:
 
 @njit(cache=True)
 def _jacobian_one(model, q, out):
-    if not _finite_one(q):
-        return False
+    if not _pose_one(q):
+        return 1
     _k.jacobian_into(model, q, out)
-    return True
+    return 0 if _finite(out) else 5
 
 
 @njit(cache=True)
 def _jacobian_batch(model, Q, out):
-    if not _finite(Q):
-        return False
+    if not _pose_batch(Q):
+        return 1
     _k.jacobian_batch_into(model, Q, out)
-    return True
+    return 0 if _finite(out) else 5
 
 
 @njit(cache=True)
 def _mass_matrix_one(model, q, out):
-    if not _finite_one(q):
-        return False
+    if not _pose_one(q):
+        return 1
     _k.mass_matrix_into(model, q, out)
-    return True
+    return 0 if _finite(out) else 5
 
 
 @njit(cache=True)
 def _mass_matrix_batch(model, Q, out):
-    if not _finite(Q):
-        return False
+    if not _pose_batch(Q):
+        return 1
     _k.mass_matrix_batch_into(model, Q, out)
-    return True
+    return 0 if _finite(out) else 5
 
 
 @njit(cache=True)
 def _gravity_one(model, q, out):
-    if not _finite_one(q):
-        return False
+    if not _pose_one(q):
+        return 1
     _k.gravity_into(model, q, out)
-    return True
+    return 0 if _finite_one(out) else 5
 
 
 @njit(cache=True)
 def _gravity_batch(model, Q, out):
-    if not _finite(Q):
-        return False
+    if not _pose_batch(Q):
+        return 1
     _k.gravity_batch_into(model, Q, out)
-    return True
+    return 0 if _finite(out) else 5
 
 
 @njit(cache=True)
 def _gravity_regressor_one(model, q, out):
-    if not _finite_one(q):
-        return False
+    if not _pose_one(q):
+        return 1
     _k.gravity_regressor_into(model, q, out)
-    return True
+    return 0 if _finite(out) else 5
 
 
 @njit(cache=True)
 def _gravity_regressor_batch(model, Q, out):
-    if not _finite(Q):
-        return False
+    if not _pose_batch(Q):
+        return 1
     _k.gravity_regressor_batch_into(model, Q, out)
-    return True
+    return 0 if _finite(out) else 5
 
 
 @njit(cache=True)
 def _bias_forces_one(model, q, qdot, out):
-    """0 on success, 1 or 2 when q or qdot holds NaN or inf."""
-    if not _finite_one(q):
+    if not _pose_one(q):
         return 1
     if not _finite_one(qdot):
         return 2
     _k.bias_forces_into(model, q, qdot, out)
-    return 0
+    return 0 if _finite_one(out) else 5
 
 
 @njit(cache=True)
 def _bias_forces_batch(model, Q, Qdot, out):
-    if not _finite(Q):
+    if not _pose_batch(Q):
         return 1
     if not _finite(Qdot):
         return 2
     _k.bias_forces_batch_into(model, Q, Qdot, out)
-    return 0
+    return 0 if _finite(out) else 5
 
 
 @njit(cache=True)
 def _forward_dynamics_one(model, q, qdot, tau, out):
-    """0 on success; 1, 2, 3 when q, qdot, tau holds NaN or inf; 4 when M is not positive definite."""
-    if not _finite_one(q):
+    if not _pose_one(q):
         return 1
     if not _finite_one(qdot):
         return 2
@@ -246,37 +291,49 @@ def _forward_dynamics_one(model, q, qdot, tau, out):
         return 3
     if not _regular(q) or not _k.forward_dynamics_into(model, q, qdot, tau, out):
         return 4
-    return 0
+    return 0 if _finite_one(out) else 5
 
 
 @njit(cache=True)
 def _forward_dynamics_batch(model, Q, Qdot, Tau, out):
-    """-1 on success; -2, -3, -4 when Q, Qdot, Tau holds NaN or inf; n >= 0 when M is not
-    positive definite at state n (the first such)."""
-    if not _finite(Q):
-        return -2
+    """The codes above; with code 4, ``out[0, 0]`` is the index of the first state whose M is not
+    positive definite."""
+    if not _pose_batch(Q):
+        return 1
     if not _finite(Qdot):
-        return -3
+        return 2
     if not _finite(Tau):
-        return -4
+        return 3
     for n in range(Q.shape[0]):
         if not _regular(Q[n]):
-            return n
-    return _k.forward_dynamics_batch_into(model, Q, Qdot, Tau, out)
+            out[0, 0] = n
+            return 4
+    bad = _k.forward_dynamics_batch_into(model, Q, Qdot, Tau, out)
+    if bad >= 0:
+        out[0, 0] = bad
+        return 4
+    return 0 if _finite(out) else 5
 
 
-def _pose_kernel(platform: Platform, q, single, batch, shape: tuple[int, ...]) -> np.ndarray:
+def _raise(code: int, what: str, out: np.ndarray, arguments) -> None:
+    """The error for a nonzero code of the compiled checks (``arguments``: (name, raw, array))."""
+    if code in (1, 2, 3):
+        raise _not_finite(*arguments[code - 1])
+    raise _overflow(what, out, [(name, raw, x) for name, raw, x in arguments])
+
+
+def _pose_kernel(platform: Platform, q, single, batch, shape: tuple[int, ...], what: str) -> np.ndarray:
     """Run a checked kernel of the pose alone on one state (``single``) or a batch (``batch``)."""
     model = packed(platform)
     q_ = _real(q, "q")
     if q_.shape == _ONE:
         out = np.empty(shape)
-        if not single(model, q_, out):
-            raise _not_finite("q", q, q_)
-        return out
-    out = np.empty((_batch(q_, q),) + shape)
-    if not batch(model, q_, out):
-        raise _not_finite("q", q, q_)
+        code = single(model, q_, out)
+    else:
+        out = np.empty((_batch(q_, q),) + shape)
+        code = batch(model, q_, out)
+    if code:
+        _raise(code, what, out, (("q", q, q_),))
     return out
 
 
@@ -298,7 +355,7 @@ def jacobian(platform: Platform, q) -> np.ndarray:
     ValidationError
         If ``q`` is not of shape (6,) or (N, 6), holds NaN or inf, or is complex.
     """
-    return _pose_kernel(platform, q, _jacobian_one, _jacobian_batch, (6, 6))
+    return _pose_kernel(platform, q, _jacobian_one, _jacobian_batch, (6, 6), "J(q)")
 
 
 def mass_matrix(platform: Platform, q) -> np.ndarray:
@@ -318,7 +375,7 @@ def mass_matrix(platform: Platform, q) -> np.ndarray:
     ValidationError
         If ``q`` is not of shape (6,) or (N, 6), holds NaN or inf, or is complex.
     """
-    return _pose_kernel(platform, q, _mass_matrix_one, _mass_matrix_batch, (6, 6))
+    return _pose_kernel(platform, q, _mass_matrix_one, _mass_matrix_batch, (6, 6), "M(q)")
 
 
 def bias_forces(platform: Platform, q, qdot) -> np.ndarray:
@@ -349,7 +406,7 @@ def bias_forces(platform: Platform, q, qdot) -> np.ndarray:
         out = np.empty((n, 6))
         code = _bias_forces_batch(model, q_, qdot_, out)
     if code:
-        raise _not_finite("q", q, q_) if code == 1 else _not_finite("qdot", qdot, qdot_)
+        _raise(code, "h = C(q, q') q'", out, (("q", q, q_), ("qdot", qdot, qdot_)))
     return out
 
 
@@ -370,7 +427,7 @@ def gravity(platform: Platform, q) -> np.ndarray:
     ValidationError
         If ``q`` is not of shape (6,) or (N, 6), holds NaN or inf, or is complex.
     """
-    return _pose_kernel(platform, q, _gravity_one, _gravity_batch, (6,))
+    return _pose_kernel(platform, q, _gravity_one, _gravity_batch, (6,), "G(q)")
 
 
 def gravity_regressor(platform: Platform, q) -> np.ndarray:
@@ -390,7 +447,7 @@ def gravity_regressor(platform: Platform, q) -> np.ndarray:
     ValidationError
         If ``q`` is not of shape (6,) or (N, 6), holds NaN or inf, or is complex.
     """
-    return _pose_kernel(platform, q, _gravity_regressor_one, _gravity_regressor_batch, (6, 3))
+    return _pose_kernel(platform, q, _gravity_regressor_one, _gravity_regressor_batch, (6, 3), "Y(q)")
 
 
 def forward_dynamics(platform: Platform, q, qdot, tau) -> np.ndarray:
@@ -419,19 +476,19 @@ def forward_dynamics(platform: Platform, q, qdot, tau) -> np.ndarray:
     """
     model = packed(platform)
     q_, qdot_, t = _real(q, "q"), _real(qdot, "qdot"), _real(tau, "tau")
+    arguments = (("q", q, q_), ("qdot", qdot, qdot_), ("tau", tau, t))
     if q_.shape == _ONE and qdot_.shape == _ONE and t.shape == _ONE:
         out = np.empty(6)
         code = _forward_dynamics_one(model, q_, qdot_, t, out)
-        if code == 0:
-            return out
-        if code == 4:
-            raise _singular(q_)
-        raise _not_finite(*(("q", q, q_), ("qdot", qdot, qdot_), ("tau", tau, t))[code - 1])
-    n = _shapes(q_, q, (("qdot", qdot_, qdot), ("tau", t, tau)))
-    out = np.empty((n, 6))
-    bad = _forward_dynamics_batch(model, q_, qdot_, t, out)
-    if bad >= 0:
-        raise _singular(q_, bad)
-    if bad < -1:
-        raise _not_finite(*(("q", q, q_), ("qdot", qdot, qdot_), ("tau", tau, t))[-bad - 2])
+        state = None
+    else:
+        out = np.empty((_shapes(q_, q, (("qdot", qdot_, qdot), ("tau", t, tau))), 6))
+        code = _forward_dynamics_batch(model, q_, qdot_, t, out)
+        state = int(out[0, 0]) if code == 4 else None
+    if code == 4:
+        # M is not positive definite: singular, unless M itself overflowed (a platform of huge masses)
+        mass_matrix(platform, q_)  # raises the overflow error itself
+        raise _singular(q_, state)
+    if code:
+        _raise(code, "q''", out, arguments)
     return out

@@ -43,6 +43,9 @@ HOME_COND_LIMIT = 1e8
 #: Largest magnitude of any platform number in SI units [m, kg, kg m^2, N, m/s^2]: far beyond any
 #: machine, and small enough that squares and products in the dynamics stay finite.
 MAX_MAGNITUDE = 1e12
+#: Smallest magnitude of a nonzero platform number: float64's smallest normal number. Below it
+#: (sub-normal, 5e-324 and the like) a number keeps too few digits, and its square is 0.
+MIN_MAGNITUDE = float(np.finfo(float).tiny)
 
 
 def _frozen_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
@@ -75,6 +78,9 @@ def _finite_scalar(name: str, value, *, positive: bool = False, nonnegative: boo
         raise ValidationError(name, value, "a finite number")
     if abs(x) > MAX_MAGNITUDE:
         raise ValidationError(name, value, f"a number of magnitude at most {MAX_MAGNITUDE:g}")
+    if 0 < abs(x) < MIN_MAGNITUDE:
+        raise ValidationError(name, value, f"{'a number > 0' if positive else 'zero or a number'} of magnitude at least "
+                                           f"{MIN_MAGNITUDE:.4g} (a sub-normal number keeps too few digits)")
     if positive and not x > 0:
         raise ValidationError(name, value, "a number > 0")
     if nonnegative and not x >= 0:

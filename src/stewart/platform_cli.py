@@ -56,7 +56,7 @@ def new(out: Path = typer.Option(..., "--out", help="The platform TOML file to w
     """Write a circular hexapod (the MathWorks construction) as a platform TOML file."""
     from .io import OutputError, check_new_file
     from .platform_io import save_platform
-    from .presets import circular
+    from .presets import circular, circular_singular_error
     try:
         check_new_file(out, force, option="--out")  # a bad --out is refused before anything is computed
         plat = circular(base_radius, top_radius, base_half_angle, top_half_angle, home_height,
@@ -64,6 +64,11 @@ def new(out: Path = typer.Option(..., "--out", help="The platform TOML file to w
                         plate_thickness=plate_thickness, plate_radius=plate_radius,
                         tube_outer_radius=tube_outer_radius, tube_inner_radius=tube_inner_radius,
                         rod_radius=rod_radius, leg_fraction=leg_fraction)
+        cond, limit = _home_condition(plat)
+        if not cond < limit:  # a scenario's start is refused there: say so now, not at the first run
+            raise circular_singular_error(base_radius, top_radius, base_half_angle, top_half_angle, home_height,
+                                          f"cond_F(J) = {cond:.3g} at home, where a scenario starts only below "
+                                          f"simulation.singular_cond = {limit:g}")
         try:
             save_platform(plat, out, force=force)
         except OutputError as err:  # save_platform names its path --save, as `stewart model` calls it
@@ -72,5 +77,18 @@ def new(out: Path = typer.Option(..., "--out", help="The platform TOML file to w
         _fail(err)
     leg = plat.lower_leg
     out_console().print(
-        f"wrote {out}: {plat.name}, home leg length {plat.home_leg_lengths[0]:.4f} m, plate {plat.top.mass:.2f} kg, "
-        f"leg bodies {leg.mass:.2f} + {plat.upper_leg.mass:.2f} kg", markup=False, highlight=False)
+        f"wrote {out}: {plat.name}, home leg length {plat.home_leg_lengths[0]:.6g} m, plate {plat.top.mass:.6g} kg, "
+        f"leg bodies {leg.mass:.6g} + {plat.upper_leg.mass:.6g} kg", markup=False, highlight=False)
+
+
+def _home_condition(plat) -> tuple[float, float]:
+    """cond_F(J) at home, and the default ``simulation.singular_cond`` a scenario's start must be below."""
+    from dataclasses import fields
+
+    import numpy as np
+
+    from .kinematics import singularity_measures
+    from .simulation import Scenario
+
+    limit = next(f.default for f in fields(Scenario) if f.name == "singular_cond")
+    return float(singularity_measures(plat, np.zeros(6)).cond_F), float(limit)

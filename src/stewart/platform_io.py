@@ -305,21 +305,22 @@ def open_regular_file(path: Path, what: str, max_bytes: int, source: str | None 
     try:
         info = os.stat(path)  # follows symlinks: a loop is ELOOP here
     except FileNotFoundError:
-        raise refuse(f"an existing {what} file") from None
+        raise refuse(f"no such file (an existing {what} file is needed)") from None
     except (OSError, ValueError) as err:  # ValueError: an embedded NUL byte
-        raise refuse(f"a readable {what} file ({getattr(err, 'strerror', None) or err})") from None
+        raise refuse(f"it cannot be read ({getattr(err, 'strerror', None) or err}); a readable {what} file is "
+                     "needed") from None
     if not stat.S_ISREG(info.st_mode):
-        raise refuse(f"a regular {what} file, not {file_kind(info.st_mode)}")
+        raise refuse(f"this is {file_kind(info.st_mode)}; a regular {what} file is needed")
     if info.st_size > max_bytes:
-        raise refuse(f"a {what} file of at most {max_bytes // 2**20} MiB (this one has {info.st_size} bytes)")
+        raise refuse(f"it has {info.st_size} bytes; a {what} file of at most {max_bytes // 2**20} MiB is needed")
     try:
         # O_NONBLOCK: should the path have been swapped for a FIFO since the stat, open does not wait.
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except OSError as err:
-        raise refuse(f"a readable {what} file ({err.strerror})") from None
+        raise refuse(f"it cannot be opened ({err.strerror}); a readable {what} file is needed") from None
     with os.fdopen(fd, "rb") as fh:
         if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
-            raise refuse(f"a regular {what} file")
+            raise refuse(f"it is no longer a regular file; a regular {what} file is needed")
         yield fh
 
 
@@ -329,9 +330,10 @@ def _read_text(path: Path, what: str) -> str:
         try:
             raw = fh.read(MAX_FILE_BYTES + 1)
         except OSError as err:
-            raise refuse(f"a readable {what} file ({err.strerror})") from None
+            raise refuse(f"it cannot be read ({err.strerror}); a readable {what} file is needed") from None
     if len(raw) > MAX_FILE_BYTES:
-        raise refuse(f"a {what} file of at most {MAX_FILE_BYTES // 2**20} MiB")
+        raise refuse(f"it has more than {MAX_FILE_BYTES} bytes; a {what} file of at most {MAX_FILE_BYTES // 2**20} MiB "
+                     "is needed")
     try:
         text = raw.decode("utf-8")  # TOML is UTF-8 whatever the locale says
     except UnicodeDecodeError as err:

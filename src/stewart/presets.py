@@ -8,10 +8,10 @@ from collections.abc import Callable
 import numpy as np
 
 from .errors import ValidationError
-from .platform import GRAVITY, LegBody, Platform, RigidBody, _finite_scalar
+from .platform import _COINCIDENT_RTOL, GRAVITY, MIN_MAGNITUDE, LegBody, Platform, RigidBody, _finite_scalar
 
-__all__ = ["mathworks", "liu_6_3", "circular", "circular_points", "cylinder_inertia", "DEMO_DENSITY",
-           "PRESETS", "by_name"]
+__all__ = ["mathworks", "liu_6_3", "circular", "circular_points", "circular_singular_error", "cylinder_inertia",
+           "DEMO_DENSITY", "PRESETS", "by_name"]
 
 # -- the MathWorks SimMechanics demo `mech_stewart_control` (its setup file mech_stewart_control_setup.m) --
 _MW_BASE_RADIUS = 3.0
@@ -140,6 +140,9 @@ _BODY_DIMENSIONS = {"top": ("plate_thickness", "plate_radius"),
                     "upper_leg": ("rod_radius",)}
 #: Half angles at or beyond this [deg] make a pair's points cross into the neighbouring pair's.
 MAX_HALF_ANGLE_DEG = 60.0
+# Half angles whose sum is this close to 60 deg put the legs' joints (nearly) together in pairs:
+# a platform refused as singular at home is blamed on its angles, otherwise on its height.
+_MEET_TOLERANCE_DEG = 1e-3
 
 
 def circular_points(base_radius: float, top_radius: float, base_half_angle_deg: float,
@@ -282,10 +285,37 @@ def circular(base_radius: float, top_radius: float, base_half_angle_deg: float, 
         return Platform(base_points=base, top_points=top_pts, home_height=h, **bodies,
                         force_limit=force_limit, stroke=stroke, gravity=gravity, name=name)
     except ValidationError as err:
+        # Platform names its points; the caller gave radii, angles and a height: name the one to change
+        if err.field in ("base_points", "top_points") and "distinct" in err.allowed:
+            key, value = ("base_radius", rb) if err.field == "base_points" else ("top_radius", rt)
+            raise ValidationError(key, value, f"a radius at which the six joints are distinct points ({err.allowed}; "
+                                  f"joints closer than {_COINCIDENT_RTOL:g} m count as one)") from None
         if err.field == "top_points" and "singular" in err.allowed:
-            raise ValidationError("top_half_angle_deg", at, f"an angle whose sum with base_half_angle_deg "
-                                  f"({ab:g}) is not 60 deg, where the legs meet in pairs ({err.allowed})") from None
+            raise circular_singular_error(rb, rt, ab, at, h, err.allowed) from None
         raise
+
+
+def circular_singular_error(base_radius: float, top_radius: float, base_half_angle_deg: float,
+                            top_half_angle_deg: float, home_height: float, reason: str) -> ValidationError:
+    """The error for a circular hexapod (nearly) singular at home, naming the argument to change.
+
+    Its two singular homes: half angles summing to 60 deg (the legs' joints meet in pairs; cond(J)
+    grows as 2 / |60 - sum|, in degrees) and a nearly flat home (cond(J) grows as 1 / home_height).
+
+    Parameters
+    ----------
+    base_radius, top_radius : float [m]
+    base_half_angle_deg, top_half_angle_deg : float [deg]
+    home_height : float [m]
+    reason : str
+        What was found, e.g. ``"cond_2(J) = 4.5e16, limit 1e8"``.
+    """
+    if abs(base_half_angle_deg + top_half_angle_deg - 60.0) < _MEET_TOLERANCE_DEG:
+        return ValidationError("top_half_angle_deg", top_half_angle_deg,
+                               f"an angle whose sum with base_half_angle_deg ({base_half_angle_deg:g}) is not 60 deg, "
+                               f"where the legs meet in pairs ({reason})")
+    return ValidationError("home_height", home_height, f"a height at which the platform is not singular at home, for "
+                           f"radii {base_radius:g} and {top_radius:g} m (a nearly flat home is: {reason})")
 
 
 def _half_angle(key: str, value) -> float:
@@ -313,13 +343,32 @@ def _circular_bodies(given: dict, dims: dict, density, leg_fraction, top_radius:
     out = dict(given)
     if out["top"] is None:
         mass, transverse, axial = cylinder_inertia(rho, size["plate_thickness"], size["plate_radius"])
+        _check_body_mass("top", mass, transverse, axial, density, dims, leg_fraction, top_radius)
         out["top"] = RigidBody(mass, np.diag([transverse, transverse, axial]))
     for body, outer, inner in (("lower_leg", size["tube_outer_radius"], size["tube_inner_radius"]),
                                ("upper_leg", size["rod_radius"], 0.0)):
         if out[body] is None:
             mass, transverse, axial = cylinder_inertia(rho, span, outer, inner)
+            _check_body_mass(body, mass, transverse, axial, density, dims, leg_fraction, top_radius)
             out[body] = LegBody(mass, transverse, axial, com_distance=span / 2, name=body)
     return out
+
+
+def _check_body_mass(body: str, mass: float, transverse: float, axial: float, density, dims: dict,
+                     leg_fraction, top_radius: float) -> None:
+    """Refuse a computed body whose mass or inertias underflow (0 or sub-normal), naming what the
+    caller gave that built it: the density, else the body's dimensions (the plate's radius is the
+    top radius unless given), else the leg fraction."""
+    if all(v == 0 or v >= MIN_MAGNITUDE for v in (transverse, axial)) and mass >= MIN_MAGNITUDE:
+        return
+    given = [(k, v) for k, v in (("density", density), *((k, dims[k]) for k in _BODY_DIMENSIONS[body]),
+                                 ("leg_fraction", leg_fraction if body != "top" else None),
+                                 ("top_radius", top_radius if body == "top" and dims["plate_radius"] is None else None))
+             if v is not None]
+    key, value = given[0] if given else ("density", DEMO_DENSITY)
+    raise ValidationError(key, value, f"dimensions and a density whose {body.replace('_', ' ')} body has a mass of at "
+                          f"least {MIN_MAGNITUDE:.4g} kg: it comes out {mass:.4g} kg, inertias {transverse:.4g} and "
+                          f"{axial:.4g} kg m^2")
 
 
 PRESETS: dict[str, Callable[..., Platform]] = {"mathworks": mathworks, "liu-6-3": liu_6_3, "liu_6_3": liu_6_3}

@@ -99,7 +99,7 @@ def run_scenario(path: Path, out: Path, opts: RunOptions = RunOptions(), console
         summary["overrides"] = list(opts.sets)  # what the run changed from the file
     label = escape(sc.name)  # shown by rich: markup in a name must print, not parse
     with (
-        atomic_output_dir(out, force=opts.force, inputs=_inputs(path)) as tmp,
+        atomic_output_dir(out, force=opts.force, inputs=sc.input_files) as tmp,
         Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(), console=console, transient=True) as bar,
     ):
         task = bar.add_task(f"{label}: compiling and running", total=len(names))
@@ -187,15 +187,6 @@ def _table_metadata(sc, res) -> dict:
         "reference": _reference(sc),
         "stewart_version": __version__,
     }
-
-
-def _inputs(path: Path) -> tuple[Path, ...]:
-    """The files a run reads: the scenario and its platform file, if any (never replaced by --out)."""
-    from .platform_io import read_toml
-
-    plant = read_toml(path, "scenario").get("plant", {})
-    extra = plant.get("file") if isinstance(plant, dict) else None
-    return (Path(path),) + ((Path(path).parent / extra,) if isinstance(extra, str) else ())
 
 
 def _group(values: list[float], axes: slice) -> str:

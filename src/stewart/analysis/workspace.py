@@ -16,7 +16,10 @@ Every number of those maps is computed at the grid's poses (an estimate between 
 
 :func:`certified_force_map` is proven: for a controller of the bounded family it cuts the slice
 into square cells and bounds, by outward-rounded interval arithmetic over each whole cell
-(:func:`stewart.certify.force_bound`), the largest leg force the law can command anywhere in it.
+(:func:`stewart.certify.force_bound`), the largest leg force the law can command anywhere in it,
+whatever the velocities and the estimates in their bounds. It is a property of the law at each
+pose, so it holds for the commands of the sampled loop too; it does not say that a motion stays in
+a cell, nor what a lagging or rate-limited actuator delivers.
 """
 
 from __future__ import annotations

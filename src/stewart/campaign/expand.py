@@ -1,5 +1,6 @@
 """Expand a campaign into run specs: parameter values applied onto a deep copy of the base
-scenario's TOML mapping, each run's scenario validated by :func:`scenario_from_dict`.
+scenario's TOML mapping, each run's scenario validated by :func:`scenario_from_dict` when it is
+first asked for (:func:`expand` says which are checked before anything runs).
 
 A run is (parameter point, draw, controller). Its id is the sha256 of the canonical JSON of its
 parameters (only the axes that matter to its controller), the fixed ``[set]`` overrides, the
@@ -22,8 +23,11 @@ import copy
 import hashlib
 import itertools
 import json
+import math
 import zlib
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -34,13 +38,19 @@ from ..names import check_name
 from ..simulation import Scenario, scenario_from_dict
 from .spec import AxisSpec, CampaignSpec, campaign_spec_from_dict, read_campaign_toml, split_path
 
-__all__ = ["Axis", "Campaign", "RunSpec", "load_campaign", "expand", "apply_path", "apply_overrides",
-           "draw_value", "draw_seed", "canonical_json"]
+__all__ = ["Axis", "Campaign", "RunSpec", "load_campaign", "expand", "iter_runs", "run_count", "apply_path",
+           "apply_overrides", "draw_value", "draw_seed", "canonical_json", "CHECK_EVERY_RUN", "MAX_RUNS"]
 
 #: Errors of the scenario validator that mean "this key does not exist here".
 _UNKNOWN_KEY = ("not a known key", "not a gain of type")
 #: The two ways a disturbance window ends; it gives exactly one.
 _WINDOW_ENDS = ("stop", "duration")
+#: Campaigns of at most this many runs have every run's scenario validated before anything runs.
+CHECK_EVERY_RUN = 1000
+#: The most runs one campaign may have (each listed run takes about a kilobyte of memory).
+MAX_RUNS = 1_000_000
+#: How often (in runs listed) :func:`expand` reports its progress.
+_PROGRESS_EVERY = 10_000
 
 
 @dataclass(frozen=True)
@@ -81,7 +91,12 @@ class Campaign:
 @dataclass(frozen=True, eq=False)
 class RunSpec:
     """One run: ``scenario`` simulated with ``controller``; ``params`` maps each axis path to its
-    value, or None where the axis does not matter to this controller."""
+    value, or None where the axis does not matter to this controller.
+
+    The scenario is built from the base when it is first asked for (:class:`_Point`), so that
+    listing a campaign builds no scenario and each worker builds those of its own batches; the
+    runs of one point (its controllers) share it.
+    """
 
     run_id: str
     controller: str
@@ -89,7 +104,36 @@ class RunSpec:
     params: dict[str, Any]
     draw: int
     seed: int
-    scenario: Scenario
+    point: _Point
+
+    @property
+    def scenario(self) -> Scenario:
+        """The run's validated scenario (built on first use; ValidationError naming the run's values)."""
+        return self.point.scenario
+
+
+@dataclass(frozen=True, eq=False)
+class _Point:
+    """A (grid point, draw): every axis's value and the draw's seed; builds the scenario once."""
+
+    campaign: Campaign
+    values: dict[str, Any]
+    seed: int
+
+    @cached_property
+    def scenario(self) -> Scenario:
+        c = self.campaign
+        data = copy.deepcopy(c.base_data)  # [set] and axes as one change (see apply_overrides)
+        apply_overrides(data, [*_set_items(c.spec), *((a.path, self.values[a.path], f"axis[{a.index}].path")
+                                                      for a in c.axes)], c.source)
+        if not _seeded(c.spec):
+            apply_path(data, "sensor.seed", self.seed, "sensor.seed", c.source)
+        try:
+            return scenario_from_dict(data, str(c.base_path), c.base_path.parent)
+        except ValidationError as err:
+            shown = ", ".join(f"{k} = {v!r}" for k, v in self.values.items())
+            raise ValidationError(err.field, err.value, f"{err.allowed} (in the run with {shown or 'no axes'})",
+                                  c.source) from None
 
 
 def _exact_number(x: int) -> int | float:
@@ -311,6 +355,11 @@ def load_campaign(path: str | Path) -> Campaign:
                     names, types, tuple(axes))
 
 
+def _seeded(spec: CampaignSpec) -> bool:
+    """Does the campaign set ``sensor.seed`` itself (then the draw's seed is not written into it)?"""
+    return "sensor.seed" in spec.set or any(a.path == "sensor.seed" for a in spec.axis)
+
+
 def _set_items(spec: CampaignSpec) -> list[tuple[str, Any, str]]:
     """The campaign's ``[set]`` as :func:`apply_overrides` items."""
     return [(p, v, f"set.{p}") for p, v in spec.set.items()]
@@ -326,43 +375,101 @@ def _check_keys(data, where, path, base_path, source) -> None:
             raise ValidationError(where, shown, f"not a field of the scenario ({err.field}: {err.allowed})", source) from None
 
 
-def expand(campaign: Campaign) -> list[RunSpec]:
+def run_count(campaign: Campaign) -> int:
+    """Grid points x draws x controllers: the runs of the campaign before equal ones are merged."""
+    points = math.prod(len(a.spec.values) for a in campaign.axes if a.spec.is_grid)
+    return points * campaign.spec.draws * len(campaign.controllers)
+
+
+def iter_runs(campaign: Campaign) -> Iterator[RunSpec]:
     """Every run of the campaign, in order: grid points (product in file order), draws, controllers.
 
-    Runs that are equal (same id: an axis of another controller changed) appear once.
-
-    Raises
-    ------
-    ValidationError
-        When a run's scenario is invalid; the message names the run's parameters.
+    Runs that are equal (same id: an axis of another controller changed) appear once. Lazy: a run
+    is made when it is asked for, its scenario only when that is asked for (nothing is validated
+    here; :func:`expand` validates). The random draws of draw ``k`` are the same at every grid
+    point, so they are drawn once, at the first point, and kept.
     """
-    spec, src = campaign.spec, campaign.source
+    spec = campaign.spec
     grid = [a for a in campaign.axes if a.spec.is_grid]
     rand = [a for a in campaign.axes if not a.spec.is_grid]
-    seeded = "sensor.seed" in spec.set or any(a.path == "sensor.seed" for a in campaign.axes)
-    fixed = _set_items(spec)
-    runs, seen = [], set()
+    draws: list[tuple[dict[str, Any], int]] = []  # draw k: (its random values, its seed)
+    seen = set()
     for point in itertools.product(*(a.spec.values for a in grid)):
         for k in range(spec.draws):
+            if k == len(draws):
+                draws.append(({a.path: draw_value(a.spec, spec.seed, k) for a in rand}, draw_seed(spec.seed, k)))
+            drawn, seed = draws[k]
             values = {a.path: v for a, v in zip(grid, point)}
-            values.update({a.path: draw_value(a.spec, spec.seed, k) for a in rand})
-            seed = draw_seed(spec.seed, k)
-            data = copy.deepcopy(campaign.base_data)  # [set] and axes as one change (see apply_overrides)
-            apply_overrides(data, [*fixed, *((a.path, values[a.path], f"axis[{a.index}].path") for a in campaign.axes)],
-                            src)
-            if not seeded:
-                apply_path(data, "sensor.seed", seed, "sensor.seed", src)
-            sc = None
+            values.update(drawn)
+            at = None
             for c in campaign.controllers:
                 params = {a.path: (values[a.path] if a.controller in (None, c) else None) for a in campaign.axes}
                 rid = run_id(campaign, c, params, seed)
                 if rid in seen:
                     continue
-                if sc is None:
-                    sc = _validate(data, campaign, values)
                 seen.add(rid)
-                runs.append(RunSpec(rid, c, campaign.controller_types[c], params, k, seed, sc))
+                at = at or _Point(campaign, values, seed)
+                yield RunSpec(rid, c, campaign.controller_types[c], params, k, seed, at)
+
+
+def expand(campaign: Campaign, progress: Callable[[int], None] | None = None) -> list[RunSpec]:
+    """Every run of the campaign (:func:`iter_runs`), each scenario checked before it is returned.
+
+    A campaign of at most :data:`CHECK_EVERY_RUN` runs has every run's scenario built and
+    validated here. A larger one (building a scenario takes milliseconds: a million runs would
+    take hours before the first ran) has the first run checked and, for each axis, the runs at its
+    extremes: the smallest and the largest number drawn or listed, the first run of every other
+    value. The rest are built by the workers; one that is invalid there is a row of status
+    ``"error"`` whose message names the field and the run's values.
+
+    Parameters
+    ----------
+    campaign : Campaign
+    progress : callable, optional
+        Called with the number of runs listed so far, every :data:`_PROGRESS_EVERY` runs and at the end.
+
+    Raises
+    ------
+    ValidationError
+        When a checked run's scenario is invalid (the message names the run's parameters), or the
+        campaign has more than :data:`MAX_RUNS` runs.
+    """
+    total = run_count(campaign)
+    if total > MAX_RUNS:
+        raise ValidationError("samples", campaign.spec.draws,
+                              f"at most {MAX_RUNS} runs in one campaign (it has {total}: grid points x samples x "
+                              "controllers); split it into campaigns of fewer draws or seeds", campaign.source)
+    runs = []
+    for run in iter_runs(campaign):
+        runs.append(run)
+        if progress is not None and len(runs) % _PROGRESS_EVERY == 0:
+            progress(len(runs))
+    if progress is not None:
+        progress(len(runs))
+    for run in runs if len(runs) <= CHECK_EVERY_RUN else _extremes(campaign, runs):
+        run.scenario  # noqa: B018 (built and validated: a ValidationError names the run)
     return runs
+
+
+def _extremes(campaign: Campaign, runs: list[RunSpec]) -> list[RunSpec]:
+    """The first run, and per axis the runs of its smallest and largest number and the first run
+    of each other value (lists, strings, booleans), in run order."""
+    picked = {0}
+    for a in campaign.axes:
+        low = high = None
+        firsts: dict[str, int] = {}
+        for i, run in enumerate(runs):
+            v = run.point.values[a.path]
+            if _is_number(v):
+                if low is None or v < runs[low].point.values[a.path]:
+                    low = i
+                if high is None or v > runs[high].point.values[a.path]:
+                    high = i
+            else:
+                firsts.setdefault(canonical_json(v), i)
+        picked.update(i for i in (low, high) if i is not None)
+        picked.update(firsts.values())
+    return [runs[i] for i in sorted(picked)]
 
 
 def run_id(campaign: Campaign, controller: str, params: dict, seed: int) -> str:
@@ -370,12 +477,3 @@ def run_id(campaign: Campaign, controller: str, params: dict, seed: int) -> str:
     body = {"base": campaign.base_hash, "set": campaign.spec.set, "controller": controller, "seed": seed,
             "params": {k: v for k, v in params.items() if v is not None}}
     return hashlib.sha256(canonical_json(body).encode()).hexdigest()
-
-
-def _validate(data, campaign: Campaign, values) -> Scenario:
-    try:
-        return scenario_from_dict(data, str(campaign.base_path), campaign.base_path.parent)
-    except ValidationError as err:
-        shown = ", ".join(f"{k} = {v!r}" for k, v in values.items())
-        raise ValidationError(err.field, err.value, f"{err.allowed} (in the run with {shown or 'no axes'})",
-                              campaign.source) from None

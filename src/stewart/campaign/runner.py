@@ -52,11 +52,11 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from .. import __version__
 from .._proc import terminate_pool
-from ..errors import ValidationError
+from ..errors import StewartError, ValidationError
 from ..io.safe import path_kind
 from .execute import error_batch, metric_names, run_batch, warm_up
-from .expand import Campaign, RunSpec, expand, load_campaign
-from .store import MANIFEST, MARKER, RunStore, marker, read_manifest, row_schema
+from .expand import Campaign, RunSpec, expand, load_campaign, run_count
+from .store import MANIFEST, MARKER, RunStore, check_campaign_entries, marker, read_manifest, row_schema
 
 __all__ = ["run_campaign", "parse_scheduler", "tls_security", "CONNECT_TIMEOUT_S", "MAX_POOL_BREAKS"]
 
@@ -64,6 +64,8 @@ __all__ = ["run_campaign", "parse_scheduler", "tls_security", "CONNECT_TIMEOUT_S
 CONNECT_TIMEOUT_S = 5.0
 #: Pool breaks a batch may be in flight for; at this count (the last one alone) its runs are errors.
 MAX_POOL_BREAKS = 2
+#: Campaigns of at least this many runs show a bar while their runs are listed.
+_LIST_BAR_FROM = 20_000
 #: Entries a sweep itself leaves in a folder it created before its manifest was in place.
 _OURS = {MARKER, f".{MANIFEST}.tmp"}
 #: File-system errors that mean "this folder cannot take the output" (reported, not raised as such).
@@ -165,6 +167,7 @@ def _check_out(out: Path) -> dict | None:
         if out.exists() or out.is_symlink():
             if not out.is_dir():
                 raise ValidationError("--out", str(out), f"a folder (it is {path_kind(out)}; left untouched)")
+            check_campaign_entries(out)  # no link out of the folder is written through, on a resume either
             if (out / MANIFEST).exists():
                 return read_manifest(out)
             if any(p.name not in _OURS for p in out.iterdir()):
@@ -453,8 +456,19 @@ def _drive_pool(batches, n, sample, names, keep, tols, sink) -> None:
 
 
 def _drive_dask(client, batches, sample, names, keep, tols, sink) -> int:
-    """Run the batches on a Dask client; return the number of worker threads it had."""
+    """Run the batches on a Dask client; return the number of worker threads it had.
+
+    The client is used explicitly throughout (a ``tcp://`` client is not made the process's
+    default one). A worker that dies while running a batch (killed, out of memory) has it run
+    again on another worker by the scheduler; a batch that takes its worker down more often than
+    the scheduler allows (``distributed.scheduler.allowed-failures``) becomes rows of status
+    ``"error"``, as on the process pool. A batch the scheduler cancels (it lost the work, it was
+    restarted) ends the sweep with a :class:`StewartError`: the batches already written stay, and a
+    rerun computes the rest.
+    """
     from distributed import as_completed
+    from distributed.client import FutureCancelledError
+    from distributed.scheduler import KilledWorker
 
     client.run(warm_up, sample, names)
     window = 2 * max(1, sum(client.nthreads().values()))
@@ -466,13 +480,24 @@ def _drive_dask(client, batches, sample, names, keep, tols, sink) -> int:
             return None
         sink.submitted(*item)
         fut = client.submit(run_batch, item[1], keep, tols, pure=False)
-        index[fut.key] = item[0]
+        index[fut.key] = item
         return fut
 
     first = [f for f in (submit() for _ in range(window)) if f is not None]
-    queue = as_completed(first)
+    queue = as_completed(first, loop=client.loop)  # without loop=, it looks for a default client
     for fut in queue:
-        sink.finished(index.pop(fut.key), fut.result())
+        i, batch = index.pop(fut.key)
+        try:
+            rows = fut.result()
+        except KilledWorker as err:
+            rows = error_batch(batch, tols, f"the worker process died while running this batch ({err})")
+        except (FutureCancelledError, OSError) as err:  # the scheduler lost or cancelled the work
+            raise StewartError(
+                f"the Dask scheduler {client.scheduler.address} did not return a batch ({type(err).__name__}); "
+                f"the {sink.counts['computed']} runs computed so far are stored: rerun the same command "
+                "to compute the rest"
+            ) from None
+        sink.finished(i, rows)
         fut.release()
         nxt = submit()
         if nxt is not None:
@@ -537,7 +562,7 @@ def run_campaign(
     out = Path(out)
     old = _check_out(out)
     campaign = load_campaign(campaign_path)
-    runs = expand(campaign)
+    runs = _list_runs(campaign, console, progress)
     schema = row_schema(_param_types(campaign, runs), metric_names(campaign.spec.settling))
     _check_same_campaign(out, old, campaign)
     with ExitStack() as stack:
@@ -554,6 +579,20 @@ def run_campaign(
             if clean is None:
                 raise
             raise clean from None
+
+
+def _list_runs(campaign: Campaign, console: Console | None, progress: bool) -> list[RunSpec]:
+    """:func:`.expand.expand`, with a bar of its own for a campaign long to list (a run's values,
+    seed and id take a fraction of a millisecond: minutes for a million runs, before the first
+    one is sent)."""
+    total = run_count(campaign)
+    if not progress or total < _LIST_BAR_FROM:
+        return expand(campaign)
+    bar = Progress(TextColumn("[bold]listing runs"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                   console=console or Console(stderr=True), transient=True)
+    with bar:
+        task = bar.add_task("listing", total=total)
+        return expand(campaign, progress=lambda n: bar.update(task, completed=n))
 
 
 def _run(campaign, runs, store, out, kind, arg, client, scheduler, repair, console, progress, t_start) -> dict:

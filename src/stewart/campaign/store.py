@@ -19,6 +19,11 @@ returns it, is the concatenation of the parts sorted by ``run_id`` (a run appear
 A part file that cannot be read (truncated, empty, overwritten by something else) is reported by
 name; ``--repair`` moves it into ``DIR/corrupt/`` under its own name, so its runs count as missing
 and the next sweep computes them again.
+
+Nothing is written through a link out of ``DIR``: before a sweep, a resume, a repair or a summary
+touches the folder, :func:`check_campaign_entries` refuses a symlink at any of the names above (or
+in ``runs/``, ``trajectories/``, ``figures/``), a hard-linked journal (appending to it would change
+the other file too) and a FIFO, device or folder where a file belongs.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ import fcntl
 import json
 import os
 import re
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -36,12 +42,17 @@ import pyarrow.parquet as pq
 
 from .. import __version__
 from ..errors import ValidationError
-from ..io.safe import MARKER  # every stewart output folder holds it (JSON), so it can be told from user files
+from ..io.safe import MARKER, file_kind  # every stewart output folder holds MARKER (JSON), so it can be told from user files
 
 __all__ = ["RunStore", "read_runs", "read_manifest", "row_schema", "repair_parts", "check_part", "MANIFEST",
-           "MARKER", "marker", "CORRUPT"]
+           "MARKER", "marker", "CORRUPT", "JOURNAL", "check_campaign_entries"]
 
 MANIFEST = "campaign.json"
+#: One JSON line per session, batch submitted and part written.
+JOURNAL = "journal.jsonl"
+#: The files (``True``) and folders (``False``) stewart writes in a campaign folder, by name.
+_ENTRIES = {MARKER: True, MANIFEST: True, JOURNAL: True, ".lock": True, f".{MANIFEST}.tmp": True,
+            f".{MARKER}.tmp": True, "runs": False, "trajectories": False, "corrupt": False, "figures": False}
 #: Where ``--repair`` sets unreadable part files aside.
 CORRUPT = "corrupt"
 _PART = re.compile(r"^part-(\d+)\.parquet$")
@@ -99,6 +110,47 @@ def _scan(parts_dir: Path, repair: bool) -> tuple[dict[str, str], list[tuple[Pat
     return out, moved
 
 
+def check_campaign_entries(root: Path, option: str = "--out") -> None:
+    """Refuse a campaign folder with a planted link or a non-file where stewart writes (see the
+    module docstring), before anything is written; touch nothing.
+
+    Raises
+    ------
+    ValidationError
+        ``option``: naming the entry, what it is and what is needed.
+    """
+    root = Path(root)
+
+    def refuse(path: Path, what: str) -> ValidationError:
+        return ValidationError(option, str(root), f"{path} is {what}, and stewart writes nothing through it; "
+                               "remove it (or choose a new folder) to go on")
+
+    for name, is_file in _ENTRIES.items():
+        path = root / name
+        try:
+            st = path.lstat()
+        except FileNotFoundError:
+            continue
+        except OSError as err:
+            raise ValidationError(option, str(root), f"{path} cannot be inspected ({err.strerror}); a campaign "
+                                  "folder stewart can read is needed") from None
+        if stat.S_ISLNK(st.st_mode):
+            raise refuse(path, f"a symlink (to {os.readlink(path)})")
+        if is_file and not stat.S_ISREG(st.st_mode):
+            raise refuse(path, f"{file_kind(st.st_mode)}, not a file")
+        if not is_file and not stat.S_ISDIR(st.st_mode):
+            raise refuse(path, f"{file_kind(st.st_mode)}, not a folder")
+        if name == JOURNAL and st.st_nlink > 1:
+            raise refuse(path, f"a hard link ({st.st_nlink} names for one file: appending would change the others)")
+        if not is_file:
+            for entry in os.scandir(path):
+                mode = entry.stat(follow_symlinks=False).st_mode
+                if stat.S_ISLNK(mode):
+                    raise refuse(Path(entry.path), f"a symlink (to {os.readlink(entry.path)})")
+                if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+                    raise refuse(Path(entry.path), file_kind(mode))
+
+
 def _lock(root: Path):
     try:  # never through a symlink, never truncating: the file only carries the flock
         fd = os.open(root / ".lock", os.O_WRONLY | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
@@ -117,8 +169,7 @@ def repair_parts(root: Path) -> list[tuple[Path, Path]]:
     """Set every unreadable part file of ``root`` aside (see the module docstring); return the moves."""
     root = Path(root)
     read_manifest(root)  # only a campaign folder: refuse any other before touching it
-    if (root / CORRUPT).is_symlink():
-        raise ValidationError("--repair", str(root / CORRUPT), "a folder, not a symlink (nothing is moved through it)")
+    check_campaign_entries(root, "--repair")
     if not (root / "runs").is_dir():
         return []
     handle = _lock(root)
@@ -161,6 +212,7 @@ class RunStore:
 
     def __init__(self, root: Path, schema: pa.Schema):
         self.root = Path(root)
+        check_campaign_entries(self.root)
         self.parts = self.root / "runs"
         self.parts.mkdir(parents=True, exist_ok=True)
         self.schema = schema
@@ -216,7 +268,10 @@ class RunStore:
     def log(self, **event) -> None:
         """Append one JSON line to ``journal.jsonl`` (one write call, O_APPEND)."""
         line = (json.dumps(event, separators=(",", ":")) + "\n").encode()
-        fd = os.open(self.root / "journal.jsonl", os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+        # never through a symlink, never into a FIFO (checked when the store opened; O_NOFOLLOW and
+        # O_NONBLOCK cover an entry swapped since)
+        flags = os.O_WRONLY | os.O_CREAT | os.O_APPEND | getattr(os, "O_NOFOLLOW", 0) | os.O_NONBLOCK
+        fd = os.open(self.root / JOURNAL, flags, 0o644)
         try:
             os.write(fd, line)
         finally:

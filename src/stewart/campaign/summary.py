@@ -32,7 +32,7 @@ from rich.table import Table  # noqa: E402
 
 from ..errors import ValidationError  # noqa: E402
 from .spec import SettlingTolerance, parse_tolerances  # noqa: E402
-from .store import read_manifest, read_runs  # noqa: E402
+from .store import check_campaign_entries, read_manifest, read_runs  # noqa: E402
 
 __all__ = ["summarize", "load_columns", "pick_tolerance"]
 
@@ -123,6 +123,7 @@ def summarize(root: Path, console: Console | None = None, tol: str | None = None
         ``figures``: the paths written.
     """
     console = console or Console(soft_wrap=True)
+    check_campaign_entries(root, "--summary")  # nothing read or written through a link out of the folder
     man, cols = load_columns(root)
     tols = parse_tolerances(man["tolerances"], str(Path(root) / "campaign.json"), legacy=True)
     chosen = pick_tolerance(tols, tol)
@@ -175,7 +176,11 @@ def summarize(root: Path, console: Console | None = None, tol: str | None = None
     written = []
     if figures:
         fig_dir = Path(root) / "figures"
-        fig_dir.mkdir(exist_ok=True)
+        try:
+            fig_dir.mkdir(exist_ok=True)
+        except OSError as err:  # a read-only folder or a full disk: the tables above are still whole
+            raise ValidationError("--summary", str(root), f"{fig_dir} could not be made ({err.strerror}); a folder "
+                                  "stewart can write is needed for the figures (the tables above are complete)") from None
         for i, axis in enumerate(man["axes"]):
             written.append(_axis_figure(fig_dir / f"axis-{i}.png", axis, cols[axis["path"]], ctrl, names,
                                         success, settle, chosen.short))
@@ -273,9 +278,22 @@ def _axis_figure(path, axis, values, ctrl, names, success, settle, tol) -> Path:
     ax[0, 0].set_ylabel("success rate [1]")
     ax[1, 0].set_ylabel(f"settling time [s]\nto {tol}")
     fig.suptitle(f"{axis['path']} ({axis['kind']})")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     return path
+
+
+def _save(fig, path: Path) -> None:
+    """Write a figure as a new file (atomically; never through a link, never over what is not a
+    regular file: :func:`stewart.io.write_new_file`) and close it."""
+    import io
+
+    from ..io import write_new_file
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, dpi=110, format="png")
+    finally:
+        plt.close(fig)
+    write_new_file(Path(path), buf.getvalue(), force=True, option="--summary")
 
 
 def _peak_figure(path, ctrl, names, peak, limit) -> Path:
@@ -299,6 +317,5 @@ def _peak_figure(path, ctrl, names, peak, limit) -> Path:
         ax[0, j].set_title(c)
         ax[0, j].set_xlabel("peak |tau| [N]" if one_limit else "peak |tau| / force limit")
     ax[0, 0].set_ylabel("runs [1]")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     return path

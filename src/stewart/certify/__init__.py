@@ -6,9 +6,9 @@ model's J, Y and M, force bounds proven over a box, and the constants of Theorem
   :func:`certify_gains` certifies a new gain set on them in milliseconds;
 * :func:`mass_constants`: proven ``m_bar >= lambda_max(M)`` and ``m_low <= lambda_min(M)``;
   :func:`xi_chi_bound`: a proven upper bound of ``xi_chi`` (see :mod:`.inertia`);
-* :func:`certify_scenario`: the certified envelope, a region the motion provably stays in and the
-  force bound over it (:mod:`.envelope`); :class:`DesignRegion` re-evaluates it for new gains in
-  milliseconds.
+* :func:`certify_scenario`: the certified envelope, a region the motion of the continuous-time
+  closed loop (23) provably stays in and the force bound over it (:mod:`.envelope`);
+  :class:`DesignRegion` re-evaluates it for new gains in milliseconds.
 """
 
 from .bound import Certificate, certify_gains, enclose_box, force_bound

@@ -16,6 +16,7 @@ import numpy as np
 from flint import arb, arb_mat, ctx
 
 from ..errors import ValidationError
+from ..platform import MAX_MAGNITUDE
 
 __all__ = ["box_balls", "upper_abs", "lower_bound", "upper_bound", "ball_upper", "ball_lower", "to_arb_mat",
            "midpoints", "radii",
@@ -28,14 +29,22 @@ ctx.prec = WORKING_PREC
 
 
 def check_box(lower, upper, name: str = "box", source: str | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Validate a box ``lower <= upper``, both (6,) finite floats [m, rad]; return them as arrays.
-    ``source`` (optional) names the caller in the error message."""
-    lo = np.asarray(lower, dtype=float)
-    hi = np.asarray(upper, dtype=float)
+    """Validate a box ``lower <= upper``, both (6,) finite floats of magnitude at most
+    :data:`~stewart.platform.MAX_MAGNITUDE` [m, rad]; return them as arrays. ``source`` (optional)
+    names the caller in the error message."""
+    try:
+        lo = np.asarray(lower, dtype=float)
+        hi = np.asarray(upper, dtype=float)
+    except (TypeError, ValueError):
+        raise ValidationError(name, (lower, upper), "lower and upper of six numbers each [m, rad]", source) from None
     if lo.shape != (6,) or hi.shape != (6,):
         raise ValidationError(name, (np.shape(lower), np.shape(upper)), "lower and upper of shape (6,)", source)
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
         raise ValidationError(name, (lo.tolist(), hi.tolist()), "finite bounds", source)
+    if max(np.abs(lo).max(), np.abs(hi).max()) > MAX_MAGNITUDE:
+        # past it, J and M at the box's poses lose every digit (and the squared leg lengths overflow)
+        raise ValidationError(name, (lo.tolist(), hi.tolist()),
+                              f"bounds of magnitude at most {MAX_MAGNITUDE:g} [m, rad], as for a platform's numbers", source)
     if np.any(lo > hi):
         raise ValidationError(name, (lo.tolist(), hi.tolist()), "lower <= upper on every axis", source)
     return lo, hi

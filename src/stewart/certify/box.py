@@ -5,6 +5,10 @@ This certifies the box, not the motion: it proves ``|tau_i| <= upper_i`` for eve
 (the row-wise bound of the family (17), whatever the velocities and estimates), and proves Theorem
 1's ``m_bar`` and ``m_low`` over it. That the motion stays in a region is the certified envelope
 (:mod:`.envelope`), which ``stewart certify`` proves without ``--box``.
+
+Being a property of the law at each pose, the bound holds for the force the law commands in any
+loop, the sampled one included (at every sample whose pose lies in the box); it says nothing of
+the force an actuator then delivers, nor of where the motion goes.
 """
 
 from __future__ import annotations
@@ -17,10 +21,11 @@ from ..analysis.theorem import default_region
 from ..control import BoundedController
 from ..errors import ValidationError
 from ..simulation import Scenario, build_controller
+from .arb import check_box
 from .bound import Certificate, force_bound
 from .inertia import MassConstants, mass_constants
 
-__all__ = ["BoxVerdict", "certify_box", "scenario_box"]
+__all__ = ["BoxVerdict", "box_gains", "certify_box", "scenario_box"]
 
 
 @dataclass(frozen=True)
@@ -67,6 +72,22 @@ def scenario_box(scenario: Scenario, lower=None, upper=None) -> tuple[np.ndarray
     return np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
 
 
+def box_gains(scenario: Scenario, name: str, field: str = "--controller"):
+    """The bound gains (:meth:`~stewart.control.BoundedController.bound_gains`) of controller ``name``,
+    refused (``ValidationError`` on ``field``) when the box certificate cannot bound its force: a
+    controller outside the bounded family (17), or a feedforward along a reference."""
+    ctrl = build_controller(scenario.controller(name))
+    if not isinstance(ctrl, BoundedController):
+        raise ValidationError(field, name, "a controller of the bounded family (17): tcac, ac or tpd; "
+                              f"{name!r} is of type {scenario.controller(name).type!r}", scenario.source)
+    if ctrl.feedforward != "none" and scenario.tracking:
+        # (39) bounds each term of the bracket by its L; the feedforward wrench has no such bound
+        raise ValidationError(f"controller {name!r}.feedforward", ctrl.feedforward,
+                              "'none' for a force certificate: the feedforward wrench along a reference is "
+                              "not part of the bound (39)", scenario.source)
+    return ctrl.bound_gains(scenario.model)
+
+
 def certify_box(scenario: Scenario, controllers, lower, upper, rel_gap: float = 0.05, max_leaves: int = 512,
                 mass_leaves: int = 50) -> tuple[list[BoxVerdict], MassConstants]:
     """Force certificates over ``[lower, upper]`` for each named controller of the bounded family
@@ -77,19 +98,11 @@ def certify_box(scenario: Scenario, controllers, lower, upper, rel_gap: float = 
     ValidationError
         For an unknown controller name, one outside the bounded family, or a bad box.
     """
+    lower, upper = check_box(lower, upper, "--box")
+    gains = {name: box_gains(scenario, name) for name in controllers}  # every refusal before any proof
     out = []
-    for name in controllers:
-        ctrl = build_controller(scenario.controller(name))
-        if not isinstance(ctrl, BoundedController):
-            raise ValidationError("--controller", name, "a controller of the bounded family (17): tcac, ac or tpd; "
-                                  f"{name!r} is of type {scenario.controller(name).type!r}", scenario.source)
-        if ctrl.feedforward != "none" and scenario.tracking:
-            # (39) bounds each term of the bracket by its L; the feedforward wrench has no such bound
-            raise ValidationError(f"controller {name!r}.feedforward", ctrl.feedforward,
-                                  "'none' for a force certificate: the feedforward wrench along a reference is "
-                                  "not part of the bound (39)", scenario.source)
-        gains = ctrl.bound_gains(scenario.model)
-        cert = force_bound(scenario.model, lower, upper, gains, rel_gap=rel_gap, max_leaves=max_leaves)
+    for name, g in gains.items():
+        cert = force_bound(scenario.model, lower, upper, g, rel_gap=rel_gap, max_leaves=max_leaves)
         out.append(BoxVerdict(name, cert, scenario.force_limit))
     mass = mass_constants(scenario.model, lower, upper, max_leaves=mass_leaves)
     return out, mass

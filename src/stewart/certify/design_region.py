@@ -89,7 +89,8 @@ class DesignRegion:
         enc = enclose_box(pb.model, lo, hi, rel_gap=rel_gap, max_leaves=max_leaves, gains=pb.gains)
         speeds = tuple(_disturbance_speeds(pb, (lo, hi), mass.m_low))
         return cls(pb, (lo, hi), float(mass.m_bar), float(mass.m_low), speeds,
-                   mass_partial_norms(pb.plant, lo, hi), enc, legs_within_stroke(pb.plant, lo, hi), tuple(broken),
+                   mass_partial_norms(pb.plant, lo, hi), enc, legs_within_stroke(pb.plant, lo, hi, stroke=pb.stroke),
+                   tuple(broken),
                    time.perf_counter() - t0)
 
     def xi_bound(self, gains: BoundedGains) -> float:
@@ -111,10 +112,10 @@ class DesignRegion:
             link = _link("assumptions", UNBOUNDED_VIOLATION, "; ".join(self.broken))
             return _envelope(pb, self.region, [link], {"radius": np.full(6, np.inf), "speed": np.full(6, np.inf),
                                                        "V0": np.inf, "V_bar": np.inf, "force": None},
-                             (self.m_bar, self.m_low, np.inf), 1, time.perf_counter() - t0)
-        xi = self.xi_bound(gains) if gains.epsilon > 0 else 0.0
+                             (self.m_bar, self.m_low, np.nan), 1, time.perf_counter() - t0)
+        xi = self.xi_bound(gains) if gains.epsilon > 0 else np.nan  # nan: not needed, not computed
         bound = lambda lo, hi, g: certify_gains(_sub_enclosure(self.enclosure, lo, hi), g)  # noqa: E731
         # proven over all of R (which holds the box), or else tried on the box itself
-        legs = lambda lo, hi: self.legs if self.legs[0] else legs_within_stroke(pb.plant, lo, hi)  # noqa: E731
+        legs = lambda lo, hi: self.legs if self.legs[0] else legs_within_stroke(pb.plant, lo, hi, stroke=pb.stroke)  # noqa: E731
         links, nums = _chain(pb, self.region, self.m_bar, self.m_low, xi, self.speeds, bound, legs, complete=True)
         return _envelope(pb, self.region, links, nums, (self.m_bar, self.m_low, xi), 1, time.perf_counter() - t0)

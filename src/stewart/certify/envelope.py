@@ -3,6 +3,9 @@
 For a controller of the bounded family (17) (tcac, ac, tpd) and a scenario that starts at rest at
 q0 and holds the set point q_d, the chain of docs/certify.md ("The certified envelope") runs:
 
+0. the assumptions: the scenario's closed loop is the one the chain proves things about
+   (:data:`COVERED_LOOP`), apart from the sampling (:func:`loop_assumptions`);
+
 1. region R = q_d + [-w, w] -> proven constants over R (m_bar, m_low, xi_chi, |J|);
 2. V(0) (24) -> plus the disturbance's energy -> a level ``V_bar`` that V cannot reach while q is
    in R (:func:`~.lyapunov.sublevel_value`);
@@ -48,7 +51,8 @@ from .lyapunov import (
 )
 from .region import disturbance_speed, legs_within_stroke
 
-__all__ = ["Link", "Envelope", "certify_scenario", "scenario_assumptions", "LEVEL_MARGIN", "REGION_GROWTH"]
+__all__ = ["Link", "Envelope", "certify_scenario", "scenario_assumptions", "loop_assumptions", "Uncovered", "sampled_loop_note",
+           "COVERED_LOOP", "LEVEL_MARGIN", "REGION_GROWTH"]
 
 _SOURCE = "certify_scenario"
 #: Relative margin on V_bar (makes "V never reaches V_bar" strict).
@@ -63,6 +67,68 @@ FIRST_GROWTH = 0.15
 CONSTANT_GAP = 0.5
 #: Violation reported for a link that cannot be evaluated at all (Optuna needs a finite number).
 UNBOUNDED_VIOLATION = 1e6
+#: The loop every certificate of this module is about (docs/certify.md, "What the certificate covers").
+COVERED_LOOP = ("the continuous-time closed loop (23): the law applied at every instant to exact q and q', an ideal "
+                "actuator (no lag, no rate limit, no fault; the clip and the end-stops proven never to act), the analytic "
+                "plant with the scenario's masses, from rest at q0 towards the set point q_d")
+
+
+def sampled_loop_note(control_period: float) -> str:
+    """What a certificate says of the loop the simulator runs at ``control_period`` [s]: nothing proven."""
+    return (f"the sampled loop the simulator runs (zero-order hold at T_c = {control_period * 1e3:g} ms) is not "
+            "certified: simulation checks it only")
+
+
+@dataclass(frozen=True)
+class Uncovered:
+    """One way a scenario's loop differs from :data:`COVERED_LOOP`: the scenario key, its value, why."""
+
+    field: str
+    value: object
+    reason: str
+
+
+def loop_assumptions(scenario: Scenario) -> list[Uncovered]:
+    """Every way ``scenario``'s closed loop differs from :data:`COVERED_LOOP` ([] if none).
+
+    The sampling is not listed: no scenario is run in continuous time, so every certificate says
+    instead that the sampled loop is not covered (:func:`sampled_loop_note`). What is listed
+    changes the loop's equations themselves (another sensor, actuator or plant, another start or
+    target), so a certificate of (23) would say nothing about it. End-stops are not listed either:
+    the chain proves the legs stay inside them (link "legs inside their stroke").
+    """
+    sc, out = scenario, []
+    if np.any(sc.noise_q > 0) or np.any(sc.noise_qdot > 0) or np.any(sc.bias_q != 0) or np.any(sc.bias_qdot != 0) \
+            or sc.stale_periods > 0 or sc.measure != "pose":
+        out.append(Uncovered("sensor", {"measure": sc.measure, "stale_periods": sc.stale_periods},
+                             "the sensor is not exact (noise, bias, stale samples or leg measurement): the proofs "
+                             "assume q and q' measured exactly"))
+    if sc.actuator_faults:
+        out.append(Uncovered("actuator_fault", len(sc.actuator_faults), "the scenario has actuator faults"))
+    if sc.actuator_bandwidth is not None:
+        out.append(Uncovered("actuator.bandwidth", sc.actuator_bandwidth,
+                             f"actuator.bandwidth = {sc.actuator_bandwidth:g} Hz: the delivered force lags the commanded "
+                             "one, and the proofs assume an ideal actuator"))
+    if np.isfinite(sc.rate_limit):
+        out.append(Uncovered("actuator.rate_limit", sc.rate_limit,
+                             f"actuator.rate_limit = {sc.rate_limit:g} N/s: the delivered force's rate is limited, and "
+                             "the proofs assume an ideal actuator"))
+    if sc.engine != "analytic":
+        out.append(Uncovered("plant.engine", sc.engine,
+                             f"plant.engine = {sc.engine!r}: the proofs are about the analytic plant "
+                             "(stewart.dynamics); certify with engine = 'analytic', the other plant is checked by "
+                             "simulation only"))
+    if np.any(sc.qdot0 != 0):
+        out.append(Uncovered("task.qdot0", np.asarray(sc.qdot0).tolist(),
+                             f"task.qdot0 = {np.asarray(sc.qdot0).tolist()}: the chain bounds V(0) for a start at rest "
+                             "(q'(0) = 0) only"))
+    if getattr(sc, "reference", None) is not None:
+        out.append(Uncovered("task.reference", sc.reference_description.get("type"),
+                             "the scenario tracks a reference: the proofs hold a set point (q_d constant)"))
+    if not (np.array_equal(sc.model.base_points, sc.plant.base_points)
+            and np.array_equal(sc.model.top_points, sc.plant.top_points)):
+        out.append(Uncovered("plant", sc.plant.name, "the controller's model and the plant differ in geometry"))
+    return out
 
 
 @dataclass(frozen=True)
@@ -88,9 +154,10 @@ class Envelope:
     ----------
     controller : str
     certified : bool
-        Every link holds: for every motion from the initial state (any true parameters in the
-        projection bounds that the constants were proven for), the pose stays in
-        ``q_d + [-radius, radius]`` and ``|tau_i| <= force_bound``.
+        Every link holds: for every motion of :data:`COVERED_LOOP` (the continuous-time loop (23))
+        from the initial state (any true parameters in the projection bounds that the constants
+        were proven for), the pose stays in ``q_d + [-radius, radius]`` and ``|tau_i| <=
+        force_bound``. The sampled loop the simulator runs is not covered.
     links : tuple of Link
         In the order of the chain.
     region : (lower, upper)
@@ -102,7 +169,8 @@ class Envelope:
     V0, V_bar : float
         Upper bounds of V(0) and the level V stays below [J].
     m_bar, m_low, xi_chi : float
-        The proven constants over R.
+        The proven constants over R; ``xi_chi`` is NaN when it was not computed (eps = 0 needs
+        none; without a proven m_low > 0 it is not tried).
     force : Certificate or None
         The force certificate over the sublevel box, with the effective gains.
     force_limit : float [N]
@@ -111,6 +179,8 @@ class Envelope:
         reported beside the chain (the chain does not rest on them: docs/certify.md says why).
     iterations : int
     seconds : float
+    control_period : float [s]
+        The scenario's sampling period: the sampled loop at it is not covered (:func:`sampled_loop_note`).
     """
 
     controller: str
@@ -130,6 +200,7 @@ class Envelope:
     theorem1: list | None = None
     iterations: int = 1
     seconds: float = 0.0
+    control_period: float = float("nan")
 
     @property
     def force_bound(self) -> float:
@@ -147,11 +218,18 @@ class Envelope:
         return next((link for link in self.links if not link.holds), None)
 
     @property
+    def sampled_loop(self) -> str:
+        """What the certificate says of the loop the simulator runs: not certified."""
+        return sampled_loop_note(self.control_period)
+
+    @property
     def verdict(self) -> str:
+        """One sentence: what is proven, for which loop, and what is not; or the first link that fails."""
         if self.certified:
             r = np.round(self.radius, 6).tolist()
-            return (f"certified: |tau_i| <= {self.force_bound:.6g} N < limit {self.force_limit:.6g} N for every motion "
-                    f"from this initial state, and the pose stays in R = q_d +- {r} [m, rad]")
+            return (f"certified for the continuous-time closed loop (23): |tau_i| <= {self.force_bound:.6g} N < limit "
+                    f"{self.force_limit:.6g} N for every motion of that loop from this initial state, and the pose "
+                    f"stays in R = q_d +- {r} [m, rad]; {self.sampled_loop}")
         link = self.failed_link
         return f"not certified: {link.name}: {link.text}"
 
@@ -165,7 +243,10 @@ class Envelope:
                 "xi_chi": self.xi_chi if np.isfinite(self.xi_chi) else None,
                 "force_bound": self.force_bound if np.isfinite(self.force_bound) else None,
                 "force_limit": self.force_limit, "theorem1": self.theorem1, "iterations": self.iterations,
-                "seconds": self.seconds}
+                "seconds": self.seconds,
+                "control_period": self.control_period if np.isfinite(self.control_period) else None,
+                "covers": COVERED_LOOP if self.certified else None,
+                "not_covered": [self.sampled_loop] + [link.text for link in self.links if link.name == "assumptions"]}
 
 
 def _link(name: str, violation: float, text: str) -> Link:
@@ -191,15 +272,17 @@ class _Problem:
     limit: float
     model: object = field(repr=False)
     plant: object = field(repr=False)
+    stroke: tuple | None = None  #: the end-stops the run enforces [m] (the scenario's stroke)
+    control_period: float = float("nan")  #: [s]
 
 
 def scenario_assumptions(scenario: Scenario, name: str) -> tuple[_Problem, list[str]]:
     """The chain's inputs for controller ``name``, and every assumption of the chain the scenario breaks.
 
     The chain assumes exact measurements (Assumption 1), a set point held from rest (Assumption 2),
-    true parameters inside the projection bounds (Assumption 3), healthy actuators, and a model with
-    the plant's geometry; a non-adapted parameter must equal the plant's (its gravity error would be
-    a persistent force).
+    true parameters inside the projection bounds (Assumption 3), ideal and healthy actuators, the
+    analytic plant, and a model with the plant's geometry (:func:`loop_assumptions`); a non-adapted
+    parameter must equal the plant's (its gravity error would be a persistent force).
     """
     if not isinstance(scenario, Scenario):
         raise ValidationError("scenario", type(scenario).__name__, "a Scenario (stewart.load_scenario)", _SOURCE)
@@ -210,19 +293,7 @@ def scenario_assumptions(scenario: Scenario, name: str) -> tuple[_Problem, list[
                               f"{name!r} is of type {spec.type!r}", scenario.source)
     gains = ctrl.bound_gains(scenario.model)
     phi_true = np.asarray(scenario.plant.phi, float)
-    broken = []
-    if np.any(scenario.noise_q > 0) or np.any(scenario.noise_qdot > 0) or np.any(scenario.bias_q != 0) \
-            or np.any(scenario.bias_qdot != 0) or scenario.stale_periods > 0 or scenario.measure != "pose":
-        broken.append("the sensor is not exact (noise, bias, stale samples or leg measurement): the chain assumes "
-                      "q and q' measured exactly")
-    if scenario.actuator_faults:
-        broken.append("the scenario has actuator faults")
-    ref = getattr(scenario, "reference", None)
-    if ref is not None:
-        broken.append("the scenario tracks a reference: the chain holds a set point (q_d constant)")
-    if not (np.array_equal(scenario.model.base_points, scenario.plant.base_points)
-            and np.array_equal(scenario.model.top_points, scenario.plant.top_points)):
-        broken.append("the controller's model and the plant differ in geometry")
+    broken = [u.reason for u in loop_assumptions(scenario)]
     adapted = gains.Gamma > 0
     outside = adapted & ((phi_true < gains.phi_min) | (phi_true > gains.phi_max))
     if np.any(outside):
@@ -235,7 +306,7 @@ def scenario_assumptions(scenario: Scenario, name: str) -> tuple[_Problem, list[
     windows = tuple((d.start, d.stop, np.asarray(d.force, float)) for d in scenario.disturbances)
     phi_tilde0 = np.where(adapted, gains.phi0 - phi_true, 0.0)
     return _Problem(name, gains, scenario.q0, scenario.qd, phi_tilde0, windows, float(scenario.force_limit),
-                    scenario.model, scenario.plant), broken
+                    scenario.model, scenario.plant, scenario.stroke, float(scenario.control_period)), broken
 
 
 def _chain(pb: _Problem, region, m_bar: float, m_low: float, xi: float, speeds, force_fn, legs_fn,
@@ -301,7 +372,8 @@ def _envelope(pb, region, links, nums, consts, iterations, seconds, theorem1=Non
     return Envelope(pb.name, certified, tuple(links), (np.asarray(region[0], float), np.asarray(region[1], float)),
                     np.asarray(nums["radius"], float), np.asarray(nums["speed"], float), float(nums["V0"]),
                     float(nums["V_bar"]), float(consts[0]), float(consts[1]), float(consts[2]), nums["force"],
-                    pb.limit, np.asarray(pb.qd, float), theorem1, int(iterations), float(seconds))
+                    pb.limit, np.asarray(pb.qd, float), theorem1, int(iterations), float(seconds),
+                    float(pb.control_period))
 
 
 def _initial_halfwidth(pb: _Problem) -> np.ndarray:
@@ -359,16 +431,16 @@ def certify_scenario(scenario: Scenario, controller: str, max_iterations: int = 
         nan = (np.full(6, np.nan), np.full(6, np.nan))
         return _envelope(pb, nan, [link], {"radius": np.full(6, np.inf), "speed": np.full(6, np.inf), "V0": np.inf,
                                            "V_bar": np.inf, "force": None},
-                         (np.inf, 0.0, np.inf), 0, time.perf_counter() - t0)
+                         (np.nan, np.nan, np.nan), 0, time.perf_counter() - t0)  # nan: not computed
     w = _initial_halfwidth(pb) * (1 + FIRST_GROWTH)
-    legs = lambda lo, hi: legs_within_stroke(pb.plant, lo, hi)  # noqa: E731
+    legs = lambda lo, hi: legs_within_stroke(pb.plant, lo, hi, stroke=pb.stroke)  # noqa: E731
     bound = lambda lo, hi, g: force_bound(pb.model, lo, hi, g, rel_gap=rel_gap, max_leaves=max_leaves)  # noqa: E731
     for it in range(1, int(max_iterations) + 1):
         region = (pb.qd - w, pb.qd + w)
         mass = _proven_mass(pb.plant, region, int(mass_leaves))
         xi = (xi_chi_bound(pb.plant, pb.gains, pb.qd, *region, max_leaves=int(xi_leaves), rel_gap=CONSTANT_GAP,
                            samples=50).xi_chi
-              if pb.gains.epsilon > 0 and mass.m_low > 0 and np.isfinite(mass.m_bar) else 0.0)
+              if pb.gains.epsilon > 0 and mass.m_low > 0 and np.isfinite(mass.m_bar) else np.nan)  # nan: not computed
         speeds = _disturbance_speeds(pb, region, mass.m_low)
         links, nums = _chain(pb, region, mass.m_bar, mass.m_low, xi, speeds, bound, legs)
         inside = next((link for link in links if link.name == "sublevel box inside R"), None)

@@ -51,14 +51,18 @@ def mass_partial_norms(platform: Platform, lower, upper, per_axis: int = GRID_PE
     return out
 
 
-def legs_within_stroke(platform: Platform, lower, upper, per_axis: int = GRID_PER_AXIS) -> tuple[bool, str]:
+def legs_within_stroke(platform: Platform, lower, upper, per_axis: int = GRID_PER_AXIS,
+                       stroke: tuple[float, float] | None = None) -> tuple[bool, str]:
     """Is every leg length inside the stroke for every pose of the box? ``(proven, text)``.
 
-    ``False`` means *not proven*: the enclosure of some leaf reaches past an end (it may be a pose
-    that does, or only the enclosure's overestimate)."""
-    if platform.stroke is None:
+    ``stroke`` is the pair of end-stops [L_min, L_max] [m] the run enforces (a scenario's
+    ``[actuator] stroke``); None: the platform's own. ``False`` means *not proven*: the enclosure
+    of some leaf reaches past an end (it may be a pose that does, or only the enclosure's
+    overestimate)."""
+    stroke = platform.stroke if stroke is None else stroke
+    if stroke is None:
         return True, "the platform has no stroke limits"
-    L_min, L_max = platform.stroke
+    L_min, L_max = stroke
     lo_all, hi_all = np.inf, -np.inf
     for lo, hi in grid_leaves(lower, upper, per_axis):
         # mean-value form: L(q) = L(c) + J(xi) (q - c), J = dL/dq enclosed over the leaf; the

@@ -209,7 +209,18 @@ def load_overridden(scenario_path: Path, sets: tuple[str, ...] = ()) -> tuple[di
     items = [(key, value, f"--set {key}") for key, value in map(parse_set, sets)]
     apply_overrides(data, items, str(scenario_path))
     source = str(scenario_path) + (" with --set" if sets else "")
-    return data, scenario_from_dict(copy.deepcopy(data), source=source, base_dir=scenario_path.parent)
+    return data, scenario_from_dict(copy.deepcopy(data), source=source, base_dir=scenario_path.parent, path=scenario_path)
+
+
+def _require_covered_loop(sc) -> None:
+    """Refuse, before any trial, a scenario whose loop the certified envelope does not cover: every
+    trial's constraint would fail at its first link, "assumptions" (docs/certify.md)."""
+    from ..certify.envelope import loop_assumptions
+    uncovered = loop_assumptions(sc)
+    if uncovered:
+        u = uncovered[0]
+        raise ValidationError(u.field, u.value, f"a loop the certified envelope covers, which this is not: {u.reason}",
+                              sc.source)
 
 
 def design(scenario_path: Path, out: Path, opts: DesignOptions, progress=None) -> DesignResult:
@@ -242,9 +253,10 @@ def design(scenario_path: Path, out: Path, opts: DesignOptions, progress=None) -
     sets = tuple(opts.sets)
     data, sc = load_overridden(scenario_path, sets)
     sc.require_set_point("stewart design")
+    _require_covered_loop(sc)
     space = search_space(sc, opts.controller, opts.span)
     box = _box(opts.box, sc)
-    check_output_target(out, opts.force, [scenario_path])
+    check_output_target(out, opts.force, sc.input_files)
     url = check_storage(opts.storage if opts.storage is not None else default_storage(out), out,
                         missing_folder_ok=opts.storage is None)
     study_name = check_name(opts.study_name or f"{sc.name}-{opts.controller}", "--study-name")
@@ -319,7 +331,7 @@ def _finish(scenario_path, data, out, opts, sc, space, rows, url, study_name, to
         "wall_s": time.perf_counter() - t0,
     }
     files = ["trials.csv", "pareto.png", "design.json"] + ([toml_name] if written else [])
-    with atomic_output_dir(out, opts.force, [scenario_path], kind="design") as tmp:
+    with atomic_output_dir(out, opts.force, sc.input_files, kind="design") as tmp:
         write_trials(rows, space.names, tmp / "trials.csv")
         write_pareto(rows, sc.force_limit, chosen["number"] if chosen else None, tmp / "pareto.png",
                      f"{sc.name} / {opts.controller}: {total} trials")

@@ -3,14 +3,24 @@
 The output folder is replaced whole at the end of a run (:func:`stewart.io.atomic_output_dir`), so
 the study database never lives inside it: by default it is ``<out>.optuna.db`` next to ``<out>``,
 and a ``sqlite:///`` path inside ``<out>`` is refused. A file given as SQLite storage must be
-missing or an Optuna database already (it has Optuna's ``studies`` and ``version_info`` tables);
-anything else, an empty file included (stewart did not make it), is refused and never written. Trials send a heartbeat
+missing or an Optuna study database already, and nothing is written into it before that is known:
+it is first inspected read-only (SQLite's ``immutable`` mode, which creates no ``-wal`` or ``-shm``
+file beside it; ``mode=ro`` when a ``-wal`` file left by a killed run is there, whose commits the
+inspection must see), and must pass SQLite's ``quick_check`` (a truncated or damaged file fails
+it), hold every table of the installed Optuna's schema with its columns, and have its version rows.
+Anything else (an empty file, a user's database whose tables only share some of Optuna's names, a
+study of an older Optuna schema: ``optuna storage upgrade`` it first) is refused and never
+written, and so is a file stewart could not write (read-only). The schema of a new SQLite study is
+created under an exclusive lock on its folder (as :mod:`stewart.io.safe` locks an output's
+parent; no lock file is left), so that two designs started at once on one new storage do not both
+try to create it. Trials send a heartbeat
 (:data:`HEARTBEAT_S`), so that the trials of a killed run are marked failed
 (:data:`GRACE_S` after their last beat) and do not count.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import sqlite3
@@ -18,7 +28,7 @@ import stat
 from pathlib import Path
 
 from ..errors import ValidationError
-from ..io.safe import path_kind
+from ..io.safe import folder_lock, path_kind
 
 __all__ = [
     "CONFIG_KEY",
@@ -43,7 +53,8 @@ SQLITE_TIMEOUT_S = 120
 #: The study's user attribute that records what it was made for.
 CONFIG_KEY = "stewart_design"
 _SQLITE_MAGIC = b"SQLite format 3\x00"
-_OPTUNA_TABLES = {"studies", "version_info"}
+#: Tables with exactly one row in an Optuna study database (beside those of its schema).
+_VERSION_TABLES = ("version_info", "alembic_version")
 _EXAMPLE = "an Optuna RDB URL, e.g. sqlite:///study.db or postgresql://user@host/db"
 
 
@@ -82,44 +93,104 @@ def check_storage(url: str, out: Path | None = None, missing_folder_ok: bool = F
         return url
     db = parsed.database
     if not db or db == ":memory:" or db.startswith("file:"):
-        raise ValidationError("--storage", url, "a SQLite database file (sqlite:///PATH): an in-memory study "
-                              "cannot be resumed nor shared with worker processes")
+        raise ValidationError("--storage", url, "an in-memory study cannot be resumed nor shared with worker "
+                              "processes; a SQLite database file (sqlite:///PATH) is needed")
     path = Path(os.path.abspath(db))
     if out is not None and _inside(Path(os.path.realpath(path.parent)) / path.name,
                                    Path(os.path.realpath(Path(out).parent)) / Path(out).name):
-        raise ValidationError("--storage", url, f"a database outside --out {out} (that folder is replaced whole "
-                              "at the end of a run)")
+        raise ValidationError("--storage", url, f"it is inside --out {out}, which is replaced whole at the end of a "
+                              "run; a database outside that folder is needed")
     if not path.parent.is_dir() and not (missing_folder_ok and path_kind(path.parent) == "nothing"):
-        raise ValidationError("--storage", url, f"a path in an existing folder ({path.parent} is {path_kind(path.parent)})")
-    try:
-        st = path.lstat()
-    except FileNotFoundError:
-        st = None
-    except OSError as err:
-        raise ValidationError("--storage", url, f"a path that can be inspected ({err.strerror})") from None
-    if st is not None:
-        if not stat.S_ISREG(st.st_mode):
-            raise ValidationError("--storage", url, f"a database file; {path} is {path_kind(path)}, which stewart "
-                                  "never writes")
-        if not _is_optuna_db(path):  # an empty file too: someone else's, not a study stewart began
-            raise ValidationError("--storage", url, f"a new file or an Optuna study database; {path} is neither, "
-                                  "and stewart never overwrites it")
+        raise ValidationError("--storage", url, f"{path.parent} is {path_kind(path.parent)}; a path in an existing "
+                              "folder is needed")
+    _check_existing_study(url, path)
     return parsed.set(database=str(path)).render_as_string(hide_password=False)
 
 
-def _is_optuna_db(path: Path) -> bool:
+def _check_existing_study(url: str, path: Path) -> None:
+    """Refuse the file at ``path`` unless it is absent or an Optuna study stewart may write into."""
+    try:
+        st = path.lstat()
+    except FileNotFoundError:
+        return
+    except OSError as err:
+        raise ValidationError("--storage", url, f"it cannot be inspected ({err.strerror}); a path stewart can "
+                              "inspect is needed") from None
+    _check_study_file(url, path, st)
+
+
+def _check_study_file(url: str, path: Path, st: os.stat_result) -> None:
+    """Refuse an existing SQLite storage file that is not an Optuna study stewart may write into."""
+    if not stat.S_ISREG(st.st_mode):
+        raise ValidationError("--storage", url, f"{path} is {path_kind(path)}, which stewart never writes; a "
+                              "database file is needed")
+    why = _not_a_study(path)  # an empty file too: someone else's, not a study stewart began
+    if why is not None:
+        raise ValidationError("--storage", url, f"{path} is not an Optuna study ({why}), and stewart never writes "
+                              "into it; a new file or an Optuna study database is needed")
+    # trials write the file and SQLite's journal goes beside it; a file without write bits is read-only
+    # by its owner's choice even where the user (root) could write it anyway
+    for where, writable in ((path, st.st_mode & 0o222 and os.access(path, os.W_OK)),
+                            (path.parent, os.access(path.parent, os.W_OK))):
+        if not writable:
+            raise ValidationError("--storage", url, f"{where} is read-only; a study stewart can write to is needed "
+                                  "(trials are stored in it)")
+
+
+def _not_a_study(path: Path) -> str | None:
+    """Why the SQLite file ``path`` is not an Optuna study database, in words; None if it is one.
+
+    Read-only and without creating anything beside it (see the module docstring)."""
+    from optuna.storages._rdb import models  # the schema RDBStorage itself creates
+
     try:
         with open(path, "rb") as fh:
             if fh.read(len(_SQLITE_MAGIC)) != _SQLITE_MAGIC:
-                return False
-        con = sqlite3.connect(f"file:{path}?mode=ro", uri=True, timeout=SQLITE_TIMEOUT_S)
+                return "no SQLite header"
+        wal = path.with_name(path.name + "-wal")
+        mode = "mode=ro" if os.path.lexists(wal) else "immutable=1"
+        con = sqlite3.connect(f"{path.as_uri()}?{mode}", uri=True, timeout=SQLITE_TIMEOUT_S)
         try:
-            names = {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+            check = con.execute("PRAGMA quick_check").fetchone()
+            if check is None or check[0] != "ok":
+                return f"SQLite's quick_check: {check[0] if check else 'no answer'}"
+            tables = {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+            for name, table in sorted(models.BaseModel.metadata.tables.items()):
+                if name not in tables:
+                    return f"no table {name!r}"
+                have = {r[1] for r in con.execute(f'PRAGMA table_info("{name}")')}
+                missing = sorted(set(table.columns.keys()) - have)
+                if missing:
+                    return f"table {name!r} lacks the column {missing[0]!r}"
+            for name in _VERSION_TABLES:
+                if name not in tables:
+                    return f"no table {name!r}"
+                rows = con.execute(f'SELECT COUNT(*) FROM "{name}"').fetchone()[0]
+                if rows != 1:
+                    return f"table {name!r} has {rows} rows, not one"
         finally:
             con.close()
-    except (OSError, sqlite3.Error):
-        return False
-    return _OPTUNA_TABLES <= names
+    except OSError as err:
+        return f"unreadable: {err.strerror or err}"
+    except sqlite3.Error as err:
+        return f"SQLite: {err}"
+    return None
+
+
+@contextlib.contextmanager
+def _schema_lock(url: str, recheck: bool):
+    """For a SQLite storage, hold an exclusive lock on the database's folder and, with ``recheck``,
+    check again that the file is missing or a study (another process may have made it since
+    :func:`check_storage`); for any other storage, nothing."""
+    if not url.startswith("sqlite"):
+        yield
+        return
+    from sqlalchemy.engine import make_url
+    path = Path(make_url(url).database)
+    with folder_lock(path.parent):
+        if recheck:
+            _check_existing_study(url, path)
+        yield
 
 
 def quiet_optuna() -> None:
@@ -142,19 +213,27 @@ def _sqlite_pragmas(dbapi_connection, _record) -> None:
     cur.close()
 
 
-def open_storage(url: str):
-    """An :class:`optuna.storages.RDBStorage` with heartbeats; a ValidationError if it cannot be opened."""
+def open_storage(url: str, recheck: bool = True):
+    """An :class:`optuna.storages.RDBStorage` with heartbeats; a ValidationError if it cannot be opened.
+
+    ``recheck=False`` is for the worker processes of a design: they open the study that the leading
+    process has already checked and created, and which other workers write while they open it, so
+    the read-only inspection (SQLite's ``immutable`` mode assumes a file nobody writes) is skipped."""
     import optuna
     from sqlalchemy import event
     quiet_optuna()
     sqlite = url.startswith("sqlite")
     kwargs = {"connect_args": {"timeout": SQLITE_TIMEOUT_S}} if sqlite else {}
     try:
-        storage = optuna.storages.RDBStorage(url, engine_kwargs=kwargs, heartbeat_interval=HEARTBEAT_S,
-                                             grace_period=GRACE_S)
+        with _schema_lock(url, recheck):  # RDBStorage creates the schema of a new database
+            storage = optuna.storages.RDBStorage(url, engine_kwargs=kwargs, heartbeat_interval=HEARTBEAT_S,
+                                                 grace_period=GRACE_S)
+    except ValidationError:
+        raise
     except Exception as err:  # noqa: BLE001 (a missing driver, a refused connection, a bad database)
         text = str(err).splitlines()[0] if str(err) else ""
-        raise ValidationError("--storage", url, f"{_EXAMPLE} that can be opened ({type(err).__name__}: {text})") from None
+        raise ValidationError("--storage", url, f"it could not be opened ({type(err).__name__}: {text}); {_EXAMPLE} "
+                              "that stewart can open is needed") from None
     if sqlite:
         event.listen(storage.engine, "connect", _sqlite_pragmas)
         storage.engine.dispose()  # the connections made so far lack the pragmas

@@ -148,7 +148,7 @@ def optimize_chunk(job: DesignJob, n_trials: int, seed: int, callback: Callable 
     """
     import optuna
     quiet_optuna()
-    storage = open_storage(job.storage)
+    storage = open_storage(job.storage, recheck=False)  # the leading process checked and made it
     study = open_study(storage, job.study_name, make_sampler(seed))
     objective = _Objective(job, region if region is not None else _region(job))
     callbacks = [optuna.study.MaxTrialsCallback(job.total, states=(optuna.trial.TrialState.COMPLETE,))]
@@ -269,7 +269,7 @@ def _run_pool(job: DesignJob, done: int, workers: int, seed: int, progress, regi
 
 def _wait(futures, all_done, results, job: DesignJob, progress) -> int:
     """Wait for the chunks, reporting the storage's count meanwhile; raise a chunk's error."""
-    study = open_study(open_storage(job.storage), job.study_name) if progress is not None else None
+    study = open_study(open_storage(job.storage, recheck=False), job.study_name) if progress is not None else None
     while not all_done():
         if any(f.done() and f.exception() is not None for f in futures):
             break  # a chunk failed: raise its error now, not after the others finish

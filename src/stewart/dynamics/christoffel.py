@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..kinematics.arguments import finite_array
+from ..kinematics.arguments import finite_array, finite_result, pose_array
 from ..platform import Platform
 from .model import _mass_matrix
 
@@ -30,9 +30,11 @@ def mass_matrix_partials(platform: Platform, q) -> np.ndarray:
     Raises
     ------
     ValidationError
-        If ``q`` is not six finite real numbers (the complex step is taken here, not by the caller).
+        If ``q`` is not six finite real numbers (the complex step is taken here, not by the caller),
+        or the partials overflow float64.
     """
-    return _partials(platform, finite_array("q", q))
+    q = pose_array("q", q)
+    return finite_result(lambda: _partials(platform, q), "dM/dq", ("q", q))
 
 
 def _partials(platform: Platform, q: np.ndarray) -> np.ndarray:
@@ -56,9 +58,13 @@ def coriolis_matrix(platform: Platform, q: ArrayLike, qdot: ArrayLike) -> np.nda
     Raises
     ------
     ValidationError
-        If ``q`` or ``qdot`` is not six finite real numbers.
+        If ``q`` or ``qdot`` is not six finite real numbers, or C overflows float64.
     """
-    q, qdot = finite_array("q", q), finite_array("qdot", qdot)
+    q, qdot = pose_array("q", q), finite_array("qdot", qdot)
+    return finite_result(lambda: _coriolis(platform, q, qdot), "C(q, q')", ("q", q), ("qdot", qdot))
+
+
+def _coriolis(platform: Platform, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
     dM = _partials(platform, q)
     M_dot = np.tensordot(qdot, dM, axes=1)  # sum_i q'_i dM/dq_i
     A = np.einsum("jkl,l->kj", dM, qdot)  # A[:, j] = dM/dq_j q'

@@ -24,8 +24,9 @@ term (Kane's form); :mod:`.christoffel` builds C itself from Christoffel symbols
 check ``C q' = h``.
 
 The underscored functions accept complex ``q`` (for complex-step derivatives): no abs, no norms.
-The public ones check their arguments first (six finite real numbers each,
-:mod:`stewart.kinematics.arguments`) and then call them.
+The public ones check their arguments first (six finite real numbers each, a pose's position
+within :data:`~stewart.kinematics.arguments.POSITION_LIMIT`; :mod:`stewart.kinematics.arguments`),
+then call them, and raise rather than return a result that overflowed float64.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..kinematics import leg_geometry
-from ..kinematics.arguments import finite_array
+from ..kinematics.arguments import finite_array, finite_result, pose_array
 from ..kinematics.rotation import _euler_rate_matrix_dot
 from ..kinematics.vectors import cross
 from ..platform import Platform
@@ -209,9 +210,11 @@ def mass_matrix(platform: Platform, q: ArrayLike) -> np.ndarray:
     Raises
     ------
     ValidationError
-        If ``q`` is not six finite real numbers (complex input is refused, not truncated).
+        If ``q`` is not six finite real numbers (complex input is refused, not truncated), its
+        position exceeds :data:`~stewart.kinematics.arguments.POSITION_LIMIT`, or M overflows float64.
     """
-    return _mass_matrix(platform, finite_array("q", q))
+    q = pose_array("q", q)
+    return finite_result(lambda: _mass_matrix(platform, q), "M(q)", ("q", q))
 
 
 def leg_rates(platform: Platform, q, qdot) -> LegRates:
@@ -226,9 +229,11 @@ def leg_rates(platform: Platform, q, qdot) -> LegRates:
     Raises
     ------
     ValidationError
-        If ``q`` or ``qdot`` is not six finite real numbers.
+        If ``q`` or ``qdot`` is not six finite real numbers, or a rate overflows float64.
     """
-    return _leg_rates(platform, finite_array("q", q), finite_array("qdot", qdot))
+    q, qdot = pose_array("q", q), finite_array("qdot", qdot)
+    rates = finite_result(lambda: _leg_rates(platform, q, qdot), "the leg rates", ("q", q), ("qdot", qdot))
+    return rates
 
 
 def bias_forces(platform: Platform, q: ArrayLike, qdot: ArrayLike) -> np.ndarray:
@@ -243,9 +248,11 @@ def bias_forces(platform: Platform, q: ArrayLike, qdot: ArrayLike) -> np.ndarray
     Raises
     ------
     ValidationError
-        If ``q`` or ``qdot`` is not six finite real numbers.
+        If ``q`` or ``qdot`` is not six finite real numbers, or ``C q'`` overflows float64 (a huge
+        velocity: it grows as its square).
     """
-    return _bias_forces(platform, finite_array("q", q), finite_array("qdot", qdot))
+    q, qdot = pose_array("q", q), finite_array("qdot", qdot)
+    return finite_result(lambda: _bias_forces(platform, q, qdot), "h = C(q, q') q'", ("q", q), ("qdot", qdot))
 
 
 def gravity_regressor(platform: Platform, q: ArrayLike) -> np.ndarray:
@@ -259,9 +266,11 @@ def gravity_regressor(platform: Platform, q: ArrayLike) -> np.ndarray:
     Raises
     ------
     ValidationError
-        If ``q`` is not six finite real numbers.
+        If ``q`` is not six finite real numbers, or its position exceeds
+        :data:`~stewart.kinematics.arguments.POSITION_LIMIT` (there Y would be silently wrong).
     """
-    return _gravity_regressor(platform, finite_array("q", q))
+    q = pose_array("q", q)
+    return finite_result(lambda: _gravity_regressor(platform, q), "Y(q)", ("q", q))
 
 
 def gravity(platform: Platform, q: ArrayLike) -> np.ndarray:
@@ -270,9 +279,11 @@ def gravity(platform: Platform, q: ArrayLike) -> np.ndarray:
     Raises
     ------
     ValidationError
-        If ``q`` is not six finite real numbers.
+        If ``q`` is not six finite real numbers, or its position exceeds
+        :data:`~stewart.kinematics.arguments.POSITION_LIMIT` (there G would be silently wrong).
     """
-    return _gravity(platform, finite_array("q", q))
+    q = pose_array("q", q)
+    return finite_result(lambda: _gravity(platform, q), "G(q)", ("q", q))
 
 
 def kinetic_energy(platform: Platform, q: ArrayLike, qdot: ArrayLike) -> float:
@@ -281,9 +292,10 @@ def kinetic_energy(platform: Platform, q: ArrayLike, qdot: ArrayLike) -> float:
     Raises
     ------
     ValidationError
-        If ``q`` or ``qdot`` is not six finite real numbers.
+        If ``q`` or ``qdot`` is not six finite real numbers, or T overflows float64.
     """
-    return _kinetic_energy(platform, finite_array("q", q), finite_array("qdot", qdot))
+    q, qdot = pose_array("q", q), finite_array("qdot", qdot)
+    return finite_result(lambda: _kinetic_energy(platform, q, qdot), "T", ("q", q), ("qdot", qdot))
 
 
 def potential_energy(platform: Platform, q: ArrayLike) -> float:
@@ -292,9 +304,10 @@ def potential_energy(platform: Platform, q: ArrayLike) -> float:
     Raises
     ------
     ValidationError
-        If ``q`` is not six finite real numbers.
+        If ``q`` is not six finite real numbers, or V overflows float64.
     """
-    return _potential_energy(platform, finite_array("q", q))
+    q = pose_array("q", q)
+    return finite_result(lambda: _potential_energy(platform, q), "V", ("q", q))
 
 
 def total_energy(platform: Platform, q: ArrayLike, qdot: ArrayLike) -> float:
@@ -303,6 +316,7 @@ def total_energy(platform: Platform, q: ArrayLike, qdot: ArrayLike) -> float:
     Raises
     ------
     ValidationError
-        If ``q`` or ``qdot`` is not six finite real numbers.
+        If ``q`` or ``qdot`` is not six finite real numbers, or T + V overflows float64.
     """
-    return _total_energy(platform, finite_array("q", q), finite_array("qdot", qdot))
+    q, qdot = pose_array("q", q), finite_array("qdot", qdot)
+    return finite_result(lambda: _total_energy(platform, q, qdot), "T + V", ("q", q), ("qdot", qdot))

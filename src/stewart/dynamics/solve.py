@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import SingularPoseError
-from ..kinematics.arguments import finite_array
+from ..kinematics.arguments import finite_array, finite_result, pose_array
 from ..kinematics.legs import _jacobian
 from ..kinematics.rotation import EULER_SINGULAR_COS
 from ..platform import Platform
@@ -37,7 +37,8 @@ def forward_dynamics(platform: Platform, q: ArrayLike, qdot: ArrayLike, tau: Arr
     Raises
     ------
     ValidationError
-        If ``q``, ``qdot`` or ``tau`` is not six finite real numbers.
+        If ``q``, ``qdot`` or ``tau`` is not six finite real numbers, or q'' overflows float64
+        (huge forces or velocities; the error names the largest argument).
     SingularPoseError
         If M is not numerically positive definite: E singular to working precision,
         ``|cos(beta)| <=`` :data:`~stewart.kinematics.rotation.EULER_SINGULAR_COS`, or the Cholesky
@@ -45,16 +46,24 @@ def forward_dynamics(platform: Platform, q: ArrayLike, qdot: ArrayLike, tau: Arr
     """
     # here, not at the top: scipy.linalg costs a large part of a second to import
     from scipy.linalg import LinAlgError, cho_factor, cho_solve
-    q, qdot, tau = finite_array("q", q), finite_array("qdot", qdot), finite_array("tau", tau)
-    rhs = _jacobian(platform, q).T @ tau - _bias_forces(platform, q, qdot) - _gravity(platform, q)
-    try:
-        if not abs(np.cos(q[3])) > EULER_SINGULAR_COS:
-            raise LinAlgError
-        factor = cho_factor(_mass_matrix(platform, q), lower=True, check_finite=False)
-    except LinAlgError:
-        raise SingularPoseError(f"mass matrix not positive definite at q = {q.tolist()} "
-                                f"(|cos(beta)| <= {EULER_SINGULAR_COS:g}: the Euler-rate map is singular)") from None
-    return cho_solve(factor, rhs, check_finite=False)
+    q, qdot, tau = pose_array("q", q), finite_array("qdot", qdot), finite_array("tau", tau)
+    if not abs(np.cos(q[3])) > EULER_SINGULAR_COS:
+        raise _singular(q)
+
+    def solve() -> np.ndarray:
+        rhs = _jacobian(platform, q).T @ tau - _bias_forces(platform, q, qdot) - _gravity(platform, q)
+        try:
+            factor = cho_factor(_mass_matrix(platform, q), lower=True, check_finite=False)
+        except LinAlgError:
+            raise _singular(q) from None
+        return cho_solve(factor, rhs, check_finite=False)
+
+    return finite_result(solve, "q''", ("q", q), ("qdot", qdot), ("tau", tau))
+
+
+def _singular(q: np.ndarray) -> SingularPoseError:
+    return SingularPoseError(f"mass matrix not positive definite at q = {q.tolist()} "
+                             f"(|cos(beta)| <= {EULER_SINGULAR_COS:g}: the Euler-rate map is singular)")
 
 
 class InverseDynamicsResult(NamedTuple):
@@ -80,11 +89,18 @@ def inverse_dynamics(platform: Platform, q: ArrayLike, qdot: ArrayLike, qddot: A
     Raises
     ------
     ValidationError
-        If ``q``, ``qdot`` or ``qddot`` is not six finite real numbers.
+        If ``q``, ``qdot`` or ``qddot`` is not six finite real numbers, or tau overflows float64.
     """
-    q, qdot, qddot = finite_array("q", q), finite_array("qdot", qdot), finite_array("qddot", qddot)
+    q, qdot, qddot = pose_array("q", q), finite_array("qdot", qdot), finite_array("qddot", qddot)
+    return finite_result(lambda: _inverse(platform, q, qdot, qddot), "tau",
+                         ("q", q), ("qdot", qdot), ("qddot", qddot))
+
+
+def _inverse(platform: Platform, q: np.ndarray, qdot: np.ndarray, qddot: np.ndarray) -> InverseDynamicsResult:
     J = _jacobian(platform, q)
     wrench = _mass_matrix(platform, q) @ qddot + _bias_forces(platform, q, qdot) + _gravity(platform, q)
+    if not np.isfinite(wrench).all():  # cond and lstsq raise on NaN: the caller reports the overflow
+        return InverseDynamicsResult(wrench, False, 0.0)
     if np.linalg.cond(J) <= SINGULAR_COND:
         return InverseDynamicsResult(np.linalg.solve(J.T, wrench), False, 0.0)
     tau, *_ = np.linalg.lstsq(J.T, wrench, rcond=None)

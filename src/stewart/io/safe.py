@@ -1,13 +1,19 @@
 """Output folders and files that never destroy what stewart did not write.
 
 Every output folder stewart writes holds a marker file, :data:`MARKER`, that lists the files it
-wrote and their sizes. A later command may replace a folder only when it is such an output and
-still holds exactly what the marker lists (nothing added, nothing resized). Anything else at the
+wrote with their sizes and SHA-256 content digests. A later command may replace a folder only when
+it is such an output and still holds exactly what the marker lists (nothing added, removed from
+the listing's folders, resized or edited: an edit that keeps a file's size changes its digest).
+A marker written before digests were recorded (sizes only) cannot prove that a file is unchanged,
+so such a folder counts as not stewart's: it is replaced only with ``force``. Anything else at the
 path is refused with a :class:`~stewart.errors.OutputError` naming it, and left untouched:
 
 * a regular file, a symlink, a FIFO, a device or a socket: always, even with ``force``;
 * a folder with other content: unless ``force`` is given, and never when it holds one of the
-  command's input files or the current working directory.
+  command's input files (every file the command reads: the scenario, its platform file, its
+  reference table, ...; see :attr:`stewart.simulation.Scenario.input_files`) or the current
+  working directory. An input is found inside the folder both as its path names it (a symlink
+  there counts) and as that path resolves (the file a symlink elsewhere points to).
 
 A folder is written into a temporary sibling ``.NAME.PID.XXXX.partial`` and put in place at the
 end by one atomic exchange (Linux ``renameat2``), under an exclusive lock on the parent folder, so
@@ -21,6 +27,7 @@ import contextlib
 import ctypes
 import errno
 import fcntl
+import hashlib
 import json
 import os
 import shutil
@@ -39,6 +46,7 @@ __all__ = [
     "atomic_output_dir",
     "check_output_target",
     "check_new_file",
+    "folder_lock",
     "is_stewart_output",
     "write_new_file",
 ]
@@ -96,6 +104,13 @@ def _listing(root: Path) -> dict[str, int]:
     return out
 
 
+def _digest(path: Path) -> str:
+    """SHA-256 of a regular file's bytes, as hex (read without following a symlink)."""
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0))
+    with os.fdopen(fd, "rb") as fh:
+        return hashlib.file_digest(fh, "sha256").hexdigest()
+
+
 def _marker(root: Path) -> dict | None:
     path = root / MARKER
     try:
@@ -107,12 +122,16 @@ def _marker(root: Path) -> dict | None:
     return data if isinstance(data, dict) and data.get("tool") == "stewart" else None
 
 
-def _foreign_entry(root: Path) -> str | None:
-    """The first entry of a stewart output folder that stewart did not write, or None if none."""
+def _not_ours(root: Path) -> str | None:
+    """Why the folder ``root`` is not (or no longer) exactly what stewart wrote there, in words; None
+    if it is. A file counts as stewart's when its size and SHA-256 digest are the marker's."""
     data = _marker(root)
     if data is None:
-        return MARKER
-    listed = data.get("files", {})
+        return "it is not a stewart output (no marker file)"
+    listed, digests = data.get("files", {}), data.get("sha256")
+    if not isinstance(listed, dict) or not isinstance(digests, dict):
+        return ("its marker, written by an older stewart, records no content digests, so its files cannot be "
+                "proven unchanged")
     for dirpath, dirs, files in os.walk(root):
         for name in dirs + files:
             p = Path(dirpath) / name
@@ -120,23 +139,38 @@ def _foreign_entry(root: Path) -> str | None:
             mode = p.lstat().st_mode
             if stat.S_ISDIR(mode):
                 if not any(k.startswith(rel + "/") for k in listed):
-                    return rel
-            elif rel != MARKER and not (stat.S_ISREG(mode) and listed.get(rel) == p.lstat().st_size):
-                return rel
+                    return f"it holds {rel!r}, which stewart did not write there"
+            elif rel == MARKER:
+                continue
+            elif not (stat.S_ISREG(mode) and listed.get(rel) == p.lstat().st_size):
+                return f"it holds {rel!r}, which stewart did not write there"
+            elif digests.get(rel) != _digest(p):
+                return f"{rel!r} was changed since stewart wrote it (its content digest differs)"
     return None
 
 
 def is_stewart_output(path: Path) -> bool:
-    """Whether ``path`` is a folder stewart wrote and that holds only what it wrote."""
+    """Whether ``path`` is a folder stewart wrote and that holds only what it wrote, unchanged."""
     path = Path(path)
     try:
-        return stat.S_ISDIR(path.lstat().st_mode) and _foreign_entry(path) is None
+        return stat.S_ISDIR(path.lstat().st_mode) and _not_ours(path) is None
     except OSError:
         return False
 
 
 def _inside(child: Path, parent: Path) -> bool:
     return child == parent or parent in child.parents
+
+
+def _held_input(real: Path, inputs: Iterable[Path]) -> Path | None:
+    """The first of ``inputs`` inside the folder ``real`` (its parents resolved), as the input's path
+    names it (its folders resolved, the name kept: a symlink inside counts) or as it resolves."""
+    for inp in inputs:
+        inp = Path(inp)
+        named = Path(os.path.realpath(inp.parent)) / inp.name
+        if _inside(named, real) or _inside(inp.resolve(), real):
+            return inp
+    return None
 
 
 def check_output_target(target: Path, force: bool = False, inputs: Iterable[Path] = (), option: str = "--out") -> None:
@@ -160,40 +194,42 @@ def check_output_target(target: Path, force: bool = False, inputs: Iterable[Path
     """
     target = Path(target)
     if target.name in ("", ".", ".."):
-        raise OutputError(option, str(target), "a folder name, not '.', '..' or '/'")
+        raise OutputError(option, str(target), "this names no folder of its own; a folder name (not '.', '..' or "
+                          "'/') is needed")
     real = Path(os.path.realpath(target.parent)) / target.name
     if _inside(Path(os.getcwd()).resolve(), real):
-        raise OutputError(option, str(target), "a folder that does not hold the current working directory")
+        raise OutputError(option, str(target), "this folder holds the current working directory, which no output "
+                          "replaces (not even with --force); choose another folder")
     try:
         mode = target.lstat().st_mode
     except FileNotFoundError:
         return
     except OSError as err:
-        raise OutputError(option, str(target), f"a path that can be inspected ({err.strerror})") from None
+        raise OutputError(option, str(target), f"it cannot be inspected ({err.strerror}); a path stewart can "
+                          "inspect is needed") from None
     if not stat.S_ISDIR(mode):
         raise OutputError(
-            option, str(target), f"a folder; this is {file_kind(mode)}, and stewart never replaces it (not even with --force)"
+            option, str(target), f"this is {file_kind(mode)}, which stewart never replaces (not even with --force); a "
+            "folder is needed"
         )
-    for inp in inputs:
-        if _inside(Path(inp).resolve(), real):
-            raise OutputError(option, str(target), f"a folder that does not hold the input {inp} (not even with --force)")
+    held = _held_input(real, inputs)
+    if held is not None:
+        raise OutputError(option, str(target), f"this folder holds the input {held}, which no output replaces "
+                          "(not even with --force); choose another folder")
     try:
         if not any(target.iterdir()):
             return
-        foreign = _foreign_entry(target)
+        why = _not_ours(target)
     except OSError as err:
-        raise OutputError(option, str(target), f"a folder that can be read ({err.strerror})") from None
-    if foreign is None or force:
+        raise OutputError(option, str(target), f"the folder cannot be read ({err.strerror}); a readable one is "
+                          "needed") from None
+    if why is None or force:
         return
-    what = (
-        "it is not a stewart output (no marker file)"
-        if foreign == MARKER
-        else f"it holds {foreign!r}, which stewart did not write there"
-    )
     raise OutputError(
         option,
         str(target),
-        f"a new, empty or earlier stewart output folder; {what}. Choose another folder, or give --force to replace it",
+        f"{why}; a new, empty or unchanged stewart output folder is needed. Choose another folder, or give --force "
+        "to replace it",
     )
 
 
@@ -251,9 +287,11 @@ def _remove_abandoned(target: Path) -> None:
 
 
 @contextlib.contextmanager
-def _parent_lock(parent: Path) -> Iterator[None]:
-    """An exclusive flock on the parent folder itself (no lock file is left behind)."""
-    fd = os.open(parent, os.O_RDONLY | os.O_DIRECTORY)
+def folder_lock(folder: Path) -> Iterator[None]:
+    """An exclusive flock on ``folder`` itself (no lock file is left behind): held by the swap of an
+    output folder into place in its parent, and by whatever else creates a file there that two
+    processes may both want to create (a new design study's schema)."""
+    fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX)
         yield
@@ -264,7 +302,9 @@ def _parent_lock(parent: Path) -> Iterator[None]:
 def _write_marker(root: Path, kind: str) -> None:
     from .. import __version__
 
-    body = {"tool": "stewart", "kind": kind, "version": __version__, "files": dict(sorted(_listing(root).items()))}
+    files = dict(sorted(_listing(root).items()))
+    body = {"tool": "stewart", "kind": kind, "version": __version__, "files": files,
+            "sha256": {rel: _digest(root / rel) for rel in files}}
     (root / MARKER).write_text(json.dumps(body, indent=1) + "\n", encoding="utf-8")
 
 
@@ -312,13 +352,14 @@ def atomic_output_dir(
         tmp.chmod(0o777 & ~_umask())  # mkdtemp makes it 0700; an output folder gets the umask's mode
         yield tmp
         _write_marker(tmp, kind)
-        with _parent_lock(target.parent):
+        with folder_lock(target.parent):
             check_output_target(target, force, inputs, option)  # another writer may have been first
             _swap_into_place(tmp, target)
         shutil.rmtree(tmp, ignore_errors=True)  # what was at target before, if anything
     except OSError as err:
         _cleanup(tmp, created)
-        raise OutputError(option, str(target), f"a folder that can be written: {err.strerror or err}") from None
+        raise OutputError(option, str(target), f"the folder could not be written ({err.strerror or err}); the path "
+                          "is left as it was") from None
     except BaseException:
         _cleanup(tmp, created)
         raise
@@ -333,29 +374,40 @@ def _cleanup(tmp: Path | None, created: list[Path]) -> None:
                 p.rmdir()
 
 
-def check_new_file(path: Path, force: bool = False, option: str = "--save") -> None:
-    """Refuse a file path that :func:`write_new_file` would refuse (same rules); touch nothing."""
+def _exists(path: Path) -> str:
+    return f"{path.name} already exists; give --force to replace it"
+
+
+def check_new_file(path: Path, force: bool = False, option: str = "--save", inputs: Iterable[Path] = ()) -> None:
+    """Refuse a file path that :func:`write_new_file` would refuse (same rules, ``inputs`` included);
+    touch nothing."""
     path = Path(path)
     try:
         mode = path.lstat().st_mode
     except FileNotFoundError:
         mode = None
     except OSError as err:
-        raise OutputError(option, str(path), f"a path that can be inspected ({err.strerror})") from None
+        raise OutputError(option, str(path), f"it cannot be inspected ({err.strerror}); a path stewart can inspect "
+                          "is needed") from None
     if mode is not None and not stat.S_ISREG(mode):
-        raise OutputError(option, str(path), f"a file path; this is {file_kind(mode)}, which stewart never replaces")
+        raise OutputError(option, str(path), f"this is {file_kind(mode)}, which stewart never replaces; a regular "
+                          "file or a new path is needed")
+    held = _held_input(Path(os.path.realpath(path.parent)) / path.name, inputs) if mode is not None else None
+    if held is not None:
+        raise OutputError(option, str(path), f"this is the input {held}, which no output replaces (not even with "
+                          "--force); choose another file")
     if mode is not None and not force:
-        raise OutputError(option, str(path), "a path with no file yet (give --force to replace it)")
+        raise OutputError(option, str(path), _exists(path))
     if not path.parent.is_dir():
-        raise OutputError(option, str(path), f"a path in an existing folder ({path.parent} does not exist)")
+        raise OutputError(option, str(path), f"{path.parent} does not exist (an existing folder is needed)")
 
 
-def write_new_file(path: Path, data: bytes, force: bool = False, option: str = "--save") -> None:
+def write_new_file(path: Path, data: bytes, force: bool = False, option: str = "--save", inputs: Iterable[Path] = ()) -> None:
     """Write ``data`` to ``path`` atomically, never over something that is not a regular file.
 
-    Without ``force`` an existing file is refused; with it, a regular file is replaced. A folder,
-    symlink, FIFO or device is always refused, and a missing parent folder is an error (not
-    created).
+    Without ``force`` an existing file is refused; with it, a regular file is replaced, unless it is
+    one of ``inputs`` (the files the command reads). A folder, symlink, FIFO or device is always
+    refused, and a missing parent folder is an error (not created).
 
     Raises
     ------
@@ -363,7 +415,7 @@ def write_new_file(path: Path, data: bytes, force: bool = False, option: str = "
         Naming the path; nothing is written.
     """
     path = Path(path)
-    check_new_file(path, force, option)
+    check_new_file(path, force, option, inputs)
     tmp = None
     try:
         fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -380,9 +432,10 @@ def write_new_file(path: Path, data: bytes, force: bool = False, option: str = "
             tmp.unlink()
         tmp = None
     except FileExistsError:
-        raise OutputError(option, str(path), "a path with no file yet (give --force to replace it)") from None
+        raise OutputError(option, str(path), _exists(path)) from None
     except OSError as err:
-        raise OutputError(option, str(path), f"a file that can be written: {err.strerror or err}") from None
+        raise OutputError(option, str(path), f"it could not be written ({err.strerror or err}); the path is left "
+                          "as it was") from None
     finally:
         if tmp is not None:
             with contextlib.suppress(OSError):

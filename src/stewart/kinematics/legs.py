@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..platform import Platform
-from .arguments import finite_array
+from .arguments import finite_array, finite_result, pose_array
 from .rotation import _euler_rate_matrix, _rotation
 from .vectors import cross
 
@@ -96,9 +96,10 @@ def leg_unit_vectors(platform: Platform, q: ArrayLike) -> np.ndarray:
     Raises
     ------
     ValidationError
-        If ``q`` is not six finite real numbers (complex input is refused, not truncated).
+        If ``q`` is not six finite real numbers (complex input is refused, not truncated), or its
+        position exceeds :data:`~stewart.kinematics.arguments.POSITION_LIMIT` (there ``u`` would be 0).
     """
-    return leg_geometry(platform, finite_array("q", q)).u
+    return leg_geometry(platform, pose_array("q", q)).u
 
 
 def jacobian(platform: Platform, q: ArrayLike) -> np.ndarray:
@@ -109,9 +110,12 @@ def jacobian(platform: Platform, q: ArrayLike) -> np.ndarray:
     Raises
     ------
     ValidationError
-        If ``q`` is not six finite real numbers (complex input is refused, not truncated).
+        If ``q`` is not six finite real numbers (complex input is refused, not truncated), its
+        position exceeds :data:`~stewart.kinematics.arguments.POSITION_LIMIT` (there J would be
+        silently 0), or J overflows float64.
     """
-    return _jacobian(platform, finite_array("q", q))
+    q = pose_array("q", q)
+    return finite_result(lambda: _jacobian(platform, q), "J(q)", ("q", q))
 
 
 def _jacobian(platform: Platform, q) -> np.ndarray:

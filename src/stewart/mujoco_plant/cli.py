@@ -71,16 +71,17 @@ def model(platform: str = typer.Argument(..., help="Preset name (mathworks, liu-
     from ..platform_io import platform_from_spec as _platform  # one rule for "a preset name or a TOML file"
     try:
         plat = _platform(platform)
+        read = [Path(platform)] if Path(platform).exists() else []  # the platform file: --force never replaces it
         # refuse a bad --save or --mjcf before printing anything, and write nothing unless all are good
         if save is not None:
-            check_new_file(save, force)
+            check_new_file(save, force, inputs=read)
         xml = None
         if mjcf is not None:
             if mjcf.suffix.lower() != ".xml":
                 raise ValidationError("--mjcf", str(mjcf), "a file name ending in .xml")
             if save is not None and Path(save).absolute() == Path(mjcf).absolute():
                 raise ValidationError("--mjcf", str(mjcf), "a path other than --save's")
-            check_new_file(mjcf, force, option="--mjcf")
+            check_new_file(mjcf, force, option="--mjcf", inputs=read)
             xml = mjcf_text(plat, timestep, source=platform)
         s = plant_summary(plat)
     except StewartError as err:

@@ -755,8 +755,8 @@ def _certified_section(n: dict) -> list[tuple]:
         f"Both TCAC and AC face the same force budget, the actuator limit of {cert['force_budget']:.6g} N per leg, "
         f"and each is certified against it by `stewart.certify` (certify_scenario; proof budget {budget}). {origin} "
         "The certificate covers the continuous-time closed loop (the law applied at every instant, q and q' exact, "
-        f"the impulse included); the runs check it in sampled data (a {cert['control_period'] * 1e3:g} ms zero-order "
-        "hold) on the analytic plant"
+        f"the impulse included); the sampled loop the runs use (a {cert['control_period'] * 1e3:g} ms zero-order "
+        "hold) is not certified, and the runs check the certificate on it by simulation only, on the analytic plant"
         + (f" and on the {' and '.join(_ENGINE_NAMES.get(e, e) for e in others)} one" if others else "")
         + f", without and with the impulse: {sc_runs}. "
         "C1-C4 use the same rules as the other columns; C5 uses the certificate in place of (39) and C6 "

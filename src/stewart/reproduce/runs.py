@@ -215,9 +215,24 @@ def read_csv_table(path: Path) -> dict[str, np.ndarray]:
 
 
 def reproduction_inputs(scenario_dir: Path = SCENARIO_DIR) -> list[Path]:
-    """The files a reproduction reads from ``scenario_dir``: ``paper.toml``, ``paper-literal.toml``,
-    and ``certified.toml`` with its design record and the :data:`TRACKING` scenarios where they
-    exist. No output may replace them."""
+    """The files a reproduction reads: ``paper.toml``, ``paper-literal.toml``, and
+    ``certified.toml`` with its design record and the :data:`TRACKING` scenarios where they exist,
+    with every file each of them names (:attr:`Scenario.input_files`: a platform file, a reference
+    table, wherever they are). No output may replace them.
+
+    Raises
+    ------
+    ValidationError
+        A scenario that cannot be read: it is refused here, before any work.
+    """
     folder = Path(scenario_dir)
-    optional = [folder / f"{CERTIFIED}.toml", folder / DESIGN_FILE, *(folder / f"{k}.toml" for k in TRACKING)]
-    return [folder / "paper.toml", folder / "paper-literal.toml", *(p for p in optional if p.exists())]
+    if not folder.is_dir():
+        from ..io.safe import path_kind
+        raise ValidationError("--scenarios", str(folder), f"there is {path_kind(folder)} at {folder}; a folder holding "
+                              "paper.toml and paper-literal.toml is needed")
+    names = ["paper", "paper-literal", CERTIFIED, *TRACKING]
+    files = [folder / f"{n}.toml" for n in names if n in ("paper", "paper-literal") or (folder / f"{n}.toml").exists()]
+    out = [*files, *([folder / DESIGN_FILE] if (folder / DESIGN_FILE).exists() else [])]
+    for path in files:
+        out += load_scenario(path).input_files
+    return list(dict.fromkeys(out))

@@ -207,8 +207,9 @@ def verdict_c5_certified(envelopes: dict, checks: dict, limit: float) -> dict:
         HOLDS,
         rule,
         nums,
-        f"both envelopes certified; every run stayed inside (at most {worst_f:.0%} of the "
-        f"certified force bound and {worst_e:.0%} of the certified radius)",
+        f"both envelopes certified for the continuous-time loop (23); every run stayed inside (sampled data, a check "
+        f"by simulation, not a proof: at most {worst_f:.0%} of the certified force bound and {worst_e:.0%} of the "
+        "certified radius)",
     )
 
 

@@ -66,8 +66,12 @@ class Rk4Plant(Plant):
 
 
 class Dop853Plant(Plant):
+    """scipy's DOP853 over each piece; ``stats`` counts its ``dop853_rhs_evaluations`` (what a tight
+    tolerance costs)."""
+
     def __init__(self, model_plant: np.ndarray, rtol: float, atol: float):
-        self.model, self.rtol, self.atol, self.stats = model_plant, rtol, atol, {}
+        self.model, self.rtol, self.atol = model_plant, rtol, atol
+        self.stats = {"dop853_rhs_evaluations": 0}
         self.qddot, self.dist = np.empty(6), np.empty(6)
 
     def advance(self, problem, st, k):
@@ -84,6 +88,7 @@ class Dop853Plant(Plant):
             disturbance_at(0.5 * (a + b), problem.d_start, problem.d_stop, problem.d_force, self.dist)
             sol = solve_ivp(rhs, (a, b), st.x, method="DOP853", rtol=self.rtol, atol=self.atol,
                             args=(self.dist.copy(),))
+            self.stats["dop853_rhs_evaluations"] += int(sol.nfev)
             if not sol.success:
                 return False
             st.x[:] = sol.y[:, -1]

@@ -30,6 +30,7 @@ Layout::
     integrator = "rk4"              # or "dop853" (adaptive reference, one interval at a time)
     substeps = 2                    # 1..1000
     rtol = 1e-10                    # dop853 only: in [1e-13, 1)
+    atol = 1e-12                    # dop853 only: in [1e-15, 1)
     max_rows = 1000000              # optional row budget (default: 1/4 of physical memory)
     singular_cond = 1e6
     stop_error = 10.0               # optional stop condition on max |q - q_d| [m or rad]
@@ -83,10 +84,10 @@ from ..errors import ValidationError
 from ..names import SafeName, check_name
 from ..platform import MAX_MAGNITUDE, Platform
 from ..platform_io import load_platform, raise_from_pydantic, read_toml
-from .targets import check_pose, stroke_limits, task_target
+from .targets import check_pose, check_stroke, stroke_limits, task_target
 
 __all__ = ["Scenario", "Disturbance", "ActuatorFault", "ControllerSpec", "load_scenario", "scenario_from_dict",
-           "build_controller", "check_engine", "ROW_BYTES", "default_max_rows", "MIN_RTOL", "MAX_SEED"]
+           "build_controller", "check_engine", "ROW_BYTES", "default_max_rows", "MIN_RTOL", "MIN_ATOL", "MAX_SEED"]
 
 #: Memory a run takes per control period [bytes]. tracemalloc on ``simulate`` with sensor noise
 #: measured a peak of 760 B a row: the loop's output arrays (232 B), noise (96 B, plus temporaries
@@ -97,6 +98,14 @@ ROW_BYTES = 1280
 #: Smallest relative tolerance accepted for DOP853 (scipy raises anything below 100 eps = 2.2e-14 to
 #: that, with a warning; 1e-13 keeps clear of it).
 MIN_RTOL = 1e-13
+#: Smallest absolute tolerance accepted for DOP853 [m, rad, m/s, rad/s]. On a state component near
+#: zero the error test is ``|err| <= atol``, and DOP853's error estimate there is rounding noise of
+#: about eps h |f| (h the step, f the state's rate, eps = 2.2e-16): the step shrinks in proportion
+#: to atol, about h = atol / (eps |f|), with no floor (scipy's smallest step is ten ulps of t). At
+#: atol = 1e-30 that is 1e-15 s for |f| ~ 1, some 1e11 steps a period: a run that never ends.
+#: 1e-15, a few ulps of a state of order 1, keeps h near 1 s for |f| ~ 1 and above a control
+#: period up to |f| ~ 1e4 (a pure-heave run at 1e-15 takes 5 % more steps than at 1e-12).
+MIN_ATOL = 1e-15
 #: Largest seed: numpy's generators take any integer >= 0, the compiled code an int64.
 MAX_SEED = 2**63 - 1
 #: Largest count of stale periods (an int32: any real run is far shorter).
@@ -211,7 +220,9 @@ class _Simulation(_Strict):
                                                  "control interval at a time (a reference).")
     substeps: int = Field(1, ge=1, le=1000, description="Integrator steps per control period (rk4).")
     rtol: float = Field(1e-10, ge=MIN_RTOL, lt=1, description="Relative tolerance (dop853 only).")
-    atol: float = Field(1e-12, gt=0, description="Absolute tolerance (dop853 only).")
+    # its floor MIN_ATOL is checked by Scenario, whose message says why (pydantic's would print 0.000000000000001)
+    atol: float = Field(1e-12, gt=0, lt=1, description=f"Absolute tolerance (dop853 only) [m, rad, m/s, rad/s], at "
+                        f"least {MIN_ATOL:g}: below, DOP853 compares rounding noise and its steps shrink without end.")
     singular_cond: float = Field(1e6, gt=1, description="A sample whose cond_F(J) is above this stops the run "
                                  "(status singular); given poses must have cond_F(J) below it too.")
     stop_error: float | None = Field(None, gt=0, description="Stop the run when max |q - q_d| exceeds this "
@@ -378,6 +389,9 @@ class Scenario:
     actuator_bandwidth: float | None = None  #: first-order force lag [Hz]; None: none
     rate_limit: float = np.inf  #: force-rate limit [N/s]
     stroke_limits: tuple[float, float] | None = None  #: leg end-stops [m]; None: the plant's stroke
+    #: The files this scenario was read from: its TOML file, ``plant.file`` and the reference table
+    #: (as the scenario named them after any ``--set``, made absolute). No output may replace them.
+    input_files: tuple[Path, ...] = ()
 
     def __post_init__(self):
         # Cheap structural checks, so that dataclasses.replace cannot build what a file could not.
@@ -403,11 +417,17 @@ class Scenario:
                 raise ValidationError("task.tolerance", tol.tolist(), "six tolerances > 0 [m, rad]", src)
             set_("tolerance", tol)
         set_("transient", _number("task.transient", self.transient, src, low=0.0, closed=True))
+        # the actuator's fields as a file can hold them (the pydantic bounds of [actuator])
         if self.actuator_bandwidth is not None:
-            set_("actuator_bandwidth", _number("actuator.bandwidth", self.actuator_bandwidth, src, low=0.0))
-        set_("rate_limit", _number("actuator.rate_limit", self.rate_limit, src, low=0.0, finite=False))
+            set_("actuator_bandwidth", _at_most("actuator.bandwidth", _number("actuator.bandwidth",
+                                                self.actuator_bandwidth, src, low=0.0), src))
+        rate = _number("actuator.rate_limit", self.rate_limit, src, low=0.0, finite=False)
+        set_("rate_limit", rate if rate == np.inf else _at_most("actuator.rate_limit", rate, src, "; inf: none"))
+        if self.stroke_limits is not None:
+            set_("stroke_limits", check_stroke(self.stroke_limits, src))
         if self.reference is not None and not callable(getattr(self.reference, "evaluate", None)):
             raise ValidationError("task.reference", self.reference, "a stewart.trajectory.Reference", src)
+        _check_sampling(self.reference, control_period, src)
         for key in ("noise_q", "noise_qdot", "bias_q", "bias_qdot"):
             set_(key, _vector(f"sensor.{key}", getattr(self, key), src, nonnegative=key.startswith("noise")))
         if not (isinstance(self.controllers, tuple) and self.controllers
@@ -423,13 +443,21 @@ class Scenario:
                 raise ValidationError(key, value, f"one of {', '.join(allowed)}", src)
         set_("substeps", _count("simulation.substeps", self.substeps, src, 1, 1000))
         set_("rtol", _number("simulation.rtol", self.rtol, src, low=MIN_RTOL, high=1.0, closed=True))
-        set_("atol", _number("simulation.atol", self.atol, src, low=0.0))
+        set_("atol", _number("simulation.atol", self.atol, src, low=0.0, high=1.0))
+        if not self.atol >= MIN_ATOL:
+            raise ValidationError("simulation.atol", self.atol, f"a tolerance in [{MIN_ATOL:g}, 1): below {MIN_ATOL:g}, "
+                                  "DOP853's error estimate on a state near zero is rounding noise and its steps shrink "
+                                  "without end", src)
         set_("singular_cond", _number("simulation.singular_cond", self.singular_cond, src, low=1.0))
         set_("stop_error", _number("simulation.stop_error", self.stop_error, src, low=0.0, finite=False))
         set_("seed", _count("sensor.seed", self.seed, src, 0, MAX_SEED))
         set_("stale_periods", _count("sensor.stale_periods", self.stale_periods, src, 0, MAX_STALE_PERIODS))
         if self.stale_start is not None:
             set_("stale_start", _number("sensor.stale_start", self.stale_start, src, low=0.0, closed=True))
+        if not (isinstance(self.input_files, (tuple, list))
+                and all(isinstance(f, (str, os.PathLike)) for f in self.input_files)):
+            raise ValidationError("input_files", self.input_files, "a tuple of file paths", src)
+        set_("input_files", tuple(dict.fromkeys(Path(os.path.abspath(f)) for f in self.input_files)))
 
     @property
     def n_steps(self) -> int:
@@ -479,6 +507,18 @@ class Scenario:
         return replace(self, disturbances=())
 
 
+def _check_sampling(reference, control_period: float, source: str | None) -> None:
+    """The reference's frequencies below the sampling's Nyquist limit (``Reference.check_sampling``)."""
+    check = getattr(reference, "check_sampling", None)
+    if not callable(check):
+        return
+    try:
+        check(control_period)
+    except ValidationError as err:  # the type names its own key ("omega"): name the scenario's
+        field = err.field if err.field.startswith("task.") else f"task.reference.{err.field}"
+        raise ValidationError(field, err.value, err.allowed, source) from None
+
+
 def _check_timing(T: float, control_period: float, max_rows: int | None, source: str | None) -> None:
     """The run's length: at least one period, a whole number of them, and rows within the budget.
 
@@ -510,6 +550,14 @@ def _number(key: str, value, source, *, low: float, high: float = np.inf, closed
     if not inside:
         bounds = f"{'>=' if closed else '>'} {low:g}" + (f" and < {high:g}" if np.isfinite(high) else "")
         raise ValidationError(key, value, f"a {'finite ' if finite else ''}number {bounds}", source)
+    return x
+
+
+def _at_most(key: str, x: float, source, more: str = "") -> float:
+    """``x`` (already checked > 0) if it is at most :data:`~stewart.platform.MAX_MAGNITUDE`, the bound of a file's
+    [actuator] numbers."""
+    if not x <= MAX_MAGNITUDE:
+        raise ValidationError(key, x, f"a number > 0 and <= {MAX_MAGNITUDE:g}{more}", source)
     return x
 
 
@@ -597,8 +645,12 @@ def _actuator_fault(a: "_ActuatorFault", i: int, T: float, limit: float, source)
     return ActuatorFault(a.leg, a.mode, a.value, a.start, stop)
 
 
-def scenario_from_dict(data: dict[str, Any], source: str | None = None, base_dir: Path | None = None) -> Scenario:
-    """Validate a parsed scenario mapping. Errors are :class:`ValidationError` naming the key."""
+def scenario_from_dict(data: dict[str, Any], source: str | None = None, base_dir: Path | None = None,
+                       path: str | Path | None = None) -> Scenario:
+    """Validate a parsed scenario mapping. Errors are :class:`ValidationError` naming the key.
+
+    ``path`` is the scenario file the mapping was read from (if any); with the platform file and
+    the reference table the mapping names, it makes the scenario's ``input_files``."""
     try:
         f = _ScenarioFile.model_validate(data)
     except PydanticValidationError as err:
@@ -606,15 +658,17 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None, base_dir
     # First the run's length: cheap, and what the rest (and any allocation) relies on.
     _check_timing(f.task.duration, f.task.control_period, f.simulation.max_rows, source)
     from ..presets import by_name
+    inputs = [] if path is None else [Path(path)]
     try:
         if f.plant.preset is not None:
             model = by_name(f.plant.preset)
         else:
-            path = Path(f.plant.file)  # type: ignore[arg-type]  # the plant table's check: no preset, a file
-            path = path if path.is_absolute() or base_dir is None else base_dir / path
-            if source is not None and _same_file(path, Path(source)):
+            plant_path = Path(f.plant.file)  # type: ignore[arg-type]  # the plant table's check: no preset, a file
+            plant_path = plant_path if plant_path.is_absolute() or base_dir is None else base_dir / plant_path
+            if source is not None and _same_file(plant_path, Path(source)):
                 raise ValidationError("file", f.plant.file, "a platform file, not this scenario file itself")
-            model = load_platform(path)
+            model = load_platform(plant_path)
+            inputs.append(plant_path)
     except ValidationError as err:
         field = "file" if err.field == "path" else err.field  # the file itself, as the scenario names it
         raise ValidationError(f"plant.{field}", err.value, err.allowed, source) from None
@@ -634,6 +688,9 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None, base_dir
     specs = tuple(_check_controller_keys(c, i, source) for i, c in enumerate(f.controller))
     stroke = stroke_limits(f.actuator, plant, source)
     reference, qd, q0, qdot0 = task_target(f.task, plant, stroke, f.simulation.singular_cond, source, base_dir)
+    from ..trajectory.table import Table
+    if isinstance(reference, Table):
+        inputs.append(Path(reference.path))
     for key, q in (("q0", q0), ("qd", qd)):
         if key == "q0" or reference is None:
             check_pose(plant, q, f"task.{key}", f.simulation.singular_cond, source, stroke)
@@ -664,7 +721,7 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None, base_dir
         max_rows=f.simulation.max_rows, reference=reference, qdot0=qdot0,
         tolerance=None if f.task.tolerance is None else np.array(f.task.tolerance), transient=f.task.transient,
         actuator_bandwidth=f.actuator.bandwidth, rate_limit=f.actuator.rate_limit or np.inf, stroke_limits=stroke
-        if f.actuator.stroke is not None else None,
+        if f.actuator.stroke is not None else None, input_files=tuple(inputs),
     )
 
 
@@ -694,4 +751,4 @@ def load_scenario(path: str | Path) -> Scenario:
     """
     from ..shipped import resolve_scenario  # a path or a shipped name (stewart.shipped)
     path = resolve_scenario(path)
-    return scenario_from_dict(read_toml(path, "scenario"), source=str(path), base_dir=path.parent)
+    return scenario_from_dict(read_toml(path, "scenario"), source=str(path), base_dir=path.parent, path=path)

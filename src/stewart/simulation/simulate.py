@@ -18,7 +18,9 @@ A run ends with a status:
 * ``stopped``: the stop condition, max_j |q_j - q_d,j(t_k)| > ``stop_error`` at a sample (off unless
   the scenario sets ``[simulation] stop_error``);
 * ``fk_failed``: leg-length sensing, whose forward kinematics did not converge;
-* ``stroke_limit``: a leg reached an end of its stroke (its end-stop); that state is the last row.
+* ``stroke_limit``: a leg reached an end of its stroke (its end-stop); that state is the last row;
+* ``controller_error``: a Python controller's ``step`` raised, or returned something other than six
+  real numbers (the message names the period, t and what it gave).
 
 With a reference q_d(t) (``[task.reference]``) the controller samples it at each t_k: e = q -
 q_d(t_k), e' = q' - q_d'(t_k), and the feedforward where the controller asks for it.
@@ -42,14 +44,14 @@ from .._jit.sampling import legs_along
 from ..control import Controller
 from ..control.tracking import base_rows
 from ..errors import ValidationError
-from .loop import LawSampler, PythonSampler, is_python_controller, run_loop
+from .loop import STATUS_CONTROLLER_ERROR, LawSampler, PythonSampler, is_python_controller, run_loop
 from .plants import Dop853Plant, MujocoLoopPlant, Rk4Plant
 from .scenario import Scenario, build_controller
 
 __all__ = ["SimResult", "simulate", "AXES", "table_columns", "DRIVERS"]
 
 AXES = ("X", "Y", "Z", "beta", "gamma", "delta")
-_STATUS = STATUS_NAMES
+_STATUS = {**STATUS_NAMES, STATUS_CONTROLLER_ERROR: "controller_error"}
 
 
 def table_columns() -> list[str]:
@@ -68,7 +70,8 @@ class SimResult:
     Attributes
     ----------
     status : str
-        "completed", "singular", "diverged", "stopped", "fk_failed" or "stroke_limit".
+        "completed", "singular", "diverged", "stopped", "fk_failed", "stroke_limit" or
+        "controller_error".
     controller : str
     t : ndarray, shape (rows,) [s]
     q, qdot : ndarray, shape (rows, 6) [m, rad], [m/s, rad/s]
@@ -230,11 +233,19 @@ def _kernel(ctrl) -> tuple[int, np.ndarray, np.ndarray] | None:
         return None
 
 
+def _read_only(a: np.ndarray) -> np.ndarray:
+    """A read-only copy: a controller that keeps what reset gives it and writes into it gets an
+    error, instead of changing the scenario every later run starts from."""
+    out = np.array(a, dtype=float)
+    out.setflags(write=False)
+    return out
+
+
 def _reset(ctrl, scenario: Scenario) -> None:
     """Reset the controller; a tracking scenario passes its reference, which a plug-in must accept."""
-    args = (scenario.model, scenario.q0, scenario.qd, scenario.control_period)
+    args = (scenario.model, _read_only(scenario.q0), _read_only(scenario.qd), scenario.control_period)
     if not scenario.tracking:
-        ctrl.reset(*args)
+        _call_reset(ctrl, scenario, args, {})
         return
     try:
         accepts = "reference" in inspect.signature(ctrl.reset).parameters
@@ -248,7 +259,21 @@ def _reset(ctrl, scenario: Scenario) -> None:
             "(reset(platform, q0, qd, control_period, reference=None))",
             scenario.source,
         )
-    ctrl.reset(*args, reference=scenario.reference)
+    _call_reset(ctrl, scenario, args, {"reference": scenario.reference})
+
+
+def _call_reset(ctrl, scenario: Scenario, args: tuple, kwargs: dict) -> None:
+    """``ctrl.reset``; an exception it raises is a ValidationError naming the controller (before any
+    row: nothing is lost, and ``stewart run`` prints one error line)."""
+    try:
+        ctrl.reset(*args, **kwargs)
+    except ValidationError:
+        raise
+    except Exception as err:  # a plug-in's own code
+        text = (str(err).strip().splitlines() or [""])[0][:300]
+        raise ValidationError("controller", getattr(ctrl, "name", type(ctrl).__name__),
+                              f"a controller whose reset(platform, q0, qd, control_period) runs: it raised "
+                              f"{type(err).__name__}: {text}", scenario.source) from None
 
 
 def reference_samples(scenario: Scenario, rows: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -274,7 +299,8 @@ def simulate(scenario: Scenario, controller: str | Any, driver: str = "auto") ->
         A name of the scenario's controllers, a :class:`stewart.control.Controller`, or any object
         with ``reset(platform, q0, qd, control_period)`` (plus ``reference=None`` to track a
         reference) and ``step(t, q, qdot)`` returning the six leg forces [N] (optionally
-        ``name``, ``type`` and ``phi_hat``).
+        ``name``, ``type`` and ``phi_hat``). ``reset`` gets read-only copies of q0 and qd; a step
+        that raises, or returns anything but six real numbers, ends the run as ``controller_error``.
     driver : {"auto", "compiled", "python", "stepwise"}
         ``"auto"``: the compiled law when the controller describes itself to it (``kernel_spec``,
         the built-in laws), else its Python ``step``, called every period (:mod:`.loop`). ``"python"``
@@ -358,6 +384,7 @@ def simulate(scenario: Scenario, controller: str | Any, driver: str = "auto") ->
         "stopped": f"stopped at t = {T[used - 1]:.6g} s: max |q - q_d| > stop_error = {scenario.stop_error:g}",
         "fk_failed": f"stopped at t = {T[used - 1]:.6g} s: forward kinematics of the measured leg lengths did not converge",
         "stroke_limit": "",
+        "controller_error": getattr(sampler, "failure", ""),
     }[status] or _stroke_message(scenario, rec.Q[used - 1], T[used - 1])
     name = str(getattr(ctrl, "name", type(ctrl).__name__))
     cut = lambda A: A[:used].copy()  # noqa: E731
@@ -394,7 +421,7 @@ def _divergence_cause(rec, used: int, stats: dict) -> str:
     if stats.get("mujoco_bad_qacc_warnings"):
         return f"MuJoCo flagged {stats['mujoco_bad_qacc_warnings']} bad accelerations"
     if not np.all(np.isfinite(rec.TAU_CMD[used - 1])):
-        return "the controller's force is not finite"
+        return f"the controller's force is not finite at period {used - 1}: {rec.TAU_CMD[used - 1].tolist()} N"
     return (
         "the state ran away over the next period (not finite, or a rate above "
         f"{RUNAWAY_RATE:g} m/s or rad/s), or the plant's mass matrix failed on the way"

@@ -9,7 +9,7 @@ import numpy as np
 from ..errors import ValidationError
 from ..platform import Platform
 
-__all__ = ["check_pose", "stroke_limits", "task_target", "check_reference", "REFERENCE_COND_SAMPLES"]
+__all__ = ["check_pose", "check_stroke", "stroke_limits", "task_target", "check_reference", "REFERENCE_COND_SAMPLES"]
 
 
 def check_pose(platform: Platform, q: np.ndarray, key: str, singular_cond: float, source: str | None,
@@ -38,14 +38,35 @@ def check_pose(platform: Platform, q: np.ndarray, key: str, singular_cond: float
                               f"simulation.singular_cond = {singular_cond:.3g}", source)
 
 
+def check_stroke(stroke, source: str | None = None) -> tuple[float, float]:
+    """``[actuator] stroke`` as ``(L_min, L_max)`` [m]: two finite real numbers, 0 <= L_min < L_max.
+
+    NaN would turn the end-stops off without a word (every comparison with it is false), and a
+    reversed pair would stop every run at its first sample.
+
+    Raises
+    ------
+    ValidationError
+        Field ``actuator.stroke``, naming the value.
+    """
+    allowed = "[L_min, L_max]: two finite numbers with 0 <= L_min < L_max [m]"
+    try:
+        lo, hi = stroke
+        ok = all(isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+                 for v in (lo, hi))
+    except (TypeError, ValueError):  # not a pair
+        ok = False
+    if not ok:
+        raise ValidationError("actuator.stroke", stroke, allowed, source)
+    lo, hi = float(lo), float(hi)
+    if not (np.isfinite(lo) and np.isfinite(hi) and 0 <= lo < hi):
+        raise ValidationError("actuator.stroke", list(stroke), allowed, source)
+    return lo, hi
+
+
 def stroke_limits(a, plant: Platform, source) -> tuple[float, float] | None:
     """The legs' end-stops: ``[actuator] stroke`` (checked), else the plant's own."""
-    if a.stroke is None:
-        return plant.stroke
-    lo, hi = a.stroke
-    if not 0 <= lo < hi:
-        raise ValidationError("actuator.stroke", a.stroke, "[L_min, L_max] with 0 <= L_min < L_max [m]", source)
-    return (float(lo), float(hi))
+    return plant.stroke if a.stroke is None else check_stroke(a.stroke, source)
 
 
 #: Reference samples checked against the workspace at load time (the stroke at every sample of
@@ -74,9 +95,15 @@ def check_reference(plant: Platform, t, qd, stroke, singular_cond: float, source
     from .. import fast
     from .._jit.kernels import pack
     from .._jit.sampling import legs_along
+    from ..kinematics.arguments import POSITION_LIMIT
     if not np.all(np.isfinite(qd)):
         k = int(np.flatnonzero(~np.all(np.isfinite(qd), axis=1))[0])
         raise ValidationError("task.reference", f"q_d({t[k]:g} s) = {qd[k].tolist()}", "a finite reference", source)
+    far = np.flatnonzero(np.abs(qd[:, :3]).max(axis=1) > POSITION_LIMIT)
+    if far.size:  # the model's own bound (the squared leg lengths overflow beyond), named as the scenario's
+        k = int(far[0])
+        raise ValidationError("task.reference", f"q_d({t[k]:g} s) = {qd[k].tolist()}", f"a reference whose X, Y, Z "
+                              f"stay within {POSITION_LIMIT:g} m", source)
     if stroke is not None:
         L, _ = np.empty_like(qd), np.empty_like(qd)
         legs_along(pack(plant), np.ascontiguousarray(qd), np.zeros_like(qd), L, _)

@@ -104,6 +104,18 @@ class Reference(ABC):
         """True only for a set point (q_d constant, its derivatives zero)."""
         return False
 
+    def check_sampling(self, control_period: float) -> None:
+        """Refuse a reference the sampled loop cannot see at ``control_period`` [s]: the controllers
+        read q_d only at t_k = k T_c, so a frequency at or above the Nyquist limit pi / T_c [rad/s]
+        aliases (a sine at exactly pi / T_c is sampled at its zeros: q_d(t_k) constant while q_d'
+        flips sign every period). The default accepts everything (a type that knows no frequency).
+
+        Raises
+        ------
+        ValidationError
+            Naming the type's own key (``"omega"``), or a ``task.`` field.
+        """
+
     def describe(self) -> dict[str, Any]:
         """A small JSON-ready summary for output metadata: ``type`` and the parameters."""
         out: dict[str, Any] = {"type": self.type}

@@ -87,6 +87,12 @@ class Demo(Reference):
                                   "without a ramp (set centred = true for a smooth start)")
         return cls(centred=params.centred, ramp=1.0 if params.ramp is None else params.ramp)
 
+    def check_sampling(self, control_period: float) -> None:
+        """The demo's 3 rad/s below the Nyquist limit pi / ``control_period``."""
+        if not DEMO_OMEGA < np.pi / control_period:
+            raise ValidationError("task.control_period", control_period, f"a period below pi / {DEMO_OMEGA:g} rad/s = "
+                                  f"{np.pi / DEMO_OMEGA:.6g} s: the Nyquist limit of the demo's motion")
+
     def describe(self) -> dict:
         if self.centred:
             return {"type": self.type, "centred": True, "ramp": self.ramp}

@@ -30,5 +30,6 @@ def smooth_ramp(t, ramp: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     u = 1.0 - x
     s = x**3 * (10.0 - 15.0 * x + 6.0 * x**2)
     s_dot = 30.0 * x**2 * u**2 / ramp
-    s_ddot = 60.0 * x * u * (1.0 - 2.0 * x) / ramp**2
+    with np.errstate(over="ignore"):  # a ramp past 1e154 s: ramp**2 is inf, and s'' 0, its limit
+        s_ddot = 60.0 * x * u * (1.0 - 2.0 * x) / np.float64(ramp) ** 2
     return s, s_dot, s_ddot

@@ -56,11 +56,24 @@ class Sine(Reference):
         with np.errstate(over="ignore"):  # the largest |q_d|, |q_d'|, |q_d''| must be finite numbers
             if not np.all(np.isfinite(np.abs(self.offset) + a)):
                 raise ValidationError("amplitude", self.amplitude, "values whose |offset| + |amplitude| is finite")
-            if not np.all(np.isfinite(a * w * np.maximum(w, 1.0))):
+            # omega**2 of an axis that does not move may overflow (0 * inf is NaN): it is 0 there
+            object.__setattr__(self, "_omega2", np.where(self.amplitude != 0, self.omega, 0.0) ** 2)
+            # q_d'' is computed as amplitude * omega**2: that product (and omega**2 itself) must be finite
+            if not np.all(np.isfinite(a * w * np.maximum(w, 1.0))) or not np.all(np.isfinite(a * self._omega2)):
                 raise ValidationError("omega", self.omega, "rates whose |amplitude| * omega**2 is finite "
                                       f"(amplitude = {self.amplitude.tolist()})")
+
+    def check_sampling(self, control_period: float) -> None:
+        """Every moving axis's ``|omega|`` below the Nyquist limit pi / ``control_period`` [rad/s]."""
+        nyquist = np.pi / control_period
+        moving = self.amplitude != 0
+        if np.any(np.abs(self.omega[moving]) >= nyquist):
+            raise ValidationError("omega", self.omega.tolist(), f"frequencies below the Nyquist limit of the "
+                                  f"sampling, pi / task.control_period = pi / {control_period:g} s = {nyquist:.6g} "
+                                  "rad/s, on every axis whose amplitude is not 0 (the controllers read q_d only "
+                                  "at t_k = k T_c: a faster sine aliases)")
 
     def compute(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         arg = self.omega * t[:, None] + self.phase
         s, c = np.sin(arg), np.cos(arg)
-        return self.offset + self.amplitude * s, self.amplitude * self.omega * c, -self.amplitude * self.omega**2 * s
+        return self.offset + self.amplitude * s, self.amplitude * self.omega * c, -self.amplitude * self._omega2 * s

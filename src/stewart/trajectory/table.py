@@ -76,7 +76,7 @@ class Table(Reference):
         object.__setattr__(self, "path", str(self.path))
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "pose", pose)
-        object.__setattr__(self, "_spline", CubicSpline(t, pose, axis=0, bc_type="not-a-knot", extrapolate=True))
+        object.__setattr__(self, "_spline", _spline(t, pose, "t", str(self.path)))
 
     @classmethod
     def from_file(cls, path: str | Path) -> Table:
@@ -179,6 +179,27 @@ def _checked_rows(t, pose, names, source: str) -> tuple[np.ndarray, np.ndarray]:
     return t_arr, pose_arr
 
 
+def _spline(t: np.ndarray, pose: np.ndarray, t_name: str, source: str) -> CubicSpline:
+    """The not-a-knot spline through the checked rows, refused unless its cubics are finite.
+
+    Rows closer than the arithmetic can divide by (a sub-normal spacing, or times near the float
+    range's edge) make the spline's system singular or its coefficients overflow: q_d' and q_d''
+    would be inf or NaN between them.
+    """
+    try:
+        with np.errstate(all="ignore"):  # the overflow is refused below, not printed as a warning
+            spline = CubicSpline(t, pose, axis=0, bc_type="not-a-knot", extrapolate=True)
+            finite = np.isfinite(spline.c).all(axis=(0, 2))  # per interval
+    except (np.linalg.LinAlgError, ValueError, ZeroDivisionError, OverflowError):
+        finite = np.zeros(t.shape[0] - 1, dtype=bool)
+    if not finite.all():
+        i = int(np.argmax(~finite))
+        raise ValidationError(t_name, t[i:i + 2], f"rows a cubic spline can pass through with finite q_d' and q_d'': "
+                              f"between data rows {i + 1} and {i + 2} ({t[i]:g} s and {t[i + 1]:g} s, "
+                              f"{t[i + 1] - t[i]:g} s apart) its cubic overflows or cannot be solved", source)
+    return spline
+
+
 def _pick_columns(available: list[str], source: str) -> list[str]:
     """The names of ``t`` and the six pose columns in a file's header (plain or ``qd_`` names)."""
     def one(names: tuple[str, ...], what: str) -> str:
@@ -207,6 +228,8 @@ def _read_csv(fh, source: str) -> tuple[list[str], list[np.ndarray]]:
     except (pa.ArrowInvalid, pa.ArrowTypeError, UnicodeDecodeError) as err:
         raise ValidationError("path", source, f"a CSV table of numbers with a header row ({_first_line(err)})",
                               source) from None
+    except OSError as err:  # a read that fails (EIO) after the open succeeded
+        raise ValidationError("path", source, f"a readable table file ({_first_line(err)})", source) from None
     return names, [_as_floats(table.column(n), n, source) for n in names]
 
 

@@ -16,9 +16,11 @@ import numpy as np
 
 from ..errors import ValidationError
 from ..io.output import FORMATS
+from ..io.safe import path_kind
 from ..kinematics import leg_lengths
 from ..names import check_name
 from ..platform import Platform
+from ..platform_io import open_regular_file
 from ..simulation import load_scenario
 from ..simulation.scenario import Scenario
 
@@ -35,6 +37,9 @@ _REQUIRED = ("t", *_Q, *_TAU)
 
 #: A summary.json larger than this is not one stewart wrote (a few hundred kB at most).
 _MAX_SUMMARY_BYTES = 16 << 20
+#: A result table larger than this is refused before it is read: 4 GiB of CSV is some 2.5 million
+#: rows, over 20 minutes of simulated time at 0.5 ms, far more than an animation can show.
+_MAX_TABLE_BYTES = 4 << 30
 # Leg lengths recomputed from the table's q must match its L_* columns this closely [m]: the
 # table stores them to full precision, so a larger gap means the platform is not the run's.
 _LENGTH_TOL = 1e-7
@@ -135,12 +140,14 @@ def load_run_folder(run_dir: Path, controllers: tuple[str, ...] = (), scenario: 
 
 
 def _read_summary(path: Path) -> dict:
+    if path_kind(path) == "nothing":
+        raise ValidationError("RUN_DIR", str(path.parent), f"{_WHAT}; it holds no summary.json")
     try:
-        if path.stat().st_size > _MAX_SUMMARY_BYTES:
-            raise ValidationError("RUN_DIR", str(path.parent), f"{_WHAT}; its summary.json is too large to be one")
-        summary = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ValidationError("RUN_DIR", str(path.parent), f"{_WHAT}; it holds no summary.json") from None
+        # A regular file under the cap, refused from its stat otherwise: a FIFO is never waited on.
+        with open_regular_file(path, "summary.json", _MAX_SUMMARY_BYTES, str(path.parent)) as fh:
+            summary = json.loads(fh.read(_MAX_SUMMARY_BYTES + 1).decode("utf-8"))
+    except ValidationError:
+        raise
     except (OSError, UnicodeDecodeError, ValueError) as err:
         raise ValidationError("RUN_DIR", str(path.parent), f"{_WHAT} with a readable summary.json ({err})") from None
     ok = (isinstance(summary, dict) and isinstance(summary.get("runs"), dict) and summary["runs"]
@@ -158,14 +165,15 @@ def _positive(x) -> bool:
 
 def _scenario(summary: dict, given: Path | None, src: str) -> Scenario:
     path = Path(given) if given is not None else Path(summary["source"])
-    if given is None and not path.is_file():
+    if given is None and path_kind(path) == "nothing":
         raise ValidationError("source", summary["source"], "the scenario file the run was made from, which is gone "
                               "(a relative path is read from the current folder); give --scenario FILE", src)
-    return load_scenario(path)
+    return load_scenario(path)  # a FIFO, a device or a folder there is refused by the scenario reader
 
 
 def _table_file(run_dir: Path, name: str) -> Path:
-    found = [run_dir / f"{name}.{fmt}" for fmt in FORMATS if (run_dir / f"{name}.{fmt}").is_file()]
+    # Whatever is there counts, a FIFO too: it is then refused by name when it is opened.
+    found = [run_dir / f"{name}.{fmt}" for fmt in FORMATS if path_kind(run_dir / f"{name}.{fmt}") != "nothing"]
     if len(found) != 1:
         listed = ", ".join(f"{name}.{fmt}" for fmt in FORMATS)
         why = "none" if not found else "more than one"
@@ -175,23 +183,30 @@ def _table_file(run_dir: Path, name: str) -> Path:
 
 
 def _read_columns(path: Path, wanted: tuple[str, ...]) -> dict[str, np.ndarray]:
-    """The columns of ``wanted`` that the table has, as float arrays (N,)."""
+    """The columns of ``wanted`` that the table has, as float arrays (N,). The table is read through
+    one open handle of a regular file under the size cap (a FIFO or a device is refused unopened)."""
+    with open_regular_file(path, "result table", _MAX_TABLE_BYTES, str(path.parent)) as fh:
+        return _read_open_table(fh, path, wanted)
+
+
+def _read_open_table(fh, path: Path, wanted: tuple[str, ...]) -> dict[str, np.ndarray]:
     try:
         if path.suffix == ".csv":
             import pyarrow.csv as pacsv
-            with open(path, encoding="utf-8") as fh:
-                header = fh.readline().strip().split(",")
+            header = fh.readline().decode("utf-8").strip().split(",")
+            fh.seek(0)
             cols = [c for c in wanted if c in header]
-            tab = pacsv.read_csv(path, convert_options=pacsv.ConvertOptions(
+            tab = pacsv.read_csv(fh, convert_options=pacsv.ConvertOptions(
                 include_columns=cols, column_types={c: "float64" for c in cols}))
             return {c: tab[c].to_numpy() for c in cols}
         if path.suffix == ".parquet":
             import pyarrow.parquet as pq
-            names = pq.read_schema(path).names
-            tab = pq.read_table(path, columns=[c for c in wanted if c in names])
+            names = pq.read_schema(fh).names
+            fh.seek(0)
+            tab = pq.read_table(fh, columns=[c for c in wanted if c in names])
             return {c: np.asarray(tab[c].to_numpy(), dtype=float) for c in tab.column_names}
         from scipy.io import loadmat
-        data = loadmat(path, variable_names=list(wanted))
+        data = loadmat(fh, variable_names=list(wanted))
         return {c: np.asarray(data[c], dtype=float).ravel() for c in wanted if c in data}
     except Exception as err:  # noqa: BLE001 (pyarrow, scipy and the OS each raise their own kinds for a bad file)
         raise ValidationError("table", str(path), f"a result table stewart wrote, readable ({type(err).__name__}: "
