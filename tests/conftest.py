@@ -63,6 +63,52 @@ HEAVY_FIRST = (
 LAST = ("test_packaging.py",)
 
 
+#: Compiles the batch and single-pose kernels of stewart.fast (the analysis functions' compiled
+#: twins), which the package's warm-up leaves to their first call: about 45 s of CPU, cold.
+_WARM_FAST = """\
+import numpy as np
+from stewart import fast, presets
+platform = presets.mathworks()
+for q in (np.zeros(6), np.zeros((2, 6))):
+    for name in ("jacobian", "mass_matrix", "gravity", "gravity_regressor"):
+        getattr(fast, name)(platform, q)
+    fast.bias_forces(platform, q, q)
+    fast.forward_dynamics(platform, q, q, q)
+"""
+_WARM_LOOP = "from stewart._jit.warmup import warm_in_parallel\nwarm_in_parallel()\n"
+
+
+def _kernels_cached() -> bool:
+    from stewart import fast
+    from stewart._jit.closed_loop import run_rk4_periods, warm_segment
+    from stewart._jit.sampling import sample_step
+    from stewart._jit.warmup import _cached
+    return all(_cached(k) for k in (sample_step, warm_segment, run_rk4_periods, fast._jacobian_one,
+                                    fast._forward_dynamics_batch))
+
+
+def pytest_configure(config):
+    """With workers (``-n 2``), compile numba's kernels once, before they start.
+
+    On a fresh clone the cache is empty, and each worker would compile the same kernels at the
+    same time (about two minutes of CPU each: the closed loop, the control laws and stewart.fast),
+    as would every subprocess started before the cache fills. Here the package's own warm-up and
+    the fast kernels compile in parallel, in subprocesses of this (the controlling) process, and
+    the workers load them from the cache. With a warm cache this only checks that it is there.
+    """
+    import subprocess
+    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
+        return  # a worker, or no workers at all: compile on first use, as ever
+    try:
+        if _kernels_cached():
+            return
+    except Exception:  # stewart does not import: the workers' tests report why
+        return
+    helpers = [subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL) for code in (_WARM_LOOP, _WARM_FAST)]
+    for helper in helpers:
+        helper.wait()
+
+
 def pytest_collection_modifyitems(config, items):
     def rank(item) -> int:
         name = item.path.name

@@ -19,6 +19,7 @@ from stewart.viz.animate import (
     FORCE_COLORSCALE,
     STROKE_COLORSCALE,
     animation_figure,
+    animation_figure_dict,
     animation_html,
     animation_html_fragment,
 )
@@ -193,6 +194,32 @@ def test_stroke_markers_show_the_place_in_the_stroke(folder, figure):
     np.testing.assert_allclose(got.marker.color, (L - STROKE[0]) / (STROKE[1] - STROKE[0]), atol=1e-3)
     mid = (folder.platform.base_points + _expected_top(folder.platform, run.q[row])) / 2
     np.testing.assert_allclose(np.array([got.x, got.y, got.z]).T, mid, atol=1e-4)
+
+
+def test_the_figure_dict_is_the_checked_figure_and_writes_the_same_page(folder):
+    """The report's path (the figure dict, frames never built as plotly objects) holds exactly what
+    plotly's checked Figure holds, and both write the same traces, layout and frames."""
+    args = (folder.platform, folder.runs, folder.force_limit, folder.stroke, 5.0, 1.0, "side", "anim")
+    spec = animation_figure_dict(*args)
+    checked = animation_figure(*args)
+    assert len(spec["frames"]) == len(checked.frames) == 6
+    assert checked.to_dict() == spec  # every property valid, and already in plotly's form
+
+    pages = [sent_figure(animation_html_fragment(f, div_id="a")) for f in (spec, checked)]
+    assert pages[0] == pages[1] and len(pages[0]["frames"]) == 6
+
+
+def sent_figure(fragment: str) -> dict:
+    """The ``<div>`` id, traces, layout and frames that a fragment hands to plotly.js, read from its
+    ``Plotly.newPlot`` and ``Plotly.addFrames`` calls."""
+    decode = json.JSONDecoder().raw_decode
+    call = fragment[fragment.rindex("Plotly.newPlot("):]
+    div_id, at = decode(call, call.index('"'))
+    data, at = decode(call, call.index("[", at))
+    layout, _ = decode(call, call.index("{", at))
+    frames_call = call[call.index("Plotly.addFrames("):]
+    frames, _ = decode(frames_call, frames_call.index("["))
+    return {"id": div_id, "data": data, "layout": layout, "frames": frames}
 
 
 def _no_remote_request(html: str) -> None:

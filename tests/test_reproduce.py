@@ -97,15 +97,48 @@ def test_report_numbers_equal_a_recomputation_from_the_csvs(repro):
                 assert f"{r['commanded_at_t0']:.4g} N" in md
 
 
-@pytest.mark.e2e
-def test_verdict_flips_when_the_data_change(repro, tmp_path):
-    """Slow TCAC down in the `paper` CSV (its errors made to persist): C1 must flip from holds to fails.
-    Push an estimate outside its bounds: C3 must flip to fails."""
+#: The verdicts of `paper` that the changed CSV of :func:`changed` moves: C1 and C3 on purpose, and
+#: C4, whose numbers are the kicked run's error minus the (changed) calm run's.
+CHANGED_BY_THE_SLOWER_TCAC = ("C1", "C3", "C4")
+
+
+class _DrawnAlready:
+    """Stands in for the report's figure pool: hands back the names of the figures the reproduction
+    drew (the copied folder holds them) and draws nothing. Drawing is some 30 s of CPU a rebuild;
+    test_the_report_gives_the_same_bytes_from_the_same_runs redraws them all."""
+
+    def __init__(self, drawn: dict, jobs: dict):
+        self.drawn, self.jobs = drawn, dict(jobs)
+
+    def __enter__(self):
+        return self
+
+    def submit(self, key: str, job: tuple) -> None:
+        self.jobs[key] = job
+
+    def result(self) -> dict:
+        return {key: self.drawn[key] for key in self.jobs}
+
+    def __exit__(self, *exc):
+        return None
+
+
+@pytest.fixture(scope="module")
+def changed(repro, tmp_path_factory):
+    """One rebuilt report for two tests: the reproduction's runs, with `paper`'s TCAC slowed down in
+    its CSV (its X error kept above 0.05 m) and an estimate pushed above its bound, read with a
+    scenario folder that has no certified.toml (and no sensitivity grid). Its figures are the
+    reproduction's (:class:`_DrawnAlready`): neither test reads them. Returns the plan, the rebuilt
+    folder and its numbers."""
+    import stewart.reproduce.report as report_module
+    from stewart.reproduce.runs import SCENARIO_DIR
     out, numbers = repro
-    assert numbers["evidence"]["paper"]["verdicts"]["C1"]["verdict"] == V.HOLDS
-    assert numbers["evidence"]["paper"]["verdicts"]["C3"]["verdict"] == V.HOLDS
-    copy = tmp_path / "copy"
-    shutil.copytree(out, copy)
+    folder = tmp_path_factory.mktemp("sc")
+    for name in ("paper.toml", "paper-literal.toml"):
+        shutil.copy(SCENARIO_DIR / name, folder / name)
+    plan = variants(folder)
+    copy = tmp_path_factory.mktemp("changed") / "copy"
+    shutil.copytree(out, copy, ignore=shutil.ignore_patterns("certificates", "certified*"))
     path = copy / "runs" / "paper" / "TCAC.csv"
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
@@ -116,9 +149,21 @@ def test_verdict_flips_when_the_data_change(repro, tmp_path):
     rows[-1][phi] = "200.0"  # above phi_max = 108
     with open(path, "w", newline="") as fh:
         csv.writer(fh).writerows(rows)
-    changed = build_report(copy, variants(), theorem_samples=300, sensitivity=SMALL_GRID)
-    assert changed["evidence"]["paper"]["verdicts"]["C1"]["verdict"] == V.FAILS
-    assert changed["evidence"]["paper"]["verdicts"]["C3"]["verdict"] == V.FAILS
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(report_module, "_FigurePool", lambda jobs: _DrawnAlready(numbers["figures"], jobs))
+        return plan, copy, build_report(copy, plan, theorem_samples=300, sensitivity=None)
+
+
+@pytest.mark.e2e
+def test_verdict_flips_when_the_data_change(repro, changed):
+    """Slow TCAC down in the `paper` CSV (its errors made to persist): C1 must flip from holds to fails.
+    Push an estimate outside its bounds: C3 must flip to fails."""
+    out, numbers = repro
+    assert numbers["evidence"]["paper"]["verdicts"]["C1"]["verdict"] == V.HOLDS
+    assert numbers["evidence"]["paper"]["verdicts"]["C3"]["verdict"] == V.HOLDS
+    _, copy, report = changed
+    assert report["evidence"]["paper"]["verdicts"]["C1"]["verdict"] == V.FAILS
+    assert report["evidence"]["paper"]["verdicts"]["C3"]["verdict"] == V.FAILS
     assert "**fails**" in (copy / "report.md").read_text()
 
 
@@ -307,7 +352,8 @@ def test_reproduce_with_a_pd_controller_writes_the_whole_report(tmp_path, monkey
     import stewart.reproduce.runs as runs
     monkeypatch.setattr(runs, "LONG_HORIZON", 0.2)  # the long-horizon variant, shortened too
     out = tmp_path / "results"
-    numbers = reproduce(out, _folder_with_extra_controllers(tmp_path / "sc"), theorem_samples=20)
+    # no sensitivity grid: its runs and figure are not what this test reads
+    numbers = reproduce(out, _folder_with_extra_controllers(tmp_path / "sc"), theorem_samples=20, sensitivity=None)
     for key in ("paper-literal", "paper", "paper-long", "fault-payload", "paper-mujoco"):
         assert numbers["statuses"][key]["PD"] in ("completed", "singular", "diverged", "stopped")
         assert (out / "runs" / key / "PD.csv").exists()
@@ -436,28 +482,21 @@ def test_the_report_gives_the_same_bytes_from_the_same_runs(repro, tmp_path):
 
 @pytest.mark.slow  # 6-14 s: it recomputes the report or the certificates
 @pytest.mark.e2e
-def test_a_scenario_folder_without_certified_toml_gives_a_report_that_says_the_column_is_absent(repro, tmp_path):
+def test_a_scenario_folder_without_certified_toml_gives_a_report_that_says_the_column_is_absent(repro, changed):
     """No certified.toml: no such runs, no certificates, and a report whose `certified` column and
     section say it is absent (the other columns are unchanged)."""
-    from stewart.reproduce.runs import SCENARIO_DIR
-    out, numbers = repro
-    folder = tmp_path / "sc"
-    folder.mkdir()
-    for name in ("paper.toml", "paper-literal.toml"):
-        shutil.copy(SCENARIO_DIR / name, folder / name)
-    plan = variants(folder)
+    _, numbers = repro
+    plan, copy, report = changed
     assert not [v for v in plan if v.key.startswith("certified")]
-    copy = tmp_path / "copy"
-    shutil.copytree(out, copy, ignore=shutil.ignore_patterns("certificates", "certified*"))
-    changed = build_report(copy, plan, theorem_samples=300, sensitivity=None)  # no grid: fewer figures to draw
-    assert changed["certified"]["present"] is False and "certified.toml" in changed["certified"]["why"]
-    assert "certified" not in changed["evidence"]
-    for base in ("paper-literal", "paper"):
-        assert changed["evidence"][base]["verdicts"] == numbers["evidence"][base]["verdicts"]
+    assert report["certified"]["present"] is False and "certified.toml" in report["certified"]["why"]
+    assert "certified" not in report["evidence"]
+    assert report["evidence"]["paper-literal"]["verdicts"] == numbers["evidence"]["paper-literal"]["verdicts"]
+    kept = {k: v for k, v in numbers["evidence"]["paper"]["verdicts"].items() if k not in CHANGED_BY_THE_SLOWER_TCAC}
+    assert len(kept) == 3 and {k: report["evidence"]["paper"]["verdicts"][k] for k in kept} == kept
     md = (copy / "report.md").read_text()
     assert md.count("**absent**: no certified.toml in the scenario folder") == 6  # one cell per claim
     assert "Absent: the scenario folder has no certified.toml" in md
-    assert not [k for k in changed["plant_comparison"] if k.startswith("certified")]
+    assert not [k for k in report["plant_comparison"] if k.startswith("certified")]
 
 
 def test_c5_certified_rule():

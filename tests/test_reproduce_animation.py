@@ -4,7 +4,6 @@ an HTML fragment that fetches nothing."""
 
 from __future__ import annotations
 
-import json
 import re
 from dataclasses import replace
 
@@ -12,6 +11,7 @@ import numpy as np
 import pytest
 from test_animate import _expected_top, _no_remote_request
 from test_animate import _segments as _leg_ends  # (6, 2, 3): base and top end of each leg
+from test_animate import sent_figure as _figure
 
 from stewart import presets
 from stewart.reproduce.animation import DEMO_CONTROLLERS, DIV_ID, FPS, animation_block
@@ -30,19 +30,6 @@ def paper():
     sc = replace(load_scenario(SCENARIO_DIR / "paper.toml").without_disturbances(), duration=DURATION)
     runs = {name: simulate(sc, name) for name in ("TCAC", "AC")}
     return sc, {k: r.table for k, r in runs.items()}, {k: r.status for k, r in runs.items()}
-
-
-def _figure(fragment: str) -> dict:
-    """The ``<div>`` id, traces, layout and frames that the fragment hands to plotly.js, read from
-    its ``Plotly.newPlot`` and ``Plotly.addFrames`` calls."""
-    decode = json.JSONDecoder().raw_decode
-    call = fragment[fragment.rindex("Plotly.newPlot("):]
-    div_id, at = decode(call, call.index('"'))
-    data, at = decode(call, call.index("[", at))
-    layout, _ = decode(call, call.index("{", at))
-    frames_call = call[call.index("Plotly.addFrames("):]
-    frames, _ = decode(frames_call, frames_call.index("["))
-    return {"id": div_id, "data": data, "layout": layout, "frames": frames}
 
 
 def _frame_trace(fig: dict, k: int, name: str) -> dict:

@@ -54,10 +54,12 @@ def animation_block(tables: dict, statuses: dict, scenario: Scenario, controller
     include_plotlyjs : bool
         Inline plotly.js in this fragment: True for the page's first animation only.
     """
-    from ..viz.animate import animation_figure, animation_html_fragment
+    from ..viz.animate import animation_figure_dict, animation_html_fragment
     runs = [_track(name, statuses[name], tables[name]) for name in controllers if name in tables]
-    fig = animation_figure(scenario.plant, runs, scenario.force_limit, stroke=scenario.stroke, fps=FPS,
-                           layout="side", title=f"{scenario.name}: {' and '.join(r.controller for r in runs)}")
+    # the figure dict, not a go.Figure: the same page, without plotly building and checking each
+    # frame's traces one property at a time (seconds per report)
+    fig = animation_figure_dict(scenario.plant, runs, scenario.force_limit, stroke=scenario.stroke, fps=FPS,
+                                layout="side", title=f"{scenario.name}: {' and '.join(r.controller for r in runs)}")
     fragment = animation_html_fragment(fig, include_plotlyjs=include_plotlyjs, div_id=div_id)
     note = (f"The 3-D animation of the `{scenario.name}` runs (" + " and ".join(r.controller for r in runs)
             + ", side by side: legs coloured by |tau_i| against the limit, the reference pose as a grey ghost) is in "

@@ -42,8 +42,8 @@ from .poses import (
 from .run_folder import RunTrack
 
 __all__ = ["FORCE_COLORSCALE", "STROKE_COLORSCALE", "MAX_RUNS", "LAYOUTS", "DIV_ID", "COORD_DECIMALS",
-           "FRACTION_DECIMALS", "animation_figure", "plate_color", "animation_html", "animation_html_fragment",
-           "write_animation"]
+           "FRACTION_DECIMALS", "animation_figure", "animation_figure_dict", "plate_color", "animation_html",
+           "animation_html_fragment", "write_animation"]
 
 #: |tau| / force limit -> leg colour: dark grey (no load), amber (half the limit), red (at the limit).
 FORCE_COLORSCALE = ((0.0, "rgb(77, 77, 77)"), (0.5, "rgb(245, 158, 11)"), (1.0, "rgb(215, 25, 28)"))
@@ -66,7 +66,23 @@ _CONFIG = {"displaylogo": False, "responsive": True}
 def animation_figure(platform: Platform, runs: Sequence[RunTrack], force_limit: float,
                      stroke: tuple[float, float] | None = None, fps: float = 25.0, duration: float | None = None,
                      layout: str = "side", title: str | None = None) -> go.Figure:
-    """A 3-D animation of the platform under one or more runs.
+    """A 3-D animation of the platform under one or more runs, as a plotly Figure.
+
+    The figure of :func:`animation_figure_dict` with the same arguments, checked by plotly
+    (an invalid property raises) and wrapped as a ``go.Figure`` to restyle or show.
+    """
+    return go.Figure(animation_figure_dict(platform, runs, force_limit, stroke, fps, duration, layout, title))
+
+
+def animation_figure_dict(platform: Platform, runs: Sequence[RunTrack], force_limit: float,
+                          stroke: tuple[float, float] | None = None, fps: float = 25.0,
+                          duration: float | None = None, layout: str = "side", title: str | None = None) -> dict:
+    """A 3-D animation of the platform under one or more runs, as plotly's figure dict.
+
+    The layout and the first frame's traces are checked by plotly; the frames (a few thousand
+    traces, which a ``go.Figure`` would build and check one property at a time, some 20 times
+    slower) are plain dicts of the same keys. :func:`animation_html` and
+    :func:`animation_html_fragment` write it as they write the Figure, to the same page.
 
     Parameters
     ----------
@@ -89,11 +105,12 @@ def animation_figure(platform: Platform, runs: Sequence[RunTrack], force_limit: 
 
     Returns
     -------
-    plotly.graph_objects.Figure
-        Static traces (the base) first, then per run the legs, the stroke markers (with a
-        stroke), the top plate and its fill, and the ghost and its fill; ``frames`` update all
-        but the base. The play and pause buttons and the slider play the frames at ``fps``, so
-        one second of simulated time lasts one second.
+    dict
+        ``{"data", "layout", "frames"}``, as ``go.Figure.to_dict`` gives them. Static traces (the
+        base) first, then per run the legs, the stroke markers (with a stroke), the top plate and
+        its fill, and the ghost and its fill; ``frames`` update all but the base. The play and
+        pause buttons and the slider play the frames at ``fps``, so one second of simulated time
+        lasts one second.
 
     Raises
     ------
@@ -137,14 +154,15 @@ def animation_figure(platform: Platform, runs: Sequence[RunTrack], force_limit: 
 
     indices = [i for i, _ in dynamic]
     names = [_frame_name(i) for i in range(len(times))]
-    fig.frames = [go.Frame(name=names[i], traces=indices, data=[b(i) for _, b in dynamic]) for i in range(len(times))]
     fig.update_layout(**_controls(times, names, fps))
     _fix_scenes(fig, platform, sampled, panels)
     # the controls under the panels, the legend under the controls, the colour bars on the right
     fig.update_layout(title=title, margin=dict(l=10, r=10, t=80 if title else 50, b=150),
                       legend=dict(orientation="h", x=0, y=-0.17, yanchor="top"), height=800,
                       paper_bgcolor="white")
-    return fig
+    figure = fig.to_dict()
+    figure["frames"] = [dict(data=[b(i) for _, b in dynamic], name=names[i], traces=indices) for i in range(len(times))]
+    return figure
 
 
 def plate_color(run: RunTrack) -> str:
@@ -180,6 +198,16 @@ def _sample(platform: Platform, run: RunTrack, times: np.ndarray) -> dict:
             "L": np.stack([leg_lengths(platform, qk) for qk in q])}
 
 
+def _trace(kind: str, **props) -> dict:
+    """A trace as plotly's figure dict has it (``go.Scatter3d(...).to_plotly_json()``): properties
+    sorted by name at every level and the type last, so that the page has the bytes a Figure writes."""
+    return {**_by_name(props), "type": kind}
+
+
+def _by_name(props: dict) -> dict:
+    return {k: _by_name(v) if isinstance(v, dict) else v for k, v in sorted(props.items())}
+
+
 def _r(x) -> list:
     """Coordinates rounded to 0.1 mm, as plain lists (short decimals in the JSON)."""
     return np.round(np.asarray(x, dtype=float), COORD_DECIMALS).tolist()
@@ -202,13 +230,13 @@ def _closed(points: np.ndarray, order: np.ndarray) -> tuple[list, list, list]:
 def _base_traces(platform: Platform, panel: int) -> list:
     order = polygon_order(platform.base_points)
     x, y, z = _closed(platform.base_points, order)
-    return [go.Scatter3d(x=x, y=y, z=z, mode="lines+markers", line=dict(color=_BASE, width=4),
-                         marker=dict(size=3, color=_BASE), name="base", legendgroup="base",
-                         showlegend=panel == 0, hoverinfo="skip"),
+    return [_trace("scatter3d", x=x, y=y, z=z, mode="lines+markers", line=dict(color=_BASE, width=4),
+                   marker=dict(size=3, color=_BASE), name="base", legendgroup="base",
+                   showlegend=panel == 0, hoverinfo="skip"),
             _plate_fill(platform.base_points, order, _BASE, 0.25)]
 
 
-def _legs(platform: Platform, s: dict, i: int, force_limit: float, name: str, colorbar: bool) -> go.Scatter3d:
+def _legs(platform: Platform, s: dict, i: int, force_limit: float, name: str, colorbar: bool) -> dict:
     frac = np.round(force_fraction(s["tau"][i], force_limit), FRACTION_DECIMALS)
     x, y, z = _segments(platform.base_points, s["top"][i])
     color = np.repeat(frac, 3).tolist()  # both ends of a leg, and its gap, carry the leg's value
@@ -225,11 +253,11 @@ def _legs(platform: Platform, s: dict, i: int, force_limit: float, name: str, co
         trace.update(mode="lines", name=f"{name}: legs (colour: |tau| / limit)", legendgroup=name,
                      hovertemplate=f"{name} leg %{{customdata[0]}}<br>tau = %{{customdata[1]:.4g}} N "
                                    "(%{customdata[2]:.1%} of the limit)<br>L = %{customdata[3]:.4f} m<extra></extra>")
-    return go.Scatter3d(**trace)
+    return _trace("scatter3d", **trace)
 
 
 def _stroke_markers(platform: Platform, s: dict, i: int, stroke: tuple[float, float], name: str,
-                    colorbar: bool) -> go.Scatter3d:
+                    colorbar: bool) -> dict:
     frac = np.round(stroke_fraction(s["L"][i], stroke), FRACTION_DECIMALS).tolist()
     mid = (platform.base_points + s["top"][i]) / 2
     marker = dict(color=frac)
@@ -245,38 +273,38 @@ def _stroke_markers(platform: Platform, s: dict, i: int, stroke: tuple[float, fl
         trace.update(mode="markers", name=f"{name}: stroke used", legendgroup=name,
                      hovertemplate=f"{name} leg %{{customdata[0]}}: L = %{{customdata[1]:.4f}} m, "
                                    "%{marker.color:.1%} of the stroke<extra></extra>")
-    return go.Scatter3d(**trace)
+    return _trace("scatter3d", **trace)
 
 
-def _plate(points: np.ndarray, order: np.ndarray, color: str, name: str, full: bool) -> go.Scatter3d:
+def _plate(points: np.ndarray, order: np.ndarray, color: str, name: str, full: bool) -> dict:
     x, y, z = _closed(points, order)
     if not full:
-        return go.Scatter3d(x=x, y=y, z=z)
-    return go.Scatter3d(x=x, y=y, z=z, mode="lines+markers", line=dict(color=color, width=6),
-                        marker=dict(size=3, color=color), name=name, hoverinfo="skip")
+        return _trace("scatter3d", x=x, y=y, z=z)
+    return _trace("scatter3d", x=x, y=y, z=z, mode="lines+markers", line=dict(color=color, width=6),
+                  marker=dict(size=3, color=color), name=name, hoverinfo="skip")
 
 
-def _plate_fill(points: np.ndarray, order: np.ndarray, color: str, opacity: float, full: bool = True) -> go.Mesh3d:
+def _plate_fill(points: np.ndarray, order: np.ndarray, color: str, opacity: float, full: bool = True) -> dict:
     """A flat plate through the points: a fan of triangles about their centroid."""
     ring = np.asarray(points)[order]
     v = np.vstack([ring.mean(axis=0), ring])
     if not full:
-        return go.Mesh3d(x=_r(v[:, 0]), y=_r(v[:, 1]), z=_r(v[:, 2]))
+        return _trace("mesh3d", x=_r(v[:, 0]), y=_r(v[:, 1]), z=_r(v[:, 2]))
     k = np.arange(1, 7)
-    return go.Mesh3d(x=_r(v[:, 0]), y=_r(v[:, 1]), z=_r(v[:, 2]), i=[0] * 6, j=k.tolist(),
-                     k=(k % 6 + 1).tolist(), color=color, opacity=opacity, flatshading=True, hoverinfo="skip",
-                     showlegend=False)
+    return _trace("mesh3d", x=_r(v[:, 0]), y=_r(v[:, 1]), z=_r(v[:, 2]), i=[0] * 6, j=k.tolist(),
+                  k=(k % 6 + 1).tolist(), color=color, opacity=opacity, flatshading=True, hoverinfo="skip",
+                  showlegend=False)
 
 
-def _ghost(platform: Platform, top: np.ndarray, order: np.ndarray, legend: bool, full: bool) -> go.Scatter3d:
+def _ghost(platform: Platform, top: np.ndarray, order: np.ndarray, legend: bool, full: bool) -> dict:
     """The top plate and legs at q_d, in one trace (the ring, then the legs, separated by gaps)."""
     ring = _closed(top, order)
     legs = _segments(platform.base_points, top)
     x, y, z = ([*ring[d], None, *legs[d]] for d in range(3))
     if not full:
-        return go.Scatter3d(x=x, y=y, z=z)
-    return go.Scatter3d(x=x, y=y, z=z, mode="lines", line=dict(color=_GHOST, width=4, dash="dash"),
-                        name="reference pose q_d (ghost)", legendgroup="ghost", showlegend=legend, hoverinfo="skip")
+        return _trace("scatter3d", x=x, y=y, z=z)
+    return _trace("scatter3d", x=x, y=y, z=z, mode="lines", line=dict(color=_GHOST, width=4, dash="dash"),
+                  name="reference pose q_d (ghost)", legendgroup="ghost", showlegend=legend, hoverinfo="skip")
 
 
 def _frame_name(i: int) -> str:
@@ -323,22 +351,23 @@ def _fix_scenes(fig: go.Figure, platform: Platform, sampled: list[dict], panels:
             camera=dict(eye=dict(x=1.6, y=-1.6, z=0.9)))
 
 
-def animation_html(fig: go.Figure, title: str = "stewart animate") -> str:
-    """The figure as one self-contained HTML page: plotly.js inlined, no MathJax, no request to any
-    server (no geo traces, so no topojson either)."""
+def animation_html(fig: go.Figure | dict, title: str = "stewart animate") -> str:
+    """The figure (:func:`animation_figure` or :func:`animation_figure_dict`) as one self-contained
+    HTML page: plotly.js inlined, no MathJax, no request to any server (no geo traces, so no
+    topojson either)."""
     import html
     page = pio.to_html(fig, include_plotlyjs=True, full_html=True, include_mathjax=False, auto_play=False,
                        div_id=DIV_ID, config=_CONFIG, validate=False)
     return page.replace("<head>", f"<head><title>{html.escape(title)}</title>", 1)
 
 
-def animation_html_fragment(fig: go.Figure, include_plotlyjs: bool = False, div_id: str = DIV_ID) -> str:
+def animation_html_fragment(fig: go.Figure | dict, include_plotlyjs: bool = False, div_id: str = DIV_ID) -> str:
     """The figure as a ``<div>`` and its ``<script>``, to embed in a page.
 
     Parameters
     ----------
-    fig : plotly.graph_objects.Figure
-        From :func:`animation_figure`.
+    fig : plotly.graph_objects.Figure or dict
+        From :func:`animation_figure`, or its figure dict from :func:`animation_figure_dict`.
     include_plotlyjs : bool
         Inline plotly.js (about 4.8 MB) in the fragment. A page that embeds several animations
         inlines it once: True for the first fragment, False for the others. False alone needs the
