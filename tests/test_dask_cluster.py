@@ -52,10 +52,11 @@ class Cluster:
         return Client(self.address, timeout=30, set_as_default=False)
 
     def worker_pids(self) -> list[int]:
-        """The worker processes (the nanny's children), once one is connected."""
+        """The worker processes (the nanny's children) that answer, once one is connected. A worker
+        just killed may still be listed by the scheduler for a moment: it does not answer, and is left out."""
         with self.client() as client:
             client.wait_for_workers(1, timeout=START_WITHIN)
-            return sorted(client.run(os.getpid).values())
+            return sorted(client.run(os.getpid, on_error="ignore").values())
 
 
 def _stop(proc: subprocess.Popen) -> None:
@@ -215,7 +216,7 @@ def test_a_worker_killed_mid_campaign_then_the_sweep_killed_and_resumed_gives_th
         os.kill(old_worker, signal.SIGKILL)  # the nanny starts another worker; the scheduler reruns its batch
         before = written()
         wait_for("writing a part file with the new worker", lambda: written() > before)
-        assert cluster.worker_pids() != [old_worker]
+        wait_for("the nanny's new worker answering", lambda: cluster.worker_pids() not in ([], [old_worker]))
         os.kill(sweep.pid, signal.SIGKILL)
         sweep.wait(timeout=10)
     finally:
