@@ -23,7 +23,8 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
 # Two workers, whole files each (module fixtures are built once), the longest files first
-# (tests/conftest.py, HEAVY_FIRST): the suite fits in 10 minutes on 2 cores.
+# (tests/conftest.py, HEAVY_FIRST; the kernels are compiled once before the workers start). The budget is
+# 6 minutes on 2 cores from a fresh clone; it takes about 12 today, and cutting it is open work.
 test: $(STAMP)
 	$(PY) -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder
 
