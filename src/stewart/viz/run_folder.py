@@ -124,7 +124,7 @@ def load_run_folder(run_dir: Path, controllers: tuple[str, ...] = (), scenario: 
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         what = "nothing" if not run_dir.exists() else "not a folder"
-        raise ValidationError("RUN_DIR", str(run_dir), f"{_WHAT}; there is {what} at that path")
+        raise ValidationError("RUN_DIR", str(run_dir), f"there is {what} at that path; {_WHAT} is needed")
     summary_path = run_dir / "summary.json"
     summary = _read_summary(summary_path)
     src = str(summary_path)
@@ -141,7 +141,7 @@ def load_run_folder(run_dir: Path, controllers: tuple[str, ...] = (), scenario: 
 
 def _read_summary(path: Path) -> dict:
     if path_kind(path) == "nothing":
-        raise ValidationError("RUN_DIR", str(path.parent), f"{_WHAT}; it holds no summary.json")
+        raise ValidationError("RUN_DIR", str(path.parent), f"it holds no summary.json; {_WHAT} (with its summary.json) is needed")
     try:
         # A regular file under the cap, refused from its stat otherwise: a FIFO is never waited on.
         with open_regular_file(path, "summary.json", _MAX_SUMMARY_BYTES, str(path.parent)) as fh:
@@ -149,13 +149,14 @@ def _read_summary(path: Path) -> dict:
     except ValidationError:
         raise
     except (OSError, UnicodeDecodeError, ValueError) as err:
-        raise ValidationError("RUN_DIR", str(path.parent), f"{_WHAT} with a readable summary.json ({err})") from None
+        raise ValidationError("RUN_DIR", str(path.parent), f"its summary.json cannot be read ({err}); {_WHAT} with a readable "
+                              "summary.json is needed") from None
     ok = (isinstance(summary, dict) and isinstance(summary.get("runs"), dict) and summary["runs"]
           and isinstance(summary.get("source"), str)
           and all(_positive(summary.get(k)) for k in ("duration", "force_limit")))
     if not ok:
-        raise ValidationError("RUN_DIR", str(path.parent), f"{_WHAT}; its summary.json lacks the runs, the scenario "
-                                                          "source, the duration or the force limit")
+        raise ValidationError("RUN_DIR", str(path.parent), "its summary.json lacks the runs, the scenario source, "
+                              f"the duration or the force limit; {_WHAT} with a whole summary.json is needed")
     return summary
 
 
@@ -177,8 +178,8 @@ def _table_file(run_dir: Path, name: str) -> Path:
     if len(found) != 1:
         listed = ", ".join(f"{name}.{fmt}" for fmt in FORMATS)
         why = "none" if not found else "more than one"
-        raise ValidationError("RUN_DIR", str(run_dir), f"{_WHAT} with one table of the run {name!r} ({listed}); "
-                                                       f"it holds {why}")
+        raise ValidationError("RUN_DIR", str(run_dir), f"it holds {why} of the tables of the run {name!r} "
+                              f"({listed}); {_WHAT} with exactly one is needed")
     return found[0]
 
 
