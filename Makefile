@@ -12,8 +12,13 @@ $(PY):
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet uv || true
 
+# Bytecode is compiled at install (uv's --compile-bytecode; pip does it by default), and stewart's own
+# sources too: where PYTHONDONTWRITEBYTECODE is set, a venv without .pyc files recompiles numpy, scipy,
+# matplotlib and the rest from source in every process (about 3 s of CPU each, and the suite starts
+# hundreds of processes).
 $(STAMP): $(PY) pyproject.toml
-	$(VENV)/bin/uv pip install --python $(PY) --quiet -e '.[test,video,xarray]' || $(PY) -m pip install --quiet -e '.[test,video,xarray]'
+	$(VENV)/bin/uv pip install --python $(PY) --quiet --compile-bytecode -e '.[test,video,xarray]' || $(PY) -m pip install --quiet -e '.[test,video,xarray]'
+	$(PY) -m compileall -q -j 0 src
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -15,7 +15,9 @@ import numpy as np
 
 import stewart as st
 from stewart.certify.design_region import DesignRegion
+from stewart.certify.enclose import _leaf_bounds
 from stewart.certify.envelope import certify_scenario
+from stewart.certify.inertia import _mass_enclosure
 from stewart.simulation import build_controller
 
 SCENARIO = Path(__file__).parents[1] / "scenarios" / "certified.toml"
@@ -24,18 +26,26 @@ SCENARIO = Path(__file__).parents[1] / "scenarios" / "certified.toml"
 def main(repeats: int = 3) -> None:
     sc = st.load_scenario(SCENARIO)
     for name in ("TCAC", "AC"):
-        secs = []
+        secs, cpu = [], []
         for _ in range(repeats):
+            # each repeat from cold: the leaves enclosed by the previous one are kept per process
+            _leaf_bounds.cache_clear()
+            _mass_enclosure.cache_clear()
+            cpu0 = time.process_time()
             env = certify_scenario(sc, name, theorem=False)
+            cpu.append(time.process_time() - cpu0)
             secs.append(env.seconds)
-        print(f"certify_scenario {name}: median {np.median(secs):.1f} s over {repeats}; {env.iterations} iteration(s); "
+        print(f"certify_scenario {name}: median {np.median(secs):.1f} s ({np.median(cpu):.1f} s CPU) over {repeats}; "
+              f"{env.iterations} iteration(s); "
               f"|tau| <= {env.force_bound:.4g} N (a pose reaches {np.max(env.force.lower):.4g} N, gap "
               f"{env.force.gap:.3f}); R = q_d +- {env.radius.max():.4f}")
     env = certify_scenario(sc, "AC", theorem=False)
-    t0 = time.perf_counter()
+    _leaf_bounds.cache_clear()
+    _mass_enclosure.cache_clear()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     region = DesignRegion.build(sc, "AC", *env.region, max_leaves=1024)
-    print(f"DesignRegion.build over the AC region: {time.perf_counter() - t0:.1f} s, "
-          f"{region.enclosure.n_leaves} leaves")
+    print(f"DesignRegion.build over the AC region: {time.perf_counter() - t0:.1f} s "
+          f"({time.process_time() - cpu0:.1f} s CPU, from cold), {region.enclosure.n_leaves} leaves")
     gains = build_controller(sc.controller("AC")).bound_gains(sc.model)
     rng = np.random.default_rng(0)
     times, certified = [], 0

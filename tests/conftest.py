@@ -54,7 +54,7 @@ def table1_gains(**overrides):
 #: instead of one waiting for the other's last long file. Measured with ``--durations=0``; the order
 #: only changes how the files are shared, never what runs.
 HEAVY_FIRST = (
-    "test_reproduce.py", "test_certify_bound.py", "test_kill_matrix.py", "test_input_hardening.py",
+    "test_reproduce.py", "test_certify_bound.py", "test_kill_matrix.py", "test_signals_more.py", "test_input_hardening.py",
     "test_certify_envelope.py", "test_design_cli.py", "test_campaign_reliability.py", "test_certify_inertia.py",
     "test_campaign.py", "test_analysis_advice.py", "test_reliability.py", "test_certify_lyapunov.py",
 )
@@ -80,11 +80,8 @@ _WARM_LOOP = "from stewart._jit.warmup import warm_in_parallel\nwarm_in_parallel
 
 def _kernels_cached() -> bool:
     from stewart import fast
-    from stewart._jit.closed_loop import run_rk4_periods, warm_segment
-    from stewart._jit.sampling import sample_step
-    from stewart._jit.warmup import _cached
-    return all(_cached(k) for k in (sample_step, warm_segment, run_rk4_periods, fast._jacobian_one,
-                                    fast._forward_dynamics_batch))
+    from stewart._jit.warmup import _cached, loop_cached
+    return loop_cached() and all(_cached(k) for k in (fast._jacobian_one, fast._forward_dynamics_batch))
 
 
 def pytest_configure(config):

@@ -114,6 +114,13 @@ def scenario_unreadable(draw) -> Case:
                 ("plant.file", "{dir}/plat.toml"))
 
 
+#: Nesting depths: just past the limit (32), and past Python's recursion limit (1000).
+_DEPTHS = st_.one_of(st_.integers(34, 200), st_.sampled_from([1000, 3000, 10_000]))
+#: Dotted keys stop at 3000 parts, past the recursion limit too: tomllib's time grows with the
+#: square of a dotted key's length (about 1.3 s of CPU for 10 000 parts, 25 s for 40 000).
+MAX_DOTTED = 3000
+
+
 def _deep_value(draw, depth: int) -> str:
     kind = draw(st_.sampled_from(["array", "table", "mixed"]))
     if kind == "array":
@@ -125,8 +132,10 @@ def _deep_value(draw, depth: int) -> str:
 
 @st_.composite
 def scenario_nesting(draw) -> Case:
-    depth = draw(st_.one_of(st_.integers(34, 200), st_.sampled_from([1000, 3000, 10_000])))
+    depth = draw(_DEPTHS)
     where = draw(st_.sampled_from(["top", "task", "q0", "dotted", "dotted_task"]))
+    if where in ("dotted", "dotted_task"):
+        depth = min(depth, MAX_DOTTED)
     if where == "dotted":
         parts = [f"k{i}" for i in range(depth)]
         return _case("nesting", ".".join(parts) + " = 1\n" + _scenario_text(SCENARIO), "k0.k1.k2")
@@ -347,10 +356,11 @@ def platform_unreadable(draw) -> Case:
 
 @st_.composite
 def platform_nesting(draw) -> Case:
-    depth = draw(st_.one_of(st_.integers(34, 200), st_.sampled_from([1000, 3000, 10_000])))
+    depth = draw(_DEPTHS)
     where = draw(st_.sampled_from(["top", "base_points", "dotted", "in_table"]))
     data = deepcopy(PLATFORM)
     if where == "dotted":
+        depth = min(depth, MAX_DOTTED)
         return _platform_case("nesting", ".".join(f"k{i}" for i in range(depth)) + " = 1\n" + tomli_w.dumps(data),
                               "k0.k1.k2")
     value = _deep_value(draw, depth)

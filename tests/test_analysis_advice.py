@@ -91,21 +91,10 @@ def apply_and_recheck(tmp_path, report, entry) -> dict:
 
 # --- the advice works: written into the scenario, the item passes ------------------------------
 
-REPRESENTATIVE = [("at_q0_rowwise_max", "LD"), ("at_q0_bound39", "LP1, LP2, LD"), ("condition1", "epsilon"),
-                  ("condition2", "LD"), ("condition3", "KD")]
-
-
-@pytest.mark.parametrize("fixes, gain", REPRESENTATIVE)
-@pytest.mark.slow
-def test_advised_change_written_into_the_scenario_makes_the_item_pass(tmp_path, paper_report, fixes, gain):
-    entry = advice_of(paper_report, "TCAC", fixes, gain)
-    after = apply_and_recheck(tmp_path, paper_report, entry)
-    assert item_passes(after, "TCAC", fixes), entry["text"]
-    assert not [a for a in after["advice"] if a["fixes"] == fixes]  # nothing left to advise on that item
-
-
 @pytest.mark.slow
 def test_every_reachable_advice_on_paper_makes_its_item_pass(tmp_path, paper_report):
+    """Each distinct advised change is written into a copy of the scenario and checked again: about
+    15 checks of a few seconds each (the box bounds' L-BFGS-B refinement), which keeps this slow."""
     reachable = [a for a in paper_report["advice"] if a["reachable"]]
     assert {a["controller"] for a in reachable} == {"TCAC", "AC"}
     assert {a["fixes"] for a in reachable} == set(BOUND_ITEMS) | {"condition1", "condition2", "condition3"}
@@ -118,6 +107,7 @@ def test_every_reachable_advice_on_paper_makes_its_item_pass(tmp_path, paper_rep
         after = apply_and_recheck(tmp_path, paper_report, entries[0])
         for entry in entries:
             assert item_passes(after, entry["controller"], entry["fixes"]), entry["text"]
+            assert not [a for a in after["advice"] if a["fixes"] == entry["fixes"]]  # nothing left to advise on it
 
 
 def test_paper_advice_covers_each_failing_item_and_reads_as_one_line(paper_report):

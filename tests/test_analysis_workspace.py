@@ -1,14 +1,14 @@
 """Workspace maps against the model's own functions at the grid's poses, and `stewart workspace`."""
 
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from typer.testing import CliRunner
 
 import stewart as st
 from stewart.analysis.workspace import workspace_figure, workspace_slice
+from stewart.cli import app
 from stewart.errors import ValidationError
 
 PLATFORM = st.presets.mathworks(stroke=(2.4, 4.6))
@@ -73,19 +73,22 @@ def test_the_figure_is_byte_stable(tmp_path, tilted):
     assert a.read_bytes() == b.read_bytes() and a.stat().st_size > 10_000
 
 
-@pytest.mark.subprocess
+@pytest.mark.slow
 def test_the_command_writes_a_new_file_only(tmp_path):
+    """In this process (CliRunner): the output and the refusals are tested, not the process. Slow: the
+    first figure costs seconds (matplotlib)."""
     out = tmp_path / "ws.png"
-    cmd = [sys.executable, "-m", "stewart", "workspace", "mathworks", "--out", str(out), "--n", "21",
-           "--z", "0", "--z", "0.5", "--tilt", "0,0,0", "--stroke", "2.4", "4.6"]
-    res = subprocess.run(cmd, capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr
-    assert out.stat().st_size > 10_000 and res.stdout.count("reachable") == 2
+    args = ["workspace", "mathworks", "--out", str(out), "--n", "21", "--z", "0", "--z", "0.5", "--tilt", "0,0,0",
+            "--stroke", "2.4", "4.6"]
+    runner = CliRunner()
+    res = runner.invoke(app, args)
+    assert res.exit_code == 0, res.output
+    assert out.stat().st_size > 10_000 and res.output.count("reachable") == 2
     before = out.read_bytes()
-    again = subprocess.run(cmd, capture_output=True, text=True)
-    assert again.returncode == 2 and "--force" in again.stderr and out.read_bytes() == before
-    bad = subprocess.run(cmd[:6] + [str(tmp_path / "x.png"), "--tilt", "1,2"], capture_output=True, text=True)
-    assert bad.returncode == 2 and "--tilt" in bad.stderr and not (tmp_path / "x.png").exists()
+    again = runner.invoke(app, args)
+    assert again.exit_code == 2 and "--force" in again.output and out.read_bytes() == before
+    bad = runner.invoke(app, args[:3] + [str(tmp_path / "x.png"), "--tilt", "1,2"])
+    assert bad.exit_code == 2 and "--tilt" in bad.output and not (tmp_path / "x.png").exists()
 
 
 @pytest.mark.slow

@@ -196,18 +196,20 @@ def test_shipped_campaigns_expand():
 
 @pytest.mark.subprocess
 @pytest.mark.slow
-def test_dask_local_cluster_gives_the_same_rows_as_the_process_pool(tmp_path):
+def test_dask_local_cluster_gives_the_same_rows_as_a_serial_run(tmp_path):
+    """The reference runs in this process: the process pool is held to the same rows by
+    test_sigkill_then_resume_equals_an_uninterrupted_run."""
     camp = _campaign(tmp_path, FORTY)
-    pool = run_campaign(camp, tmp_path / "pool", workers=2, progress=False)
+    serial = run_campaign(camp, tmp_path / "serial", scheduler="serial", progress=False)
     dask = run_campaign(camp, tmp_path / "dask", scheduler="local:2", progress=False)
-    assert pool["computed"] == dask["computed"] == 40
-    a, b = read_runs(tmp_path / "pool"), read_runs(tmp_path / "dask")
+    assert serial["computed"] == dask["computed"] == 40
+    a, b = read_runs(tmp_path / "serial"), read_runs(tmp_path / "dask")
     assert a.num_rows == 40 and a.equals(b)
     rows = a.to_pydict()
     assert rows["run_id"] == sorted(rows["run_id"])
     assert set(rows["status"]) <= {"completed", "singular", "diverged", "stopped"}
     assert all(s == 401 for s, st in zip(rows["samples"], rows["status"]) if st == "completed")  # 0.2 s / 0.5 ms + 1
-    assert len(list((tmp_path / "pool" / "runs").glob("part-*.parquet"))) == 10  # batches of 4
+    assert len(list((tmp_path / "serial" / "runs").glob("part-*.parquet"))) == 10  # batches of 4
 
 
 def test_same_seed_gives_identical_rows_and_another_seed_other_draws(tmp_path):
@@ -302,7 +304,8 @@ low = 0.5
 high = 0.7
 samples = 40
 """
-    camp = _campaign(tmp_path, body, T=2.0)
+    # 1 s runs: the 80 last about a second of the pool's time, so the kill lands with most to do
+    camp = _campaign(tmp_path, body, T=1.0)
     total, window = 80, 2 * 2 * 2  # runs; at most 2 x workers batches of 2 in flight
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "stewart.cli", "sweep", str(camp), "--out", str(out), "--workers", "2", "--no-progress"]
@@ -328,9 +331,9 @@ samples = 40
         p.kill()
     assert not gone, "pool workers outlived the killed sweep"
 
-    res = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    assert res.returncode == 0, res.stderr
-    ref = run_campaign(camp, tmp_path / "ref", workers=2, progress=False)
+    res = CliRunner().invoke(app, cmd[3:])  # the same command resumes; in this process, with its own pool
+    assert res.exit_code == 0, res.output
+    ref = run_campaign(camp, tmp_path / "ref", scheduler="serial", progress=False)  # uninterrupted, in this process
     assert ref["computed"] == total
     final = read_runs(out)
     assert final.num_rows == total and final.equals(read_runs(tmp_path / "ref"))

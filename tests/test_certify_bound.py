@@ -38,22 +38,35 @@ def dense_maximum(platform, lo, hi, gains, seed, samples=20_000):
     return best
 
 
-# liu-6-3 is about six times worse conditioned (|J^-1| and the bound ~2.5e6 N against ~4e5 N):
-# its boxes are kept to half-widths 0.01-0.02 so that a few hundred leaves prove them regular.
-CASES = [("mathworks", s, 0.02, 0.1) for s in range(16)] + [("liu-6-3", s, 0.01, 0.02) for s in range(4)]
+# One box per path through the branch and bound (seeds of `random_box`, 100 + seed), not twenty boxes
+# down the same few paths: the per-leaf enclosures are checked entrywise on their own
+# (test_leaf_enclosures_contain_sampled_values), so what these add is the search around them.
+#   mathworks 9   the root alone proves the gap (one leaf, no split);
+#   mathworks 3   every leaf proven regular, a few splits (8 leaves);
+#   mathworks 7   a leaf not proven regular at first is split until its children are (16 leaves);
+#   mathworks 15  a deep refinement, irregular leaves at several depths (117 leaves);
+#   mathworks 12  the budget runs out first (64 leaves, gap above 1 + rel_gap): the bound of an
+#                 unfinished search must hold too;
+#   liu-6-3 3     the worse-conditioned preset (|J^-1| and the bound about six times mathworks');
+#                 its boxes are kept to half-widths 0.01-0.02 so that a few hundred leaves prove
+#                 them regular.
+CASES = [("mathworks", 9, 0.02, 0.1, 512), ("mathworks", 3, 0.02, 0.1, 512), ("mathworks", 7, 0.02, 0.1, 512),
+         ("mathworks", 15, 0.02, 0.1, 512), ("mathworks", 12, 0.02, 0.1, 64), ("liu-6-3", 3, 0.01, 0.02, 512)]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("preset,seed,half_min,half_max", CASES)
-def test_upper_bounds_dense_sampled_maximum(preset, seed, half_min, half_max):
+@pytest.mark.parametrize("preset,seed,half_min,half_max,max_leaves", CASES)
+def test_upper_bounds_dense_sampled_maximum(preset, seed, half_min, half_max, max_leaves):
     platform = st.presets.by_name(preset)
     lo, hi = random_box(np.random.default_rng(100 + seed), half_min, half_max)
-    cert = force_bound(platform, lo, hi, PAPER_TCAC, rel_gap=1.0, max_leaves=512)
+    cert = force_bound(platform, lo, hi, PAPER_TCAC, rel_gap=1.0, max_leaves=max_leaves)
     sampled = dense_maximum(platform, lo, hi, PAPER_TCAC, seed)
     assert cert.singular_leaf is None and np.all(np.isfinite(cert.upper))  # else the check below is empty
     assert np.all(cert.upper >= sampled), (cert.upper, sampled)
     assert cert.upper39 >= cert.upper.max()  # the row-wise bound's maximum is below (39)'s
     assert np.all(cert.upper >= cert.lower) and cert.gap >= 1.0
+    if max_leaves < 512:  # the case is there for the budget stop: make sure it is the one taken
+        assert cert.leaves == max_leaves and cert.gap > 2.0
 
 
 def test_upper_bounds_dense_sampled_maximum_quick():
@@ -198,3 +211,23 @@ def test_gain_free_enclosure_certifies_any_gains():
     cert = certify_gains(enc, PAPER_TCAC)
     assert np.all(cert.upper >= dense_maximum(platform, lo, hi, PAPER_TCAC, 5, samples=5000))
     assert np.all(cert.upper >= cert.lower) and 1.0 <= cert.gap < 1.5
+
+
+def test_a_leaf_is_enclosed_once_per_platform_and_kept_read_only():
+    """Certificates over one box with other gains walk the same gain-free tree: a second one computes
+    no leaf again, and the kept bounds cannot be changed behind a later certificate's back."""
+    from stewart.certify.enclose import _leaf_bounds, leaf_bounds
+    platform = st.presets.mathworks()
+    lo, hi = Q_REF - 0.004, Q_REF + 0.004
+    leaf = leaf_bounds(platform, lo, hi)
+    assert leaf_bounds(platform, lo.copy(), hi.copy()) is leaf
+    assert leaf_bounds(st.presets.mathworks(), lo, hi) is leaf  # the same numbers in another object
+    with pytest.raises(ValueError):
+        leaf.JinvT_abs[0, 0] = 0.0
+    first = force_bound(platform, lo, hi, PAPER_TCAC, rel_gap=1e-9, max_leaves=2, samples=0)
+    misses = _leaf_bounds.cache_info().misses
+    other = BoundedGains(LP1=2e5, LP2=0.0, LD=3e4, KP1=1.0, KP2=1.0, KD=1.0, alpha=1.0, Gamma=0.0,
+                         epsilon=0.0, phi_min=[900.0, 50.0, 20.0], phi_max=[1500.0, 120.0, 80.0],
+                         phi0=[900.0, 50.0, 20.0])
+    second = force_bound(platform, lo, hi, other, rel_gap=1e-9, max_leaves=2, samples=0)
+    assert _leaf_bounds.cache_info().misses == misses and first.leaves == second.leaves == 2

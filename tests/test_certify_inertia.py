@@ -117,6 +117,17 @@ def test_mass_enclosure_contains_the_compiled_model_and_its_partials():
     assert np.all((lower_bound(M_centre) <= Mc + 1e-9) & (Mc - 1e-9 <= upper_bound(M_centre)))
 
 
+def test_mass_enclosure_is_computed_once_per_leaf_and_kept_read_only():
+    """The mass constants, xi_chi and the disturbance speeds ask for the same leaves: the second ask
+    is the kept result, which no caller can change."""
+    lo, hi = _random_box(np.random.default_rng(5))
+    first = mass_enclosure(MW, lo, hi)
+    again = mass_enclosure(MW, lo.copy(), hi.copy())
+    assert all(a is b for a, b in zip(first, again))
+    with pytest.raises(ValueError):
+        first[0][0, 0] = 0.0
+
+
 def test_dual_numbers_at_a_point_match_complex_step_partials():
     q = np.array([0.1, 0.2, -0.1, 0.2, 0.1, -0.3])
     M_dual = st.dynamics.model._mass_matrix(LIU, dual_box(box_balls(q, q)))

@@ -110,23 +110,29 @@ def test_lyapunov_lower_bound_on_sampled_states(plant, mass):
 
 @pytest.mark.slow
 def test_speed_bound_holds_on_the_sublevel_set(plant, mass):
-    """States on the level set V = V_bar (velocity scaled along random directions) obey the speed bound."""
-    from scipy.optimize import brentq
+    """States on the level set V = V_bar (velocity scaled along random directions) obey the speed bound.
+
+    (24) is exactly quadratic in the velocity, V(q, s u) = a + b s + c s^2, so the level crossing
+    along each direction comes from three batched evaluations instead of a root search; V at the
+    crossing is evaluated once more to check it."""
     level = 150.0
     r = sublevel_radius(GAINS, mass.m_bar, arb(level))
     v = speed_bound(GAINS, arb(level), mass.m_low, r)
     rng = np.random.default_rng(2)
-    ratios = []
+    Q, U, PH = [], [], []
     for _ in range(60):
-        q = QD + rng.uniform(-1, 1, 6) * np.minimum(r, W) / 4
+        Q.append(QD + rng.uniform(-1, 1, 6) * np.minimum(r, W) / 4)
         u = rng.normal(size=6)
-        u /= np.linalg.norm(u)
-        ph = rng.uniform(GAINS.phi_min, GAINS.phi_max)
-        V = lambda s: lyapunov_24(plant, GAINS, q, s * u, QD, ph, plant.phi)[0] - level  # noqa: E731
-        if V(0.0) >= 0:
-            continue
-        s = brentq(V, 0.0, 100.0, xtol=1e-12)
-        ratios.append(np.max(np.abs(s * u) / v))
+        U.append(u / np.linalg.norm(u))
+        PH.append(rng.uniform(GAINS.phi_min, GAINS.phi_max))
+    Q, U, PH = map(np.array, (Q, U, PH))
+    V0, V1, Vm1 = (lyapunov_24(plant, GAINS, Q, s * U, QD, PH, plant.phi) - level for s in (0.0, 1.0, -1.0))
+    inside = V0 < 0
+    a, b, c = V0[inside], 0.5 * (V1 - Vm1)[inside], (0.5 * (V1 + Vm1) - V0)[inside]
+    s = (-b + np.sqrt(b * b - 4 * a * c)) / (2 * c)  # the positive root (a < 0 < c)
+    crossing = lyapunov_24(plant, GAINS, Q[inside], s[:, None] * U[inside], QD, PH[inside], plant.phi)
+    np.testing.assert_allclose(crossing, level, rtol=1e-9)
+    ratios = np.max(np.abs(s[:, None] * U[inside]) / v, axis=1)
     assert len(ratios) > 20
     assert max(ratios) <= 1.0
     assert max(ratios) > 0.2  # the bound is not vacuous

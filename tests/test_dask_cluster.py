@@ -1,4 +1,4 @@
-"""`stewart sweep --scheduler tcp://` and `stewart design --dask tcp://` on a real Dask cluster: a
+"""`stewart sweep --scheduler tcp://` and `stewart design --scheduler tcp://` on a real Dask cluster: a
 `dask scheduler` and a `dask worker` (under its nanny) started by this file on 127.0.0.1, with a
 free port, and stopped at the end. A worker killed in the middle of a campaign, then the sweep
 killed and resumed: the dataset ends with the rows of a run that was never interrupted."""
@@ -154,6 +154,8 @@ def test_sweep_through_a_real_scheduler_gives_the_rows_of_a_serial_run(cluster, 
 
 
 def test_design_through_a_real_scheduler_runs_its_trials_on_the_shared_storage(cluster, tmp_path):
+    # --scheduler, as on sweep; its older name --dask reaches the same code (test_design_cli runs it on local:1)
+    option, trials = "--scheduler", 2
     path = short_scenario_file(tmp_path, duration=0.1, move=0.02)
     res = CliRunner().invoke(
         app,
@@ -165,18 +167,30 @@ def test_design_through_a_real_scheduler_runs_its_trials_on_the_shared_storage(c
             "--out",
             str(tmp_path / "out"),
             "--trials",
-            "2",
+            str(trials),
             "--draws",
             "0",
-            "--dask",
+            option,
             cluster.address,
             "--no-progress",
         ],
     )
     assert res.exit_code in (0, 3), res.output  # 3: no trial certified (the verdict, not a failure)
-    assert "2 trials (2 new)" in " ".join(res.output.split())
-    assert _complete(tmp_path / "out.optuna.db") == 2
+    assert f"{trials} trials ({trials} new)" in " ".join(res.output.split())
+    assert _complete(tmp_path / "out.optuna.db") == trials
     assert (tmp_path / "out" / "trials.csv").is_file()
+
+
+def test_the_cluster_refuses_workers_and_reproduce_says_it_runs_on_this_machine(cluster, tmp_path):
+    """A live address is still refused where it cannot be used, before anything is written."""
+    for args, option in (
+        (["sweep", str(_campaign(tmp_path, _grid(1), T=0.02)), "--out", str(tmp_path / "o"), "--workers", "2"], "--workers"),
+        (["reproduce", "--out", str(tmp_path / "r")], "--scheduler"),
+    ):
+        res = CliRunner().invoke(app, [*args, "--scheduler", cluster.address])
+        lines = [line for line in res.output.splitlines() if line.strip()]
+        assert res.exit_code == 2 and len(lines) == 1 and lines[0].startswith("error:") and option in lines[0], res.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.toml"]
 
 
 def test_a_worker_killed_mid_campaign_then_the_sweep_killed_and_resumed_gives_the_uninterrupted_rows(cluster, tmp_path):

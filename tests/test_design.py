@@ -164,7 +164,7 @@ def test_search_space_refuses_values_outside_it():
 def test_search_space_refuses_unknown_and_non_bounded_controllers(tmp_path):
     path = short_scenario_file(tmp_path, extra_controllers=[{"name": "PD", "type": "pd", "KP": 1e5, "KD": 1e4}])
     sc = load_scenario(path)
-    for name, words in (("nope", "one of the scenario's controllers"), ("PD", "type tcac or ac")):
+    for name, words in (("nope", "one of the scenario's controllers"), ("PD", "a type with a design space (tcac, ac")):
         with pytest.raises(ValidationError) as err:
             search_space(sc, name)
         assert err.value.field == "--controller" and words in err.value.allowed

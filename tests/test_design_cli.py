@@ -130,11 +130,13 @@ def test_sigkill_of_the_whole_command_and_a_rerun_resume_the_study(tmp_path):
     assert 2 <= first < second < total  # each stopped part-way
     assert not (tmp_path / "out").exists()  # the output folder is written at the end only
 
-    serial = [*cmd[:-2], "1", "--no-progress"]  # the same storage and study; one process is enough to finish
-    res = subprocess.run(serial, check=False, capture_output=True, text=True, timeout=300)
-    assert res.returncode in (0, 3), res.stderr
-    m = re.search(r"(\d+) trials \((\d+) new\)", res.stdout)
-    assert m, res.stdout
+    # The same storage and study, finished serially in this process: the resume reads the database,
+    # no process behaviour is left to test, and a third command would cost its start-up again.
+    serial = [*cmd[3:-2], "1", "--no-progress"]
+    res = runner.invoke(app, serial)
+    assert res.exit_code in (0, 3), res.output
+    m = re.search(r"(\d+) trials \((\d+) new\)", " ".join(res.output.split()))
+    assert m, res.output
     assert (int(m.group(1)), int(m.group(2))) == (total, total - second)
     assert _complete(db) == total
     rows = (tmp_path / "out" / "trials.csv").read_text().splitlines()[1:]

@@ -129,7 +129,9 @@ def test_a_pipe_that_closes_at_once_ends_quietly(tmp_path):
 
 @pytest.mark.slow
 def test_a_bad_matplotlib_backend_does_not_stop_a_figure(tmp_path):
-    """The command line writes figures to files only: MPLBACKEND, even misspelt, does not matter."""
+    """The command line writes figures to files only: MPLBACKEND, even misspelt, does not matter.
+
+    A process of its own, as heavy as its imports: matplotlib reads MPLBACKEND when it is first imported."""
     scenario = tmp_path / "short.toml"
     text = (ROOT / "scenarios" / "paper.toml").read_text()
     scenario.write_text(

@@ -408,13 +408,15 @@ def test_replace_cannot_build_an_invalid_scenario(change, key):
     assert err.value.field == key and err.value.source == "s.toml"
 
 
-def test_replace_with_valid_values_still_works_and_is_cheap():
+def test_replace_with_valid_values_gives_a_new_scenario_and_leaves_the_old_one():
+    """Its cost (a replace validates again) is benchmarks/bench_scenario_replace.py's to measure."""
     sc = scenario_from_dict(copy.deepcopy(SCENARIO), "s.toml")
-    t0 = time.perf_counter()
-    for _ in range(1000):
-        short = dataclasses.replace(sc, duration=sc.control_period, disturbances=())
-    assert (time.perf_counter() - t0) / 1000 < 1e-3
-    assert short.n_steps == 1
+    short = dataclasses.replace(sc, duration=sc.control_period, disturbances=())
+    assert (short.duration, short.n_steps, short.disturbances) == (sc.control_period, 1, ())
+    assert sc.n_steps == 100 and len(sc.disturbances) == 1  # the original is untouched
+    unchanged = [f.name for f in dataclasses.fields(sc) if f.name not in ("duration", "disturbances")]
+    assert all(np.array_equal(getattr(short, n), getattr(sc, n)) if isinstance(getattr(sc, n), np.ndarray)
+               else getattr(short, n) == getattr(sc, n) for n in unchanged)
 
 
 # -- 8. other hostile inputs ------------------------------------------------------------------------
@@ -489,3 +491,37 @@ def test_platform_files_still_round_trip(tmp_path):
         (tmp_path / f"{name}.toml").write_text(tomli_w.dumps(platform_to_dict(plat)))
         back = load_platform(tmp_path / f"{name}.toml")
         assert isinstance(back, Platform) and platform_to_dict(back) == platform_to_dict(plat)
+
+
+@pytest.mark.parametrize(
+    "key",
+    [
+        ".".join(f"k{i}" for i in range(40_000)) + " = 1",  # bare parts
+        ".".join(['"q"'] * 5_000) + " = 1",  # quoted parts
+        "[" + " . ".join(f"t{i}" for i in range(5_000)) + "]",  # a table header, spaced dots
+    ],
+)
+def test_a_dotted_key_of_thousands_of_parts_is_refused_before_the_parser_sees_it(key, tmp_path, monkeypatch):
+    """tomllib's time grows with the square of a dotted key's length (25 s of CPU for 40 000 parts,
+    a file under the size cap could take hours): such a key is refused by a linear pre-scan, so the
+    parser is never called."""
+    path = tmp_path / "deep.toml"
+    path.write_text(key + "\n", encoding="utf-8")
+
+    def no_parse(text):
+        raise AssertionError("tomllib was called")
+
+    monkeypatch.setattr(tomllib, "loads", no_parse)
+    with pytest.raises(ValidationError) as err:
+        read_toml(path, "scenario")
+    message = str(err.value)
+    assert "more than 1000 parts, line 1" in message and f"at most {MAX_DEPTH} levels" in message, message
+
+
+def test_a_string_value_with_thousands_of_dots_is_not_a_key(tmp_path):
+    """The pre-scan reads keys only: a value with thousands of dots, at the top or in a table,
+    parses as before."""
+    path = tmp_path / "dots.toml"
+    value = ".".join(["x"] * 5000)
+    path.write_text(f'note = "{value}"\n[a.b]\nc = "{value}"\n', encoding="utf-8")
+    assert read_toml(path, "scenario") == {"note": value, "a": {"b": {"c": value}}}

@@ -25,6 +25,8 @@ ANALYSIS_KERNELS = (fast._jacobian_batch, fast._gravity_regressor_batch, fast._m
 #: How the module doc splits the work between the two helpers: the RK4 step then the loop around
 #: it in one, the per-sample work and the analysis kernels in the other.
 HELPER_SPLIT = [("segment", "loop"), ("sampling", "analysis")]
+#: What the calling process then loads from the cache: every piece the helpers built.
+EVERY_PIECE = ("segment", "loop", "sampling", "analysis")
 
 
 def _takes_a_batch(dispatcher) -> bool:
@@ -124,15 +126,23 @@ def _patch_parallel(monkeypatch, cached: bool, fail_first=None):
 def test_with_a_warm_cache_no_helper_is_started(monkeypatch):
     log = _patch_parallel(monkeypatch, cached=True)
     warmup.warm_in_parallel()
-    assert log == [("warm", None)]  # every piece, loaded here
+    assert log == [("warm", EVERY_PIECE)]  # every piece, loaded here
 
 
 def test_a_cold_cache_is_built_by_two_helpers_then_loaded_here(monkeypatch):
     log = _patch_parallel(monkeypatch, cached=False)
     warmup.warm_in_parallel()
-    assert log == [*(("start", p) for p in HELPER_SPLIT), *(("wait", p) for p in HELPER_SPLIT), ("warm", None)]
+    assert log == [*(("start", p) for p in HELPER_SPLIT), *(("wait", p) for p in HELPER_SPLIT), ("warm", EVERY_PIECE)]
     started = {piece for p in HELPER_SPLIT for piece in p}
     assert started == set(warmup._PIECES)  # between them the helpers build every piece
+
+
+def test_stewart_run_builds_only_the_loop_on_two_helpers(monkeypatch):
+    """`stewart run` needs the closed loop, not the analysis kernels (about 45 s of CPU cold)."""
+    log = _patch_parallel(monkeypatch, cached=False)
+    warmup.warm_in_parallel(warmup.LOOP_SPLIT)
+    assert log == [("start", ("segment", "loop")), ("start", ("sampling",)), ("wait", ("segment", "loop")),
+                   ("wait", ("sampling",)), ("warm", ("segment", "loop", "sampling"))]
 
 
 def test_an_interrupt_while_waiting_ends_both_helpers_and_is_passed_on(monkeypatch):
@@ -168,3 +178,29 @@ def test_the_helper_command_runs_the_pieces_from_this_package_and_watches_this_p
     first_import = next(i for i, line in enumerate(lines) if line.startswith("from stewart"))
     assert any(f"os.getppid() != {os.getpid()}" in line for line in lines[:first_import])
     assert any("SIG_IGN" in line for line in lines[:first_import])
+
+
+def _run_paper_briefly(tmp_path, monkeypatch, cached: bool):
+    """`stewart run paper` for 0.02 s in this process, with the cache test answering ``cached`` and
+    the helpers replaced by a log of what they would build."""
+    from typer.testing import CliRunner
+
+    from stewart.cli import app
+    built = []
+    monkeypatch.setattr(warmup, "loop_cached", lambda: cached)
+    monkeypatch.setattr(warmup, "warm_in_parallel", lambda split=warmup.SPLIT: built.append(split))
+    result = CliRunner().invoke(app, ["run", "paper", "--controller", "TCAC", "--set", "disturbance=[]", "--set",
+                                      "task.duration=0.02", "--out", str(tmp_path / "out")])
+    assert result.exit_code == 0, result.output
+    return result, built
+
+
+def test_a_cold_run_says_on_stderr_that_it_compiles_the_loop_on_both_cores(tmp_path, monkeypatch):
+    result, built = _run_paper_briefly(tmp_path, monkeypatch, cached=False)
+    assert "compiling the closed loop" in result.stderr and "compiling the closed loop" not in result.stdout
+    assert built == [warmup.LOOP_SPLIT]  # the loop's two pieces, one helper each; no analysis kernels
+
+
+def test_a_warm_run_neither_says_so_nor_starts_helpers(tmp_path, monkeypatch):
+    result, built = _run_paper_briefly(tmp_path, monkeypatch, cached=True)
+    assert "compiling" not in result.stderr and built == []

@@ -7,7 +7,8 @@ Afterwards, whatever the signal and the moment:
 * no process of the command is alive 5 s later: found by process group and by an environment
   marker (a re-parented orphan has ppid 1 and may have left the group, but keeps the marker);
 * no temporary output (``*.partial``, ``*.tmp``) is left, except after SIGKILL, where the next run
-  of the same command removes it;
+  of the same command removes it (the sweep's next run goes in-process, serial, through CliRunner:
+  what it is tested on is the folder the killed one left, and it saves a command and its pool);
 * the user's file next to the output is byte for byte what it was;
 * the exit status is 130 after SIGINT, 143 after SIGTERM, -9 after SIGKILL. Before the command
   has installed its handlers (while Python imports it) the signal's default action ends it, which
@@ -17,6 +18,7 @@ Afterwards, whatever the signal and the moment:
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -29,8 +31,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tomli_w
+from typer.testing import CliRunner
 
 import stewart
+from stewart.cli import app
 
 pytestmark = [pytest.mark.slow, pytest.mark.subprocess, pytest.mark.e2e]
 
@@ -393,13 +397,20 @@ def test_sweep_interrupted_while_its_workers_run(tmp_path, started, sig):
 
 
 def test_sweep_sigkill_then_the_next_run_resumes_and_cleans_up(tmp_path, started):
-    cmd, campaign = _sweep_mid_run(tmp_path, started, signal.SIGKILL)
-    again = _start(cmd.folder, ["sweep", str(campaign), "--out", "out", "--no-progress"])
-    started.append(again)
-    assert again.proc.wait(timeout=180) == 0, again.log()
+    """Killed as its first part file lands (the second run still computing, the third queued); the
+    next run resumes in this process (serial: what it reads is the folder, not the processes)."""
+    runs = 3
+    cmd, campaign = _sweep_mid_run(tmp_path, started, signal.SIGKILL, runs=runs)
+    res = CliRunner().invoke(app, ["sweep", str(campaign), "--out", str(cmd.folder / "out"), "--no-progress",
+                                   "--scheduler", "serial"])
+    assert res.exit_code == 0, res.output
+    done = re.search(r"(\d+) runs, (\d+) already done, (\d+) computed", " ".join(res.output.split()))
+    assert done, res.output
+    total, kept, computed = map(int, done.groups())
+    assert total == runs and 1 <= kept < runs and kept + computed == runs  # the killed run's parts kept, not redone
     assert _leftovers(cmd.folder) == []
     assert cmd.user_file.read_bytes() == cmd.user_bytes
     import pyarrow.parquet as pq
-    done = pq.ParquetDataset(sorted((cmd.folder / "out" / "runs").glob("part-*.parquet"))).read()
-    assert sorted(done.column("run_id").to_pylist()) == sorted(set(done.column("run_id").to_pylist()))
-    assert done.num_rows == SWEEP_RUNS
+    rows = pq.ParquetDataset(sorted((cmd.folder / "out" / "runs").glob("part-*.parquet"))).read()
+    assert sorted(rows.column("run_id").to_pylist()) == sorted(set(rows.column("run_id").to_pylist()))  # none twice
+    assert rows.num_rows == runs

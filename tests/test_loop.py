@@ -82,3 +82,32 @@ def test_a_diverged_status_says_why(paper):
     wild = st.simulate(replace(paper, force_limit=1e15), _Constant(1e14))  # no actuator holds this: it runs away
     assert wild.status == "diverged" and "the state ran away" in wild.message
     assert np.all(np.isfinite(wild.table["q_Z"]))  # the runaway state itself is not recorded
+
+
+def _compiled_routines():
+    """Every compiled function of the loop's modules, by module and name."""
+    from stewart._jit import closed_loop, sampling
+    for module in (sampling, closed_loop):
+        for name, obj in vars(module).items():
+            if hasattr(obj, "py_func") and getattr(obj.py_func, "__module__", None) == module.__name__:
+                yield f"{module.__name__}.{name}", obj.py_func
+
+
+def test_no_routine_of_the_loop_takes_more_than_ten_arguments():
+    """The loop's inputs travel in named groups (stewart._jit.loop_types), unpacked where they are
+    used, not as positional lists (the per-sample routine once took 27 arguments)."""
+    import inspect
+    counts = {name: len(inspect.signature(fn).parameters) for name, fn in _compiled_routines()}
+    assert {"stewart._jit.sampling.sample_step", "stewart._jit.closed_loop.run_rk4_periods"} <= set(counts)
+    assert {name: n for name, n in counts.items() if n > 10} == {}
+
+
+def test_the_problem_is_grouped_by_role(paper):
+    """Each group holds its role's fields, so a routine gets the sensor or the actuators whole."""
+    from stewart._jit.loop_types import Actuators, Disturbances, Problem, Sensor, Stops
+    assert Problem._fields == ("control_period", "n_steps", "substeps", "REF", "sensor", "actuators", "disturbances",
+                               "stops")
+    assert Sensor._fields == ("noise", "SRC", "legs_mode")
+    assert Actuators._fields == ("TAU_LO", "TAU_HI", "lag", "rate_limit")
+    assert Disturbances._fields == ("d_start", "d_stop", "d_force", "edges")
+    assert Stops._fields == ("singular_cond", "L_min", "L_max", "stop_error")

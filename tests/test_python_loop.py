@@ -167,8 +167,8 @@ def _import_file(path, name):
 
 def test_the_worked_example_in_the_docs_is_the_plug_in(tmp_path):
     """docs/control.md, "Adding a controller in one file": its code block, saved as smc_law.py and
-    imported, gives the plug-in's forces, regulating and tracking, and its guard leaves the
-    registered type alone."""
+    imported, gives the plug-in's forces, regulating and tracking, and registers nothing (it is a
+    declaration, found by "smc_law:SMC" or an entry point)."""
     doc = (ROOT / "docs" / "control.md").read_text()
     section = doc[doc.index("## Adding a controller in one file"):]
     start = section.index("```python\n") + len("```python\n")

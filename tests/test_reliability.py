@@ -212,7 +212,11 @@ def test_sigkill_mid_run_leaves_no_folder_and_a_rerun_succeeds(tmp_path):
 @pytest.mark.parametrize("name", ["mathworks", "liu-6-3"])
 def test_forward_kinematics_over_10000_poses(name):
     """From the home guess, inside the documented box (+-0.3 m, +-0.3 rad): converged within 1e-10
-    or an explicit failure. The target, and what we get, is 100 % convergence."""
+    or an explicit failure. The target, and what we get, is 100 % convergence.
+
+    Slow on purpose: each solve is scipy's MINPACK driver calling back into Python (about 1.8 ms),
+    and the claim is about forward_kinematics itself on 10 000 poses, so no compiled stand-in would
+    prove it; the quick subset holds 1000 poses (tests/test_kinematics.py)."""
     platform = st.presets.by_name(name)
     converged, failed, worst = 0, 0, 0.0
     for q in random_poses(10_000, seed=100):

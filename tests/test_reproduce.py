@@ -123,6 +123,23 @@ class _DrawnAlready:
         return None
 
 
+class _Undrawn(_DrawnAlready):
+    """Stands in for the report's figure pool where a test reads none of the figures: each figure's
+    PNG is an empty file (report.html inlines it as such) and nothing is drawn (drawing is most of
+    a report's CPU time)."""
+
+    def __init__(self, jobs: dict, workers: int | None = None):
+        super().__init__({}, jobs)
+
+    def result(self) -> dict:
+        names = {}
+        for key, job in self.jobs.items():
+            png = next(a for a in job[1:] if isinstance(a, Path)).with_suffix(".png")
+            png.write_bytes(b"")
+            names[key] = [png.name]
+        return names
+
+
 @pytest.fixture(scope="module")
 def changed(repro, tmp_path_factory):
     """One rebuilt report for two tests: the reproduction's runs, with `paper`'s TCAC slowed down in
@@ -150,7 +167,7 @@ def changed(repro, tmp_path_factory):
     with open(path, "w", newline="") as fh:
         csv.writer(fh).writerows(rows)
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(report_module, "_FigurePool", lambda jobs: _DrawnAlready(numbers["figures"], jobs))
+        patch.setattr(report_module, "_FigurePool", lambda jobs, workers=None: _DrawnAlready(numbers["figures"], jobs))
         return plan, copy, build_report(copy, plan, theorem_samples=300, sensitivity=None)
 
 
@@ -349,8 +366,10 @@ def test_evidence_with_a_pd_controller_judges_tcac_and_ac_only(tmp_path):
 @pytest.mark.e2e
 def test_reproduce_with_a_pd_controller_writes_the_whole_report(tmp_path, monkeypatch):
     """`stewart reproduce --scenarios DIR` with a pd controller besides TCAC and AC in both files."""
+    import stewart.reproduce.report as report_module
     import stewart.reproduce.runs as runs
     monkeypatch.setattr(runs, "LONG_HORIZON", 0.2)  # the long-horizon variant, shortened too
+    monkeypatch.setattr(report_module, "_FigurePool", _Undrawn)  # the figures are not what it reads
     out = tmp_path / "results"
     # no sensitivity grid: its runs and figure are not what this test reads
     numbers = reproduce(out, _folder_with_extra_controllers(tmp_path / "sc"), theorem_samples=20, sensitivity=None)

@@ -167,3 +167,39 @@ def test_the_tracking_force_panel_against_the_limit_gets_an_inset_when_far_below
     for fig, want in zip(drawn, (True, False)):
         panel, = [ax for ax in fig.axes if ax.get_title() == "max_i |tau_i| against the limit"]
         assert panel.get_yscale() == "linear" and bool(panel.child_axes) == want
+
+
+def _thin_by_definition(y: np.ndarray, buckets: int) -> np.ndarray:
+    """The indices a thinned line keeps, straight from the definition: per bucket (the samples
+    between ``floor(k n / buckets)`` and the next such bound), the first index of its smallest and
+    of its largest finite value, its first index if it has none; and the last sample."""
+    n = len(y)
+    keep = {n - 1}
+    for k in range(buckets):
+        a, b = int(k * n / buckets), int((k + 1) * n / buckets)
+        finite = [i for i in range(a, b) if np.isfinite(y[i])]
+        if not finite:
+            keep.add(a)
+            continue
+        keep.add(min(finite, key=lambda i: (y[i], i)))
+        keep.add(min(finite, key=lambda i: (-y[i], i)))
+    return np.array(sorted(keep))
+
+
+@pytest.mark.parametrize("case", range(12))
+def test_a_thinned_line_keeps_every_buckets_extremes(case):
+    """Long lines are drawn thinned to each bucket's min and max (ties, NaN, +-inf and all-NaN
+    buckets included); the kept samples are exactly those of the definition, in order."""
+    rng = np.random.default_rng(case)
+    n, buckets = int(rng.integers(500, 5000)), int(rng.integers(5, 200))
+    y = np.round(rng.normal(size=n), int(rng.integers(0, 3)))  # rounded: ties within a bucket
+    bad = rng.random(n) < (0.0, 0.02, 0.6)[case % 3]
+    y[bad] = rng.choice([np.nan, np.inf, -np.inf], int(bad.sum()))
+    if case % 4 == 0:
+        y[n // 4 : n // 2] = np.nan  # whole buckets without a finite value
+    t = np.linspace(0.0, 1.0, n)
+    tt, yy = F._thin(t, y, buckets)
+    idx = _thin_by_definition(y, buckets)
+    assert np.array_equal(tt, t[idx]) and np.array_equal(yy, y[idx], equal_nan=True)
+    short = y[: 2 * buckets]  # a line this short is drawn whole
+    assert F._thin(t[: 2 * buckets], short, buckets)[1] is short

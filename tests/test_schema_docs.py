@@ -7,6 +7,7 @@ import pytest
 
 from stewart import schema_docs
 from stewart.control import CONTROLLER_TYPES
+from stewart.control.types import BUILT_IN
 from stewart.platform_io import PlatformSchema
 from stewart.simulation.scenario import _ScenarioFile
 from stewart.trajectory import REFERENCE_TYPES
@@ -41,12 +42,11 @@ def test_every_key_of_every_model_and_type_is_documented():
     sensor = _section(text, "### `[sensor]`")
     for key in _ScenarioFile.model_fields["sensor"].annotation.model_fields:
         assert f"| `{key}` |" in sensor
-    for name, kind in CONTROLLER_TYPES.items():
-        if not kind.make.__module__.startswith("stewart."):
-            continue  # a plug-in another test registered
-        body = _section(text, f'#### `type = "{name}"`')
+    for kind in BUILT_IN:  # not CONTROLLER_TYPES: a plug-in another test registered documents itself
+        assert CONTROLLER_TYPES[kind.name] is kind
+        body = _section(text, f'#### `type = "{kind.name}"`')
         rows = [line.split("`")[1] for line in body.splitlines() if line.startswith("| `")]
-        assert rows == list(kind.required + kind.optional)
+        assert rows == list(kind.required + kind.optional) == list(kind.params.model_fields)
         for key in kind.required:
             assert f"| `{key}` |" in body and "| required |" in body.split(f"| `{key}` |")[1].split("\n")[0]
     for name, cls in REFERENCE_TYPES.items():

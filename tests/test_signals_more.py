@@ -7,6 +7,9 @@ its numerical libraries (llvmlite, python-flint: mapped into the process) or has
 and a moment has passed. Then, as in the kill matrix: exit 143 after SIGTERM and 130 after SIGINT
 (or SIGINT's default action, :data:`ENDED_BY`) within :data:`EXIT_WITHIN` seconds, no process of
 the command left, the user's file untouched, no temporary or half-written output, no traceback.
+
+Heavy by nature: each case is one command of its own (a signal ends it), and most of its cost is
+that process's start-up (imports, and for `design` its two workers' as well).
 """
 
 from __future__ import annotations

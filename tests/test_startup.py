@@ -96,11 +96,13 @@ def test_every_public_name_resolves_to_its_home_modules_object():
         stewart.no_such_name  # noqa: B018
 
 
-@pytest.mark.subprocess
 def test_star_import_gives_every_public_name():
-    code = "from stewart import *\nimport stewart\nassert all(n in globals() for n in stewart.__all__)"
-    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 0, proc.stderr
+    """In this process: a star import resolves each lazy name whether or not it was loaded before."""
+    import stewart
+    namespace: dict = {}
+    exec("from stewart import *", namespace)
+    assert [n for n in stewart.__all__ if n not in namespace] == []
+    assert all(namespace[n] is getattr(stewart, n) for n in stewart.__all__)
 
 
 @pytest.mark.subprocess

@@ -9,9 +9,8 @@ and ``stewart.simulate`` work as ever, and load what that name needs.
 
 from importlib import import_module
 
+from ._version import __version__ as __version__  # the public name; its home is _version (foundation)
 from .errors import ForwardKinematicsError, SingularPoseError, StewartError, ValidationError
-
-__version__ = "0.1.0"
 
 #: Where each lazily imported public name lives: the module, relative to this package.
 _WHERE = {

@@ -19,7 +19,7 @@ from .analysis import default_region, force_bound, force_bound_along, force_boun
 from .analysis.advice import advise_controller
 from .certify.envelope import loop_assumptions, sampled_loop_note
 from .certify.theorem import theorem1_certified
-from .control import BoundedController
+from .control import lookup
 from .errors import ValidationError
 from .kinematics import scan_path
 from .simulation import Scenario, build_controller
@@ -91,7 +91,7 @@ def check_scenario(sc: Scenario, samples: int = 2000, seed: int = 0, mass_leaves
     for spec in sc.controllers:
         ctrl = build_controller(spec)
         entry = {"type": spec.type}
-        if isinstance(ctrl, BoundedController):
+        if lookup(spec.type).bounded:  # the bound (39) exists for the family (17)
             g = ctrl.bound_gains(sc.model)  # the terminal PD's gravity term is the model's G, not phi_max
             at_q0 = force_bound(sc.model, sc.q0, g)
             along = force_bound_along(sc.model, path_q, g)

@@ -12,6 +12,7 @@ from rich.markup import escape
 from .console import error_console, out_console, wide_console
 from .console import fail as _fail
 from .errors import StewartError
+from .executor import SCHEDULER_HELP
 
 # Only typer, rich and light modules at the top: each command imports what it uses in its body,
 # so that `stewart --help` and a bad argument answer at once (numpy, numba, scipy load for work).
@@ -307,13 +308,16 @@ def certify(
             if not 1 <= value <= 1_000_000:
                 raise ValidationError(key, value, "a whole number from 1 to 1000000")
         sc = load_with_overrides(scenario, sets or ())
-        bounded = [c.name for c in sc.controllers if c.type in ("tcac", "ac", "tpd")]
+        from .control.registry import family
+
+        certifiable = family("certifiable")
+        bounded = [c.name for c in sc.controllers if c.type in certifiable]
         names = list(controller or bounded)
         if not names:
             raise ValidationError(
                 "controller",
                 [c.name for c in sc.controllers],
-                "at least one controller of the bounded family (tcac, ac, tpd) to certify",
+                f"at least one controller of a certifiable type of the bounded family ({', '.join(certifiable)}) to certify",
                 sc.source,
             )
         if box is None:
@@ -429,8 +433,14 @@ def design(
         None, "--storage", help="Optuna RDB URL (default: sqlite:///OUT.optuna.db, beside --out); rerun with it to resume."
     ),
     study_name: str | None = typer.Option(None, "--study-name", help="Default: SCENARIO-CONTROLLER."),
-    workers: int | None = typer.Option(None, "--workers", help="Worker processes (default: CPUs)."),
-    dask: str | None = typer.Option(None, "--dask", help="local:N or tcp://HOST:PORT: run the trials on Dask."),
+    workers: int | None = typer.Option(None, "--workers", help="Worker processes (default: CPUs; 1: in this process)."),
+    scheduler: str | None = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
+    dask: str | None = typer.Option(None, "--dask", help="Older name of --scheduler, kept as an alias."),
+    tls_ca_file: Path | None = typer.Option(None, "--tls-ca-file", help="tls://: PEM file of the CA that signed "
+                                            "the scheduler's certificate."),
+    tls_cert: Path | None = typer.Option(None, "--tls-cert", help="tls://: PEM file of this client's certificate."),
+    tls_key: Path | None = typer.Option(None, "--tls-key", help="tls://: PEM file of this client's private key."),
+    connect_timeout: float = typer.Option(5.0, "--connect-timeout", help="Seconds a tcp:// or tls:// scheduler has to answer."),
     box: tuple[str, str] | None = typer.Option(
         None,
         "--box",
@@ -460,7 +470,10 @@ def design(
             storage=storage,
             study_name=study_name,
             workers=workers,
+            scheduler=scheduler,
             dask=dask,
+            tls=(tls_ca_file, tls_cert, tls_key),
+            connect_timeout=connect_timeout,
             box=region,
             force=force,
             sets=tuple(sets or ()),
@@ -497,8 +510,18 @@ def reproduce(
         "stewart list).",
     ),
     mujoco: bool = typer.Option(True, "--mujoco/--no-mujoco", help="Also run `paper` and `certified` on the MuJoCo plant."),
+    workers: int | None = typer.Option(None, "--workers", help="Worker processes (default: CPUs; 1: in this process)."),
+    scheduler: str | None = typer.Option(
+        None, "--scheduler", help="processes[:N] (default) or serial: the runs write their tables on this machine."
+    ),
 ) -> None:
     """Reproduce the paper: all runs, Figs. 2-6 analogues, report.md and report.html with verdicts."""
+    from .executor import LOCAL_KINDS, parse_scheduler
+
+    try:  # before the heavy imports below, so that a mistyped option answers at once
+        pool = parse_scheduler(scheduler, workers, allowed=LOCAL_KINDS)
+    except StewartError as err:
+        _fail(err)
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from .reproduce import reproduce as run_reproduction
@@ -520,7 +543,7 @@ def reproduce(
                     bar.update(task, total=total)
                 bar.update(task, advance=advance, description=desc)
 
-            numbers = run_reproduction(out, folder, ("mujoco",) if mujoco else (), progress, force=force)
+            numbers = run_reproduction(out, folder, ("mujoco",) if mujoco else (), progress, force=force, workers=pool.workers)
     except StewartError as err:
         _fail(err)
     from rich.table import Table

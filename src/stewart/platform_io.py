@@ -273,6 +273,7 @@ def read_toml(path: str | Path, what: str) -> dict[str, Any]:
     """
     path = Path(path)
     text = _read_text(path, what)
+    _refuse_long_dotted_keys(text, str(path))
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
@@ -339,6 +340,39 @@ def _read_text(path: Path, what: str) -> str:
     except UnicodeDecodeError as err:
         raise refuse(f"a UTF-8 text {what} file (byte {raw[err.start]:#04x} at offset {err.start} is not UTF-8)") from None
     return text.removeprefix("\ufeff")  # a byte-order mark, as some editors write, is not content
+
+
+#: Dotted keys of more parts than this are refused before parsing: tomllib's time grows with the
+#: square of a dotted key's length (about 1.3 s of CPU for 10 000 parts, 25 s for 40 000, so a file
+#: under the size cap could take hours), and any key of more than :data:`MAX_DEPTH` parts is refused
+#: after parsing anyway.
+MAX_DOTTED_PARTS = 1000
+_KEY_PART = r"(?:[A-Za-z0-9_-]+|\"[^\"\n]*\"|'[^'\n]*')"
+_LONG_DOTTED = re.compile(rf"(?:{_KEY_PART}[ \t]*\.[ \t]*){{{MAX_DOTTED_PARTS},}}+{_KEY_PART}")
+
+
+def _refuse_long_dotted_keys(text: str, source: str) -> None:
+    """Refuse a key or table header of more than :data:`MAX_DOTTED_PARTS` dotted parts.
+
+    Only lines with that many dots are looked at, and in them only the key (the text before the
+    first ``=``, or a ``[table]`` header): a string value with many dots is not a key.
+    """
+    if text.count(".") < MAX_DOTTED_PARTS:
+        return
+    for number, row in enumerate(text.splitlines(), 1):
+        if row.count(".") < MAX_DOTTED_PARTS:
+            continue
+        stripped = row.lstrip()
+        key = stripped if stripped.startswith("[") else row.partition("=")[0] if "=" in row else ""
+        match = _LONG_DOTTED.search(key)
+        if match:
+            shown = ".".join(p.strip() for p in match.group(0).split(".")[: MAX_DEPTH + 1])
+            raise ValidationError(
+                shown[:200] + "...",
+                f"<a dotted key of more than {MAX_DOTTED_PARTS} parts, line {number}>",
+                f"tables and arrays nested at most {MAX_DEPTH} levels deep",
+                source,
+            )
 
 
 def _deepest_key(text: str) -> tuple[str, int]:

@@ -63,7 +63,9 @@ def run_scenario(path: Path, out: Path, opts: RunOptions = RunOptions(), console
     console = console or Console(soft_wrap=True)
     path = resolve_scenario(path)  # a shipped name is its file: the output check protects it too
     sc = load_with_overrides(path, opts.sets)
+    from .console import error_console
     from .simulation import simulate  # the compiled loop (numba): only once the scenario is valid
+    from .simulation.simulate import compile_loop
     if opts.no_disturbance:
         sc = sc.without_disturbances()
     if opts.integrator:
@@ -103,6 +105,7 @@ def run_scenario(path: Path, out: Path, opts: RunOptions = RunOptions(), console
         Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(), console=console, transient=True) as bar,
     ):
         task = bar.add_task(f"{label}: compiling and running", total=len(names))
+        compile_loop(lambda line: error_console.print(escape(line), highlight=False))  # cold: one line, both cores
         for name in names:
             bar.update(task, description=f"{label}: {escape(name)}")
             t0 = time.perf_counter()

@@ -9,10 +9,10 @@ Regenerate ``docs/schemas.md`` with::
 
 Each table of a file is one section: its keys with their types, defaults, bounds and descriptions,
 read from ``model_json_schema()``. The keys of a ``[[controller]]`` depend on its ``type``, so they
-come from :data:`stewart.control.CONTROLLER_TYPES` (each type's required and optional keys and
-defaults), and the keys of ``[task.reference]`` from :data:`stewart.trajectory.REFERENCE_TYPES`
-(each type's ``Params`` model). Only stewart's own types are listed: a plug-in registered at run
-time documents itself.
+come from the built-in types' declarations (:mod:`stewart.control.types`: each type's params
+model, its keys' types, defaults and descriptions), and the keys of ``[task.reference]`` from
+:data:`stewart.trajectory.REFERENCE_TYPES` (each type's ``Params`` model). Only stewart's own
+types are listed: a plug-in documents itself.
 """
 
 from __future__ import annotations
@@ -263,8 +263,9 @@ def _controller_section(path: str, level: int) -> str:
     out.append("\n")
     for name, kind in _own_controllers().items():
         out.append(f"{'#' * (level + 1)} `type = \"{name}\"`\n\n{_clean(kind.summary)}.\n\n{_COLUMNS}")
+        own = _json_schema(kind.params)["properties"]  # each type's keys: its declaration's params model
         for key in kind.required + kind.optional:
-            prop = props.get(key, {})
+            prop = own.get(key, {})
             branches, _ = _branches(prop) if prop else ([{}], False)
             type_, bounds = _describe(prop, branches)
             default = "required" if key in kind.required else _literal(kind.defaults.get(key))
@@ -274,8 +275,8 @@ def _controller_section(path: str, level: int) -> str:
 
 
 def _own_controllers() -> dict:
-    from .control import CONTROLLER_TYPES
-    return {k: v for k, v in CONTROLLER_TYPES.items() if getattr(v.make, "__module__", "").startswith("stewart.")}
+    from .control.types import BUILT_IN
+    return {kind.name: kind for kind in BUILT_IN}
 
 
 def _reference_section(path: str, level: int) -> str:

@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import zlib
 
-__all__ = ["controller_style", "controller_color", "LIMIT_STYLE"]
+__all__ = ["controller_style", "controller_color", "set_type_color", "LIMIT_STYLE"]
 
 #: By controller name (the paper's and the shipped scenarios'), else by type.
 _BY_NAME = {"TCAC": ("C3", "--"), "AC": ("C0", "-"), "TPD": ("C4", "-"), "PD": ("C1", "-"), "PID": ("C2", "-"),
             "PIDf": ("C2", ":")}
-_BY_TYPE = {"tcac": "C3", "ac": "C0", "tpd": "C4", "pd": "C1", "pid": "C2"}
+#: By controller type: each type's declared colour (``ControllerType.style``), set when the type is
+#: registered or found (stewart.control.registry); this layer knows no type itself.
+_BY_TYPE: dict[str, str] = {}
 _CYCLE = ("C5", "C6", "C7", "C8", "C9", "#8c564b", "#17becf", "#bcbd22")
 #: Force limits: thin black lines.
 LIMIT_STYLE = {"color": "k", "lw": 0.9, "ls": "-"}
@@ -31,6 +33,12 @@ def controller_style(name: str, type_: str | None = None) -> dict:
     if type_ in _BY_TYPE:
         return {"color": _BY_TYPE[type_], "ls": ":"}
     return {"color": _CYCLE[zlib.crc32(name.encode()) % len(_CYCLE)], "ls": ":"}
+
+
+def set_type_color(type_: str, color: str) -> None:
+    """Draw the controllers of type ``type_`` in ``color`` (a matplotlib colour spec) unless their
+    name has a style of its own."""
+    _BY_TYPE[type_] = color
 
 
 def controller_color(name: str, type_: str | None = None) -> str:

@@ -32,17 +32,15 @@ from .sampling import (
     STATUS_SINGULAR,
     STATUS_STOPPED,
     STATUS_STROKE,
-    actuator_output,
-    has_actuator_dynamics,
-    record_stroke_violation,
-    runaway,
-    sample_fields,
-    stroke_exceeded,
+    actuator_forces,
+    actuators_carry_over,
+    check_state,
+    sample_step,
 )
 
-__all__ = ["advance_interval", "run_rk4", "run_rk4_chunked", "run_rk4_periods", "CHUNK_RK4_STEPS", "disturbance_at",
-           "RUNAWAY_RATE", "STATUS_NAMES", "STATUS_RUNNING", "STATUS_COMPLETED", "STATUS_SINGULAR", "STATUS_DIVERGED",
-           "STATUS_STOPPED", "STATUS_FK_FAILED", "STATUS_STROKE", "work_arrays", "advance_fields"]
+__all__ = ["advance_interval", "advance_period", "run_rk4", "run_rk4_chunked", "run_rk4_periods", "CHUNK_RK4_STEPS",
+           "disturbance_at", "RUNAWAY_RATE", "STATUS_NAMES", "STATUS_RUNNING", "STATUS_COMPLETED", "STATUS_SINGULAR",
+           "STATUS_DIVERGED", "STATUS_STOPPED", "STATUS_FK_FAILED", "STATUS_STROKE", "work_arrays"]
 
 
 @njit(cache=True)
@@ -57,45 +55,25 @@ def disturbance_at(t, d_start, d_stop, d_force, out):
 
 
 @njit(cache=True)
-def _rk4_segment(model, x, force, t0, t1, n, ws, k1, k2, k3, k4, xt):
-    """n RK4 steps of x' = [q', q''(q, q', force)] over [t0, t1], in place. False if M failed."""
+def _rk4_segment(model, st, lag, rate_limit, s0, t0, t1, n, work):
+    """n RK4 steps of x' = [q', q''(q, q', force)] over [t0, t1], ``st.x`` (12,) in place: the one
+    RK4 stage loop. The force at each stage is the actuators' (:func:`actuator_forces`, ``s0`` the
+    period's start [s]) plus the disturbance ``work[7]``; ``work`` is :func:`work_arrays`. False if
+    M failed on the way."""
+    ws, k1, k2, k3, k4, xt, force, dist = work
+    x, F, u = st.x, st.F, st.u
     h = (t1 - t0) / n
     ok = True
-    for _ in range(n):
-        for stage in range(4):
-            if stage == 0:
-                xt[:] = x
-                kk = k1
-            elif stage == 1:
-                for i in range(12):
-                    xt[i] = x[i] + 0.5 * h * k1[i]
-                kk = k2
-            elif stage == 2:
-                for i in range(12):
-                    xt[i] = x[i] + 0.5 * h * k2[i]
-                kk = k3
-            else:
-                for i in range(12):
-                    xt[i] = x[i] + h * k3[i]
-                kk = k4
-            kk[:6] = xt[6:]
-            ok &= _forward_dynamics(model, xt[:6], xt[6:], force, ws, kk[6:])
-        for i in range(12):
-            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    return ok
-
-
-@njit(cache=True)
-def _rk4_segment_actuated(model, x, F, u, lag, rate_limit, dist, s0, t0, t1, n, ws, k1, k2, k3, k4, xt, force):
-    """As :func:`_rk4_segment`, with the actuators' force at each stage time from their closed form
-    (:func:`stewart._jit.sampling.actuator_output`); ``s0`` is the period's start time [s]."""
-    h = (t1 - t0) / n
-    ok = True
+    dynamics = lag > 0.0 or np.isfinite(rate_limit)
+    if not dynamics:  # the force is constant over the segment: once, not at every stage
+        for i in range(6):
+            force[i] = u[i] + dist[i]
     for step in range(n):
         ts = t0 + step * h
         for stage in range(4):
             if stage == 0:
-                xt[:] = x
+                for i in range(12):
+                    xt[i] = x[i]
                 kk, tt = k1, ts
             elif stage == 1:
                 for i in range(12):
@@ -109,23 +87,14 @@ def _rk4_segment_actuated(model, x, F, u, lag, rate_limit, dist, s0, t0, t1, n, 
                 for i in range(12):
                     xt[i] = x[i] + h * k3[i]
                 kk, tt = k4, ts + h
+            if dynamics:
+                actuator_forces(F, u, lag, rate_limit, tt - s0, dist, force)
             for i in range(6):
-                force[i] = actuator_output(F[i], u[i], lag, rate_limit, tt - s0) + dist[i]
-            kk[:6] = xt[6:]
+                kk[i] = xt[6 + i]
             ok &= _forward_dynamics(model, xt[:6], xt[6:], force, ws, kk[6:])
         for i in range(12):
             x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     return ok
-
-
-@njit(cache=True)
-def warm_segment(model):
-    """One tiny RK4 step, only to build (or load) :func:`_rk4_segment` ahead of the loop
-    (:mod:`stewart._jit.warmup`); the scratch comes from the same ``_workspace`` as in the loop."""
-    x = np.zeros(12)
-    _rk4_segment(model, x, np.zeros(6), 0.0, 1e-4, 1, _workspace(), np.empty(12), np.empty(12),
-                 np.empty(12), np.empty(12), np.empty(12))
-    return x[2]
 
 
 #: Returned by :func:`run_rk4_periods` when it stopped at ``k_end`` with the run still going.
@@ -138,58 +107,42 @@ CHUNK_RK4_STEPS = 8192
 
 @njit(cache=True)
 def work_arrays():
-    """Scratch for :func:`advance_interval`: the model workspace and seven arrays of 12 or 6."""
+    """Scratch for :func:`advance_interval`: the model workspace, the RK4 stages k1..k4 and the
+    stage state (12,), the force and the disturbance (6,)."""
     return (_workspace(), np.empty(12), np.empty(12), np.empty(12), np.empty(12), np.empty(12), np.empty(6),
             np.empty(6))
 
 
-@njit(cache=True)
-def advance_interval(model_plant, problem, st, k, work):
+@njit(cache=True, inline="always")
+def advance_interval(model_plant, k, control_period, substeps, disturbances, actuators, st, work):
     """Advance ``st.x`` (12,) in place over period k, [t_k, t_k+1], with the actuators' force
     (``st.u``, or its lagged and rate-limited output from ``st.F``, which is advanced to t_k+1) plus
     the disturbance, by RK4 (``substeps`` steps) on each piece that no disturbance edge splits.
     ``work`` is :func:`work_arrays`. False if the mass matrix failed on the way."""
-    return interval_fields(model_plant, k, problem.control_period, problem.substeps, problem.edges, problem.d_start,
-                           problem.d_stop, problem.d_force, problem.lag, problem.rate_limit, st.x, st.u, st.F,
-                           work[0], work[1], work[2], work[3], work[4], work[5], work[6], work[7])
-
-
-@njit(cache=True, inline="always")
-def interval_fields(model_plant, k, control_period, substeps, edges, d_start, d_stop, d_force, lag, rate_limit, x, u, F,
-                    ws, k1, k2, k3, k4, xt, force, dist):
-    """:func:`advance_interval` on the structures' fields (read once per compiled call, as
-    :func:`stewart._jit.sampling.sample_fields`)."""
+    d_start, d_stop, d_force, edges = disturbances
+    lag, rate_limit = actuators.lag, actuators.rate_limit
+    dist = work[7]
     t, t_end = k * control_period, (k + 1) * control_period
-    dynamics = lag > 0.0 or np.isfinite(rate_limit)
     seg0 = t
     for e in range(edges.shape[0] + 1):
         seg1 = edges[e] if e < edges.shape[0] else t_end
         if e < edges.shape[0] and (seg1 <= seg0 + 1e-12 * control_period or seg1 > t_end - 1e-12 * control_period):
             continue
         disturbance_at(0.5 * (seg0 + seg1), d_start, d_stop, d_force, dist)
-        if dynamics:
-            ok = _rk4_segment_actuated(model_plant, x, F, u, lag, rate_limit, dist, t, seg0, seg1, substeps, ws,
-                                       k1, k2, k3, k4, xt, force)
-        else:
-            for i in range(6):
-                force[i] = u[i] + dist[i]
-            ok = _rk4_segment(model_plant, x, force, seg0, seg1, substeps, ws, k1, k2, k3, k4, xt)
-        if not ok:
+        if not _rk4_segment(model_plant, st, lag, rate_limit, t, seg0, seg1, substeps, work):
             return False
         seg0 = seg1
-    if dynamics:
-        for i in range(6):
-            F[i] = actuator_output(F[i], u[i], lag, rate_limit, control_period)
+    if lag > 0.0 or np.isfinite(rate_limit):
+        actuators_carry_over(st.F, st.u, lag, rate_limit, control_period)
     return True
 
 
 @njit(cache=True)
-def advance_fields(model_plant, k, control_period, substeps, edges, d_start, d_stop, d_force, lag, rate_limit, x, u, F):
-    """:func:`interval_fields` with its scratch made here: fewer arrays cross from Python (each
-    costs its unboxing), for the stepwise loop's RK4 plant."""
-    ws, k1, k2, k3, k4, xt, force, dist = work_arrays()
-    return interval_fields(model_plant, k, control_period, substeps, edges, d_start, d_stop, d_force, lag, rate_limit, x, u, F,
-                           ws, k1, k2, k3, k4, xt, force, dist)
+def advance_period(model_plant, k, control_period, substeps, disturbances, actuators, st):
+    """:func:`advance_interval` with its scratch made here: the stepwise loop's RK4 plant, called
+    from Python, where each array and group that crosses costs its unboxing at every call (the
+    whole problem would cost twice these)."""
+    return advance_interval(model_plant, k, control_period, substeps, disturbances, actuators, st, work_arrays())
 
 
 @njit(cache=True)
@@ -229,6 +182,10 @@ def run_rk4_periods(k_begin, k_end, law, model_plant, problem, rec, st):
     """Samples k_begin <= k < min(k_end, n_steps + 1) of the loop, each with its interval after it,
     from the loop state ``st`` at t = k_begin T_c, updated in place (as is the law's state).
 
+    Each period is the stepwise loop's (:func:`stewart.simulation.loop.run_loop`): the sample
+    (:func:`~stewart._jit.sampling.sample_step`), the interval (:func:`advance_interval`), the
+    check after it (:func:`~stewart._jit.sampling.check_state`).
+
     Returns
     -------
     status : int
@@ -236,36 +193,22 @@ def run_rk4_periods(k_begin, k_end, law, model_plant, problem, rec, st):
     rows : int
         Rows filled so far (k_end while running).
     """
-    ws, k1, k2, k3, k4, xt, force, dist = work_arrays()
+    work = work_arrays()
     scratch = np.empty((3, 6))
     L = np.empty(6)
-    # every field read once, here: per period it cost 20 % of the set-point loop (reference counts)
-    kind, params, state, model = law
-    T, Q, QDOT, TAU_CMD, TAU, PHI, COND = rec
-    x, guess, u, F = st
-    control_period, n_steps, substeps = problem.control_period, problem.n_steps, problem.substeps
-    REF, TAU_LO, TAU_HI = problem.REF, problem.TAU_LO, problem.TAU_HI
-    d_start, d_stop, d_force, edges = problem.d_start, problem.d_stop, problem.d_force, problem.edges
-    noise, SRC, legs_mode, singular_cond, stop_error = (problem.noise, problem.SRC, problem.legs_mode,
-                                                        problem.singular_cond, problem.stop_error)
-    lag, rate_limit, dynamics = problem.lag, problem.rate_limit, has_actuator_dynamics(problem)
-    check_stroke = np.isfinite(problem.L_min) or np.isfinite(problem.L_max)
+    n_steps = problem.n_steps
     for k in range(k_begin, min(k_end, n_steps + 1)):
-        status = sample_fields(k, kind, params, state, model, control_period, REF, TAU_LO, TAU_HI, noise, SRC, legs_mode,
-                               singular_cond, stop_error, dynamics, x, guess, u, F, scratch,
-                               T, Q, QDOT, TAU_CMD, TAU, PHI, COND)
+        status = sample_step(k, law, problem, rec, st, scratch)
         if status != STATUS_COMPLETED:
             return status, k + 1
         if k == n_steps:
             break
-        if not interval_fields(model_plant, k, control_period, substeps, edges, d_start, d_stop, d_force, lag, rate_limit,
-                               x, u, F, ws, k1, k2, k3, k4, xt, force, dist):
+        if not advance_interval(model_plant, k, problem.control_period, problem.substeps, problem.disturbances,
+                                problem.actuators, st, work):
             return STATUS_DIVERGED, k + 1
-        if runaway(x):
-            return STATUS_DIVERGED, k + 1
-        if check_stroke and stroke_exceeded(problem, model_plant, x, L):
-            record_stroke_violation(k + 1, problem, x, state, rec)
-            return STATUS_STROKE, k + 2
+        status = check_state(k, st.x, model_plant, problem.stops, problem.control_period, law.state, rec, L)
+        if status != STATUS_COMPLETED:
+            return status, k + (2 if status == STATUS_STROKE else 1)  # a stroke's row k + 1 is recorded
     if k_end <= n_steps:
         return STATUS_RUNNING, k_end
     return STATUS_COMPLETED, n_steps + 1

@@ -32,7 +32,7 @@ from numba import njit
 from .kernels import _gravity_from_regressor, _regressor_from_geometry, _workspace
 from .kernels import pose_geometry as _pose_geometry
 
-__all__ = ["control_step", "inverse_or_none", "KIND_BOUNDED", "KIND_PID", "KIND_LINEAR_PD", "BOUNDED_LAYOUT",
+__all__ = ["control_step", "inverse_or_none", "cond_frobenius", "KIND_BOUNDED", "KIND_PID", "KIND_LINEAR_PD", "BOUNDED_LAYOUT",
            "PID_LAYOUT", "PD_LAYOUT", "layout_offsets", "pack_params", "REF_ROWS", "REF_QD", "REF_QD_DOT", "REF_FF",
            "REF_LD", "REF_LD_DOT"]
 
@@ -110,7 +110,7 @@ def control_step(kind, params, state, model, q, qdot, REF, k, control_period, ta
                 Ldot += J[i, j] * qdot[j]
             tau[i] = Kp * e + Ki * state[3 + i] + Kd * (REF[k, REF_LD_DOT, i] - Ldot)
             state[3 + i] += control_period * e
-        return _cond_frobenius(J)
+        return cond_frobenius(J)
     Jinv = inverse_or_none(J)
     if Jinv is None:
         tau[:] = np.nan
@@ -213,7 +213,8 @@ def _cond_frobenius_inv(J, Jinv):
 
 
 @njit(cache=True)
-def _cond_frobenius(J):
+def cond_frobenius(J):
+    """cond_F(J) = ||J||_F ||J^-1||_F of a 6x6 J; inf if J is singular or not finite."""
     Jinv = inverse_or_none(J)
     if Jinv is None:
         return np.inf

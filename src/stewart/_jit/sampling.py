@@ -19,14 +19,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .control_law import REF_QD, control_step, inverse_or_none
+from .control_law import REF_QD, cond_frobenius, control_step, inverse_or_none
 from .kernels import _workspace
 from .kernels import pose_geometry as _pose_geometry
 
 __all__ = ["legs_along", "STATUS_COMPLETED", "STATUS_SINGULAR", "STATUS_DIVERGED", "STATUS_STOPPED", "STATUS_FK_FAILED",
            "STATUS_STROKE", "RUNAWAY_RATE", "STATUS_NAMES", "sample_step", "runaway", "leg_lengths_into", "fk_newton",
-           "actuator_output", "stroke_exceeded", "record_stroke_violation", "sample_fields", "sense_into",
-           "apply_command", "check_state"]
+           "actuator_output", "actuator_forces", "actuators_carry_over", "has_actuator_dynamics", "sense",
+           "sense_into", "apply_command", "check_state"]
 
 STATUS_COMPLETED, STATUS_SINGULAR, STATUS_DIVERGED, STATUS_STOPPED, STATUS_FK_FAILED, STATUS_STROKE = range(6)
 STATUS_NAMES = {0: "completed", 1: "singular", 2: "diverged", 3: "stopped", 4: "fk_failed", 5: "stroke_limit"}
@@ -88,7 +88,7 @@ def fk_newton(model, lengths, q):
     :func:`stewart.kinematics.forward_kinematics` (tests compare the two).
     """
     R, E, Iw, S, a, u, L, trig, c1, h, G, rhs, J, M, C, Y = _workspace()
-    trial = np.empty(6)
+    trial, step = np.empty(6), np.empty(6)
     _pose_geometry(model, q, R, E, trig, a, L, u, J)
     res = 0.0
     for i in range(6):
@@ -99,10 +99,11 @@ def fk_newton(model, lengths, q):
         Jinv = inverse_or_none(J)
         if Jinv is None:
             return False
-        step = np.zeros(6)
         for i in range(6):
+            acc = 0.0
             for j in range(6):
-                step[i] += Jinv[i, j] * (L[j] - lengths[j])
+                acc += Jinv[i, j] * (L[j] - lengths[j])
+            step[i] = acc
         alpha = 1.0
         while True:
             for i in range(6):
@@ -116,7 +117,8 @@ def fk_newton(model, lengths, q):
             alpha *= 0.5
         if not new < res:
             return False
-        q[:] = trial
+        for i in range(6):  # element by element: a slice assignment compiles numba's shape-mismatch error path
+            q[i] = trial[i]
         res = new
     return res <= FK_TOL
 
@@ -133,10 +135,12 @@ def _sense_legs(model, q, qdot, noise, guess, qm, qdot_m):
         for j in range(6):
             acc += J[i, j] * qdot[j]
         rates[i] = acc + noise[6 + i]
-    qm[:] = guess
+    for i in range(6):
+        qm[i] = guess[i]
     if not fk_newton(model, lengths, qm):
         return False
-    guess[:] = qm
+    for i in range(6):
+        guess[i] = qm[i]
     _pose_geometry(model, qm, R, E, trig, a, L, u, J)
     Jinv = inverse_or_none(J)
     if Jinv is None:
@@ -173,8 +177,48 @@ def actuator_output(F0, u, lag, rate_limit, s):
 
 
 @njit(cache=True, inline="always")
-def has_actuator_dynamics(problem):
-    return problem.lag > 0.0 or np.isfinite(problem.rate_limit)
+def actuator_forces(F, u, lag, rate_limit, s, dist, out):
+    """The one actuator routine: the six actuators' force s [s] into the period plus the
+    disturbance ``dist`` (6,) [N], into ``out`` (6,) [N].
+
+    ``F`` (6,) is their output at the period's start, ``u`` (6,) their input over it; without
+    actuator dynamics (``lag`` 0, ``rate_limit`` inf) the force is ``u`` itself, bit for bit. Every
+    plant calls this: the compiled RK4 step at each stage, DOP853 in its right-hand side, MuJoCo at
+    each of its steps, and :func:`actuators_carry_over` at the period's end.
+    """
+    for i in range(6):
+        out[i] = actuator_output(F[i], u[i], lag, rate_limit, s) + dist[i]
+
+
+@njit(cache=True)
+def actuators_carry_over(F, u, lag, rate_limit, s):
+    """The actuators' output F (6,) [N] advanced in place to s [s] into the period (its end, T_c),
+    with input u (6,) over it: what the next period starts from."""
+    for i in range(6):
+        F[i] = actuator_output(F[i], u[i], lag, rate_limit, s)
+
+
+def has_actuator_dynamics(actuators) -> bool:
+    """Whether the actuators (:class:`~stewart._jit.loop_types.Actuators`) lag or are rate-limited."""
+    return actuators.lag > 0.0 or bool(np.isfinite(actuators.rate_limit))
+
+
+@njit(cache=True, inline="always")
+def sense(k, sensor, model, Q, QDOT, guess, qm, qdot_m):
+    """The one sensing routine: what the sensor (:class:`~stewart._jit.loop_types.Sensor`) reports
+    at row k, into qm, qdot_m (6,). False if forward kinematics of the sensed legs failed.
+
+    The sensor reads row ``SRC[k]`` of the true states Q, QDOT (rows, 6) plus that row's noise; in
+    legs mode forward kinematics starts from ``guess`` (6,), which then holds the pose it found.
+    """
+    noise, SRC, legs_mode = sensor
+    j = SRC[k]  # the sample the sensor reports: k, or an earlier one while it is stale
+    if legs_mode:
+        return _sense_legs(model, Q[j], QDOT[j], noise[j], guess, qm, qdot_m)
+    for i in range(6):
+        qm[i] = Q[j, i] + noise[j, i]
+        qdot_m[i] = QDOT[j, i] + noise[j, 6 + i]
+    return True
 
 
 @njit(cache=True)
@@ -187,72 +231,48 @@ def sample_step(k, law, problem, rec, st, scratch):
     deliver at t_k; NaN on a stop row, which is never applied) and COND. Sets ``st.u``, the
     actuators' input over the period (the command after the limit and faults).
     """
-    return sample_fields(k, law.kind, law.params, law.state, law.model, problem.control_period, problem.REF, problem.TAU_LO,
-                         problem.TAU_HI, problem.noise, problem.SRC, problem.legs_mode, problem.singular_cond,
-                         problem.stop_error, has_actuator_dynamics(problem), st.x, st.guess, st.u, st.F, scratch,
-                         rec.T, rec.Q, rec.QDOT, rec.TAU_CMD, rec.TAU, rec.PHI, rec.COND)
-
-
-@njit(cache=True)
-def sample_fields(k, kind, params, state, model, control_period, REF, TAU_LO, TAU_HI, noise, SRC, legs_mode, singular_cond,
-                  stop_error, dynamics, x, guess, u, F, scratch, T, Q, QDOT, TAU_CMD, TAU, PHI, COND):
-    """:func:`sample_step` on the structures' fields, which the compiled loop reads once per call
-    of :func:`stewart._jit.closed_loop.run_rk4_periods`: reading them every period (a reference
-    count each) made the set-point loop 20 % slower."""
-    T[k] = k * control_period
+    kind, params, state, model = law
+    T, Q, QDOT, TAU_CMD, TAU, PHI, COND = rec
+    x = st.x
+    T[k] = k * problem.control_period
     for i in range(6):
         Q[k, i] = x[i]
         QDOT[k, i] = x[6 + i]
     for i in range(3):
         PHI[k, i] = state[i]
-    j = SRC[k]  # the sample the sensor reports: k, or an earlier one while it is stale
     qm, qdot_m, tau = scratch[0], scratch[1], scratch[2]
-    if legs_mode:
-        if not _sense_legs(model, Q[j], QDOT[j], noise[j], guess, qm, qdot_m):
-            TAU_CMD[k, :] = np.nan
-            TAU[k, :] = np.nan
-            COND[k] = np.nan
-            return STATUS_FK_FAILED
-    else:
+    if not sense(k, problem.sensor, model, Q, QDOT, st.guess, qm, qdot_m):
         for i in range(6):
-            qm[i] = Q[j, i] + noise[j, i]
-            qdot_m[i] = QDOT[j, i] + noise[j, 6 + i]
-    cond = control_step(kind, params, state, model, qm, qdot_m, REF, k, control_period, tau)
+            TAU_CMD[k, i] = np.nan
+            TAU[k, i] = np.nan
+        COND[k] = np.nan
+        return STATUS_FK_FAILED
+    cond = control_step(kind, params, state, model, qm, qdot_m, problem.REF, k, problem.control_period, tau)
     COND[k] = cond
-    return apply_command(k, tau, cond, x, REF, TAU_LO, TAU_HI, u, F, dynamics, singular_cond, stop_error, TAU_CMD, TAU)
+    return apply_command(k, tau, cond, problem, st, rec)
 
 
 @njit(cache=True)
-def sense_into(k, Q, QDOT, noise, SRC, legs_mode, model, guess, qm, qdot_m):
-    """What the sensor reports at row k into qm, qdot_m (6,) (a Python controller's sample, as
-    :func:`sample_fields` senses); returns cond_F(J) at the sensed pose, NaN if forward
-    kinematics failed (legs sensing)."""
-    j = SRC[k]
-    if legs_mode:
-        if not _sense_legs(model, Q[j], QDOT[j], noise[j], guess, qm, qdot_m):
-            return np.nan
-    else:
-        for i in range(6):
-            qm[i] = Q[j, i] + noise[j, i]
-            qdot_m[i] = QDOT[j, i] + noise[j, 6 + i]
+def sense_into(k, sensor, model, Q, QDOT, guess, qm, qdot_m):
+    """:func:`sense` for a Python controller's sample; returns cond_F(J) at the sensed pose (inf if
+    J is singular there), NaN if forward kinematics failed (legs sensing)."""
+    if not sense(k, sensor, model, Q, QDOT, guess, qm, qdot_m):
+        return np.nan
     R, E, Iw, S, a, u, L, trig, c1, h, G, rhs, J, M, C, Y = _workspace()
     _pose_geometry(model, qm, R, E, trig, a, L, u, J)
-    Jinv = inverse_or_none(J)
-    if Jinv is None:
-        return np.inf
-    nJ, nI = 0.0, 0.0
-    for r in range(6):
-        for c in range(6):
-            nJ += J[r, c] * J[r, c]
-            nI += Jinv[r, c] * Jinv[r, c]
-    cond = np.sqrt(nJ * nI)
-    return cond if np.isfinite(cond) else np.inf
+    return cond_frobenius(J)
 
 
 @njit(cache=True, inline="always")
-def apply_command(k, tau, cond, x, REF, TAU_LO, TAU_HI, u, F, dynamics, singular_cond, stop_error, TAU_CMD, TAU):
-    """A Python controller's command at row k: record it, clip it into the actuators' input u,
-    record the delivered force, and decide the status (as :func:`sample_fields`)."""
+def apply_command(k, tau, cond, problem, st, rec):
+    """The controller's command ``tau`` (6,) [N] at row k, whoever computed it: record it, clip it
+    into the actuators' input ``st.u`` (the limit with the faults folded in), record the force
+    they deliver, and decide the status from ``cond`` and the stops."""
+    TAU_LO, TAU_HI, lag, rate_limit = problem.actuators
+    singular_cond, _L_min, _L_max, stop_error = problem.stops
+    REF, x, u, F = problem.REF, st.x, st.u, st.F
+    TAU_CMD, TAU = rec.TAU_CMD, rec.TAU
+    dynamics = lag > 0.0 or np.isfinite(rate_limit)
     finite = True
     err = 0.0
     for i in range(6):
@@ -274,41 +294,34 @@ def apply_command(k, tau, cond, x, REF, TAU_LO, TAU_HI, u, F, dynamics, singular
     elif err > stop_error:
         status = STATUS_STOPPED
     if status != STATUS_COMPLETED:
-        TAU[k, :] = np.nan  # a stop row's force is never applied
+        for i in range(6):
+            TAU[k, i] = np.nan  # a stop row's force is never applied
     return status
 
 
-@njit(cache=True)
-def check_state(x, model_plant, L_min, L_max, L):
-    """After an interval: STATUS_COMPLETED, STATUS_DIVERGED (the state ran away) or STATUS_STROKE
-    (a leg outside [L_min, L_max]; L (6,) gets the lengths)."""
+@njit(cache=True, inline="always")
+def check_state(k, x, model_plant, stops, control_period, state, rec, L):
+    """The one check after an interval [t_k, t_k+1], for every loop and plant: STATUS_COMPLETED,
+    STATUS_DIVERGED (the state x (12,) ran away; it is not recorded) or STATUS_STROKE (a leg
+    outside the :class:`~stewart._jit.loop_types.Stops`' [L_min, L_max]: that state is recorded
+    as row k + 1 of ``rec``, with no force and phi_hat ``state`` (3,)). L (6,) is scratch."""
     if runaway(x):
         return STATUS_DIVERGED
+    _singular_cond, L_min, L_max, _stop_error = stops
     if np.isfinite(L_min) or np.isfinite(L_max):
-        leg_lengths_into(model_plant, x[:6], L)
+        leg_lengths_into(model_plant, x, L)
         for i in range(6):
             if L[i] < L_min or L[i] > L_max:
+                _record_stroke_violation(k + 1, control_period, x, state, rec)
                 return STATUS_STROKE
     return STATUS_COMPLETED
 
 
 @njit(cache=True)
-def stroke_exceeded(problem, model_plant, x, L):
-    """True if a leg of the plant at x (12,) lies outside [L_min, L_max]; L (6,) gets the lengths."""
-    if not (np.isfinite(problem.L_min) or np.isfinite(problem.L_max)):
-        return False
-    leg_lengths_into(model_plant, x[:6], L)
-    for i in range(6):
-        if L[i] < problem.L_min or L[i] > problem.L_max:
-            return True
-    return False
-
-
-@njit(cache=True)
-def record_stroke_violation(k, problem, x, state, rec):
+def _record_stroke_violation(k, control_period, x, state, rec):
     """Record the state that left the stroke as row k (no force), before the run stops."""
     T, Q, QDOT, TAU_CMD, TAU, PHI, COND = rec
-    T[k] = k * problem.control_period
+    T[k] = k * control_period
     for j in range(6):
         Q[k, j] = x[j]
         QDOT[k, j] = x[6 + j]

@@ -1,11 +1,12 @@
 """Compile (or load from numba's on-disk cache) the kernels a job needs, on both cores.
 
-Cold, the compiled closed loop takes about half a minute to build. Most of it is two independent
-pieces: the RK4 step (the whole model inlined) and the per-sample work (control law, sensor,
-forward kinematics). :func:`warm_in_parallel` builds the first and then the loop around both in
-one helper process, the second and the analysis kernels in another; the pieces meet in numba's
-cache, from which the calling process then loads them. Warm, each call only loads the cache (a
-fraction of a second).
+Cold, the compiled closed loop takes about half a minute of CPU to build. Most of it is two
+independent pieces: the RK4 step (the whole model inlined) and the per-sample work (control law,
+sensor, forward kinematics). :func:`warm_in_parallel` builds the first and then the loop around
+both in one helper process, the second (and, for ``stewart reproduce``, the analysis kernels) in
+another; the pieces meet in numba's cache, from which the calling process then loads them. Warm,
+each call only loads the cache (a fraction of a second). The same two pieces are the stepwise
+loop's (``advance_period``, ``sample_step``), so a warm-up serves every driver.
 """
 
 from __future__ import annotations
@@ -21,15 +22,10 @@ def _model():
     return pack(presets.mathworks())
 
 
-def _segment(model):
-    from .closed_loop import warm_segment
-    warm_segment(model)
-
-
-def _sampling(model):
+def _one_period(model):
+    """A law, problem, record and loop state of one period, typed as :func:`stewart.simulate` types them."""
     from .control_law import BOUNDED_LAYOUT, KIND_BOUNDED, REF_ROWS, pack_params
-    from .loop_types import Law, LoopState, Problem, Record
-    from .sampling import sample_step
+    from .loop_types import Actuators, Disturbances, Law, LoopState, Problem, Record, Sensor, Stops
     rows = 1
     state = np.array([1000.0, 62.0, 31.0])
     one6, one3 = np.ones(6), np.ones(3)
@@ -37,12 +33,27 @@ def _sampling(model):
                          epsilon=1.0, Gamma=one3, phi_min=[1000.0, 62, 31], phi_max=[1300.0, 108, 72], adaptive=1.0)
     rec = Record(np.zeros(rows), np.zeros((rows, 6)), np.zeros((rows, 6)), np.zeros((rows, 6)), np.zeros((rows, 6)),
                  np.zeros((rows, 3)), np.zeros(rows))
-    problem = Problem(1e-3, 0, 1, np.zeros((rows, len(REF_ROWS), 6)), np.full((rows, 6), -1.0),
-                      np.full((rows, 6), 1.0), np.zeros(0), np.zeros(0), np.zeros((0, 6)), np.zeros(0),
-                      np.zeros((rows, 12)), np.zeros(rows, dtype=np.int64), False, 1e6, -np.inf, np.inf, np.inf,
-                      0.0, np.inf)
+    problem = Problem(1e-3, 0, 1, np.zeros((rows, len(REF_ROWS), 6)),
+                      Sensor(np.zeros((rows, 12)), np.zeros(rows, dtype=np.int64), False),
+                      Actuators(np.full((rows, 6), -1.0), np.full((rows, 6), 1.0), 0.0, np.inf),
+                      Disturbances(np.zeros(0), np.zeros(0), np.zeros((0, 6)), np.zeros(0)),
+                      Stops(1e6, -np.inf, np.inf, np.inf))
     st = LoopState(np.zeros(12), np.zeros(6), np.zeros(6), np.zeros(6))
-    sample_step(0, Law(KIND_BOUNDED, params, state, model), problem, rec, st, np.empty((3, 6)))
+    return Law(KIND_BOUNDED, params, state, model), problem, rec, st
+
+
+def _segment(model):
+    """The RK4 step (the whole model inlined), through the stepwise loop's RK4 plant."""
+    from .closed_loop import advance_period
+    _law, problem, _rec, st = _one_period(model)
+    advance_period(model, 0, problem.control_period, problem.substeps, problem.disturbances, problem.actuators, st)
+
+
+def _sampling(model):
+    """The per-sample work: sensor, control law, forward kinematics, actuator limit and status."""
+    from .sampling import sample_step
+    law, problem, rec, st = _one_period(model)
+    sample_step(0, law, problem, rec, st, np.empty((3, 6)))
 
 
 def _loop(_model_unused):
@@ -117,25 +128,39 @@ def _start_helper(pieces):
     return subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL)
 
 
-def warm_in_parallel() -> None:
-    """Build the closed loop and the analysis kernels in two helper processes (see the module
+#: The pieces each helper builds, in order: the RK4 step and then the loop around both pieces in
+#: one, the per-sample work (and the analysis kernels) in the other. The second is cached by the
+#: time the first, done with the RK4 step, builds the loop around both.
+SPLIT = (("segment", "loop"), ("sampling", "analysis"))
+#: What `stewart run` needs: the closed loop only.
+LOOP_SPLIT = (("segment", "loop"), ("sampling",))
+
+
+def loop_cached() -> bool:
+    """Whether numba's cache holds the closed loop's pieces (loading them then takes a fraction of a second)."""
+    from .closed_loop import _rk4_segment, run_rk4_periods
+    from .sampling import sample_step
+    return all(_cached(kernel) for kernel in (_rk4_segment, sample_step, run_rk4_periods))
+
+
+def warm_in_parallel(split=SPLIT) -> None:
+    """Build the pieces of ``split`` (one tuple of piece names per helper process, see the module
     doc), then load them here from the cache; with a warm cache, just load it.
 
     This process only waits while the helpers compile, so that Ctrl-C or SIGTERM is handled at
     once (a compiling process runs LLVM for seconds on end, deaf to signals): it ends the helpers
     and returns the interrupt. Killed, it takes the helpers with it.
     """
-    from .closed_loop import warm_segment
-    from .sampling import sample_step
-    if _cached(sample_step) and _cached(warm_segment):
-        warm()
+    pieces = tuple(name for share in split for name in share)
+    if loop_cached():
+        warm(pieces)
         return
     helpers = []
     try:
         # The second helper builds the per-sample work first: it is cached by the time the first,
         # done with the RK4 step, builds the loop around both.
-        for pieces in (("segment", "loop"), ("sampling", "analysis")):
-            helpers.append(_start_helper(pieces))
+        for share in split:
+            helpers.append(_start_helper(share))
         for helper in helpers:
             helper.wait()
     except BaseException:
@@ -144,4 +169,4 @@ def warm_in_parallel() -> None:
         for helper in helpers:
             helper.wait()
         raise
-    warm()  # from the cache now (or built here, if a helper failed)
+    warm(pieces)  # from the cache now (or built here, if a helper failed)

@@ -47,6 +47,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..control.gains import BoundedGains
+from ..control.registry import lookup
 from ..dynamics import gravity_regressor
 from ..kinematics import jacobian
 from ..platform import Platform
@@ -75,6 +76,8 @@ BOUND_ITEMS = {
 }
 
 _L_FIELDS = ("LP1", "LP2", "LD")
+#: The BoundedGains fields the advice may suggest changing, in the order it names them.
+_ADVISED = ("LP1", "LP2", "LD", "KP1", "KD", "epsilon")
 _UNITS = {"LP1": " N", "LP2": " N", "LD": " N", "KP1": "", "KD": "", "epsilon": ""}
 
 
@@ -128,12 +131,8 @@ class Advice:
 def scenario_keys(controller_type: str) -> dict[str, str]:
     """BoundedGains field -> the scenario key of that controller type (AC names LP1, KP1 ``LP``, ``KP``
     and has no LP2; the terminal PD has no epsilon)."""
-    if controller_type == "ac":
-        return {"LP1": "LP", "LD": "LD", "KP1": "KP", "KD": "KD", "epsilon": "epsilon"}
-    keys = {"LP1": "LP1", "LP2": "LP2", "LD": "LD", "KP1": "KP1", "KD": "KD"}
-    if controller_type != "tpd":
-        keys["epsilon"] = "epsilon"
-    return keys
+    declared = lookup(controller_type).gain_keys  # each type's declaration names its gains
+    return {field: declared[field] for field in _ADVISED if field in declared}
 
 
 def fmt(x) -> str:

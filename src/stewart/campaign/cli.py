@@ -9,6 +9,7 @@ import typer
 from ..console import fail as _fail
 from ..console import wide_console
 from ..errors import StewartError, ValidationError
+from ..executor import SCHEDULER_HELP, check_connect_timeout
 from ..shipped import campaign_argument
 
 __all__ = ["sweep"]
@@ -17,10 +18,9 @@ __all__ = ["sweep"]
 def sweep(campaign: Path | None = typer.Argument(None, help="Campaign TOML file (see stewart.campaign.spec) "
                                                  "or shipped name (stewart list).", parser=campaign_argument),
           out: Path | None = typer.Option(None, "--out", help="Output folder; rerunning into it resumes."),
-          scheduler: str = typer.Option("processes", "--scheduler",
-                                        help="processes (local pool), local:N (Dask LocalCluster), tcp://HOST:PORT "
-                                             "(trusted network only: workers receive pickles), tls://HOST:PORT, or serial."),
-          workers: int | None = typer.Option(None, "--workers", help="Pool size for --scheduler processes (default: CPUs)."),
+          scheduler: str = typer.Option("processes", "--scheduler", help=SCHEDULER_HELP),
+          workers: int | None = typer.Option(None, "--workers", help="Worker processes (default: CPUs); the same as "
+                                             "--scheduler processes:N."),
           summary: Path | None = typer.Option(None, "--summary", help="Summarise this campaign folder: tables and figures."),
           tol: str | None = typer.Option(None, "--tol", help="Settling tolerance that defines success in the summary, "
                                          "by its label (the column after settling_): 2% or 2pct, 1e-3m_1e-3rad, "
@@ -35,7 +35,6 @@ def sweep(campaign: Path | None = typer.Argument(None, help="Campaign TOML file 
                                                 "has to answer."),
           progress: bool = typer.Option(True, "--progress/--no-progress", help="Show the progress bar.")) -> None:
     """Monte Carlo and gain sweeps: `sweep CAMPAIGN.toml --out DIR`, or `sweep --summary DIR`."""
-    import math
     console = wide_console()
     try:
         if summary is not None:
@@ -50,8 +49,7 @@ def sweep(campaign: Path | None = typer.Argument(None, help="Campaign TOML file 
             return
         if campaign is None or out is None:
             raise ValidationError("CAMPAIGN", campaign, "a campaign file and --out DIR (or --summary DIR)")
-        if not (math.isfinite(connect_timeout) and 0 < connect_timeout <= 600):
-            raise ValidationError("--connect-timeout", connect_timeout, "seconds, above 0 and at most 600")
+        check_connect_timeout(connect_timeout)
         from .runner import run_campaign, tls_security
         security = tls_security(scheduler, tls_ca_file, tls_cert, tls_key)
         res = run_campaign(campaign, out, scheduler=scheduler, workers=workers, progress=progress, repair=repair,

@@ -1,18 +1,14 @@
 """Run a campaign: expand it, skip the runs already in its dataset, run the rest in batches on
 local worker processes or a Dask cluster, write each finished batch as one part file.
 
-Schedulers (``scheduler``):
-
-* ``"processes"`` (default): a :class:`concurrent.futures.ProcessPoolExecutor` of ``workers``
-  spawned processes (default: the CPUs this process may use);
-* ``"local:N"``: a ``dask.distributed.LocalCluster`` of N single-threaded worker processes bound
-  to 127.0.0.1;
-* ``"tcp://HOST:PORT"`` (or ``tls://``): an existing ``dask.distributed`` scheduler; its workers
-  need stewart installed. Their results come back to this process, which alone writes DIR. The
-  connection must succeed within ``connect_timeout`` (default :data:`CONNECT_TIMEOUT_S` = 5 s),
-  before anything is written. ``tcp://`` sends pickles in the clear: use it only on a trusted
-  network; ``tls://`` takes a :class:`distributed.security.Security` (:func:`tls_security`);
-* ``"serial"``: in this process (debugging).
+The scheduler (``scheduler``, with ``workers``) is one of :data:`stewart.executor.GRAMMAR`:
+``processes[:N]`` (a spawned :class:`stewart.executor.ProcessPool`, default: the CPUs this process
+may use), ``serial`` (in this process), ``local:N`` (a Dask LocalCluster on 127.0.0.1) or
+``tcp://HOST:PORT`` / ``tls://HOST:PORT`` (an existing ``dask.distributed`` scheduler; its workers
+need stewart installed, their results come back to this process, which alone writes DIR). The
+connection must succeed within ``connect_timeout`` (default :data:`CONNECT_TIMEOUT_S` = 5 s),
+before anything is written. ``tcp://`` sends pickles in the clear: use it only on a trusted
+network; ``tls://`` takes a :class:`distributed.security.Security` (:func:`tls_security`).
 
 Before anything is created in the output folder, everything is validated: the scheduler (and its
 connection), the output path (a folder, new or of this campaign), the campaign, its base and every
@@ -21,28 +17,23 @@ run's scenario. A refused campaign leaves the file system as it was.
 At most ``2 x workers`` batches are in flight; a batch is in flight from its submission until its
 part file is renamed into place. Killed at any moment (even by SIGKILL), a sweep loses at most those
 batches: rerun the same command and it computes only the runs missing from the dataset. Pool workers
-end when the sweep that started them dies, even by SIGKILL and while they are still starting: they
-are given its pid, and a forked watchdog (:class:`_Reaper`) kills them at once. A pool worker that
-dies (killed, out of memory, a crash in native code) breaks the pool: the batches in flight are run
-again, one at a time, on a fresh pool, and a batch that breaks a pool again while alone
-(:data:`MAX_POOL_BREAKS` breaks in all) is stored as rows of status ``"error"`` saying that the
-worker died, so the sweep always ends. An output folder holds one campaign: a
+end when the sweep that started them dies, even by SIGKILL and while they are still starting
+(:class:`stewart.executor.ProcessPool`). A batch whose worker died every time it ran it
+(:data:`MAX_POOL_BREAKS` breaks, the last one alone) is stored as rows of status ``"error"`` saying
+that the worker died, so the sweep always ends. An output folder holds one campaign: a
 changed campaign file (anything but ``name`` and ``batch_size``) or a changed base is refused
 there.
 """
 
 from __future__ import annotations
 
-import contextlib
 import errno
 import json
 import math
 import os
 import shutil
-import signal
 import time
 import uuid
-from collections import deque
 from contextlib import ExitStack
 from pathlib import Path
 
@@ -51,8 +42,9 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from .. import __version__
-from .._proc import terminate_pool
 from ..errors import StewartError, ValidationError
+from ..executor import CONNECT_TIMEOUT_S, MAX_POOL_BREAKS, ProcessPool, WorkerDied, dask_client, parse_scheduler, tls_security
+from ..executor import Reaper as _Reaper  # noqa: F401 (its old name here, which tests use)
 from ..io.safe import path_kind
 from .execute import error_batch, metric_names, run_batch, warm_up
 from .expand import Campaign, RunSpec, expand, load_campaign, run_count
@@ -60,70 +52,12 @@ from .store import MANIFEST, MARKER, RunStore, check_campaign_entries, marker, r
 
 __all__ = ["run_campaign", "parse_scheduler", "tls_security", "CONNECT_TIMEOUT_S", "MAX_POOL_BREAKS"]
 
-#: Seconds to wait for a Dask scheduler (``tcp://``, ``tls://``) to answer before giving up.
-CONNECT_TIMEOUT_S = 5.0
-#: Pool breaks a batch may be in flight for; at this count (the last one alone) its runs are errors.
-MAX_POOL_BREAKS = 2
 #: Campaigns of at least this many runs show a bar while their runs are listed.
 _LIST_BAR_FROM = 20_000
 #: Entries a sweep itself leaves in a folder it created before its manifest was in place.
 _OURS = {MARKER, f".{MANIFEST}.tmp"}
 #: File-system errors that mean "this folder cannot take the output" (reported, not raised as such).
 _DISK_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.EFBIG}
-
-
-def parse_scheduler(scheduler: str, workers: int | None) -> tuple[str, int | str | None]:
-    """``("processes", n) | ("serial", 1) | ("local", n) | ("address", "tcp://...")``."""
-    if workers is not None and workers < 1:
-        raise ValidationError("--workers", workers, "at least 1")
-    if scheduler in ("processes", "serial"):
-        if scheduler == "serial":
-            return scheduler, 1
-        return scheduler, workers or len(os.sched_getaffinity(0))
-    if scheduler.startswith("local:"):
-        n = scheduler.split(":", 1)[1]
-        if not n.isdigit() or int(n) < 1:
-            raise ValidationError("--scheduler", scheduler, "local:N with N >= 1 workers")
-        return "local", int(n)
-    if scheduler.startswith(("tcp://", "tls://")) and len(scheduler) > len("tcp://"):
-        return "address", scheduler
-    raise ValidationError("--scheduler", scheduler, "processes, serial, local:N, tcp://HOST:PORT or tls://HOST:PORT")
-
-
-def tls_security(scheduler: str, ca_file: Path | None = None, cert: Path | None = None, key: Path | None = None):
-    """The :class:`distributed.security.Security` of a ``tls://`` scheduler, or None without options.
-
-    Parameters
-    ----------
-    scheduler : str
-        The ``--scheduler`` value; the options are refused unless it is ``tls://...``.
-    ca_file, cert, key : Path, optional
-        PEM files: the certificate authority that signed the scheduler's certificate, this
-        client's certificate and its private key (``key`` needs ``cert``; ``cert`` may hold both).
-    """
-    given = {"--tls-ca-file": ca_file, "--tls-cert": cert, "--tls-key": key}
-    given = {k: Path(v) for k, v in given.items() if v is not None}
-    if not given:
-        return None
-    if not scheduler.startswith("tls://"):
-        opt = next(iter(given))
-        raise ValidationError(opt, str(given[opt]), "only with --scheduler tls://HOST:PORT")
-    for opt, path in given.items():
-        if not path.is_file() or not os.access(path, os.R_OK):
-            raise ValidationError(opt, str(path), "a readable PEM file")
-    if key is not None and cert is None:
-        raise ValidationError("--tls-key", str(key), "together with --tls-cert (the certificate of this key)")
-    from distributed.security import Security
-
-    try:
-        return Security(
-            tls_ca_file=given.get("--tls-ca-file") and str(given["--tls-ca-file"]),
-            tls_client_cert=cert and str(cert),
-            tls_client_key=key and str(key),
-            require_encryption=True,
-        )
-    except Exception as err:  # noqa: BLE001 (a bad PEM file is reported, whatever ssl raises)
-        raise ValidationError("--tls-cert", str(cert), f"a certificate and key TLS accepts ({err})") from None
 
 
 def _param_types(campaign: Campaign, runs: list[RunSpec]) -> dict[str, pa.DataType]:
@@ -239,19 +173,6 @@ def _prepare_out(out: Path, campaign: Campaign, total: int, old: dict | None) ->
         raise
 
 
-def _connect(address: str, security, timeout: float):
-    """A Dask client of ``address``, or a ValidationError within about ``timeout`` seconds."""
-    from distributed import Client
-
-    try:
-        return Client(address, timeout=timeout, security=security, set_as_default=False)
-    except Exception as err:  # noqa: BLE001 (refused, timed out, TLS refused: the scheduler is not usable)
-        text = str(err).splitlines()[0] if str(err) else ""
-        raise ValidationError(
-            "--scheduler", address, f"a Dask scheduler that answers within {timeout:g} s ({type(err).__name__}: {text})"
-        ) from None
-
-
 class _Sink:
     """Receives finished batches: writes trajectories then the part file, logs, advances the bar."""
 
@@ -300,159 +221,20 @@ def _drive_serial(batches, keep, tols, sink) -> None:
         sink.finished(i, run_batch(b, keep, tols))
 
 
-class _Reaper:
-    """A forked watchdog that kills this sweep's pool workers the moment the sweep dies.
-
-    Workers are told the sweep's pid (:func:`stewart._proc.die_with_parent` in
-    :func:`.execute.warm_up`), but a worker can only act on it once its start-up imports are done,
-    which on a busy machine takes many seconds. The watchdog needs no imports: it blocks reading a
-    pipe that only the sweep writes, and at end of file (the sweep is gone, even by SIGKILL) it
-    sends SIGKILL to every worker pid it was given. A sweep that ends normally says ``done`` first.
-    """
-
-    def __init__(self):
-        read_end, self._write = os.pipe()
-        self.pid = os.fork()
-        if self.pid == 0:  # the watchdog: only os calls from here on, then _exit
-            try:
-                # Ctrl-C and SIGTERM to the process group are the sweep's to handle: a forked copy
-                # that raised them would unwind the sweep's own stack a second time.
-                signal.signal(signal.SIGINT, signal.SIG_IGN)
-                signal.signal(signal.SIGTERM, signal.SIG_IGN)
-                os.close(self._write)
-                pids, buf, done = set(), b"", False
-                while chunk := os.read(read_end, 4096):
-                    buf += chunk
-                    *lines, buf = buf.split(b"\n")
-                    done = done or b"done" in lines
-                    for x in lines:  # "+pid": a worker started; "-pid": it is gone, forget it
-                        if x[:1] in (b"+", b"-") and x[1:].isdigit():
-                            (pids.add if x[:1] == b"+" else pids.discard)(int(x[1:]))
-                if not done:
-                    for pid in pids:
-                        try:
-                            os.kill(pid, 9)
-                        except OSError:
-                            pass
-            finally:
-                os._exit(0)
-        os.close(read_end)
-        self._sent = set()
-
-    def watch(self, pool) -> None:
-        """Tell the watchdog about the pool's workers started since the last call."""
-        new = set(getattr(pool, "_processes", None) or {}) - self._sent  # pid -> Process (CPython's executor)
-        if new:
-            self._send("".join(f"+{pid}\n" for pid in new))
-            self._sent |= new
-
-    def forget(self) -> None:
-        """The pool told about so far is shut down: its pids may be reused, never kill them."""
-        if self._sent:
-            self._send("".join(f"-{pid}\n" for pid in self._sent))
-            self._sent = set()
-
-    def _send(self, text: str) -> None:
-        try:
-            os.write(self._write, text.encode())
-        except BrokenPipeError:  # the watchdog is gone: nothing left to tell it
-            pass
-
-    def close(self) -> None:
-        try:
-            self._send("done\n")
-        finally:
-            os.close(self._write)
-            with contextlib.suppress(ChildProcessError):  # already reaped
-                os.waitpid(self.pid, 0)
-
-
 def _drive_pool(batches, n, sample, names, keep, tols, sink) -> None:
-    """Run the batches on a spawned process pool, at most ``2 n`` in flight; survive dead workers.
+    """Run the batches on a spawned :class:`stewart.executor.ProcessPool` of ``n`` workers, at most
+    ``2 n`` in flight; a batch whose worker died every time becomes rows of status ``"error"``."""
 
-    When a worker dies the pool is broken and every batch in flight is lost with it. They are run
-    again on a fresh pool one at a time (so that a death names its batch); a batch lost
-    :data:`MAX_POOL_BREAKS` times, the last time alone, becomes rows of status ``"error"``.
-    """
-    import multiprocessing as mp
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-    from concurrent.futures.process import BrokenProcessPool
+    def broken(lost: list[int]) -> None:
+        sink.store.log(event="pool_broken", session=sink.session, batches=lost)
 
-    ctx = mp.get_context("spawn")
-
-    def new_pool():
-        # the pid is passed, not read in the worker: a worker still importing when the sweep is
-        # killed would otherwise read the pid of its new parent and never end
-        return ProcessPoolExecutor(n, mp_context=ctx, initializer=warm_up, initargs=(sample, names, os.getpid()))
-
-    todo, inflight = iter(enumerate(batches)), {}
-    suspects, unsent, breaks, logged = deque(), deque(), {}, set()
-    reaper = _Reaper()
-    pool = new_pool()
-    try:
-        while True:
-            broken = False
-            try:  # a pool breaks between two calls, so submit itself may find it broken
-                if suspects:
-                    if not inflight:
-                        inflight[pool.submit(run_batch, suspects[0][1], keep, tols)] = suspects[0]
-                        suspects.popleft()
-                else:
-                    while len(inflight) < 2 * n:
-                        if not unsent and (nxt := next(todo, None)) is not None:
-                            unsent.append(nxt)  # held here until a pool takes it
-                        if not unsent:
-                            break
-                        item = unsent[0]
-                        if item[0] not in logged:
-                            sink.submitted(*item)
-                            logged.add(item[0])
-                        inflight[pool.submit(run_batch, item[1], keep, tols)] = item
-                        unsent.popleft()
-            except BrokenProcessPool:
-                broken = True  # the batch that was not taken stays first in its queue, without a strike
-            reaper.watch(pool)  # the executor starts its workers on submit
-            if not broken:
-                if not inflight:
-                    break
-                done, _ = wait(inflight, return_when=FIRST_COMPLETED)
-                if not any(isinstance(f.exception(), BrokenProcessPool) for f in done):
-                    for f in done:
-                        sink.finished(inflight.pop(f)[0], f.result())
-                    continue
-            wait(inflight)  # a broken pool fails every future it holds, at once
-            alone, lost = len(inflight) == 1, []
-            for f, item in inflight.items():
-                if isinstance(f.exception(), BrokenProcessPool):
-                    lost.append(item)
-                else:
-                    sink.finished(item[0], f.result())
-            inflight.clear()
-            pool.shutdown(wait=True, cancel_futures=True)
-            reaper.forget()
-            sink.store.log(event="pool_broken", session=sink.session, batches=[i for i, _ in lost])
-            for i, batch in lost:
-                breaks[i] = breaks.get(i, 0) + 1
-                if alone and breaks[i] >= MAX_POOL_BREAKS:
-                    sink.finished(
-                        i,
-                        error_batch(
-                            batch,
-                            tols,
-                            f"the worker process died while running this batch "
-                            f"({breaks[i]} times: killed, out of memory or crashed)",
-                        ),
-                    )
-                else:
-                    suspects.append((i, batch))
-            pool = new_pool()
-    except BaseException:  # interrupted (Ctrl-C, SIGTERM) or failed: do not wait for the running batches
-        terminate_pool(pool)
-        raise
-    else:
-        pool.shutdown(wait=True)
-    finally:
-        reaper.close()
+    with ProcessPool(n, initializer=warm_up, initargs=(sample, names)) as pool:
+        # run_batch is looked up here, at call time: a test puts a worker-killing one in its place
+        jobs = ((batch, keep, tols) for batch in batches)
+        for i, rows in pool.run(run_batch, jobs, on_submit=lambda i, args: sink.submitted(i, args[0]), on_break=broken):
+            if isinstance(rows, WorkerDied):
+                rows = error_batch(batches[i], tols, rows.message.replace("this job", "this batch"))
+            sink.finished(i, rows)
 
 
 def _drive_dask(client, batches, sample, names, keep, tols, sink) -> int:
@@ -556,8 +338,8 @@ def run_campaign(
         that cannot take the results (disk full, read-only), naming the folder.
     """
     t_start = time.perf_counter()
-    kind, arg = parse_scheduler(scheduler, workers)
-    if security is not None and kind != "address":
+    spec = parse_scheduler(scheduler, workers)
+    if security is not None and spec.kind != "address":
         raise ValidationError("--scheduler", scheduler, "tls://HOST:PORT with the TLS options")
     out = Path(out)
     old = _check_out(out)
@@ -566,14 +348,13 @@ def run_campaign(
     schema = row_schema(_param_types(campaign, runs), metric_names(campaign.spec.settling))
     _check_same_campaign(out, old, campaign)
     with ExitStack() as stack:
-        client = _connect(arg, security, connect_timeout) if kind == "address" else None
-        if client is not None:
-            stack.callback(client.close)
+        # a remote scheduler must answer before anything is written; a local cluster starts only if there is work
+        client = stack.enter_context(dask_client(spec, security, connect_timeout)) if spec.kind == "address" else None
         try:
             _prepare_out(out, campaign, len(runs), old)
             store = RunStore(out, schema)
             stack.callback(store.close)
-            return _run(campaign, runs, store, out, kind, arg, client, scheduler, repair, console, progress, t_start)
+            return _run(campaign, runs, store, out, spec, client, repair, console, progress, t_start)
         except OSError as err:
             clean = _disk_error(out, err)
             if clean is None:
@@ -595,13 +376,13 @@ def _list_runs(campaign: Campaign, console: Console | None, progress: bool) -> l
         return expand(campaign, progress=lambda n: bar.update(task, completed=n))
 
 
-def _run(campaign, runs, store, out, kind, arg, client, scheduler, repair, console, progress, t_start) -> dict:
+def _run(campaign, runs, store, out, spec, client, repair, console, progress, t_start) -> dict:
     done = store.finished(repair=repair)
     wanted = {r.run_id for r in runs}
     pending = [r for r in runs if r.run_id not in done]
     ok = sum(s == "completed" for rid, s in done.items() if rid in wanted)
     counts = {"total": len(runs), "completed": ok, "failed": len(runs) - len(pending) - ok, "computed": 0}
-    n_workers = arg if kind in ("processes", "local", "serial") else max(1, sum(client.nthreads().values()))
+    n_workers = spec.workers if spec.kind != "address" else max(1, sum(client.nthreads().values()))
     size = campaign.spec.batch_size or max(1, min(16, math.ceil(len(pending) / (4 * n_workers))))
     batches = _batches(pending, size)
     session = uuid.uuid4().hex[:12]
@@ -609,7 +390,7 @@ def _run(campaign, runs, store, out, kind, arg, client, scheduler, repair, conso
         event="start",
         session=session,
         pid=os.getpid(),
-        scheduler=scheduler,
+        scheduler=spec.text,
         total=len(runs),
         pending=len(pending),
         batch_size=size,
@@ -641,12 +422,13 @@ def _run(campaign, runs, store, out, kind, arg, client, scheduler, repair, conso
         keep, tols = campaign.spec.keep, campaign.spec.settling
         if not batches:
             pass
-        elif kind == "serial":
+        elif spec.kind == "serial":
             _drive_serial(batches, keep, tols, sink)
-        elif kind == "processes":
+        elif spec.kind == "processes":
             _drive_pool(batches, n_workers, sample, names, keep, tols, sink)
-        elif kind == "local":
-            _with_local_cluster(arg, batches, sample, names, keep, tols, sink)
+        elif spec.kind == "local":
+            with dask_client(spec) as local:
+                _drive_dask(local, batches, sample, names, keep, tols, sink)
         else:
             n_workers = _drive_dask(client, batches, sample, names, keep, tols, sink)
     wall = time.perf_counter() - t_start
@@ -662,25 +444,6 @@ def _run(campaign, runs, store, out, kind, arg, client, scheduler, repair, conso
         "wall_s": wall,
         "workers": n_workers,
         "batch_size": size,
-        "scheduler": scheduler,
+        "scheduler": spec.text,
         "repaired": [str(new) for _, new in store.repaired],
     }
-
-
-def _with_local_cluster(n, batches, sample, names, keep, tols, sink) -> int:
-    import logging
-
-    from distributed import Client, LocalCluster
-
-    with (
-        LocalCluster(
-            n_workers=n,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-            silence_logs=logging.ERROR,
-        ) as cluster,
-        Client(cluster) as client,
-    ):
-        return _drive_dask(client, batches, sample, names, keep, tols, sink)

@@ -33,9 +33,12 @@ Semantics
   is that segment (``controller.TCAC.LP1``). Missing tables along the path are created
   (``plant.actual.m_top`` works on a base without ``[plant.actual]``). A scalar value set at a path
   that holds a list of numbers in the base replaces every element (``disturbance.0.force = 3e4``
-  sets all six legs). Every run's scenario is then validated by
-  :func:`stewart.simulation.scenario_from_dict`, so an unknown key or a bad value is refused before
-  anything runs.
+  sets all six legs). Run scenarios are validated by
+  :func:`stewart.simulation.scenario_from_dict` before anything runs: every run of a campaign of at
+  most 1000 runs, and of a larger one the first run and the runs at each axis's extremes
+  (:func:`stewart.campaign.expand.expand`); a larger campaign's other runs are validated by the
+  workers, and one that is invalid there is a row of status ``"error"`` naming the field and the
+  run's values.
 * **Grid axes** (``values``) combine as a Cartesian product, in file order.
 * **Random axes** (``distribution``) are not combined with each other: there are ``R`` draws
   (``samples``, which every random axis and the campaign must agree on), and draw ``k`` gives each

@@ -12,6 +12,8 @@ model the code computes with.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from flint import arb, arb_mat, ctx
 
@@ -57,20 +59,22 @@ def box_balls(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
 
 
 def _as_ball(x) -> arb:
-    return x if isinstance(x, arb) else arb(x)
+    return x if type(x) is arb else arb(x)
+
+
+def _rounded_up(ends: list[float], shape) -> np.ndarray:
+    """Floats >= the given ends (rounded to nearest by ``float``): one step up, and ``inf`` for
+    an end that is not finite (a ball of infinite radius or a NaN midpoint: nothing is bounded)."""
+    out = np.array(ends, dtype=float).reshape(shape)
+    return np.where(np.isfinite(out), np.nextafter(out, np.inf), np.inf)
 
 
 def upper_bound(balls) -> np.ndarray:
     """Floats >= every value of each ball (rounded up), same shape."""
     arr = np.asarray(balls, dtype=object)
-    out = np.empty(arr.shape)
-    for idx, x in np.ndenumerate(arr):
-        x = _as_ball(x)
-        if not x.is_finite():
-            out[idx] = np.inf
-            continue
-        out[idx] = np.nextafter(float(x.upper()), np.inf)  # float() rounds to nearest: one step up
-    return out
+    # one list comprehension and one vectorised rounding: the model's matrices are converted by
+    # the thousand per box, and a per-entry NumPy call cost five times as much
+    return _rounded_up([float(_as_ball(x).upper()) for x in arr.ravel()], arr.shape)
 
 
 def lower_bound(balls) -> np.ndarray:
@@ -79,18 +83,21 @@ def lower_bound(balls) -> np.ndarray:
 
 
 def ball_upper(x) -> float:
-    """The upper end of one ball, as a float rounded up."""
-    return float(upper_bound([x])[0])
+    """The upper end of one ball, as a float rounded up (:func:`upper_bound` of one ball, without
+    the array: the eigenvalue bounds call it by the ten thousand)."""
+    end = float(_as_ball(x).upper())
+    return math.nextafter(end, math.inf) if math.isfinite(end) else math.inf
 
 
 def ball_lower(x) -> float:
     """The lower end of one ball, as a float rounded down."""
-    return float(lower_bound([x])[0])
+    return -ball_upper(-_as_ball(x))
 
 
 def upper_abs(balls) -> np.ndarray:
     """Floats >= |x| for every value x of each ball (rounded up), same shape."""
-    return upper_bound([abs(_as_ball(x)) for x in np.asarray(balls, dtype=object).ravel()]).reshape(np.shape(balls))
+    arr = np.asarray(balls, dtype=object)
+    return _rounded_up([float(abs(_as_ball(x)).upper()) for x in arr.ravel()], arr.shape)
 
 
 def midpoints(balls) -> np.ndarray:
@@ -102,7 +109,7 @@ def midpoints(balls) -> np.ndarray:
 def radii(balls) -> np.ndarray:
     """Floats >= each ball's radius (rounded up)."""
     arr = np.asarray(balls, dtype=object)
-    return np.array([np.nextafter(float(_as_ball(x).rad()), np.inf) for x in arr.ravel()]).reshape(arr.shape)
+    return np.nextafter(np.array([float(_as_ball(x).rad()) for x in arr.ravel()]), np.inf).reshape(arr.shape)
 
 
 def to_arb_mat(balls) -> arb_mat:

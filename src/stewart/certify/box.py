@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..analysis.theorem import default_region
-from ..control import BoundedController
+from ..control import family, lookup
 from ..errors import ValidationError
 from ..simulation import Scenario, build_controller
 from .arb import check_box
@@ -76,10 +76,12 @@ def box_gains(scenario: Scenario, name: str, field: str = "--controller"):
     """The bound gains (:meth:`~stewart.control.BoundedController.bound_gains`) of controller ``name``,
     refused (``ValidationError`` on ``field``) when the box certificate cannot bound its force: a
     controller outside the bounded family (17), or a feedforward along a reference."""
-    ctrl = build_controller(scenario.controller(name))
-    if not isinstance(ctrl, BoundedController):
-        raise ValidationError(field, name, "a controller of the bounded family (17): tcac, ac or tpd; "
-                              f"{name!r} is of type {scenario.controller(name).type!r}", scenario.source)
+    spec = scenario.controller(name)
+    if not lookup(spec.type).certifiable:
+        raise ValidationError(field, name, f"a controller of a certifiable type of the bounded family (17) "
+                              f"({', '.join(family('certifiable'))}, or a plug-in that declares it); "
+                              f"{name!r} is of type {spec.type!r}", scenario.source)
+    ctrl = build_controller(spec)
     if ctrl.feedforward != "none" and scenario.tracking:
         # (39) bounds each term of the bracket by its L; the feedforward wrench has no such bound
         raise ValidationError(f"controller {name!r}.feedforward", ctrl.feedforward,

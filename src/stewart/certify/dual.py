@@ -19,104 +19,130 @@ from flint import arb
 
 __all__ = ["Dual", "dual_box", "values", "gradients"]
 
-_SCALARS = (int, float, np.integer, np.floating, arb)
+_NUMBERS = (int, float, np.integer, np.floating)
 
 
 def _is_exact(x, c) -> bool:
     """``x`` is the plain number c (an int or float constant of the model, not a ball or a dual)."""
-    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool) and x == c
+    return isinstance(x, _NUMBERS) and not isinstance(x, bool) and x == c
+
+
+def _constant(x) -> arb | None:
+    """A constant operand (ball or plain number) as a ball, or None for anything else."""
+    if type(x) is arb:
+        return x
+    if isinstance(x, _NUMBERS) and not isinstance(x, bool):
+        return arb(float(x)) if isinstance(x, (np.floating, np.integer)) else arb(x)
+    return None
+
+
+def _dual(val: arb, der: list) -> Dual:
+    """A Dual from a value ball and a list of gradient balls, unchecked (the operations' own results)."""
+    d = object.__new__(Dual)
+    d.val = val
+    d.der = der
+    return d
 
 
 class Dual:
-    """``val + sum_j der[j] eps_j`` with ``eps_i eps_j = 0``: value ball and gradient balls."""
+    """``val + sum_j der[j] eps_j`` with ``eps_i eps_j = 0``: value ball and gradient balls.
+
+    A constant operand (a ball or a plain number) has a zero gradient, so it only scales or passes
+    on the other operand's gradient: the operations below apply the chain rule to the non-zero
+    terms alone, which is exact (a product by an exact zero is zero) and about twice as fast as
+    lifting the constant to a Dual first.
+    """
 
     __slots__ = ("val", "der")
 
     def __init__(self, val, der):
         self.val = val if isinstance(val, arb) else arb(val)
-        self.der = tuple(der)
-
-    @staticmethod
-    def _lift(other, n):
-        if isinstance(other, Dual):
-            return other
-        if isinstance(other, _SCALARS):
-            return Dual(arb(float(other)) if isinstance(other, (np.floating, np.integer)) else other,
-                        (arb(0),) * n)
-        return NotImplemented
+        self.der = list(der)
 
     def __add__(self, other):
+        if type(other) is Dual:
+            return _dual(self.val + other.val, [a + b for a, b in zip(self.der, other.der)])
         if _is_exact(other, 0):  # x + 0 = x exactly: the model's structural zeros cost nothing
             return self
-        o = self._lift(other, len(self.der))
-        if o is NotImplemented:
-            return o
-        return Dual(self.val + o.val, (a + b for a, b in zip(self.der, o.der)))
+        c = _constant(other)
+        if c is None:
+            return NotImplemented
+        return _dual(self.val + c, self.der)
 
     __radd__ = __add__
 
     def __neg__(self):
-        return Dual(-self.val, (-a for a in self.der))
+        return _dual(-self.val, [-a for a in self.der])
 
     def __sub__(self, other):
-        o = self._lift(other, len(self.der))
-        if o is NotImplemented:
-            return o
-        return Dual(self.val - o.val, (a - b for a, b in zip(self.der, o.der)))
+        if type(other) is Dual:
+            return _dual(self.val - other.val, [a - b for a, b in zip(self.der, other.der)])
+        c = _constant(other)
+        if c is None:
+            return NotImplemented
+        return _dual(self.val - c, self.der)
 
     def __rsub__(self, other):
-        o = self._lift(other, len(self.der))
-        if o is NotImplemented:
-            return o
-        return o - self
+        c = _constant(other)
+        if c is None:
+            return NotImplemented
+        return _dual(c - self.val, [-a for a in self.der])
 
     def __mul__(self, other):
+        if type(other) is Dual:
+            u, v = self.val, other.val
+            return _dual(u * v, [u * b + v * a for a, b in zip(self.der, other.der)])
         if _is_exact(other, 0):  # x * 0 = 0 exactly (value and gradient) for every finite x
             return 0
         if _is_exact(other, 1):
             return self
-        o = self._lift(other, len(self.der))
-        if o is NotImplemented:
-            return o
-        return Dual(self.val * o.val, (self.val * b + o.val * a for a, b in zip(self.der, o.der)))
+        c = _constant(other)
+        if c is None:
+            return NotImplemented
+        return _dual(self.val * c, [c * a for a in self.der])
 
     __rmul__ = __mul__
 
     def __truediv__(self, other):
-        o = self._lift(other, len(self.der))
-        if o is NotImplemented:
-            return o
-        inv = 1 / o.val
-        quot = self.val * inv
-        return Dual(quot, ((a - quot * b) * inv for a, b in zip(self.der, o.der)))
+        if type(other) is Dual:
+            inv = 1 / other.val
+            quot = self.val * inv
+            return _dual(quot, [(a - quot * b) * inv for a, b in zip(self.der, other.der)])
+        c = _constant(other)
+        if c is None:
+            return NotImplemented
+        inv = 1 / c
+        return _dual(self.val * inv, [a * inv for a in self.der])
 
     def __rtruediv__(self, other):
-        o = self._lift(other, len(self.der))
-        if o is NotImplemented:
-            return o
-        return o / self
+        c = _constant(other)
+        if c is None:
+            return NotImplemented
+        inv = 1 / self.val
+        quot = c * inv
+        return _dual(quot, [-(quot * a) * inv for a in self.der])  # d(c/x) = -(c/x) dx / x
 
     def __pow__(self, k):
         if not isinstance(k, (int, np.integer)) or k < 0:
             raise TypeError("Dual supports non-negative integer powers only")
         k = int(k)
         if k == 0:
-            return Dual(arb(1), (arb(0),) * len(self.der))
+            return _dual(arb(1), [arb(0)] * len(self.der))
         scale = k * self.val ** (k - 1)
-        return Dual(self.val ** k, (scale * a for a in self.der))
+        return _dual(self.val ** k, [scale * a for a in self.der])
 
     def sqrt(self):
         root = self.val.sqrt()
         half_inv = 1 / (2 * root)
-        return Dual(root, (half_inv * a for a in self.der))
+        return _dual(root, [half_inv * a for a in self.der])
 
     def sin(self):
         s, c = self.val.sin_cos()
-        return Dual(s, (c * a for a in self.der))
+        return _dual(s, [c * a for a in self.der])
 
     def cos(self):
         s, c = self.val.sin_cos()
-        return Dual(c, (-s * a for a in self.der))
+        return _dual(c, [-s * a for a in self.der])
 
     def __repr__(self):
         return f"Dual({self.val}, {self.der})"

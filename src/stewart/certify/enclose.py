@@ -33,6 +33,9 @@ tighter (they hold over the child too): refining never raises a bound.
 
 from __future__ import annotations
 
+import functools
+import pickle
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -135,18 +138,24 @@ def _mean_value_inverse(Jc_balls: np.ndarray, Jinv_box: arb_mat, dJ: list, r: np
     replace ``Jinv_box`` in the derivative: ``sweeps`` passes. Returns the enclosure and the
     width share (6,) of each axis (the sum of the upper bounds of ``|d_k J^-1| r_k``).
     """
-    Jinv_c = _regular_inverse(Jc_balls)
+    try:
+        # J at the centre is a point up to rounding: arb's own elimination proves its inverse (a
+        # ball that contains it, or ZeroDivisionError) in a twentieth of the preconditioned route's time
+        Jinv_c = to_arb_mat(Jc_balls).inv()
+    except ZeroDivisionError:
+        Jinv_c = _regular_inverse(Jc_balls)
     if Jinv_c is None:
         return None
     box = Jinv_box
     share = np.zeros(6)
-    for _ in range(sweeps):
+    for sweep in range(sweeps):
         out = Jinv_c
         for k in range(6):
             if r[k] == 0:
                 continue
             term = (box * dJ[k] * box) * _centred_ball(float(r[k]))
-            share[k] = float(np.sum(upper_abs(_as_objects(term))))
+            if sweep == sweeps - 1:  # the last sweep's shares steer the split; earlier ones are overwritten
+                share[k] = float(np.sum(upper_abs(_as_objects(term))))
             out = out - term
         box = _intersect(out, Jinv_box)
     return box, share
@@ -156,8 +165,49 @@ def leaf_bounds(platform: Platform, lower: np.ndarray, upper: np.ndarray) -> Lea
     """Enclose ``|J^-T|`` and ``|Y|`` over the leaf ``[lower, upper]`` (6,) [m, rad] (unchecked).
 
     ``|J^-1|`` is bounded by the intersection of the preconditioned enclosure over the leaf and
-    the mean-value form around its centre (both hold).
+    the mean-value form around its centre (both hold). The result's arrays are read-only: a
+    leaf's bounds are computed once per platform and kept.
     """
+    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    return _leaf_bounds(ByContent.of(platform), lower.tobytes(), upper.tobytes())
+
+
+class ByContent:
+    """A platform as a cache key: equal when the platforms' pickles are (the same numbers, so the
+    same enclosures), whichever object holds them: a scenario loaded twice shares its leaves."""
+
+    __slots__ = ("platform", "key", "__weakref__")
+    _known: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # platform -> its key, pickled once
+
+    def __init__(self, platform: Platform):
+        self.platform = platform
+        try:
+            self.key = pickle.dumps(platform)
+        except (pickle.PicklingError, TypeError, AttributeError):  # a platform that will not pickle: itself
+            self.key = platform
+
+    @classmethod
+    def of(cls, platform: Platform) -> ByContent:
+        found = cls._known.get(platform)
+        if found is None:
+            found = cls._known[platform] = cls(platform)
+        return found
+
+    def __hash__(self) -> int:
+        return hash(self.key)
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, ByContent) and self.key == other.key
+
+
+# The bisection's tree does not depend on the gains (a leaf's split axis is its own), only the
+# order of the splits does: the force certificates of several controllers over one region, the
+# gain-free enclosure of a design region over it, and the chain's next iteration share most of
+# their leaves. Keyed by the platform's content and the corners' exact bytes.
+@functools.lru_cache(maxsize=8192)
+def _leaf_bounds(key: ByContent, lower_bytes: bytes, upper_bytes: bytes) -> LeafBounds:
+    platform = key.platform
+    lower, upper = np.frombuffer(lower_bytes), np.frombuffer(upper_bytes)
     balls = box_balls(lower, upper)
     J_duals = _jacobian(platform, dual_box(balls))
     Y_abs = upper_abs(_gravity_regressor(platform, balls))
@@ -167,21 +217,21 @@ def leaf_bounds(platform: Platform, lower: np.ndarray, upper: np.ndarray) -> Lea
     # [J] is the intersection of the direct enclosure and the mean-value form around the centre
     Jc_balls = _jacobian(platform, box_balls(centre, centre))
     J_mean = to_arb_mat(Jc_balls)
-    J_share = np.zeros(6)
-    for k in range(6):
-        term = dJ[k] * _centred_ball(float(r[k]))
-        J_share[k] = float(np.sum(upper_abs(_as_objects(term))))
+    J_terms = [dJ[k] * _centred_ball(float(r[k])) for k in range(6)]
+    for term in J_terms:
         J_mean = J_mean + term
     J_balls = _as_objects(_intersect(to_arb_mat(values(J_duals)), J_mean))
     Jinv_box = _regular_inverse(J_balls)
     regular = Jinv_box is not None
-    split_hint = int(np.argmax(J_share))  # where J varies most, unless J^-1's share says otherwise
+    mean = _mean_value_inverse(Jc_balls, Jinv_box, dJ, r) if regular else None
+    if mean is not None:
+        split_hint = int(np.argmax(mean[1]))  # the axis J^-1 varies most along
+    else:  # where J varies most (only needed here: computed here)
+        split_hint = int(np.argmax([np.sum(upper_abs(_as_objects(term))) for term in J_terms]))
     if regular:
         Jinv = upper_abs(_as_objects(Jinv_box))
-        mean = _mean_value_inverse(Jc_balls, Jinv_box, dJ, r)
         if mean is not None:
             Jinv = np.minimum(Jinv, upper_abs(_as_objects(mean[0])))
-            split_hint = int(np.argmax(mean[1]))
         JinvT = Jinv.T.copy()
     else:
         JinvT = np.full((6, 6), np.inf)
@@ -192,8 +242,11 @@ def leaf_bounds(platform: Platform, lower: np.ndarray, upper: np.ndarray) -> Lea
     except np.linalg.LinAlgError:
         centre_JinvT = np.full((6, 6), np.inf)
     centre_Y = np.abs(_gravity_regressor(platform, centre))
-    return LeafBounds(np.array(lower, float), np.array(upper, float), regular, JinvT, Y_abs,
-                      centre_JinvT, centre_Y, sigma, split_hint)
+    arrays = (np.array(lower, float), np.array(upper, float), JinvT, Y_abs, centre_JinvT, centre_Y)
+    for arr in arrays:
+        arr.setflags(write=False)
+    lo, hi, JinvT, Y_abs, centre_JinvT, centre_Y = arrays
+    return LeafBounds(lo, hi, regular, JinvT, Y_abs, centre_JinvT, centre_Y, sigma, split_hint)
 
 
 def axis_scale(platform: Platform) -> np.ndarray:

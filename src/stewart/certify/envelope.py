@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..analysis.theorem import default_region, mass_bounds
-from ..control import BoundedController
+from ..control import family, lookup
 from ..control.gains import BoundedGains
 from ..dynamics import mass_matrix
 from ..errors import ValidationError
@@ -287,10 +287,11 @@ def scenario_assumptions(scenario: Scenario, name: str) -> tuple[_Problem, list[
     if not isinstance(scenario, Scenario):
         raise ValidationError("scenario", type(scenario).__name__, "a Scenario (stewart.load_scenario)", _SOURCE)
     spec = scenario.controller(name)
-    ctrl = build_controller(spec)
-    if not isinstance(ctrl, BoundedController):
-        raise ValidationError("controller", name, "a controller of the bounded family (17): tcac, ac or tpd; "
+    if not lookup(spec.type).certifiable:
+        raise ValidationError("controller", name, f"a controller of a certifiable type of the bounded family (17) "
+                              f"({', '.join(family('certifiable'))}, or a plug-in that declares it); "
                               f"{name!r} is of type {spec.type!r}", scenario.source)
+    ctrl = build_controller(spec)
     gains = ctrl.bound_gains(scenario.model)
     phi_true = np.asarray(scenario.plant.phi, float)
     broken = [u.reason for u in loop_assumptions(scenario)]

@@ -83,6 +83,7 @@ are bounds on the model's M, which is what the controller and the theorem use.
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 
@@ -96,6 +97,7 @@ from ..errors import ValidationError
 from ..platform import Platform
 from .arb import ball_lower, ball_upper, box_balls, check_box, lower_bound, midpoints, radii, to_arb_mat, upper_abs, upper_bound
 from .dual import dual_box, gradients, values
+from .enclose import ByContent
 
 __all__ = ["MassConstants", "mass_constants", "XiChiBound", "xi_chi_bound", "leaf_xi_chi_bound",
            "symmetric_ball_spectrum", "symmetric_eigen_range", "spectral_radius_bound",
@@ -279,7 +281,21 @@ def mass_enclosure(platform: Platform, lo: np.ndarray, hi: np.ndarray):
         ``D[j]`` encloses ``dM/dq_j`` over the box.
     dq : ndarray of arb, (6,)
         Encloses ``q - c`` over the box.
+
+    The arrays are read-only: a leaf's enclosure is computed once per platform and kept.
     """
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    return _mass_enclosure(ByContent.of(platform), lo.tobytes(), hi.tobytes())
+
+
+# The mass constants, xi_chi and the disturbance speeds bisect the same region (the first two across
+# the same axes), and certify_scenario proves them again at each growth of the region and for each
+# controller: a leaf's enclosure is the same whichever asks, so it is computed once. Keyed by the
+# platform's content and the corners' exact bytes; the arrays are read-only.
+@functools.lru_cache(maxsize=1024)
+def _mass_enclosure(key: ByContent, lo_bytes: bytes, hi_bytes: bytes):
+    platform = key.platform
+    lo, hi = np.frombuffer(lo_bytes), np.frombuffer(hi_bytes)
     balls = box_balls(lo, hi)
     centre = 0.5 * (lo + hi)
     dq = np.array([b - arb(c) for b, c in zip(balls, centre)], dtype=object)
@@ -288,7 +304,10 @@ def mass_enclosure(platform: Platform, lo: np.ndarray, hi: np.ndarray):
     M_centre = _mass_matrix(platform, box_balls(centre, centre))
     M_mv = M_centre + sum(D[j] * dq[j] for j in range(6))
     M_box = np.array([[_meet(x, y) for x, y in zip(rx, ry)] for rx, ry in zip(M_direct, M_mv)], dtype=object)
-    return _symmetric_enclosure(M_box), M_centre, D, dq
+    out = (_symmetric_enclosure(M_box), M_centre, D, dq)
+    for arr in out:
+        arr.setflags(write=False)
+    return out
 
 
 def _finite(balls) -> bool:

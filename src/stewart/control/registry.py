@@ -1,22 +1,69 @@
-"""The controller types a scenario can name, each declared once: its ``type`` string, the scenario
-keys it takes (required and optional, with their defaults), and how the keys build the controller,
-whose class carries the NumPy ``step`` and the compiled ``kernel_spec``.
+"""The controller types a scenario can name, each declared once, in one :class:`ControllerType`:
+its ``type`` string, its scenario keys (a pydantic params model, or the required and optional keys
+with their defaults), how the keys build the controller, the families it belongs to (bounded,
+adaptive, certifiable, designable, tracking), its design space, its plot colour and its compiled
+kind (or none: its Python ``step`` runs).
 
-A new type is one :func:`register` call beside its class; the scenario reader, the error messages
-and the docs' key tables all read :data:`CONTROLLER_TYPES`.
+The built-in types are the modules of :mod:`stewart.control.types`, one a type. A plug-in type is
+found, on first use, by :func:`lookup`:
+
+* ``type = "package.module:NAME"`` in a scenario: ``NAME`` in that importable module is a
+  :class:`ControllerType`;
+* ``type = "smc"``, the name of an entry point of the group ``stewart.controllers`` (an installed
+  package's ``[project.entry-points."stewart.controllers"] smc = "smc_law:SMC"``);
+* or a type registered at run time with :func:`register`.
+
+The scenario reader, the error messages, the docs' key tables and every family test
+(:func:`family`) read these declarations; nothing else lists types.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+import importlib
+import re
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
 from typing import Any
 
-from ..errors import ValidationError
-from .controllers import BoundedController, Controller, LegPID, LinearPD
-from .gains import BoundedGains
+from pydantic import BaseModel
+from pydantic import ValidationError as PydanticValidationError
 
-__all__ = ["ControllerType", "CONTROLLER_TYPES", "register", "build"]
+from ..errors import ValidationError
+from .controllers import Controller
+
+__all__ = ["ControllerType", "DesignSpace", "CONTROLLER_TYPES", "ENTRY_POINT_GROUP", "FLAGS", "register", "build",
+           "lookup", "family", "is_a"]
+
+#: The entry-point group an installed package declares its controller types in.
+ENTRY_POINT_GROUP = "stewart.controllers"
+#: The family flags a type declares.
+FLAGS = ("bounded", "adaptive", "certifiable", "designable", "tracking")
+#: ``package.module:NAME``: dotted Python identifiers, a colon, one identifier.
+_QUALIFIED = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*:[A-Za-z_][A-Za-z0-9_]*")
+_MAX_TYPE_LENGTH = 200
+
+
+@dataclass(frozen=True)
+class DesignSpace:
+    """What ``stewart design`` searches for a type of the bounded family (17) (:mod:`stewart.design.space`).
+
+    Attributes
+    ----------
+    vectors : tuple of str
+        The six-vector gain keys, each searched as one value for the translation axes and one for
+        the rotation axes, log-uniform around the scenario's value.
+    amplitude : str
+        The key whose group a zero group (``LP2 = 0``) is centred on.
+    alpha : bool
+        Whether the fractional power ``alpha`` is searched (uniform).
+
+    The adaptation scale of ``Gamma`` and ``epsilon`` are always searched: a design space is for an
+    adaptive member of the family (its payload draws lie within the projection bounds).
+    """
+
+    vectors: tuple[str, ...]
+    amplitude: str
+    alpha: bool = False
 
 
 @dataclass(frozen=True)
@@ -35,6 +82,30 @@ class ControllerType:
         ``make(name, params) -> Controller``, with ``params`` the keys given plus the defaults.
     summary : str
         One line for the docs and the error messages.
+    params : pydantic model class or None
+        The keys' types, units (in each field's description) and defaults; the scenario reader
+        validates a ``[[controller]]`` table's keys with it. None: ``make`` checks the values.
+    bounded : bool
+        Of the bounded family (17): ``make`` returns a :class:`~stewart.control.BoundedController`,
+        so the force bound (39) and the box certificate apply.
+    adaptive : bool
+        It estimates the gravity parameters (phi_hat, the projection (21)).
+    certifiable : bool
+        ``stewart certify`` proves its envelope and force bound (a member of the bounded family).
+    tracking : bool
+        It follows a reference (``[task.reference]``); False: set points only.
+    design_space : DesignSpace or None
+        What ``stewart design`` searches; None: the type is not designable.
+    style : str or None
+        Its matplotlib colour in every figure (:mod:`stewart.styles`); None: one from a cycle.
+    compiled : str or None
+        The name of its compiled kind in :mod:`stewart._jit.control_law` (``"KIND_BOUNDED"``), the
+        code its controller's ``kernel_spec`` returns; None: its Python ``step`` runs.
+    gain_keys : mapping
+        For the bounded family: each :class:`~stewart.control.BoundedGains` field it sets -> its
+        scenario key (what the advice names).
+    scaled_gains : tuple of str
+        The force amplitudes of its proportional terms (what the reproduction's sensitivity grid scales).
     """
 
     name: str
@@ -43,13 +114,61 @@ class ControllerType:
     defaults: Mapping[str, Any]
     make: Callable[[str, dict], Controller]
     summary: str
+    params: type[BaseModel] | None = None
+    bounded: bool = False
+    adaptive: bool = False
+    certifiable: bool = False
+    tracking: bool = True
+    design_space: DesignSpace | None = None
+    style: str | None = None
+    compiled: str | None = None
+    gain_keys: Mapping[str, str] = field(default_factory=dict)
+    scaled_gains: tuple[str, ...] = ()
+
+    def __post_init__(self):
+        if self.certifiable and not self.bounded:  # the certificates bound the BoundedGains' terms
+            raise ValueError(f"controller type {self.name!r}: certifiable needs bounded (the family (17))")
+        if self.design_space is not None and not (self.bounded and self.adaptive):
+            raise ValueError(f"controller type {self.name!r}: a design space needs an adaptive member of (17)")
+        if self.params is not None:
+            fields = self.params.model_fields
+            if set(fields) != set(self.keys):
+                raise ValueError(f"controller type {self.name!r}: params {sorted(fields)} != keys {sorted(self.keys)}")
+
+    @classmethod
+    def from_params(cls, name: str, params: type[BaseModel], make: Callable[[str, dict], Controller], summary: str,
+                    **declared) -> "ControllerType":
+        """A type whose keys, their order and defaults are those of the pydantic model ``params``
+        (a field without a default is required); ``declared`` are the other attributes."""
+        fields = params.model_fields
+        required = tuple(k for k, f in fields.items() if f.is_required())
+        optional = tuple(k for k, f in fields.items() if not f.is_required())
+        defaults = {k: fields[k].default for k in optional}
+        return cls(name, required, optional, defaults, make, summary, params=params, **declared)
 
     @property
     def keys(self) -> tuple[str, ...]:
         return self.required + self.optional
 
+    @property
+    def designable(self) -> bool:
+        return self.design_space is not None
+
+    def check_params(self, given: Mapping[str, Any], field_prefix: str = "", source: str | None = None) -> None:
+        """Validate ``given`` (the keys a scenario gives) with :attr:`params`; a ValidationError
+        names ``field_prefix + key``, the value and what is allowed."""
+        if self.params is None:
+            return
+        from ..platform_io import raise_from_pydantic
+        try:
+            self.params.model_validate(dict(given))
+        except PydanticValidationError as err:
+            raise_from_pydantic(err, self.params, source, prefix=field_prefix)
+
 
 CONTROLLER_TYPES: dict[str, ControllerType] = {}
+#: Plug-in types found by :func:`lookup` ("module:NAME" and entry points), by the scenario's string.
+_FOUND: dict[str, ControllerType] = {}
 
 
 def register(kind: ControllerType) -> ControllerType:
@@ -57,49 +176,141 @@ def register(kind: ControllerType) -> ControllerType:
     if kind.name in CONTROLLER_TYPES:
         raise ValueError(f"controller type {kind.name!r} is already registered")
     CONTROLLER_TYPES[kind.name] = kind
+    if kind.style is not None:
+        from ..styles import set_type_color
+        set_type_color(kind.name, kind.style)
     return kind
+
+
+def _entry_points():
+    from importlib.metadata import entry_points
+    return entry_points(group=ENTRY_POINT_GROUP)
+
+
+def _allowed() -> str:
+    names = list(CONTROLLER_TYPES)
+    names += [ep.name for ep in _entry_points() if ep.name not in CONTROLLER_TYPES]
+    return (f"one of {', '.join(names)}, or a plug-in: 'package.module:NAME' naming a ControllerType, "
+            f"or an entry point of the group {ENTRY_POINT_GROUP!r}")
+
+
+def _declared(obj, where: str, field_name: str, type_: str, source) -> ControllerType:
+    if not isinstance(obj, ControllerType):
+        raise ValidationError(field_name, type_, f"a stewart.control.ControllerType at {where}; found "
+                              f"{type(obj).__name__}", source)
+    if obj.style is not None:  # the scenario's string and the controllers' label, never a registered type's
+        from ..styles import set_type_color
+        for label in {type_, obj.name} - set(CONTROLLER_TYPES):
+            set_type_color(label, obj.style)
+    return obj
+
+
+def _load(what: str, load: Callable[[], Any], field_name: str, type_: str, source) -> Any:
+    """``load()``, with any exception of the plug-in's own code as one ValidationError."""
+    try:
+        return load()
+    except ValidationError:
+        raise
+    except (Exception, SystemExit) as exc:  # a plug-in's import may raise anything: say which and why
+        raise ValidationError(field_name, type_, f"an importable plug-in; loading {what} raised "
+                              f"{type(exc).__name__}: {exc}", source) from None
+
+
+def _import(module_name: str, field_name: str, type_: str, source):
+    try:
+        return importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        if exc.name == module_name or module_name.startswith(f"{exc.name}."):  # the module itself, not one it imports
+            raise ValidationError(field_name, type_, f"an importable module: {module_name!r} is not found on the "
+                                  "Python path (sys.path, PYTHONPATH)", source) from None
+        raise
+
+
+def lookup(type_: Any, field_name: str = "controller.type", source: str | None = None) -> ControllerType:
+    """The declaration of the controller type ``type_``: a registered name, ``"package.module:NAME"``
+    or the name of an entry point of :data:`ENTRY_POINT_GROUP` (found once, then kept).
+
+    Raises
+    ------
+    ValidationError
+        On ``field_name``: not a string, an unknown name, a module that cannot be imported or an
+        attribute that is missing or not a :class:`ControllerType`.
+    """
+    if not isinstance(type_, str):
+        raise ValidationError(field_name, type_, "a string: " + _allowed(), source)
+    if type_ in CONTROLLER_TYPES:
+        return CONTROLLER_TYPES[type_]
+    if type_ in _FOUND:
+        return _FOUND[type_]
+    if ":" in type_:
+        if len(type_) > _MAX_TYPE_LENGTH or not _QUALIFIED.fullmatch(type_):
+            raise ValidationError(field_name, type_, "'package.module:NAME' (dotted Python names, a colon, one name; "
+                                  f"at most {_MAX_TYPE_LENGTH} characters)", source)
+        module_name, attr = type_.split(":")
+        module = _load(f"module {module_name!r}", lambda: _import(module_name, field_name, type_, source), field_name,
+                       type_, source)
+        if not hasattr(module, attr):
+            raise ValidationError(field_name, type_, f"a name defined in module {module_name!r}: it has no {attr!r}",
+                                  source)
+        kind = _declared(getattr(module, attr), type_, field_name, type_, source)
+    else:
+        found = [ep for ep in _entry_points() if ep.name == type_]
+        if not found:
+            raise ValidationError(field_name, type_, _allowed(), source)
+        ep = found[0]
+        kind = _declared(_load(f"entry point {ep.value!r}", ep.load, field_name, type_, source), ep.value, field_name,
+                         type_, source)
+    _FOUND[type_] = kind
+    return kind
+
+
+def is_a(type_: str, flag: str) -> bool:
+    """Whether the controller type ``type_`` declares the family flag ``flag`` (one of :data:`FLAGS`);
+    False for a type that cannot be found."""
+    if flag not in FLAGS:
+        raise ValueError(f"flag {flag!r}: one of {FLAGS}")
+    try:
+        return bool(getattr(lookup(type_), flag))
+    except ValidationError:
+        return False
+
+
+class _Family:
+    """The controller types with one flag: ``type_ in family`` looks the flag up (plug-ins too);
+    iterating gives the registered types that have it, in their order (for messages)."""
+
+    def __init__(self, flag: str):
+        if flag not in FLAGS:
+            raise ValueError(f"flag {flag!r}: one of {FLAGS}")
+        self.flag = flag
+
+    def __contains__(self, type_) -> bool:
+        return isinstance(type_, str) and is_a(type_, self.flag)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter([k for k, v in CONTROLLER_TYPES.items() if getattr(v, self.flag)])
+
+    def __repr__(self) -> str:
+        return f"family({self.flag!r}): {', '.join(self)}"
+
+
+def family(flag: str) -> _Family:
+    """The controller types that declare ``flag`` (:data:`FLAGS`), as a container: ``"tcac" in
+    family("adaptive")``; ``", ".join(family("bounded"))`` lists the registered ones."""
+    return _Family(flag)
 
 
 def build(name: str, type_: str, given: Mapping[str, Any]) -> Controller:
     """A fresh controller of ``type_`` from the keys ``given`` (validated by the controller itself,
     so that errors name the key)."""
-    kind = CONTROLLER_TYPES.get(type_)
-    if kind is None:
-        raise ValidationError("controller.type", type_, f"one of {', '.join(CONTROLLER_TYPES)}")
+    kind = lookup(type_)
     return kind.make(name, {**kind.defaults, **given})
 
 
-_PHI_UNUSED = [1.0, 1.0, 1.0]  # the terminal PD uses the model's G, not phi_hat: any valid bounds
+def _register_built_ins() -> None:
+    from .types import BUILT_IN
+    for kind in BUILT_IN:
+        register(kind)
 
 
-def _bounded(adaptive: bool, type_: str, terminal: bool):
-    def make(name: str, p: dict) -> Controller:
-        if terminal:
-            gains = dict(LP1=p["LP1"], LP2=p["LP2"], KP1=p["KP1"], KP2=p["KP2"], alpha=p["alpha"])
-        else:  # (22): AC is the family (17) with LP2 = 0
-            gains = dict(LP1=p["LP"], LP2=0.0, KP1=p["KP"], KP2=1.0, alpha=1.0)
-        gains.update(LD=p["LD"], KD=p["KD"],
-                     Gamma=p["Gamma"] if adaptive else 0.0, epsilon=p["epsilon"] if adaptive else 0.0,
-                     phi_min=p["phi_min"] if adaptive else _PHI_UNUSED, phi_max=p["phi_max"] if adaptive else _PHI_UNUSED)
-        gains["phi0"] = p.get("phi0") or gains["phi_min"]
-        return BoundedController(name, BoundedGains(**gains), adaptive=adaptive, type=type_,
-                                 feedforward=p["feedforward"])
-    return make
-
-
-_UNIT = {"KP1": 1.0, "KP2": 1.0, "KD": 1.0, "KP": 1.0, "feedforward": "none"}
-
-register(ControllerType("tcac", ("LP1", "LP2", "LD", "alpha", "Gamma", "epsilon", "phi_min", "phi_max"),
-                        ("KP1", "KP2", "KD", "phi0", "feedforward"), _UNIT | {"phi0": None},
-                        _bounded(True, "tcac", True), "terminal converging adaptive control, (17) with (19)-(21)"))
-register(ControllerType("ac", ("LP", "LD", "Gamma", "epsilon", "phi_min", "phi_max"),
-                        ("KP", "KD", "phi0", "feedforward"), _UNIT | {"phi0": None},
-                        _bounded(True, "ac", False), "adaptive control (22): (17) with LP2 = 0"))
-register(ControllerType("tpd", ("LP1", "LP2", "LD", "alpha"), ("KP1", "KP2", "KD", "feedforward"), _UNIT,
-                        _bounded(False, "tpd", True), "terminal PD with the model's gravity (ref. [23])"))
-register(ControllerType("pd", ("KP", "KD"), ("feedforward",), {"feedforward": "none"},
-                        lambda name, p: LinearPD(name, KP=p["KP"], KD=p["KD"], feedforward=p["feedforward"]),
-                        "linear PD with the model's gravity"))
-register(ControllerType("pid", (), ("Kp", "Ki", "Kd", "rate"), {"Kp": 4e6, "Ki": 1e6, "Kd": 1e4, "rate": "analytic"},
-                        lambda name, p: LegPID(name, Kp=p["Kp"], Ki=p["Ki"], Kd=p["Kd"], rate=p["rate"]),
-                        "the MathWorks demo's per-leg PID on leg lengths"))
+_register_built_ins()

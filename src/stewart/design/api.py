@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -12,6 +11,15 @@ import numpy as np
 
 from .. import __version__
 from ..errors import ValidationError
+from ..executor import (
+    CONNECT_TIMEOUT_S,
+    MAX_WORKERS,
+    Scheduler,
+    check_connect_timeout,
+    dask_client,
+    parse_scheduler,
+    tls_security,
+)
 from ..io import atomic_output_dir, check_output_target
 from ..names import check_name
 from ..platform_io import read_toml
@@ -40,13 +48,12 @@ from .storage import (
     default_storage,
     open_storage,
 )
-from .study import DesignJob, build_region, dask_client, parse_dask, run_study
+from .study import DesignJob, build_region, run_study
 
 __all__ = ["MAX_DRAWS", "MAX_TRIALS", "MAX_WORKERS", "RECHECK_MAX", "DesignOptions", "DesignResult", "design"]
 
 MAX_TRIALS = 1_000_000
 MAX_DRAWS = 1000
-MAX_WORKERS = 256
 #: Feasible trials, best settling time first, re-checked by certify_scenario before giving up.
 RECHECK_MAX = 3
 
@@ -70,9 +77,16 @@ class DesignOptions:
     study_name : str, optional
         Default ``<scenario>-<controller>``.
     workers : int, optional
-        Processes; default the CPUs this process may use.
+        Processes; default the CPUs this process may use (1: in this process).
+    scheduler : str, optional
+        Where the trials run, one of :data:`stewart.executor.GRAMMAR` (``processes[:N]``,
+        ``serial``, ``local:N``, ``tcp://HOST:PORT``, ``tls://HOST:PORT``); default ``processes``.
     dask : str, optional
-        ``local:N`` or ``tcp://HOST:PORT``: run on Dask instead.
+        The older name of ``scheduler`` (``--dask``), kept as an alias; not both.
+    tls : (ca_file, cert, key) of Path or None
+        PEM files for a ``tls://`` scheduler (:func:`stewart.executor.tls_security`).
+    connect_timeout : float [s]
+        How long a ``tcp://`` or ``tls://`` scheduler has to answer.
     span : float
         Factor each way of the gain ranges.
     box : (lower, upper), optional
@@ -98,6 +112,9 @@ class DesignOptions:
     box: tuple | None = None
     force: bool = False
     sets: tuple[str, ...] = ()
+    scheduler: str | None = None
+    tls: tuple = (None, None, None)
+    connect_timeout: float = CONNECT_TIMEOUT_S
 
 
 @dataclass(frozen=True)
@@ -142,22 +159,26 @@ def _int(option: str, value, low: int, high: int) -> int:
     return int(value)
 
 
-def _validate(opts: DesignOptions) -> tuple[int, int, int, int]:
+def _validate(opts: DesignOptions) -> tuple[int, int, int, Scheduler, object]:
     trials = _int("--trials", opts.trials, 1, MAX_TRIALS)
     draws = _int("--draws", opts.draws, 0, MAX_DRAWS)
     seed = _int("--seed", opts.seed, 0, MAX_SEED)
-    workers = _int("--workers", opts.workers if opts.workers is not None else len(os.sched_getaffinity(0)),
-                   1, MAX_WORKERS)
+    workers = None if opts.workers is None else _int("--workers", opts.workers, 1, MAX_WORKERS)
     if not (isinstance(opts.span, (int, float)) and np.isfinite(opts.span) and 1 < opts.span <= 1e6):
         raise ValidationError("span", opts.span, "a number above 1 and at most 1e6")
     if not isinstance(opts.sets, (tuple, list)) or not all(isinstance(item, str) for item in opts.sets):
         raise ValidationError("sets", opts.sets, "a sequence of KEY.PATH=VALUE strings (one per --set)")
+    if opts.dask is not None and opts.scheduler is not None:
+        raise ValidationError("--dask", opts.dask, f"no --dask with --scheduler {opts.scheduler} (--dask is its older name)")
     if opts.dask is not None:
-        parse_dask(opts.dask)
-        if opts.workers is not None:
-            raise ValidationError("--workers", opts.workers, "not with --dask (the cluster's worker threads run "
-                                  "the trials)")
-    return trials, draws, seed, workers
+        where = parse_scheduler(opts.dask, workers, option="--dask")
+    else:
+        where = parse_scheduler(opts.scheduler, workers)
+    check_connect_timeout(opts.connect_timeout)
+    if not (isinstance(opts.tls, (tuple, list)) and len(opts.tls) == 3):
+        raise ValidationError("tls", opts.tls, "(ca_file, cert, key), each a path or None")
+    security = tls_security(where.text, *opts.tls)
+    return trials, draws, seed, where, security
 
 
 def _box(box, sc) -> tuple[np.ndarray, np.ndarray] | None:
@@ -247,7 +268,7 @@ def design(scenario_path: Path, out: Path, opts: DesignOptions, progress=None) -
         Bad input, naming the option; nothing is written then.
     """
     t0 = time.perf_counter()
-    trials, n_draws, seed, workers = _validate(opts)
+    trials, n_draws, seed, where, security = _validate(opts)
     from ..shipped import resolve_scenario  # a path, or the name of a shipped scenario ("paper")
     scenario_path, out = resolve_scenario(scenario_path), Path(out)
     sets = tuple(opts.sets)
@@ -264,7 +285,7 @@ def design(scenario_path: Path, out: Path, opts: DesignOptions, progress=None) -
     draws = payload_draws(spec, n_draws, seed)
     tol = tolerance(sc)  # (6,) [m, m, m, rad, rad, rad]
     job = DesignJob(sc, opts.controller, url, study_name, trials, draws, float(opts.span), box)
-    with dask_client(opts.dask) as client:
+    with dask_client(where, security, opts.connect_timeout) as client:
         if opts.storage is None:  # the default database goes beside --out, whose folder may be new
             out.absolute().parent.mkdir(parents=True, exist_ok=True)
         storage = open_storage(url)
@@ -272,6 +293,7 @@ def design(scenario_path: Path, out: Path, opts: DesignOptions, progress=None) -
         if not study.trials:  # a new study starts from the scenario's own gains (the centre of the space)
             study.enqueue_trial(space.centre())
         done = complete_count(study)
+        workers = where.workers or 1  # a Dask client's size is its own
         serial = client is None and workers == 1
         region = build_region(sc, opts.controller, box) if serial and done < trials else None
         report = (lambda n: progress(n, trials)) if progress is not None else None

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..control import BoundedGains
+from ..control import BoundedGains, DesignSpace, family, lookup
 from ..errors import ValidationError
 from ..simulation import ControllerSpec, Scenario, build_controller
 
@@ -41,8 +41,9 @@ __all__ = [
     "search_space",
 ]
 
-#: Controller types ``stewart design`` tunes: the adaptive members of the bounded family (17).
-DESIGNABLE = ("tcac", "ac")
+#: Controller types ``stewart design`` tunes: those that declare a design space (members of the
+#: bounded family (17); ``type_ in DESIGNABLE`` looks the declaration up, plug-ins too).
+DESIGNABLE = family("designable")
 #: Factor each way around the scenario's value, for force amplitudes and slopes.
 SPAN = 10.0
 #: Factor each way around the scenario's adaptation scale g0.
@@ -56,9 +57,6 @@ ALPHA_LOW = 0.1
 _FALLBACK_EPSILON = 1.0
 
 _GROUPS = (("trans", slice(0, 3)), ("rot", slice(3, 6)))
-#: Six-vector gains searched per axis group, by type; and the key each defaults from when absent.
-_VECTOR_KEYS = {"tcac": ("LP1", "LP2", "LD", "KP1", "KP2", "KD"), "ac": ("LP", "LD", "KP", "KD")}
-_DEFAULT_ONE = ("KP1", "KP2", "KD", "KP")  # build_controller's default slope is 1
 
 
 @dataclass(frozen=True)
@@ -79,7 +77,7 @@ class SearchSpace:
     Attributes
     ----------
     controller, type : str
-        The scenario's controller name and its type (``tcac`` or ``ac``).
+        The scenario's controller name and its type (one that declares a design space).
     axes : tuple of Axis
         In the order Optuna suggests them.
     phi0 : ndarray, shape (3,) [kg]
@@ -116,18 +114,27 @@ class SearchSpace:
             if not isinstance(v, (int, float)) or not (a.low * (1 - 1e-12) <= v <= a.high * (1 + 1e-12)):
                 raise ValidationError(f"design.{a.name}", v, f"a number in [{a.low:.6g}, {a.high:.6g}]")
         out = {}
-        for key in _VECTOR_KEYS[self.type]:
+        design = _design_space(self.type)
+        for key in design.vectors:
             t, r = values[f"{key}_trans"], values[f"{key}_rot"]
             out[key] = [float(t)] * 3 + [float(r)] * 3
         out["Gamma"] = [float(values["gamma_scale"] * p ** 2) for p in self.phi0]
         out["epsilon"] = float(values["epsilon"])
-        if self.type == "tcac":
+        if design.alpha:
             out["alpha"] = float(values["alpha"])
         return out
 
     def describe(self) -> list[dict]:
         """The axes as JSON-ready dicts (recorded with the study, compared on resume)."""
         return [{"name": a.name, "low": a.low, "high": a.high, "log": a.log} for a in self.axes]
+
+
+def _design_space(type_: str) -> DesignSpace:
+    space = lookup(type_).design_space
+    if space is None:
+        raise ValidationError("type", type_, f"a controller type with a design space ({', '.join(DESIGNABLE)}, or a "
+                              "plug-in that declares one)")
+    return space
 
 
 def _geomean(x: np.ndarray) -> float:
@@ -153,22 +160,24 @@ def search_space(scenario: Scenario, controller: str, span: float = SPAN) -> Sea
     spec = scenario.controller(controller)
     if spec.type not in DESIGNABLE:
         ok = [c.name for c in scenario.controllers if c.type in DESIGNABLE]
-        raise ValidationError("--controller", controller, f"a controller of type tcac or ac (the adaptive bounded "
-                              f"family; {controller!r} is {spec.type!r}); this scenario has {ok or 'none'}",
-                              scenario.source)
+        raise ValidationError("--controller", controller, f"a controller of a type with a design space "
+                              f"({', '.join(DESIGNABLE)}, or a plug-in that declares one; {controller!r} is "
+                              f"{spec.type!r}); this scenario has {ok or 'none'}", scenario.source)
     if not (isinstance(span, (int, float)) and np.isfinite(span) and span > 1):
         raise ValidationError("span", span, "a number > 1")
     gains = designed_gains(spec)
-    p = spec.params
+    kind = lookup(spec.type)
+    design = _design_space(spec.type)
+    p = {**kind.defaults, **spec.params}  # a slope left out is the type's default (1)
     axes = []
-    for key in _VECTOR_KEYS[spec.type]:
-        full = np.broadcast_to(np.asarray(p.get(key, 1.0 if key in _DEFAULT_ONE else 0.0), float), (6,))
+    for key in design.vectors:
+        full = np.broadcast_to(np.asarray(p.get(key) if p.get(key) is not None else 0.0, float), (6,))
         for group, sl in _GROUPS:
             part = full[sl]
             if np.all(part > 0):
                 c = _geomean(part)
             else:  # LP2 = 0: centre on the group's first amplitude
-                first = np.broadcast_to(np.asarray(p["LP1" if spec.type == "tcac" else "LP"], float), (6,))[sl]
+                first = np.broadcast_to(np.asarray(p[design.amplitude], float), (6,))[sl]
                 c = _geomean(first)
             axes.append(_log_axis(f"{key}_{group}", c, span, span))
     phi0 = gains.phi0.copy()
@@ -177,7 +186,7 @@ def search_space(scenario: Scenario, controller: str, span: float = SPAN) -> Sea
     axes.append(_log_axis("gamma_scale", g0, GAMMA_SPAN, GAMMA_SPAN))
     eps0 = gains.epsilon if gains.epsilon > 0 else _FALLBACK_EPSILON
     axes.append(_log_axis("epsilon", eps0, EPSILON_DOWN, EPSILON_UP))
-    if spec.type == "tcac":
+    if design.alpha:
         axes.append(Axis("alpha", ALPHA_LOW, 1.0, False, float(gains.alpha)))
     phi0.setflags(write=False)
     return SearchSpace(controller, spec.type, tuple(axes), phi0)

@@ -3,10 +3,13 @@ Dask cluster, all on one shared RDB storage.
 
 * ``workers = 1``: in this process (a serial run is reproducible: the sampler is seeded, the
   payload draws are fixed, the simulation is deterministic);
-* ``workers = W > 1``: W spawned processes, each running ``study.optimize`` on the storage (Optuna's
-  threads would share one GIL). Each dies with this process (:func:`stewart._proc.init_worker`);
-* ``dask = "local:N"`` or ``"tcp://HOST:PORT"``: one optimise chunk per Dask worker thread. The
-  workers must reach the storage (for SQLite: the same file system).
+* ``workers = W > 1``: W spawned processes (:class:`stewart.executor.ProcessPool`), each running
+  ``study.optimize`` on the storage (Optuna's threads would share one GIL). Each dies with this
+  process; a chunk whose worker died is run again, and a chunk that kills its worker every time
+  ends the run with an error;
+* a Dask client (``--scheduler local:N``, ``tcp://HOST:PORT`` or ``tls://HOST:PORT``,
+  :func:`stewart.executor.dask_client`): one optimise chunk per Dask worker thread. The workers
+  must reach the storage (for SQLite: the same file system).
 
 The study wants ``total`` COMPLETE trials. A chunk runs its share of what is missing when the run
 starts, and every worker also stops once the study holds ``total`` (Optuna's
@@ -17,29 +20,23 @@ failed by the heartbeat) do not count. Worker ``w``'s sampler seed is drawn from
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Callable
-from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
 
-from .._proc import init_worker, terminate_pool
-from ..errors import ValidationError
+from ..executor import ProcessPool, raise_if_died
 from ..simulation import Scenario
 from .objective import constraints, evaluate, plant_scenarios, tolerance
 from .space import search_space
 from .storage import complete_count, open_storage, open_study, quiet_optuna
 
 __all__ = [
-    "CONNECT_TIMEOUT_S",
     "N_STARTUP",
     "DesignJob",
     "build_region",
-    "dask_client",
     "optimize_chunk",
-    "parse_dask",
     "run_study",
     "sampler_seed",
     "shares",
@@ -49,8 +46,6 @@ __all__ = [
 N_STARTUP = 10
 #: Name of the trial constraint (Optuna >= 5): the envelope's violation, <= 0 iff certified.
 CONSTRAINT_KEY = "envelope_violation"
-#: Seconds a tcp:// Dask scheduler has to answer.
-CONNECT_TIMEOUT_S = 5.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,45 +165,6 @@ def shares(remaining: int, workers: int) -> list[int]:
     return [remaining // n + (i < remaining % n) for i in range(n)]
 
 
-def parse_dask(address: str) -> tuple[str, int | str]:
-    """``local:N`` (a LocalCluster of N processes) or ``tcp://HOST:PORT``."""
-    if isinstance(address, str) and address.startswith("local:"):
-        n = address.split(":", 1)[1]
-        if n.isdigit() and 1 <= int(n) <= 256:
-            return "local", int(n)
-    elif isinstance(address, str) and address.startswith("tcp://") and len(address) > len("tcp://"):
-        return "address", address
-    raise ValidationError("--dask", address, "local:N (N from 1 to 256) or tcp://HOST:PORT")
-
-
-@contextmanager
-def dask_client(address: str | None):
-    """A Dask client for ``address`` (None: none), closed at the end; a ValidationError if it
-    cannot connect within :data:`CONNECT_TIMEOUT_S`."""
-    if address is None:
-        yield None
-        return
-    import logging
-
-    from distributed import Client, LocalCluster
-    kind, arg = parse_dask(address)
-    if kind == "local":
-        with LocalCluster(n_workers=arg, threads_per_worker=1, processes=True, host="127.0.0.1",
-                          dashboard_address=None, silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
-            yield client
-        return
-    try:
-        client = Client(arg, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
-    except Exception as err:  # noqa: BLE001 (refused, timed out: the scheduler is not usable)
-        text = str(err).splitlines()[0] if str(err) else ""
-        raise ValidationError("--dask", address, f"a Dask scheduler that answers within {CONNECT_TIMEOUT_S:g} s "
-                              f"({type(err).__name__}: {text})") from None
-    try:
-        yield client
-    finally:
-        client.close()
-
-
 def run_study(job: DesignJob, done: int, workers: int, seed: int, client=None,
               progress: Callable[[int], None] | None = None, region=None) -> int:
     """Run the trials missing from the study (``done`` complete at the start); return the count after.
@@ -248,23 +204,21 @@ def run_study(job: DesignJob, done: int, workers: int, seed: int, client=None,
 
 
 def _run_pool(job: DesignJob, done: int, workers: int, seed: int, progress, region) -> int:
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
     parts = shares(job.total - done, workers)
-    # the parent's pid is passed, not read in the worker: a worker still importing when this
-    # process is killed would otherwise read its new parent's pid and never end
-    pool = ProcessPoolExecutor(len(parts), mp_context=mp.get_context("spawn"), initializer=init_worker,
-                               initargs=(os.getpid(),))
-    try:
-        futures = [pool.submit(optimize_chunk, job, k, sampler_seed(seed, done, w), None, region)
-                   for w, k in enumerate(parts)]
-        count = _wait(futures, lambda: all(f.done() for f in futures), lambda: [f.result() for f in futures],
-                      job, progress)
-    except BaseException:  # interrupted, or a worker failed: stop the others now
-        terminate_pool(pool)
-        raise
-    pool.shutdown(wait=True)
-    return count
+    chunks = [(job, k, sampler_seed(seed, done, w), None, region) for w, k in enumerate(parts)]
+    study = open_study(open_storage(job.storage, recheck=False), job.study_name) if progress is not None else None
+
+    def report() -> None:
+        if study is not None:
+            progress(complete_count(study))
+
+    counts = []
+    # a chunk that raises re-raises here at once, and leaving the pool by it stops the other chunks
+    with ProcessPool(len(parts)) as pool:
+        for w, count in pool.run(optimize_chunk, chunks, tick=report):
+            counts.append(raise_if_died(count, f"design chunk {w} of study {job.study_name!r}"))
+    report()
+    return max(counts)
 
 
 def _wait(futures, all_done, results, job: DesignJob, progress) -> int:

@@ -300,7 +300,7 @@ def folder_lock(folder: Path) -> Iterator[None]:
 
 
 def _write_marker(root: Path, kind: str) -> None:
-    from .. import __version__
+    from .._version import __version__
 
     files = dict(sorted(_listing(root).items()))
     body = {"tool": "stewart", "kind": kind, "version": __version__, "files": files,

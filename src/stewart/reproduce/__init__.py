@@ -17,7 +17,8 @@ __all__ = ["reproduce"]
 
 def reproduce(out: Path, scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, ...] = ("mujoco",),
               progress=None, theorem_samples: int = 1000, force: bool = False,
-              sensitivity: Grid | None = DEFAULT_GRID, certify_budget: C.CertifyBudget = C.DEFAULT_BUDGET) -> dict:
+              sensitivity: Grid | None = DEFAULT_GRID, certify_budget: C.CertifyBudget = C.DEFAULT_BUDGET,
+              workers: int | None = None) -> dict:
     """Run the plan, write CSVs, figures and the report into ``out`` (atomically). Returns the
     numbers of ``report.json``.
 
@@ -34,6 +35,8 @@ def reproduce(out: Path, scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, 
     certify_budget : CertifyBudget
         The proof budget of the `certified` column's certificates
         (:mod:`stewart.reproduce.certified`); by default that of ``stewart certify``.
+    workers : int, optional
+        Worker processes for the runs and certificates (default: every core; 1: in this process).
     """
     from .._jit.warmup import warm_in_parallel
     plan = variants(Path(scenario_dir), engines)  # bad scenario files fail here, before any compiling
@@ -57,10 +60,10 @@ def reproduce(out: Path, scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, 
             if progress:
                 where = job.folder if isinstance(job, RunJob) else f"{CERTIFIED} certificate"
                 progress(f"{where}: {job.controller} {entry['status']}", 1, total)
-        run_jobs(jobs, tmp / "runs", done, certificates, tmp / C.FOLDER)
+        run_jobs(jobs, tmp / "runs", done, certificates, tmp / C.FOLDER, workers=workers)
         if certificates:
             C.write_about(tmp / C.FOLDER, certify_budget, provenance)
-        numbers = build_report(tmp, plan, theorem_samples=theorem_samples, sensitivity=sensitivity)
+        numbers = build_report(tmp, plan, theorem_samples=theorem_samples, sensitivity=sensitivity, workers=workers)
         if progress:
             progress("report written", 1, total)
     return numbers

@@ -6,6 +6,7 @@ import numpy as np
 
 from ..analysis import force_bound, force_bound_along, run_metrics, settling_time
 from ..certify.theorem import theorem1_certified
+from ..control.registry import family
 from ..kinematics import scan_path
 from ..simulation import AXES, Scenario, build_controller
 from . import verdicts as V
@@ -27,12 +28,14 @@ TOLERANCES = (1e-2, 1e-3, 1e-4)
 #: The two controllers the paper's claims are about: the verdicts use their runs only. A scenario
 #: may hold others (pd, pid, tpd, ...); they are run and reported, and judged on nothing.
 PAPER_CONTROLLERS = ("TCAC", "AC")
-#: Controller types with gravity-parameter estimates (the projection (21), Fig. 4, claim C3).
-ADAPTIVE_TYPES = ("tcac", "ac")
+#: Controller types with gravity-parameter estimates (the projection (21), Fig. 4, claim C3): each
+#: type's ``adaptive`` flag (``type_ in ADAPTIVE_TYPES``; iterating lists the registered ones).
+ADAPTIVE_TYPES = family("adaptive")
 #: Leaf budget of each proven constant of Theorem 1 (m_bar and m_low; xi_chi).
 THEOREM_LEAVES = 60
-#: Controller types of the bounded family (17), for which the force bound (39) exists (claim C5).
-BOUNDED_TYPES = ("tcac", "ac", "tpd")
+#: Controller types of the bounded family (17), for which the force bound (39) exists (claim C5):
+#: each type's ``bounded`` flag.
+BOUNDED_TYPES = family("bounded")
 
 
 def without_wall_clock(x):

@@ -47,21 +47,24 @@ def _style(name: str) -> dict:
 
 def _thin(t: np.ndarray, y: np.ndarray, buckets: int = 1200) -> tuple[np.ndarray, np.ndarray]:
     """At most two points per bucket, the bucket's min and max: a 40 000-sample run draws as fast
-    as a short one and looks the same (every peak and every dip of the log plots is kept)."""
+    as a short one and looks the same (every peak and every dip of the log plots is kept).
+
+    Each bucket keeps the first index of its smallest and of its largest finite value (its first
+    index if it has none), and the last sample is always kept; ``t`` and ``y`` have shape (n,)."""
     n = len(t)
     if n <= 2 * buckets:
         return t, y
-    edges = np.linspace(0, n, buckets + 1).astype(int)
-    keep = []
-    for a, b in zip(edges[:-1], edges[1:]):
-        seg = y[a:b]
-        finite = np.isfinite(seg)
-        if not finite.any():
-            keep.append(a)
-            continue
-        idx = np.flatnonzero(finite)
-        keep += [a + idx[np.argmin(seg[idx])], a + idx[np.argmax(seg[idx])]]
-    keep = np.unique(np.array(keep + [n - 1]))
+    starts = np.linspace(0, n, buckets + 1).astype(int)[:-1]  # every bucket holds at least 2 samples here
+    bucket = np.repeat(np.arange(buckets), np.diff(np.append(starts, n)))
+    finite = np.isfinite(y)
+    keep = [[n - 1]]
+    # A non-finite value can be neither extreme: it is +inf for the min and -inf for the max, so that
+    # a bucket with no finite value keeps its first sample, as both its min and its max.
+    for fill, reduce in ((np.inf, np.minimum), (-np.inf, np.maximum)):
+        v = np.where(finite, y, fill)
+        hit = np.flatnonzero(v == reduce.reduceat(v, starts)[bucket])
+        keep.append(hit[np.unique(bucket[hit], return_index=True)[1]])  # the first hit of each bucket
+    keep = np.unique(np.concatenate(keep))
     return t[keep], y[keep]
 
 
@@ -76,9 +79,6 @@ _METADATA = {"png": {}, "svg": {"Date": None}}
 
 
 def _save(fig, stem: Path) -> list[str]:
-    # Lay out once, then freeze it: otherwise each format re-runs the constrained layout.
-    fig.draw_without_rendering()  # runs the layout (text extents) without rasterising
-    fig.set_layout_engine("none")
     names = []
     for ext in ("png", "svg"):
         path = stem.with_suffix(f".{ext}")
@@ -86,6 +86,10 @@ def _save(fig, stem: Path) -> list[str]:
         # salt is fixed; it is, for this save only
         with matplotlib.rc_context({"svg.hashsalt": stem.name}):
             fig.savefig(path, dpi=90, metadata=_METADATA[ext])
+        # Lay out once, then freeze it: the PNG's draw has run the constrained layout (text extents
+        # at the saved dpi), and the SVG reuses it. (A layout-only draw before both, as this used to
+        # make, cost a sixth more CPU per figure.)
+        fig.set_layout_engine("none")
         names.append(path.name)
     plt.close(fig)
     return names

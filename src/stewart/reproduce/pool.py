@@ -14,6 +14,7 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..executor import raise_if_died
 from ..simulation import Scenario
 
 __all__ = ["RunJob", "run_in_pool", "run_jobs"]
@@ -44,42 +45,36 @@ def _execute(job, directory: Path) -> dict:
     return job.execute(directory)
 
 
-def run_in_pool(work: Callable, jobs: list[tuple]) -> Iterator[tuple[int, object]]:
-    """Yield ``(i, work(*jobs[i]))`` as the jobs finish, on every core. The workers are forked,
-    so they start with the numba kernels already compiled in this process's memory.
+def run_in_pool(work: Callable, jobs: list[tuple], workers: int | None = None) -> Iterator[tuple[int, object]]:
+    """Yield ``(i, work(*jobs[i]))`` as the jobs finish, on ``workers`` processes (default: every
+    core; 1: in this process). The workers are forked (:class:`stewart.executor.ProcessPool`), so
+    they start with the numba kernels already compiled in this process's memory.
 
     ``work`` must be a module-level function (the jobs are pickled to the workers). The workers
     die with this process, even by SIGKILL. If this generator is closed before the last result
     (an interrupt, SIGTERM, an error: close it with ``contextlib.closing``), the pool is stopped
     at once, running jobs included, so that no worker is left writing into a folder that is
-    being removed.
+    being removed. A job whose worker died every time it ran it is a :class:`stewart.executor.WorkerDied`
+    result.
     """
     import multiprocessing
     import os
-    from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    from .._proc import init_worker, signals_deferred, terminate_pool
-    workers = min(os.cpu_count() or 1, len(jobs))
+    from ..executor import ProcessPool
+    workers = min(workers or os.cpu_count() or 1, len(jobs))
     if workers < 2 or "fork" not in multiprocessing.get_all_start_methods():
         for i, args in enumerate(jobs):
             yield i, work(*args)
         return
-    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"), initializer=init_worker,
-                               initargs=(os.getpid(),))
-    try:
-        with signals_deferred():  # the first submit forks every worker: no signal may be lost in there
-            futures = {pool.submit(work, *args): i for i, args in enumerate(jobs)}
-        for f in as_completed(futures):
-            yield futures[f], f.result()
-    except BaseException:  # KeyboardInterrupt, Terminated, GeneratorExit, a failed run
-        terminate_pool(pool)
-        raise
-    pool.shutdown()
+    # every job queued at once, in the order given: the long certificates first keep both cores busy
+    with ProcessPool(workers, start="fork") as pool:
+        yield from pool.run(work, jobs, window=len(jobs))
 
 
 def run_jobs(jobs: list[RunJob], runs_dir: Path,
              on_result: Callable[[object, dict], None] | None = None,
-             certificates: Sequence = (), certificate_dir: Path | None = None) -> dict[str, dict[str, dict]]:
+             certificates: Sequence = (), certificate_dir: Path | None = None,
+             workers: int | None = None) -> dict[str, dict[str, dict]]:
     """Run every job on every core; write the tables and each folder's ``status.json``.
 
     Parameters
@@ -94,6 +89,8 @@ def run_jobs(jobs: list[RunJob], runs_dir: Path,
         Certificates to compute in the same pool (:class:`stewart.reproduce.certified.CertifyJob`),
         each written into ``certificate_dir`` (created here). They are queued first: each takes
         far longer than a run, and the short runs fill the other core meanwhile.
+    workers : int, optional
+        Worker processes (default: every core; 1: in this process).
 
     Returns
     -------
@@ -112,9 +109,11 @@ def run_jobs(jobs: list[RunJob], runs_dir: Path,
     work = [(c, Path(certificate_dir)) for c in certificates] + [(job, runs_dir) for job in jobs]
     # closing(): an exception raised here, between two results, stops the pool before the
     # caller's temporary folder is removed.
-    with contextlib.closing(run_in_pool(_execute, work)) as finished:
+    with contextlib.closing(run_in_pool(_execute, work, workers)) as finished:
         for i, entry in finished:
             job = work[i][0]
+            where = f"{job.folder}/{job.controller}" if isinstance(job, RunJob) else f"the certificate of {job.controller}"
+            entry = raise_if_died(entry, where)
             if isinstance(job, RunJob):
                 done[job.folder][job.controller] = entry
             if on_result:

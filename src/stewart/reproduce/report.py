@@ -79,12 +79,17 @@ def _settle(x):
 
 
 def build_report(
-    out: Path, plan: list[Variant], theorem_samples: int = 2000, sensitivity: S.Grid | None = S.DEFAULT_GRID
+    out: Path,
+    plan: list[Variant],
+    theorem_samples: int = 2000,
+    sensitivity: S.Grid | None = S.DEFAULT_GRID,
+    workers: int | None = None,
 ) -> dict:
     """Compute the evidence, draw the figures, write report.json / .md / .html into ``out``.
 
     ``sensitivity``: the gain grid whose runs are in ``out/runs/sensitivity``
-    (:mod:`stewart.reproduce.sensitivity`); None: the report has no sensitivity section."""
+    (:mod:`stewart.reproduce.sensitivity`); None: the report has no sensitivity section.
+    ``workers``: processes drawing the figures (default: one per core; 1 draws them here)."""
     tables, statuses = load_runs(out, plan)
     by_key = {v.key: v for v in plan}
     fig_dir = out
@@ -166,7 +171,7 @@ def build_report(
         f"mathworks workspace, stroke {W.STROKE[0]:g}-{W.STROKE[1]:g} m",
     )
     # The figures draw in worker processes while this one computes the evidence.
-    with _FigurePool(jobs) as figures:
+    with _FigurePool(jobs, workers) as figures:
         sens = None
         if sensitivity is not None:  # first: its figure then draws while the rest is computed
             sens = S.sensitivity_numbers(out / "runs", sc, sensitivity)
@@ -249,17 +254,21 @@ def _draw(job):
 
 
 class _FigurePool:
-    """Draw the figures on every core (matplotlib is single-threaded; drawing dominates the report)."""
+    """Draw the figures on every core (matplotlib is single-threaded; drawing dominates the report),
+    in the executor's pool (forked: the workers start with matplotlib imported, and die with the
+    command)."""
 
-    def __init__(self, jobs: dict):
+    def __init__(self, jobs: dict, workers: int | None = None):
         self.jobs = jobs
+        self.workers = workers
 
     def __enter__(self):
         import os
-        from concurrent.futures import ProcessPoolExecutor
 
-        workers = min(len(self.jobs), os.cpu_count() or 1)
-        self.pool = ProcessPoolExecutor(workers) if workers >= 2 else None
+        from ..executor import ProcessPool
+
+        workers = min(len(self.jobs), self.workers or os.cpu_count() or 1)
+        self.pool = ProcessPool(workers, start="fork").__enter__() if workers >= 2 else None
         self.futures = {k: self.pool.submit(_draw, j) for k, j in self.jobs.items()} if self.pool else {}
         return self
 
@@ -276,7 +285,7 @@ class _FigurePool:
 
     def __exit__(self, *exc):
         if self.pool is not None:
-            self.pool.shutdown(wait=True, cancel_futures=exc[0] is not None)
+            self.pool.__exit__(*exc)
 
 
 def _long_numbers(table, sc: Scenario, adaptive: bool = True) -> dict:

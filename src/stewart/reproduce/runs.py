@@ -210,7 +210,9 @@ def read_provenance(scenario_dir: Path = SCENARIO_DIR) -> dict | None:
 def read_csv_table(path: Path) -> dict[str, np.ndarray]:
     """Read back a table written by :func:`stewart.io.write_table` (CSV)."""
     import pyarrow.csv as pacsv
-    tab = pacsv.read_csv(path)
+    # One thread: on the report's tables (some 400 MB of CSV) Arrow's threads took twice the CPU
+    # time and, with the other core busy, more wall time too (measured).
+    tab = pacsv.read_csv(path, read_options=pacsv.ReadOptions(use_threads=False))
     return {c: tab.column(c).to_numpy().astype(float) for c in tab.column_names}
 
 

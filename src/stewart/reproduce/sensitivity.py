@@ -14,12 +14,14 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from ..analysis import settling_time
+from ..control.registry import CONTROLLER_TYPES, lookup
 from ..errors import ValidationError
 from ..simulation import AXES, Scenario, build_controller
 from . import verdicts as V
@@ -47,8 +49,30 @@ __all__ = [
 FOLDER = "sensitivity"
 #: The columns a grid run keeps: what the settling times are measured from.
 COLUMNS = ("t", *(f"e_{a}" for a in AXES))
+
+
+class _ScaledGains(Mapping):
+    """Controller type -> the proportional amplitudes the LP scale multiplies: each type's declared
+    ``scaled_gains`` (a KeyError for a type that declares none)."""
+
+    def __getitem__(self, type_: str) -> tuple[str, ...]:
+        try:
+            scaled = lookup(type_).scaled_gains
+        except ValidationError:
+            scaled = ()
+        if not scaled:
+            raise KeyError(type_)
+        return scaled
+
+    def __iter__(self) -> Iterator[str]:
+        return iter([k for k, v in CONTROLLER_TYPES.items() if v.scaled_gains])
+
+    def __len__(self) -> int:
+        return len(list(iter(self)))
+
+
 #: The proportional amplitudes the LP scale multiplies, per controller type.
-SCALED_GAINS = {"tcac": ("LP1", "LP2"), "ac": ("LP",)}
+SCALED_GAINS = _ScaledGains()
 #: What a verdict is shown as, in this order (the figure's colours and the report's counts).
 VERDICTS = (V.HOLDS, V.FAILS, V.UNDECIDED)
 

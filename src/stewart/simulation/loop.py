@@ -8,12 +8,14 @@ plants (compiled RK4, scipy's DOP853, MuJoCo) plug in.
 
 With a compiled law on the compiled RK4 plant the whole loop is also compiled
 (:func:`stewart._jit.closed_loop.run_rk4_periods`: the same steps, calling the same
-``sample_fields``, ``interval_fields`` and checks), because this loop costs about 30 us a period
-against the compiled loop's 6; ``tests/test_loop.py`` holds the two equal, bit for bit
-(``simulate(..., driver="stepwise")`` runs a compiled law here).
+``sample_step``, ``advance_interval`` and ``check_state``), because this loop costs about 40 us a
+period against the compiled loop's 6 (most of it numba unboxing the groups at each call);
+``tests/test_loop.py`` holds the two equal, bit for bit (``simulate(..., driver="stepwise")`` runs a
+compiled law here).
 
-What crosses from here into compiled code is unboxed at every call, array by array, so the
-Python-side pieces pass the fields they need rather than the named structures.
+Both samplers sense through the one sensing routine (:func:`stewart._jit.sampling.sense`) and
+hand their command to the one actuator routine and status (:func:`~stewart._jit.sampling.apply_command`),
+and every plant ends its interval with the one check (:func:`~stewart._jit.sampling.check_state`).
 """
 
 from __future__ import annotations
@@ -21,16 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit.closed_loop import STATUS_COMPLETED, STATUS_DIVERGED
-from .._jit.sampling import (
-    STATUS_FK_FAILED,
-    STATUS_NAMES,
-    STATUS_STROKE,
-    apply_command,
-    check_state,
-    record_stroke_violation,
-    sample_step,
-    sense_into,
-)
+from .._jit.sampling import STATUS_FK_FAILED, STATUS_NAMES, STATUS_STROKE, apply_command, check_state, sample_step, sense_into
 
 __all__ = ["run_loop", "LawSampler", "PythonSampler", "is_python_controller", "STATUS_CONTROLLER_ERROR",
            "check_forces"]
@@ -92,8 +85,7 @@ class PythonSampler:
     def sample(self, k, problem, rec, st) -> int:
         x, t = st.x, k * problem.control_period
         rec.T[k], rec.Q[k], rec.QDOT[k], rec.PHI[k] = t, x[:6], x[6:], self.phi_state
-        cond = sense_into(k, rec.Q, rec.QDOT, problem.noise, problem.SRC, problem.legs_mode, self.model, st.guess,
-                          self.qm, self.qdot_m)
+        cond = sense_into(k, problem.sensor, self.model, rec.Q, rec.QDOT, st.guess, self.qm, self.qdot_m)
         if cond != cond:  # NaN: forward kinematics of the sensed legs failed
             rec.TAU_CMD[k], rec.TAU[k], rec.COND[k] = np.nan, np.nan, np.nan
             return STATUS_FK_FAILED
@@ -109,9 +101,7 @@ class PythonSampler:
             self.phi_state = self._phi_hat()
         except Exception as err:  # a phi_hat property of its own that fails
             return self._fail(k, t, rec, f"phi_hat raised {type(err).__name__}: {_first_line(err)}")
-        dynamics = problem.lag > 0 or problem.rate_limit != np.inf
-        return apply_command(k, tau, cond, x, problem.REF, problem.TAU_LO, problem.TAU_HI, st.u, st.F, dynamics,
-                             problem.singular_cond, problem.stop_error, rec.TAU_CMD, rec.TAU)
+        return apply_command(k, tau, cond, problem, st, rec)
 
     def _fail(self, k: int, t: float, rec, what: str) -> int:
         """Row k becomes the stop row (no force: NaN, never applied); the status is controller_error."""
@@ -173,10 +163,7 @@ def run_loop(sampler, plant, model_plant, problem, rec, st) -> tuple[int, int]:
             break
         if not plant.advance(problem, st, k):
             return plant.finish(STATUS_DIVERGED, k + 1)
-        status = check_state(st.x, model_plant, problem.L_min, problem.L_max, L)
-        if status == STATUS_STROKE:
-            record_stroke_violation(k + 1, problem, st.x, sampler.phi_state, rec)
-            return plant.finish(status, k + 2)
+        status = check_state(k, st.x, model_plant, problem.stops, problem.control_period, sampler.phi_state, rec, L)
         if status != STATUS_COMPLETED:
-            return plant.finish(status, k + 1)
+            return plant.finish(status, k + (2 if status == STATUS_STROKE else 1))  # a stroke's row k + 1 is recorded
     return plant.finish(STATUS_COMPLETED, problem.n_steps + 1)

@@ -3,7 +3,7 @@ control interval [t_k, t_k+1] under the actuators' force plus the disturbance, n
 a disturbance edge (the interval is cut there), and says at the end whether the run stays healthy.
 
 * :class:`Rk4Plant`: the analytic model by fixed-step RK4, compiled
-  (:func:`stewart._jit.closed_loop.advance_interval`);
+  (:func:`stewart._jit.closed_loop.advance_period`);
 * :class:`Dop853Plant`: the analytic model by scipy's adaptive DOP853, one piece at a time, so that
   no adaptive step crosses a corner of the controller (scipy issue 18039): the reference mode;
 * :class:`MujocoLoopPlant`: MuJoCo's model of the same machine (:mod:`stewart.mujoco_plant`,
@@ -11,16 +11,18 @@ a disturbance edge (the interval is cut there), and says at the end whether the 
 
 With actuator dynamics (a lag, a rate limit) the force varies inside the interval: RK4 and DOP853
 evaluate its closed form at each stage; MuJoCo holds it over each of its own steps at the step's
-midpoint value.
+midpoint value. All three take it from the one actuator routine
+(:func:`stewart._jit.sampling.actuator_forces`, then :func:`~stewart._jit.sampling.actuators_carry_over`
+at the interval's end).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .._jit.closed_loop import STATUS_COMPLETED, STATUS_DIVERGED, advance_fields, disturbance_at
+from .._jit.closed_loop import STATUS_COMPLETED, STATUS_DIVERGED, advance_period, disturbance_at
 from .._jit.kernels import forward_dynamics_into
-from .._jit.sampling import actuator_output
+from .._jit.sampling import actuator_forces, actuators_carry_over, has_actuator_dynamics
 
 __all__ = ["Plant", "Rk4Plant", "Dop853Plant", "MujocoLoopPlant", "interval_pieces"]
 
@@ -32,13 +34,16 @@ def interval_pieces(t: float, t_end: float, edges, control_period: float) -> lis
     return list(zip(bounds[:-1], bounds[1:]))
 
 
-def _dynamics(problem) -> bool:
-    return problem.lag > 0 or bool(np.isfinite(problem.rate_limit))
+def _forces_at(problem, st, s: float, dist: np.ndarray) -> np.ndarray:
+    """The actuators' force s [s] into the period plus the disturbance ``dist``, shape (6,) [N]."""
+    out = np.empty(6)
+    actuator_forces(st.F, st.u, problem.actuators.lag, problem.actuators.rate_limit, s, dist, out)
+    return out
 
 
-def _actuators_at(problem, st, s: float) -> np.ndarray:
-    """The actuators' force s [s] into the period, shape (6,) [N]."""
-    return np.array([actuator_output(st.F[i], st.u[i], problem.lag, problem.rate_limit, s) for i in range(6)])
+def _carry_over(problem, st) -> None:
+    """The actuators' output at the period's end, into ``st.F``."""
+    actuators_carry_over(st.F, st.u, problem.actuators.lag, problem.actuators.rate_limit, problem.control_period)
 
 
 class Plant:
@@ -60,9 +65,8 @@ class Rk4Plant(Plant):
         self.model, self.stats = model_plant, {}
 
     def advance(self, problem, st, k):
-        # the fields, not the structures: what crosses into compiled code is unboxed at each call
-        return advance_fields(self.model, k, problem.control_period, problem.substeps, problem.edges, problem.d_start,
-                              problem.d_stop, problem.d_force, problem.lag, problem.rate_limit, st.x, st.u, st.F)
+        return advance_period(self.model, k, problem.control_period, problem.substeps, problem.disturbances,
+                              problem.actuators, st)
 
 
 class Dop853Plant(Plant):
@@ -77,15 +81,16 @@ class Dop853Plant(Plant):
     def advance(self, problem, st, k):
         from scipy.integrate import solve_ivp
         control_period, t_k = problem.control_period, k * problem.control_period
-        dynamics = _dynamics(problem)
+        dynamics = has_actuator_dynamics(problem.actuators)
+        d_start, d_stop, d_force, edges = problem.disturbances
 
         def rhs(t, y, dist):
-            force = (_actuators_at(problem, st, t - t_k) if dynamics else st.u) + dist
+            force = _forces_at(problem, st, t - t_k, dist) if dynamics else st.u + dist
             forward_dynamics_into(self.model, y[:6], y[6:], force, self.qddot)
             return np.concatenate([y[6:], self.qddot])
 
-        for a, b in interval_pieces(t_k, t_k + control_period, problem.edges, control_period):
-            disturbance_at(0.5 * (a + b), problem.d_start, problem.d_stop, problem.d_force, self.dist)
+        for a, b in interval_pieces(t_k, t_k + control_period, edges, control_period):
+            disturbance_at(0.5 * (a + b), d_start, d_stop, d_force, self.dist)
             sol = solve_ivp(rhs, (a, b), st.x, method="DOP853", rtol=self.rtol, atol=self.atol,
                             args=(self.dist.copy(),))
             self.stats["dop853_rhs_evaluations"] += int(sol.nfev)
@@ -93,7 +98,7 @@ class Dop853Plant(Plant):
                 return False
             st.x[:] = sol.y[:, -1]
         if dynamics:
-            st.F[:] = _actuators_at(problem, st, control_period)
+            _carry_over(problem, st)
         return True
 
 
@@ -116,18 +121,20 @@ class MujocoLoopPlant(Plant):
 
     def advance(self, problem, st, k):
         control_period, t_k = problem.control_period, k * problem.control_period
-        pieces = interval_pieces(t_k, t_k + control_period, problem.edges, control_period)
+        d_start, d_stop, d_force, edges = problem.disturbances
+        dynamics = has_actuator_dynamics(problem.actuators)
+        pieces = interval_pieces(t_k, t_k + control_period, edges, control_period)
         for a, b in pieces:
-            disturbance_at(0.5 * (a + b), problem.d_start, problem.d_stop, problem.d_force, self.dist)
-            if _dynamics(problem):
+            disturbance_at(0.5 * (a + b), d_start, d_stop, d_force, self.dist)
+            if dynamics:
                 n = max(1, int(np.ceil((b - a) / self.plant.timestep * (1 - 1e-12))))
                 h = (b - a) / n
                 for i in range(n):
-                    self.plant.advance(_actuators_at(problem, st, a + (i + 0.5) * h - t_k) + self.dist, h)
+                    self.plant.advance(_forces_at(problem, st, a + (i + 0.5) * h - t_k, self.dist), h)
             else:
                 self.plant.advance(st.u + self.dist, None if len(pieces) == 1 else b - a)
-        if _dynamics(problem):
-            st.F[:] = _actuators_at(problem, st, control_period)
+        if dynamics:
+            _carry_over(problem, st)
         self.plant.read_state_into(st.x)
         if np.all(np.isfinite(st.x)):
             self.worst = max(self.worst, self.plant.sampled_violation())

@@ -55,7 +55,7 @@ Layout::
     force = [5e4, 5e4, 5e4, 5e4, 5e4, 5e4]
     [[controller]]
     name = "TCAC"
-    type = "tcac"                   # tcac | ac | tpd | pd | pid (stewart.control.CONTROLLER_TYPES)
+    type = "tcac"                   # tcac | ac | tpd | pd | pid, or a plug-in: "package.module:NAME"
     LP1 = 5e4 ...
     feedforward = "none"            # or "reference": M(q_d) q_d'' + C(q_d, q_d') q_d' (tcac, ac, tpd, pd)
 
@@ -78,8 +78,8 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from pydantic import ValidationError as PydanticValidationError
 
 from ..control import Controller
-from ..control.registry import CONTROLLER_TYPES
 from ..control.registry import build as build_registered
+from ..control.registry import lookup as lookup_type
 from ..errors import ValidationError
 from ..names import SafeName, check_name
 from ..platform import MAX_MAGNITUDE, Platform
@@ -134,9 +134,7 @@ def _physical_memory() -> int:
 
 
 Vec6 = Annotated[list[float], Field(min_length=6, max_length=6)]
-Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Gain6 = float | Vec6
-Gain3 = float | Vec3
 
 
 class _Strict(BaseModel):
@@ -272,32 +270,12 @@ class _Disturbance(_Strict):
 
 
 class _Controller(_Strict):
-    # extra keys are a registered plug-in type's own (stewart.control.register); each type's key
-    # list decides what it takes, so a typo is still refused by name
+    # the other keys are the type's own: its declaration's params model checks them
+    # (stewart.control.types, or a plug-in's), so a key of another type is still refused by name
     model_config = ConfigDict(extra="allow", allow_inf_nan=False, strict=True)
     name: SafeName = Field(description="The controller's name (its output file's).")
-    type: str = Field(description="Its type: a key of stewart.control.CONTROLLER_TYPES.")
-    LP1: Gain6 | None = Field(None, description="Bound of the term LP1 Tanh(KP1 e) [N].")
-    LP2: Gain6 | None = Field(None, description="Bound of the terminal term LP2 Tanh(KP2 sig(e)^alpha) [N].")
-    LP: Gain6 | None = Field(None, description="Bound of the term LP Tanh(KP e) [N] (LP1 of (17)).")
-    LD: Gain6 | None = Field(None, description="Bound of the damping term LD Tanh(KD e') [N].")
-    KP1: Gain6 | None = Field(None, description="Slope of Tanh(KP1 e) [1/m, 1/rad].")
-    KP2: Gain6 | None = Field(None, description="Slope of the terminal term.")
-    KP: Gain6 | None = Field(None, description="Slope of Tanh(KP e) (ac); the proportional gain (pd).")
-    KD: Gain6 | None = Field(None, description="Slope of Tanh(KD e') (bounded laws); the derivative gain (pd).")
-    alpha: float | None = Field(None, description="Exponent of sig(e)^alpha, in (0, 1).")
-    Gamma: Gain3 | None = Field(None, description="Adaptation gain of phi_hat (19)-(21).")
-    epsilon: float | None = Field(None, description="Weight of Tanh(KP1 e) in the adaptation law (20).")
-    phi_min: Vec3 | None = Field(None, description="Lower bounds of [m_top, m_lower, m_upper] [kg] for phi_hat.")
-    phi_max: Vec3 | None = Field(None, description="Upper bounds of [m_top, m_lower, m_upper] [kg] for phi_hat.")
-    phi0: Vec3 | None = Field(None, description="Initial phi_hat [kg]; unset: phi_min.")
-    Kp: float | None = Field(None, description="Proportional gain on each leg's length error [N/m].")
-    Ki: float | None = Field(None, description="Integral gain [N/(m s)], > 0.")
-    Kd: float | None = Field(None, description="Derivative gain [N s/m].")
-    feedforward: Literal["none", "reference"] | None = Field(None, description="reference: add M(q_d) q_d'' + "
-                                                             "C(q_d, q_d') q_d'.")
-    rate: Literal["analytic", "filtered"] | None = Field(None, description="The legs' reference rate L_d': "
-                                                         "analytic, or a first-order filter of L_d.")
+    type: str = Field(description="Its type: a key of stewart.control.CONTROLLER_TYPES, 'package.module:NAME' or an "
+                      "entry point of the group stewart.controllers.")
 
 
 class _ScenarioFile(_Strict):
@@ -345,8 +323,7 @@ class ControllerSpec:
 
     def __post_init__(self):
         check_name(self.name, "controller.name")
-        if self.type not in CONTROLLER_TYPES:
-            raise ValidationError("controller.type", self.type, f"one of {', '.join(CONTROLLER_TYPES)}")
+        lookup_type(self.type)  # a ValidationError on controller.type for a type that cannot be found
 
 
 @dataclass(frozen=True, eq=False)
@@ -593,9 +570,7 @@ def build_controller(spec: ControllerSpec) -> Controller:
 def _check_controller_keys(c: _Controller, index: int, source: str | None) -> ControllerSpec:
     given = {k: v for k, v in c.model_dump().items() if v is not None and k not in ("name", "type")}
     key = f"controller[{index}]"
-    kind = CONTROLLER_TYPES.get(c.type)
-    if kind is None:
-        raise ValidationError(f"{key}.type", c.type, f"one of {', '.join(CONTROLLER_TYPES)}", source)
+    kind = lookup_type(c.type, f"{key}.type", source)
     allowed = set(kind.keys)
     for k in given:  # an unknown key first: a misspelt key is also a missing one
         if k not in allowed:
@@ -606,11 +581,15 @@ def _check_controller_keys(c: _Controller, index: int, source: str | None) -> Co
     for k in kind.required:
         if k not in given:
             raise ValidationError(f"{key}.{k}", "<missing>", f"required for type {c.type!r}", source)
+    kind.check_params(given, f"{key}.", source)
     spec = ControllerSpec(c.name, c.type, given)
     try:
         build_controller(spec)
     except ValidationError as err:
         raise ValidationError(f"{key}.{err.field}", err.value, err.allowed, source) from None
+    except Exception as exc:  # a plug-in's make may raise anything: one line naming the type, no traceback
+        raise ValidationError(f"{key}.type", c.type, f"a type whose make builds the controller from these keys; "
+                              f"it raised {type(exc).__name__}: {exc}", source) from None
     return spec
 
 
@@ -688,6 +667,10 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None, base_dir
     specs = tuple(_check_controller_keys(c, i, source) for i, c in enumerate(f.controller))
     stroke = stroke_limits(f.actuator, plant, source)
     reference, qd, q0, qdot0 = task_target(f.task, plant, stroke, f.simulation.singular_cond, source, base_dir)
+    for i, spec in enumerate(specs):
+        if reference is not None and not lookup_type(spec.type).tracking:
+            raise ValidationError(f"controller[{i}].type", spec.type, "a type that tracks a reference, as "
+                                  "[task.reference] asks (this type declares set points only)", source)
     from ..trajectory.table import Table
     if isinstance(reference, Table):
         inputs.append(Path(reference.path))

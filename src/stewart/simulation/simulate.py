@@ -39,7 +39,7 @@ import numpy as np
 
 from .._jit import pack
 from .._jit.closed_loop import RUNAWAY_RATE, STATUS_NAMES, run_rk4_chunked
-from .._jit.loop_types import Law, LoopState, Problem, Record
+from .._jit.loop_types import Actuators, Disturbances, Law, LoopState, Problem, Record, Sensor, Stops
 from .._jit.sampling import legs_along
 from ..control import Controller
 from ..control.tracking import base_rows
@@ -48,7 +48,7 @@ from .loop import STATUS_CONTROLLER_ERROR, LawSampler, PythonSampler, is_python_
 from .plants import Dop853Plant, MujocoLoopPlant, Rk4Plant
 from .scenario import Scenario, build_controller
 
-__all__ = ["SimResult", "simulate", "AXES", "table_columns", "DRIVERS"]
+__all__ = ["SimResult", "simulate", "AXES", "table_columns", "DRIVERS", "compile_loop"]
 
 AXES = ("X", "Y", "Z", "beta", "gamma", "delta")
 _STATUS = {**STATUS_NAMES, STATUS_CONTROLLER_ERROR: "controller_error"}
@@ -289,6 +289,33 @@ def reference_samples(scenario: Scenario, rows: int) -> tuple[np.ndarray, np.nda
 DRIVERS = ("auto", "compiled", "python", "stepwise")
 
 
+def compile_loop(announce=None) -> bool:
+    """Build the compiled closed loop before a command's first run, if numba's cache lacks it.
+
+    Cold (the first run after install, or after the kernels' source changed) the loop's two big
+    pieces are built at once, one per core (:func:`stewart._jit.warmup.warm_in_parallel`), and
+    ``announce`` gets one line to show first: until then a cold run would print nothing for half
+    a minute. Warm, this only checks the cache.
+
+    Parameters
+    ----------
+    announce : callable(str), optional
+        Called with the progress line, before compiling starts (not called when the cache is warm).
+
+    Returns
+    -------
+    bool
+        True if it compiled, False if the cache already held the loop.
+    """
+    from .._jit.warmup import LOOP_SPLIT, loop_cached, warm_in_parallel
+    if loop_cached():
+        return False
+    if announce is not None:
+        announce("compiling the closed loop (numba, on both cores; once after install, then cached) ...")
+    warm_in_parallel(LOOP_SPLIT)
+    return True
+
+
 def simulate(scenario: Scenario, controller: str | Any, driver: str = "auto") -> SimResult:
     """Run ``scenario`` with one of its controllers (by ``name``) or a controller object.
 
@@ -307,7 +334,7 @@ def simulate(scenario: Scenario, controller: str | Any, driver: str = "auto") ->
         forces the Python step. A compiled law on the analytic plant with RK4 runs as one compiled
         loop; every other pairing runs the same loop in Python with the plant plugged in.
         ``"stepwise"``: the compiled law in that Python loop even there (the same numbers, bit for
-        bit, 5x slower: for tests and for stepping through a run).
+        bit, several times slower: for tests and for stepping through a run).
 
     Raises
     ------
@@ -344,20 +371,10 @@ def simulate(scenario: Scenario, controller: str | Any, driver: str = "auto") ->
         n,
         scenario.substeps,
         REF,
-        *_force_bounds(scenario, rows),
-        d_start,
-        d_stop,
-        d_force,
-        edges,
-        _noise(scenario, rows),
-        _sensor_source(scenario, rows),
-        scenario.measure == "legs",
-        float(scenario.singular_cond),
-        float(L_min),
-        float(L_max),
-        float(scenario.stop_error),
-        float(scenario.actuator_lag),
-        float(scenario.rate_limit),
+        Sensor(_noise(scenario, rows), _sensor_source(scenario, rows), scenario.measure == "legs"),
+        Actuators(*_force_bounds(scenario, rows), float(scenario.actuator_lag), float(scenario.rate_limit)),
+        Disturbances(d_start, d_stop, d_force, edges),
+        Stops(float(scenario.singular_cond), float(L_min), float(L_max), float(scenario.stop_error)),
     )
     st = LoopState(x0.copy(), x0[:6].copy(), np.zeros(6), np.zeros(6))
     model_ctrl, model_plant = pack(scenario.model), pack(scenario.plant)

@@ -169,6 +169,7 @@ def plate_color(run: RunTrack) -> str:
     """The run's top-plate colour, ``"rgb(r, g, b)"``: its controller's colour in every figure."""
     from matplotlib.colors import to_rgb
 
+    from ..control import registry  # noqa: F401  (each controller type declares its colour there)
     from ..styles import controller_color
     r, g, b = (round(255 * c) for c in to_rgb(controller_color(run.controller, run.kind)))
     return f"rgb({r}, {g}, {b})"

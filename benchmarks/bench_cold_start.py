@@ -1,0 +1,64 @@
+"""The first `stewart run paper` after install: numba compiles the closed loop on a cold cache.
+
+Runs ``stewart run paper --controller TCAC`` in a fresh process with an empty ``NUMBA_CACHE_DIR``
+(numba then finds nothing cached and compiles), three times, and prints the median wall time and
+CPU time (user + system of the command and the helper processes it waited for), then the same
+command with that cache warm. Target: the cold run at most 20 s on a quiet 2-core machine.
+
+    .venv/bin/python benchmarks/bench_cold_start.py [--repeats N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+COMMAND = ["-m", "stewart", "run", "paper", "--controller", "TCAC"]
+
+
+def _timed_run(cache: Path, out: Path) -> tuple[float, float, str]:
+    """One `stewart run` with numba's cache in ``cache``: (wall [s], CPU [s], stderr)."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    done = subprocess.run(
+        [sys.executable, *COMMAND, "--out", str(out)], env=env, capture_output=True, text=True, stdin=subprocess.DEVNULL
+    )
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if done.returncode != 0:
+        raise SystemExit(f"stewart run failed ({done.returncode}):\n{done.stderr}")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu, done.stderr
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeats", type=int, default=3, help="cold runs (each on its own empty cache); default 3")
+    args = ap.parse_args()
+    cold, warm = [], []
+    with tempfile.TemporaryDirectory(prefix="stewart-cold-") as tmp:
+        for i in range(args.repeats):
+            cache = Path(tmp, f"cache{i}")  # empty: numba compiles everything the run needs
+            wall, cpu, err = _timed_run(cache, Path(tmp, f"cold{i}"))
+            cold.append((wall, cpu))
+            print(f"cold run {i + 1}: wall {wall:6.1f} s, CPU {cpu:6.1f} s; stderr: {err.strip().splitlines()[:1]}")
+            wall, cpu, _ = _timed_run(cache, Path(tmp, f"warm{i}"))
+            warm.append((wall, cpu))
+    med = lambda xs: statistics.median(xs)  # noqa: E731
+    print(
+        f"cold `stewart run paper --controller TCAC`: median wall {med([w for w, _ in cold]):.1f} s, "
+        f"CPU {med([c for _, c in cold]):.1f} s (target: wall <= 20 s on a quiet 2-core machine)"
+    )
+    print(f"warm (cache filled): median wall {med([w for w, _ in warm]):.1f} s, CPU {med([c for _, c in warm]):.1f} s")
+
+
+if __name__ == "__main__":
+    main()
