@@ -64,7 +64,7 @@ LAST = ("test_packaging.py",)
 
 
 #: Compiles the batch and single-pose kernels of stewart.fast (the analysis functions' compiled
-#: twins), which the package's warm-up leaves to their first call: about 45 s of CPU, cold.
+#: twins), which the package's warm-up leaves to their first call: about 23 s of CPU, cold.
 _WARM_FAST = """\
 import numpy as np
 from stewart import fast, presets

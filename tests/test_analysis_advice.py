@@ -72,7 +72,39 @@ def item_passes(report: dict, controller: str, fixes: str) -> bool:
 
 
 @pytest.fixture(scope="module")
-def paper_report() -> dict:
+def shared_xi_chi():
+    """The check's sampled xi_chi computed once per (model, KP1, q_d, box, samples, seed) for the
+    whole module, the rest of the check left as it is.
+
+    S(q) of (29)-(30) (``chi_matrix``) reads only KP1 of the gains, and the estimate is seeded, so
+    a change that leaves KP1 alone has the xi_chi of the first check with that KP1: most advised
+    changes do (about half of each re-check's time went into recomputing it). The first reuse is
+    compared with a fresh evaluation, so the sharing is checked rather than assumed.
+    """
+    import stewart.analysis.theorem as theorem
+    from stewart import fast
+    real = theorem.xi_chi_estimate
+    memo: dict = {}
+    reused = []
+
+    def once(platform, gains, qd, lower, upper, samples=400, seed=0):
+        key = (fast.packed(platform).tobytes(), gains.KP1.tobytes(),
+               *(np.asarray(x, dtype=float).tobytes() for x in (qd, lower, upper)), samples, seed)
+        if key not in memo:
+            memo[key] = real(platform, gains, qd, lower, upper, samples, seed)
+        elif not reused:
+            fresh = real(platform, gains, qd, lower, upper, samples, seed)
+            assert fresh[0] == memo[key][0] and np.array_equal(fresh[1], memo[key][1])
+            reused.append(key)
+        return memo[key]
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(theorem, "xi_chi_estimate", once)
+        yield memo
+
+
+@pytest.fixture(scope="module")
+def paper_report(shared_xi_chi) -> dict:
     return check_scenario(load_scenario(PAPER), **FAST)
 
 
@@ -93,8 +125,9 @@ def apply_and_recheck(tmp_path, report, entry) -> dict:
 
 @pytest.mark.slow
 def test_every_reachable_advice_on_paper_makes_its_item_pass(tmp_path, paper_report):
-    """Each distinct advised change is written into a copy of the scenario and checked again: about
-    15 checks of a few seconds each (the box bounds' L-BFGS-B refinement), which keeps this slow."""
+    """Each distinct advised change (27) is written into a copy of the scenario and checked again:
+    about a second each (the L-BFGS-B refinements of the box bounds and xi_chi; xi_chi is shared
+    between the changes that leave KP1 alone), which keeps this slow."""
     reachable = [a for a in paper_report["advice"] if a["reachable"]]
     assert {a["controller"] for a in reachable} == {"TCAC", "AC"}
     assert {a["fixes"] for a in reachable} == set(BOUND_ITEMS) | {"condition1", "condition2", "condition3"}

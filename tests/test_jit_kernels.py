@@ -350,3 +350,39 @@ def test_parameter_layouts_are_contiguous_and_pack_checks_every_field():
         pack_params(PD_LAYOUT, KP=np.arange(6.0), KD=np.ones(5))
     with pytest.raises(ValueError, match="layout"):
         pack_params(PD_LAYOUT, KP=np.arange(6.0))
+
+
+@pytest.mark.parametrize("preset", ["mathworks", "liu_6_3"])
+def test_public_kernels_match_the_loops_inlined_model_bit_for_bit(preset):
+    """The public kernels call compiled twins of the model's blocks (one compile each, shared by
+    every kernel), while the closed loop's RK4 step inlines them: the two must give the same bits.
+
+    One RK4 step of the loop (``advance_period``: constant force, no disturbance, one substep) is
+    rebuilt here from ``forward_dynamics_into`` with the loop's operations in the loop's order.
+    """
+    from stewart._jit.closed_loop import advance_period
+    from stewart._jit.loop_types import Actuators, Disturbances, LoopState
+
+    model = K.pack(getattr(presets, preset)())  # not the `case` fixture: its platforms stay out of fast's cache test
+    rng = np.random.default_rng(20251223)
+    control_period = 1e-3
+    actuators = Actuators(np.full((1, 6), -np.inf), np.full((1, 6), np.inf), 0.0, np.inf)
+    disturbances = Disturbances(np.zeros(0), np.zeros(0), np.zeros((0, 6)), np.zeros(0))
+    for _ in range(5):
+        x0 = np.concatenate([rng.uniform(-POSE_RANGE, POSE_RANGE, 6), rng.uniform(-RATE_RANGE, RATE_RANGE, 6)])
+        tau = rng.uniform(-FORCE_RANGE, FORCE_RANGE, 6)
+        st = LoopState(x0.copy(), np.zeros(6), tau.copy(), np.zeros(6))
+        assert advance_period(model, 0, control_period, 1, disturbances, actuators, st)
+
+        def f(x):
+            qddot = np.empty(6)
+            assert K.forward_dynamics_into(model, x[:6].copy(), x[6:].copy(), tau, qddot)
+            return np.concatenate([x[6:], qddot])
+
+        h = control_period  # one RK4 step over the period
+        k1 = f(x0)
+        k2 = f(x0 + 0.5 * h * k1)
+        k3 = f(x0 + 0.5 * h * k2)
+        k4 = f(x0 + h * k3)
+        expected = x0 + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        np.testing.assert_array_equal(st.x.view(np.uint64), expected.view(np.uint64))

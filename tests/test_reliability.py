@@ -214,9 +214,9 @@ def test_forward_kinematics_over_10000_poses(name):
     """From the home guess, inside the documented box (+-0.3 m, +-0.3 rad): converged within 1e-10
     or an explicit failure. The target, and what we get, is 100 % convergence.
 
-    Slow on purpose: each solve is scipy's MINPACK driver calling back into Python (about 1.8 ms),
-    and the claim is about forward_kinematics itself on 10 000 poses, so no compiled stand-in would
-    prove it; the quick subset holds 1000 poses (tests/test_kinematics.py)."""
+    Slow on purpose: each solve is MINPACK calling back into Python (about 0.8 ms), and the claim is
+    about forward_kinematics itself on 10 000 poses, so no compiled stand-in would prove it; the
+    quick subset holds 1000 poses (tests/test_kinematics.py)."""
     platform = st.presets.by_name(name)
     converged, failed, worst = 0, 0, 0.0
     for q in random_poses(10_000, seed=100):
@@ -231,3 +231,13 @@ def test_forward_kinematics_over_10000_poses(name):
         failed += err > 1e-10
     print(f"{name}: converged {converged}, failed {failed}, worst error {worst:.2e}")
     assert converged == 10_000 and failed == 0
+
+
+@pytest.mark.parametrize("guess", [[1e155, 0, 0, 0, 0, 0], [0, 0, -1e200, 0, 0, 0], [1.7e308] * 6])
+def test_forward_kinematics_refuses_a_guess_whose_leg_lengths_overflow(guess):
+    """A finite guess past the position limit used to reach the solver as an infinite residual and
+    come back as scipy's bare ValueError; it is refused up front, naming q_guess and the limit."""
+    platform = st.presets.mathworks()
+    with pytest.raises(st.ValidationError, match=r"q_guess .*at most 1e\+150 m") as info:
+        st.forward_kinematics(platform, platform.home_leg_lengths, q_guess=guess)
+    assert info.value.field == "q_guess"

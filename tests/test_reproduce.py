@@ -264,9 +264,23 @@ def test_figures_give_the_same_bytes_every_time(tmp_path):
 @pytest.mark.skipif(find_chromium() is None, reason="Debian's chromium is not installed")
 @pytest.mark.e2e
 @pytest.mark.subprocess
-def test_report_html_renders_in_headless_chromium(repro, tmp_path):
+def test_report_html_renders_in_headless_chromium(repro, tmp_path, monkeypatch):
+    """Every figure decodes, the page is not blank, and the DOM and the screenshot come from one
+    load of the page (loading it, its plotly animation, is most of Chromium's time)."""
+    import subprocess
+
+    from stewart.reproduce import html_check
     out, numbers = repro
+    launches = []
+    real_run = subprocess.run
+
+    def counted(cmd, *args, **kwargs):
+        launches.append(cmd)
+        return real_run(cmd, *args, **kwargs)
+
+    monkeypatch.setattr(html_check.subprocess, "run", counted)
     res = check_html(out / "report.html", tmp_path / "shot.png")
+    assert len(launches) == 1, launches
     assert res["images_total"] == len(numbers["figures"]) > 0
     assert res["images_loaded"] == res["images_total"]
     assert res["screenshot_pixel_std"] > 0.01  # not a blank page

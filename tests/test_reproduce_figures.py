@@ -41,20 +41,40 @@ def tables():
     return {name: _table(i) for i, name in enumerate(NAMES)}
 
 
-@pytest.fixture
-def drawn(monkeypatch):
-    """The figures the functions would save, kept open (laid out) instead of written."""
-    figs = []
-
+def _keeper(figs: list):
+    """A stand-in for the figures' ``_save``: each figure laid out and kept open in ``figs``."""
     def keep(fig, stem):
         fig.draw_without_rendering()
         figs.append(fig)
         return []
-    monkeypatch.setattr(F, "_save", keep)
-    yield figs
+    return keep
+
+
+def _close(figs: list) -> None:
     import matplotlib.pyplot as plt
     for f in figs:
         plt.close(f)
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """The figures the functions would save, kept open (laid out) instead of written."""
+    figs = []
+    monkeypatch.setattr(F, "_save", _keeper(figs))
+    yield figs
+    _close(figs)
+
+
+@pytest.fixture(scope="module")
+def all_drawn(tmp_path_factory):
+    """Every figure of :func:`_all_figures` on the :func:`tables` runs, drawn once for the tests
+    that only read them (drawing them is some 6 s of CPU)."""
+    figs = []
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(F, "_save", _keeper(figs))
+        _all_figures({name: _table(i) for i, name in enumerate(NAMES)}, tmp_path_factory.mktemp("figures") / "f")
+    yield figs
+    _close(figs)
 
 
 def _all_figures(tables, stem):
@@ -74,10 +94,9 @@ def _main_axes(fig):
 
 
 @pytest.mark.slow
-def test_every_controller_line_has_its_one_style(tables, drawn, tmp_path):
-    _all_figures(tables, tmp_path / "f")
+def test_every_controller_line_has_its_one_style(all_drawn):
     seen = set()
-    for fig in drawn:
+    for fig in all_drawn:
         for ax in fig.axes:
             for line in ax.get_lines():
                 name = line.get_label()
@@ -112,10 +131,9 @@ def test_force_figures_are_linear_with_the_limit_drawn_and_an_inset_when_far_bel
 
 
 @pytest.mark.slow
-def test_no_panel_mixes_metres_and_radians_and_every_axis_has_a_unit(tables, drawn, tmp_path):
-    _all_figures(tables, tmp_path / "f")
-    assert len(drawn) == 8
-    for fig in drawn:
+def test_no_panel_mixes_metres_and_radians_and_every_axis_has_a_unit(all_drawn):
+    assert len(all_drawn) == 8
+    for fig in all_drawn:
         assert any(ax.get_xlabel() == "t [s]" for ax in fig.axes)  # a shared time axis is labelled once
         for ax in _main_axes(fig):
             ylabel, title = ax.get_ylabel(), ax.get_title()

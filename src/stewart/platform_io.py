@@ -39,6 +39,7 @@ import os
 import re
 import stat
 import tomllib
+from collections import Counter
 from difflib import get_close_matches
 from pathlib import Path
 from typing import Annotated, Any, get_args
@@ -348,6 +349,7 @@ def _read_text(path: Path, what: str) -> str:
 #: after parsing anyway.
 MAX_DOTTED_PARTS = 1000
 _KEY_PART = r"(?:[A-Za-z0-9_-]+|\"[^\"\n]*\"|'[^'\n]*')"
+_TABLE_HEADER = re.compile(r"(\[\[?)\s*([^\]\n]*?)\s*\]")
 _LONG_DOTTED = re.compile(rf"(?:{_KEY_PART}[ \t]*\.[ \t]*){{{MAX_DOTTED_PARTS},}}+{_KEY_PART}")
 
 
@@ -359,16 +361,25 @@ def _refuse_long_dotted_keys(text: str, source: str) -> None:
     """
     if text.count(".") < MAX_DOTTED_PARTS:
         return
+    table, arrays = "", Counter()  # the key path of the table the line is in, as stewart names it
     for number, row in enumerate(text.splitlines(), 1):
-        if row.count(".") < MAX_DOTTED_PARTS:
-            continue
         stripped = row.lstrip()
+        if row.count(".") < MAX_DOTTED_PARTS:
+            header = _TABLE_HEADER.match(stripped)
+            if header:
+                name = header.group(2).strip()
+                if header.group(1) == "[[":
+                    arrays[name] += 1
+                    name = f"{name}[{arrays[name] - 1}]"
+                table = name + "."
+            continue
         key = stripped if stripped.startswith("[") else row.partition("=")[0] if "=" in row else ""
         match = _LONG_DOTTED.search(key)
         if match:
             shown = ".".join(p.strip() for p in match.group(0).split(".")[: MAX_DEPTH + 1])
+            within = "" if stripped.startswith("[") else table
             raise ValidationError(
-                shown[:200] + "...",
+                (within + shown)[:200] + "...",
                 f"<a dotted key of more than {MAX_DOTTED_PARTS} parts, line {number}>",
                 f"tables and arrays nested at most {MAX_DEPTH} levels deep",
                 source,

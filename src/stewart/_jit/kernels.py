@@ -108,14 +108,16 @@ def pack(platform) -> np.ndarray:
 
 
 # =============================================================================================
-# Building blocks. They are inlined into the public kernels at numba-IR level
-# (inline='always'): called as separate functions, passing their many array arguments made
-# forward dynamics about a third slower at this size.
+# Building blocks. The closed loop's RK4 step inlines them at numba-IR level (inline='always'):
+# called as separate functions, passing their many array arguments made forward dynamics about a
+# third slower at this size. The public kernels below call their compiled twins (_outlined).
 # =============================================================================================
 
-@njit(cache=True, fastmath=False, inline='always')
+@njit(cache=True, fastmath=False)
 def _cross(ax, ay, az, bx, by, bz):
-    """``a x b`` as a 3-tuple."""
+    """``a x b`` as a 3-tuple. Not inlined at numba-IR level: each IR inlining deep-copies the
+    callee's IR, and this one is called nine times inside the other blocks; LLVM inlines it all the
+    same (it takes and returns scalars), with the same run time."""
     return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
 
 
@@ -506,6 +508,40 @@ def pose_geometry(model, q, R, E, trig, a, L, u, J):
     _pose_geometry(model, q, R, E, trig, a, L, u, J)
 
 
+def _outlined(block):
+    """``block`` compiled as a function of its own (numba's default, ``inline='never'``), for the
+    public kernels below.
+
+    The closed loop's RK4 step inlines the model at numba-IR level, where it pays at run time. The
+    public kernels call these twins instead: each building block is then compiled once, not once per
+    kernel that uses it (numba's IR inlining deep-copies the callee's IR at every nesting level:
+    that took most of the cold compile of stewart.fast), and LLVM still inlines the small ones.
+    The twins run the same operations in the same order, so the results are bit for bit the same.
+    (The pose geometry's twin is :func:`pose_geometry`.)
+
+    Parameters
+    ----------
+    block : numba dispatcher
+        A building block above, declared with ``inline='always'``.
+
+    Returns
+    -------
+    numba dispatcher
+        The same Python function, compiled on its own. It shares numba's cache file with ``block``,
+        which is never compiled on its own (it is only ever inlined), so the two never meet there.
+    """
+    return njit(cache=True, fastmath=False)(block.py_func)
+
+
+_world_inertia_outlined = _outlined(_world_inertia)
+_mass_from_geometry_outlined = _outlined(_mass_from_geometry)
+_bias_from_geometry_outlined = _outlined(_bias_from_geometry)
+_regressor_from_geometry_outlined = _outlined(_regressor_from_geometry)
+_gravity_from_regressor_outlined = _outlined(_gravity_from_regressor)
+_terms_outlined = _outlined(_terms)
+_forward_dynamics_outlined = _outlined(_forward_dynamics)
+
+
 # =============================================================================================
 # Single-state kernels: q, qdot, tau are (6,) float64; outputs are preallocated.
 # =============================================================================================
@@ -514,7 +550,7 @@ def pose_geometry(model, q, R, E, trig, a, L, u, J):
 def jacobian_into(model, q, J):
     """J(q) = dL/dq into J (6, 6) [m/m, m/rad]."""
     ws = _workspace()
-    _pose_geometry(model, q, ws[0], ws[1], ws[7], ws[4], ws[6], ws[5], J)
+    pose_geometry(model, q, ws[0], ws[1], ws[7], ws[4], ws[6], ws[5], J)
 
 
 @njit(cache=True, fastmath=False)
@@ -522,9 +558,9 @@ def mass_matrix_into(model, q, M):
     """M(q) into M (6, 6) [kg, kg m, kg m^2]."""
     ws = _workspace()
     R, E, Iw, S, a, u, L, trig, c1, J = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[6], ws[7], ws[8], ws[12]
-    _pose_geometry(model, q, R, E, trig, a, L, u, J)
-    _world_inertia(model, R, Iw)
-    _mass_from_geometry(model, E, a, L, J, Iw, S, c1, M)
+    pose_geometry(model, q, R, E, trig, a, L, u, J)
+    _world_inertia_outlined(model, R, Iw)
+    _mass_from_geometry_outlined(model, E, a, L, J, Iw, S, c1, M)
 
 
 @njit(cache=True, fastmath=False)
@@ -532,9 +568,9 @@ def bias_forces_into(model, q, qdot, h):
     """h(q, q') = C(q, q') q' into h (6,) [N, N m]."""
     ws = _workspace()
     R, E, Iw, a, u, L, trig, J = ws[0], ws[1], ws[2], ws[4], ws[5], ws[6], ws[7], ws[12]
-    _pose_geometry(model, q, R, E, trig, a, L, u, J)
-    _world_inertia(model, R, Iw)
-    _bias_from_geometry(model, qdot, E, trig, a, L, u, Iw, h)
+    pose_geometry(model, q, R, E, trig, a, L, u, J)
+    _world_inertia_outlined(model, R, Iw)
+    _bias_from_geometry_outlined(model, qdot, E, trig, a, L, u, Iw, h)
 
 
 @njit(cache=True, fastmath=False)
@@ -542,8 +578,8 @@ def gravity_regressor_into(model, q, Y):
     """Y(q) into Y (6, 3) [N/kg]."""
     ws = _workspace()
     R, E, a, u, L, trig, J = ws[0], ws[1], ws[4], ws[5], ws[6], ws[7], ws[12]
-    _pose_geometry(model, q, R, E, trig, a, L, u, J)
-    _regressor_from_geometry(model, E, a, L, u, Y)
+    pose_geometry(model, q, R, E, trig, a, L, u, J)
+    _regressor_from_geometry_outlined(model, E, a, L, u, Y)
 
 
 @njit(cache=True, fastmath=False)
@@ -551,16 +587,16 @@ def gravity_into(model, q, G):
     """G(q) = Y(q) phi into G (6,) [N, N m]."""
     ws = _workspace()
     R, E, a, u, L, trig, J, Y = ws[0], ws[1], ws[4], ws[5], ws[6], ws[7], ws[12], ws[15]
-    _pose_geometry(model, q, R, E, trig, a, L, u, J)
-    _regressor_from_geometry(model, E, a, L, u, Y)
-    _gravity_from_regressor(model, Y, G)
+    pose_geometry(model, q, R, E, trig, a, L, u, J)
+    _regressor_from_geometry_outlined(model, E, a, L, u, Y)
+    _gravity_from_regressor_outlined(model, Y, G)
 
 
 @njit(cache=True, fastmath=False)
 def terms_into(model, q, qdot, J, M, h, G, Y):
     """J (6, 6), M (6, 6), h (6,), G (6,) and Y (6, 3) at one state, in one pass sharing the
     geometry."""
-    _terms(model, q, qdot, _workspace(), J, M, h, G, Y)
+    _terms_outlined(model, q, qdot, _workspace(), J, M, h, G, Y)
 
 
 @njit(cache=True, fastmath=False)
@@ -569,7 +605,7 @@ def forward_dynamics_into(model, q, qdot, tau, qddot):
 
     Returns True on success, False (qddot = NaN) when M is not numerically positive definite.
     """
-    return _forward_dynamics(model, q, qdot, tau, _workspace(), qddot)
+    return _forward_dynamics_outlined(model, q, qdot, tau, _workspace(), qddot)
 
 
 @njit(cache=True, fastmath=False)
@@ -579,7 +615,7 @@ def _forward_dynamics_lapack_into(model, q, qdot, tau, qddot):
     that motivated :func:`_cholesky_solve_6`."""
     ws = _workspace()
     h, G, rhs, J, M, Y = ws[9], ws[10], ws[11], ws[12], ws[13], ws[15]
-    _terms(model, q, qdot, ws, J, M, h, G, Y)
+    _terms_outlined(model, q, qdot, ws, J, M, h, G, Y)
     _rhs(J, tau, h, G, rhs)
     qddot[:] = np.linalg.solve(M, rhs)
     return True
@@ -595,7 +631,7 @@ def jacobian_batch_into(model, Q, J):
     """J(q_n) into J (N, 6, 6)."""
     ws = _workspace()
     for n in range(Q.shape[0]):
-        _pose_geometry(model, Q[n], ws[0], ws[1], ws[7], ws[4], ws[6], ws[5], J[n])
+        pose_geometry(model, Q[n], ws[0], ws[1], ws[7], ws[4], ws[6], ws[5], J[n])
 
 
 @njit(cache=True, fastmath=False)
@@ -604,9 +640,9 @@ def mass_matrix_batch_into(model, Q, M):
     ws = _workspace()
     R, E, Iw, S, a, u, L, trig, c1, J = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[6], ws[7], ws[8], ws[12]
     for n in range(Q.shape[0]):
-        _pose_geometry(model, Q[n], R, E, trig, a, L, u, J)
-        _world_inertia(model, R, Iw)
-        _mass_from_geometry(model, E, a, L, J, Iw, S, c1, M[n])
+        pose_geometry(model, Q[n], R, E, trig, a, L, u, J)
+        _world_inertia_outlined(model, R, Iw)
+        _mass_from_geometry_outlined(model, E, a, L, J, Iw, S, c1, M[n])
 
 
 @njit(cache=True, fastmath=False)
@@ -615,9 +651,9 @@ def bias_forces_batch_into(model, Q, Qdot, h):
     ws = _workspace()
     R, E, Iw, a, u, L, trig, J = ws[0], ws[1], ws[2], ws[4], ws[5], ws[6], ws[7], ws[12]
     for n in range(Q.shape[0]):
-        _pose_geometry(model, Q[n], R, E, trig, a, L, u, J)
-        _world_inertia(model, R, Iw)
-        _bias_from_geometry(model, Qdot[n], E, trig, a, L, u, Iw, h[n])
+        pose_geometry(model, Q[n], R, E, trig, a, L, u, J)
+        _world_inertia_outlined(model, R, Iw)
+        _bias_from_geometry_outlined(model, Qdot[n], E, trig, a, L, u, Iw, h[n])
 
 
 @njit(cache=True, fastmath=False)
@@ -626,8 +662,8 @@ def gravity_regressor_batch_into(model, Q, Y):
     ws = _workspace()
     R, E, a, u, L, trig, J = ws[0], ws[1], ws[4], ws[5], ws[6], ws[7], ws[12]
     for n in range(Q.shape[0]):
-        _pose_geometry(model, Q[n], R, E, trig, a, L, u, J)
-        _regressor_from_geometry(model, E, a, L, u, Y[n])
+        pose_geometry(model, Q[n], R, E, trig, a, L, u, J)
+        _regressor_from_geometry_outlined(model, E, a, L, u, Y[n])
 
 
 @njit(cache=True, fastmath=False)
@@ -636,9 +672,9 @@ def gravity_batch_into(model, Q, G):
     ws = _workspace()
     R, E, a, u, L, trig, J, Y = ws[0], ws[1], ws[4], ws[5], ws[6], ws[7], ws[12], ws[15]
     for n in range(Q.shape[0]):
-        _pose_geometry(model, Q[n], R, E, trig, a, L, u, J)
-        _regressor_from_geometry(model, E, a, L, u, Y)
-        _gravity_from_regressor(model, Y, G[n])
+        pose_geometry(model, Q[n], R, E, trig, a, L, u, J)
+        _regressor_from_geometry_outlined(model, E, a, L, u, Y)
+        _gravity_from_regressor_outlined(model, Y, G[n])
 
 
 @njit(cache=True, fastmath=False)
@@ -646,7 +682,7 @@ def terms_batch_into(model, Q, Qdot, J, M, h, G, Y):
     """J, M, h, G, Y at every state, into (N, 6, 6), (N, 6, 6), (N, 6), (N, 6), (N, 6, 3)."""
     ws = _workspace()
     for n in range(Q.shape[0]):
-        _terms(model, Q[n], Qdot[n], ws, J[n], M[n], h[n], G[n], Y[n])
+        _terms_outlined(model, Q[n], Qdot[n], ws, J[n], M[n], h[n], G[n], Y[n])
 
 
 @njit(cache=True, fastmath=False)
@@ -656,6 +692,6 @@ def forward_dynamics_batch_into(model, Q, Qdot, Tau, Qddot):
     ws = _workspace()
     first_bad = -1
     for n in range(Q.shape[0]):
-        if not _forward_dynamics(model, Q[n], Qdot[n], Tau[n], ws, Qddot[n]) and first_bad < 0:
+        if not _forward_dynamics_outlined(model, Q[n], Qdot[n], Tau[n], ws, Qddot[n]) and first_bad < 0:
             first_bad = n
     return first_bad

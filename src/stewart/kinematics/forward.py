@@ -1,8 +1,14 @@
 """Forward kinematics: the pose whose leg lengths are given, by damped Newton (Levenberg-Marquardt).
 
-The solve is scipy's MINPACK Levenberg-Marquardt with the closed-form Jacobian; we add the
-contract around it: an optional guess (home by default), the achieved residual and iteration
+The solve is scipy's MINPACK Levenberg-Marquardt (``lmder``) with the closed-form Jacobian; we add
+the contract around it: an optional guess (home by default), the achieved residual and iteration
 count, and a clear error when the residual is not reached.
+
+MINPACK is called through :func:`scipy.optimize.leastsq`, the thin wrapper around ``lmder``
+(``least_squares(method="lm")`` calls the same routine with the same arguments, through layers
+that cost about half of each solve). MINPACK asks for the Jacobian at the pose whose residual it
+has just evaluated, so the leg geometry of that pose is kept and J is built from it rather than
+from a second evaluation.
 """
 
 from __future__ import annotations
@@ -14,13 +20,20 @@ from numpy.typing import ArrayLike
 
 from ..errors import ForwardKinematicsError, ValidationError
 from ..platform import Platform
-from .arguments import finite_array
-from .legs import _jacobian, leg_geometry
+from .arguments import finite_array, pose_array
+from .legs import LegGeometry, _jacobian_from, leg_geometry
 
 __all__ = ["FKResult", "forward_kinematics"]
 
 #: Default acceptance threshold on max_i |L_i(q) - L_i| [m].
 FK_TOLERANCE = 1e-11
+
+#: Why MINPACK stopped, by its ``info`` code, in the words the error has always used; any other
+#: code keeps MINPACK's own message.
+_STOPPED = {1: "`ftol` termination condition is satisfied.", 2: "`xtol` termination condition is satisfied.",
+            3: "`ftol` and `xtol` termination conditions are satisfied.",
+            4: "`gtol` termination condition is satisfied.",
+            5: "The maximum number of function evaluations is exceeded."}
 
 
 class FKResult(NamedTuple):
@@ -56,31 +69,52 @@ def forward_kinematics(platform: Platform, lengths: ArrayLike, q_guess: ArrayLik
     ------
     ValidationError
         If ``lengths`` is not six positive finite real numbers, or ``q_guess`` not six finite real
-        numbers (complex input is refused, not truncated).
+        numbers with a position within :data:`~stewart.kinematics.arguments.POSITION_LIMIT`
+        (complex input is refused, not truncated).
     ForwardKinematicsError
         If the residual ``tol`` is not reached.
     """
     # here, not at the top: scipy.optimize costs most of a second to import
-    from scipy.optimize import least_squares
+    from scipy.optimize import leastsq
     target = finite_array("lengths", lengths)
     if np.any(target <= 0):
         raise ValidationError("lengths", lengths, "six positive finite leg lengths [m]")
-    q0 = np.zeros(6) if q_guess is None else finite_array("q_guess", q_guess)
-
-    sol = least_squares(  # the iterates are scipy's own float arrays: no checks needed inside
-        lambda q: leg_geometry(platform, q).L - target,
-        q0,
-        jac=lambda q: _jacobian(platform, q),
-        method="lm",
-        xtol=1e-15, ftol=1e-15, gtol=1e-15,
-        max_nfev=max_iterations * 7,
+    # a guess past POSITION_LIMIT has leg lengths that overflow: MINPACK would start from inf
+    q0 = np.zeros(6) if q_guess is None else pose_array("q_guess", q_guess)
+    residual_of, jacobian_of = _residual_and_jacobian(platform, target)
+    q, _, info, message, stop = leastsq(  # the iterates are MINPACK's own float arrays: no checks needed inside
+        residual_of, q0, Dfun=jacobian_of, full_output=True,
+        xtol=1e-15, ftol=1e-15, gtol=1e-15, maxfev=max_iterations * 7,
     )
-    residual = float(np.max(np.abs(sol.fun)))
-    iterations = int(sol.njev) if sol.njev is not None else int(sol.nfev)
-    if not np.all(np.isfinite(sol.x)) or residual > tol:
+    residual = float(np.max(np.abs(info["fvec"])))  # fvec: the residual at the returned q
+    iterations = int(info["njev"])
+    if not np.all(np.isfinite(q)) or residual > tol:
+        why = _STOPPED.get(stop, " ".join(message.split()))  # MINPACK's own text spans lines
         raise ForwardKinematicsError(
             f"forward kinematics did not converge: residual {residual:.3g} m > tol {tol:.1g} m "
-            f"after {iterations} iterations from guess {q0.tolist()} ({sol.message})",
-            q=sol.x, residual=residual, iterations=iterations,
+            f"after {iterations} iterations from guess {q0.tolist()} ({why})",
+            q=q, residual=residual, iterations=iterations,
         )
-    return FKResult(sol.x, residual, iterations)
+    return FKResult(q, residual, iterations)
+
+
+def _residual_and_jacobian(platform: Platform, target: np.ndarray):
+    """The residual ``L(q) - target`` (6,) [m] and its Jacobian J(q) (6, 6) as two callables for
+    MINPACK, sharing the leg geometry of the last pose evaluated.
+
+    MINPACK passes a view of its own work array, which it overwrites later: the pose is kept as a
+    copy. A Jacobian asked for at any other pose is computed afresh, so the result never depends
+    on the order of the calls.
+    """
+    last: list = [None, None]  # [pose (6,), its LegGeometry]
+
+    def residual_of(q: np.ndarray) -> np.ndarray:
+        g = leg_geometry(platform, q)
+        last[0], last[1] = q.copy(), g
+        return g.L - target
+
+    def jacobian_of(q: np.ndarray) -> np.ndarray:
+        g: LegGeometry = last[1] if np.array_equal(q, last[0]) else leg_geometry(platform, q)
+        return _jacobian_from(g)
+
+    return residual_of, jacobian_of

@@ -120,6 +120,10 @@ def jacobian(platform: Platform, q: ArrayLike) -> np.ndarray:
 
 def _jacobian(platform: Platform, q) -> np.ndarray:
     """:func:`jacobian` without the checks."""
-    g = leg_geometry(platform, q)
+    return _jacobian_from(leg_geometry(platform, q))
+
+
+def _jacobian_from(g: LegGeometry) -> np.ndarray:
+    """J (6, 6) from a pose's leg geometry: rows ``[u_i^T, (a_i x u_i)^T E]``."""
     return np.hstack([g.u, cross(g.a, g.u) @ g.E])
 

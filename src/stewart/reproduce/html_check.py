@@ -56,16 +56,14 @@ def check_html(html: Path, screenshot: Path, width: int = 1280, height: int = 60
         raise RuntimeError(NO_CHROMIUM)
     url = Path(html).resolve().as_uri()
     with tempfile.TemporaryDirectory() as profile:
-        base = [exe, *_FLAGS, f"--user-data-dir={profile}"]
-        dom = subprocess.run(base + ["--dump-dom", url], capture_output=True, text=True, timeout=timeout)
-        if dom.returncode != 0:
-            raise RuntimeError(f"chromium --dump-dom failed: {dom.stderr[-500:]}")
-        m = re.search(r'data-images-loaded="(\d+)/(\d+)"', dom.stdout)
         taken = Path(profile) / "screenshot.png"
-        shot = subprocess.run(base + [f"--screenshot={taken}", f"--window-size={width},{height}", url],
-                              capture_output=True, text=True, timeout=timeout)
-        if shot.returncode != 0 or not taken.exists():
-            raise RuntimeError(f"chromium --screenshot failed: {shot.stderr[-500:]}")
+        # One launch does both: loading the report (its plotly animation) is most of Chromium's
+        # time, some 10-20 s, and a second launch would load it all again.
+        dom = subprocess.run([exe, *_FLAGS, f"--user-data-dir={profile}", "--dump-dom", f"--screenshot={taken}",
+                              f"--window-size={width},{height}", url], capture_output=True, text=True, timeout=timeout)
+        if dom.returncode != 0 or not taken.exists():
+            raise RuntimeError(f"chromium --dump-dom --screenshot failed: {dom.stderr[-500:]}")
+        m = re.search(r'data-images-loaded="(\d+)/(\d+)"', dom.stdout)
         data = taken.read_bytes()
     from ..io import write_new_file
     write_new_file(Path(screenshot), data, force, option="--screenshot")
