@@ -29,7 +29,7 @@ lint: $(STAMP)
 
 # Two workers, whole files each (module fixtures are built once), the longest files first
 # (tests/conftest.py, HEAVY_FIRST; the kernels are compiled once before the workers start). The budget is
-# 6 minutes on 2 cores from a fresh clone; it takes about 12 today, and cutting it is open work.
+# 6 minutes on 2 cores from a fresh clone; it takes about 8 today (9 with the install), and cutting it is open work.
 test: $(STAMP)
 	$(PY) -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder
 

@@ -332,6 +332,7 @@ def test_packed_model_is_cached_per_platform_and_released():
     assert fast.packed(heavy)[K.M_TOP] == 2000.0
     assert fast.mass_matrix(heavy, np.zeros(6))[0, 0] == pytest.approx(mass_matrix(heavy, np.zeros(6))[0, 0],
                                                                        rel=1e-14)
+    gc.collect()  # first: platforms other tests left unreachable must not be counted below
     n_before = len(fast._MODELS)
     del heavy
     gc.collect()
