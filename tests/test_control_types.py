@@ -298,6 +298,9 @@ HOSTILE = [
     ("stewart.control.types.tcac:TCACParams", ["found ModelMetaclass"]),
     ("", ["one of tcac", "stewart.controllers"]),
     ("makes_h1:T", ["a type whose make builds the controller", "raised ZeroDivisionError: division by zero"]),
+    # declared bounded and certifiable, but the law it runs is not (17): never certified for it
+    ("lies_h1:T", ["a type declared bounded builds a stewart.control.BoundedController", "its make built LinearPD"]),
+    ("sub_h1:T", ["a type declared bounded builds a stewart.control.BoundedController", "its make built Renamed"]),
 ]
 
 
@@ -311,6 +314,27 @@ def test_a_hostile_type_exits_2_with_one_line_and_writes_nothing(tmp_path, monke
         "makes_h1",
         "from stewart.control import ControllerType\n"
         "T = ControllerType('t', (), (), {}, lambda name, p: 1 / 0, 'a make that raises')\n",
+    )
+    _write(
+        tmp_path,
+        "lies_h1",
+        "from stewart.control import ControllerType, registry\n"
+        "make = lambda name, p: registry.build(name, 'pd', {'KP': 2e5, 'KD': 5e4})\n"
+        "T = ControllerType('t', (), (), {}, make, 'a PD declared bounded', bounded=True, certifiable=True)\n",
+    )
+    _write(
+        tmp_path,
+        "sub_h1",
+        "from malformed import SCENARIO\n"
+        "from stewart.control import BoundedController, ControllerType, registry\n"
+        "class Renamed(BoundedController):\n"
+        "    pass\n"
+        "def make(name, p):\n"
+        "    gains = {k: v for k, v in SCENARIO['controller'][0].items() if k not in ('name', 'type')}\n"
+        "    c = registry.build(name, 'tcac', gains)\n"
+        "    c.__class__ = Renamed\n"
+        "    return c\n"
+        "T = ControllerType('t', (), (), {}, make, 'a subclass of the law', bounded=True, certifiable=True)\n",
     )
     monkeypatch.syspath_prepend(str(tmp_path))
     data = copy.deepcopy(SCENARIO)
@@ -326,5 +350,5 @@ def test_a_hostile_type_exits_2_with_one_line_and_writes_nothing(tmp_path, monke
         assert needle in " ".join(res.output.split()), res.output
     assert sorted(p.name for p in tmp_path.iterdir() if p.name != "__pycache__") == before
     registry._FOUND.pop(type_, None)
-    for name in ("raises_h1", "needs_dep_h1", "exits_h1", "makes_h1"):
+    for name in ("raises_h1", "needs_dep_h1", "exits_h1", "makes_h1", "lies_h1", "sub_h1"):
         sys.modules.pop(name, None)

@@ -29,7 +29,7 @@ from pydantic import BaseModel
 from pydantic import ValidationError as PydanticValidationError
 
 from ..errors import ValidationError
-from .controllers import Controller
+from .controllers import BoundedController, Controller
 
 __all__ = ["ControllerType", "DesignSpace", "CONTROLLER_TYPES", "ENTRY_POINT_GROUP", "FLAGS", "register", "build",
            "lookup", "family", "is_a"]
@@ -304,7 +304,14 @@ def build(name: str, type_: str, given: Mapping[str, Any]) -> Controller:
     """A fresh controller of ``type_`` from the keys ``given`` (validated by the controller itself,
     so that errors name the key)."""
     kind = lookup(type_)
-    return kind.make(name, {**kind.defaults, **given})
+    ctrl = kind.make(name, {**kind.defaults, **given})
+    if kind.bounded and type(ctrl) is not BoundedController:
+        # the bound (39) and the certificates are proven for BoundedController's own law (17): a
+        # declaration of the family whose make builds another class (or a subclass, whose step may
+        # differ) would be certified for a law it does not run
+        raise ValidationError("type", type_, "a type declared bounded builds a stewart.control.BoundedController "
+                              f"itself (the law (17) the bounds are proven for); its make built {type(ctrl).__name__}")
+    return ctrl
 
 
 def _register_built_ins() -> None:
