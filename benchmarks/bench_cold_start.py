@@ -5,7 +5,12 @@ Runs ``stewart run paper --controller TCAC`` in a fresh process with an empty ``
 CPU time (user + system of the command and the helper processes it waited for), then the same
 command with that cache warm. Target: the cold run at most 20 s on a quiet 2-core machine.
 
-    .venv/bin/python benchmarks/bench_cold_start.py [--repeats N]
+With ``--kernels`` it also builds the run's warm-up pieces one after the other in one process on
+an empty cache and prints the CPU time of each piece, grouped by the helper that builds it in a
+real run (the two should be about even: the run waits for the longer), and of each compiled
+function, exclusive of the functions it compiled on the way (numba's compile events).
+
+    .venv/bin/python benchmarks/bench_cold_start.py [--repeats N] [--kernels]
 """
 
 from __future__ import annotations
@@ -21,6 +26,42 @@ import time
 from pathlib import Path
 
 COMMAND = ["-m", "stewart", "run", "paper", "--controller", "TCAC"]
+
+#: Run with an empty cache: the pieces of `stewart run`'s warm-up, the helper that is done first in
+#: a real run first (so that the other's pieces find its kernels cached, as they do there).
+_PER_KERNEL = """\
+import time
+import numba.core.event as event
+from stewart._jit import warmup
+
+stack, own = [], {}
+
+class Timer(event.Listener):
+    def on_start(self, ev):
+        stack.append([ev.data["dispatcher"].py_func, time.process_time(), 0.0])
+
+    def on_end(self, ev):
+        func, t0, inner = stack.pop()
+        spent = time.process_time() - t0
+        name = func.__module__.rsplit(".", 1)[-1] + "." + func.__qualname__
+        own[name] = own.get(name, 0.0) + spent - inner
+        if stack:
+            stack[-1][2] += spent
+
+event.register("numba:compile", Timer())
+model = warmup._model()
+for helper, share in reversed(list(enumerate(warmup.LOOP_SPLIT))):  # the second helper is done first
+    total = 0.0
+    for piece in share:
+        t0 = time.process_time()
+        warmup.warm((piece,))
+        total += time.process_time() - t0
+        print(f"helper {helper + 1}, piece {piece:<10} {time.process_time() - t0:6.2f} s CPU")
+    print(f"helper {helper + 1}: {total:6.2f} s CPU in all")
+for name, spent in sorted(own.items(), key=lambda kv: -kv[1]):
+    if spent >= 0.1:
+        print(f"  {spent:6.2f} s  {name}")
+"""
 
 
 def _timed_run(cache: Path, out: Path) -> tuple[float, float, str]:
@@ -42,7 +83,12 @@ def _timed_run(cache: Path, out: Path) -> tuple[float, float, str]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeats", type=int, default=3, help="cold runs (each on its own empty cache); default 3")
+    ap.add_argument("--kernels", action="store_true", help="also the CPU time of each piece and each compiled function")
     args = ap.parse_args()
+    if args.kernels:
+        with tempfile.TemporaryDirectory(prefix="stewart-cold-") as tmp:
+            env = {**os.environ, "NUMBA_CACHE_DIR": tmp}
+            subprocess.run([sys.executable, "-c", _PER_KERNEL], env=env, check=True, stdin=subprocess.DEVNULL)
     cold, warm = [], []
     with tempfile.TemporaryDirectory(prefix="stewart-cold-") as tmp:
         for i in range(args.repeats):

@@ -1,8 +1,12 @@
+import functools
 import sys
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 import pytest
+import typer
+import typer.testing
 
 import stewart as st
 
@@ -32,6 +36,31 @@ def random_states(n, seed, vel=1.0):
 def rel_err(a, b):
     """max |a - b| / max |b|: the relative error measure used throughout the tests."""
     return float(np.max(np.abs(np.asarray(a) - np.asarray(b))) / np.max(np.abs(b)))
+
+
+@functools.cache
+def _click_command(app: typer.Typer):
+    """The click command of a Typer app, built on the first call and kept for the session."""
+    return typer.main.get_command(app)
+
+
+class CachedCliRunner(typer.testing.CliRunner):
+    """typer's CliRunner that builds each app's click command once, not on every ``invoke``.
+
+    ``typer.testing.CliRunner.invoke`` rebuilds the click command from the Typer app on each call:
+    about 10 ms of CPU for ``stewart.cli.app``, more than most refusals take to run, and the
+    hostile-input families invoke the CLI hundreds of times. The command is built from the app's
+    registered commands alone, which ``stewart.cli`` fixes at import, so one build serves every
+    call (click makes a fresh context for each run). A test that registers a command on an app after
+    that app's first invoke needs the stock runner.
+    """
+
+    def invoke(self, app, *args, **kwargs):
+        command = _click_command(app)
+        # typer's invoke builds the command through this module-level name: for the length of this
+        # one call it hands back the kept build (a typer without that name makes patch.object fail loudly)
+        with mock.patch.object(typer.testing, "_get_command", lambda _app: command):
+            return super().invoke(app, *args, **kwargs)
 
 
 #: The paper's Section 4 poses (with the twist error mirrored, as in the `paper` scenario).

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tomli_w
-from typer.testing import CliRunner
+from conftest import CachedCliRunner
 
 from stewart.analysis.advice import (
     BOUND_ITEMS,
@@ -71,40 +71,79 @@ def item_passes(report: dict, controller: str, fixes: str) -> bool:
     return n["lhs_sampled"] >= (1 + CONDITION_MARGIN) * n["rhs_sampled"]
 
 
-@pytest.fixture(scope="module")
-def shared_xi_chi():
-    """The check's sampled xi_chi computed once per (model, KP1, q_d, box, samples, seed) for the
-    whole module, the rest of the check left as it is.
+def _equal(a, b) -> bool:
+    """Bit-for-bit equality of results made of dicts, tuples, lists, arrays and numbers."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(_equal(a[k], b[k]) for k in a)
+    if isinstance(a, (tuple, list)):
+        return isinstance(b, (tuple, list)) and len(a) == len(b) and all(map(_equal, a, b))
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return np.array_equal(a, b)
+    return a == b
 
-    S(q) of (29)-(30) (``chi_matrix``) reads only KP1 of the gains, and the estimate is seeded, so
-    a change that leaves KP1 alone has the xi_chi of the first check with that KP1: most advised
-    changes do (about half of each re-check's time went into recomputing it). The first reuse is
-    compared with a fresh evaluation, so the sharing is checked rather than assumed.
-    """
-    import stewart.analysis.theorem as theorem
-    from stewart import fast
-    real = theorem.xi_chi_estimate
+
+def _shared(real, key_of):
+    """``real`` computed once per ``key_of(*args)`` and handed back after that; the first reuse is
+    compared with a fresh evaluation, so the sharing is checked rather than assumed."""
     memo: dict = {}
-    reused = []
+    reused: list = []
 
-    def once(platform, gains, qd, lower, upper, samples=400, seed=0):
-        key = (fast.packed(platform).tobytes(), gains.KP1.tobytes(),
-               *(np.asarray(x, dtype=float).tobytes() for x in (qd, lower, upper)), samples, seed)
+    def once(*args, **kwargs):
+        key = key_of(*args, **kwargs)
         if key not in memo:
-            memo[key] = real(platform, gains, qd, lower, upper, samples, seed)
+            memo[key] = real(*args, **kwargs)
         elif not reused:
-            fresh = real(platform, gains, qd, lower, upper, samples, seed)
-            assert fresh[0] == memo[key][0] and np.array_equal(fresh[1], memo[key][1])
+            assert _equal(real(*args, **kwargs), memo[key]), real.__name__
             reused.append(key)
         return memo[key]
+    return once
 
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(theorem, "xi_chi_estimate", once)
-        yield memo
+
+def _bytes(*arrays) -> tuple:
+    return tuple(np.asarray(x, dtype=float).tobytes() for x in arrays)
 
 
 @pytest.fixture(scope="module")
-def paper_report(shared_xi_chi) -> dict:
+def shared_sampled_constants():
+    """What the check samples and scans computed once per input for the whole module, the rest of
+    the check left as it is: the re-checks of the advised changes ask for the same inputs again.
+
+    The path scan from q0 to q_d and the sampled m_bar, m_low over the region read no gain at all;
+    S(q) of (29)-(30) (``chi_matrix``) reads only KP1, and the box bounds (39) only LP1, LP2, LD and
+    phi_max; every estimate is seeded. So each re-check scans and samples M as the first check did,
+    a change that leaves KP1 alone has the first check's xi_chi, and a change of epsilon, KP1 or KD
+    has its box bounds (recomputing these took most of each re-check's time).
+    """
+    import stewart.analysis.theorem as theorem
+    import stewart.checks as checks
+    from stewart import fast
+
+    def model(platform) -> bytes:
+        return fast.packed(platform).tobytes()
+
+    def scan_key(platform, q0, qd):
+        return (model(platform), *_bytes(q0, qd))
+
+    def mass_key(platform, lower, upper, samples=2000, seed=0):
+        return (model(platform), *_bytes(lower, upper), samples, seed)
+
+    def xi_key(platform, gains, qd, lower, upper, samples=400, seed=0):
+        return (model(platform), gains.KP1.tobytes(), *_bytes(qd, lower, upper), samples, seed)
+
+    def box_key(platform, center, half_widths, gains, samples=2000, seed=0):
+        return (model(platform), *_bytes(gains.LP1, gains.LP2, gains.LD, gains.phi_max, center, half_widths),
+                samples, seed)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(checks, "scan_path", _shared(checks.scan_path, scan_key))
+        mp.setattr(theorem, "mass_bounds", _shared(theorem.mass_bounds, mass_key))
+        mp.setattr(theorem, "xi_chi_estimate", _shared(theorem.xi_chi_estimate, xi_key))
+        mp.setattr(checks, "force_bound_over_box", _shared(checks.force_bound_over_box, box_key))
+        yield
+
+
+@pytest.fixture(scope="module")
+def paper_report(shared_sampled_constants) -> dict:
     return check_scenario(load_scenario(PAPER), **FAST)
 
 
@@ -126,8 +165,8 @@ def apply_and_recheck(tmp_path, report, entry) -> dict:
 @pytest.mark.slow
 def test_every_reachable_advice_on_paper_makes_its_item_pass(tmp_path, paper_report):
     """Each distinct advised change (27) is written into a copy of the scenario and checked again:
-    about a second each (the L-BFGS-B refinements of the box bounds and xi_chi; xi_chi is shared
-    between the changes that leave KP1 alone), which keeps this slow."""
+    about a second each (the L-BFGS-B refinements of the box bounds and xi_chi, each shared between
+    the changes that leave its inputs alone), which keeps this slow."""
     reachable = [a for a in paper_report["advice"] if a["reachable"]]
     assert {a["controller"] for a in reachable} == {"TCAC", "AC"}
     assert {a["fixes"] for a in reachable} == set(BOUND_ITEMS) | {"condition1", "condition2", "condition3"}
@@ -321,7 +360,7 @@ def test_check_scenario_refuses_a_bad_chi_sample_count():
 @pytest.mark.slow
 def test_cli_prints_an_advice_block_and_json_with_the_advice_list(tmp_path):
     path = scenario_with(tmp_path, "TCAC", {})
-    runner = CliRunner()
+    runner = CachedCliRunner()
     text = runner.invoke(app, ["check", str(path), "--samples", "100"])
     assert text.exit_code == 0, text.output
     block = text.output.split("  advice (one change at a time", 1)

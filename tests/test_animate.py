@@ -13,6 +13,7 @@ import typer
 from typer.testing import CliRunner
 
 import stewart as st
+from stewart.cli.animate import animate
 from stewart.io import write_table
 from stewart.viz.animate import (
     DIV_ID,
@@ -23,7 +24,6 @@ from stewart.viz.animate import (
     animation_html,
     animation_html_fragment,
 )
-from stewart.viz.cli import animate
 from stewart.viz.run_folder import load_run_folder
 
 AXES = ("X", "Y", "Z", "beta", "gamma", "delta")

@@ -27,8 +27,8 @@ SRC = ROOT / "src"
 DOC = ROOT / "docs" / "architecture.md"
 
 #: Bottom to top. Keys are module or package names under ``stewart``; a package entry covers every
-#: module under it, unless a longer entry names the module (``_jit.warmup`` is not a kernel). The CLI layer
-#: also holds every ``*.cli`` and ``*_cli`` module (see :func:`layer_of`).
+#: module under it, unless a longer entry names the module (``_jit.warmup`` is not a kernel). The command
+#: line is the one package ``cli``, a module per command (see :func:`test_each_command_is_a_module_of_the_cli_package`).
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("foundation", ("errors", "names", "console", "styles", "_proc", "executor", "_lazy", "_version", "io", "shipped", "_jit")),
     ("platform", ("platform", "platform_io", "presets")),
@@ -57,9 +57,6 @@ def key_of(module: str) -> str | None:
 
 def layer_of(module: str) -> str | None:
     """The layer of ``stewart.<...>`` by the longest matching entry of :data:`LAYERS`, or None."""
-    parts = module.split(".")[1:]
-    if parts and (parts[-1] == "cli" or parts[-1].endswith("_cli")):
-        return "cli"
     key = key_of(module)
     return None if key is None else next(layer for layer, keys in LAYERS if key in keys)
 
@@ -157,6 +154,31 @@ def test_every_module_has_a_layer():
                          "write it on its layer's line of the diagram in docs/architecture.md:\n" + "\n".join(missing))
 
 
+#: The command whose module cannot have its name: a submodule is an attribute of its package, and one
+#: called ``list`` would hide the builtin from ``stewart/cli/__init__.py``.
+COMMAND_MODULE = {"list": "list_shipped"}
+
+
+def test_each_command_is_a_module_of_the_cli_package():
+    # the command line is one package with a module named for each command (`sweep` in
+    # stewart/cli/sweep.py, not in campaign/; a group's subcommands in the group's module), and no
+    # module elsewhere is a piece of it
+    import typer
+
+    from stewart.cli import app
+
+    def homes(group, path):
+        for name, cmd in group.commands.items():
+            yield " ".join(path + [name]), cmd.callback.__module__, path[0] if path else name
+            yield from homes(cmd, path + [name]) if hasattr(cmd, "commands") else ()
+
+    apart = [f"`stewart {name}` is defined in {module}, not in stewart.cli.{COMMAND_MODULE.get(top, top)}"
+             for name, module, top in homes(typer.main.get_command(app), [])
+             if module != f"stewart.cli.{COMMAND_MODULE.get(top, top)}"]
+    strays = [m for m in MODULES if (m.rpartition(".")[2] == "cli" or m.endswith("_cli")) and m != "stewart.cli"]
+    assert not apart and not strays, "\n".join(apart + [f"{m}: a command line module outside stewart.cli" for m in strays])
+
+
 def upward_imports() -> list[str]:
     """Every import under src/stewart that points up the layers, as ``file:line: what breaks which rule``."""
     upward = []
@@ -199,8 +221,9 @@ def test_the_jit_kernels_import_no_other_stewart_module():
 
 @pytest.mark.parametrize("module, layer", [
     ("stewart.errors", "foundation"), ("stewart._jit.kernels", "foundation"), ("stewart._jit.warmup", "simulation"),
-    ("stewart.kinematics.legs", "kinematics"), ("stewart.campaign.cli", "cli"), ("stewart.platform_cli", "cli"),
-    ("stewart.campaign.runner", "report"), ("stewart", "analysis"), ("stewart.analysis.bounds", "analysis"),
+    ("stewart.kinematics.legs", "kinematics"), ("stewart.cli.sweep", "cli"), ("stewart.cli.platform", "cli"),
+    ("stewart.campaign.runner", "report"), ("stewart.campaign.cli", "report"), ("stewart.cli", "cli"),
+    ("stewart", "analysis"), ("stewart.analysis.bounds", "analysis"),
     ("stewart.analysis.workspace", "certify"), ("stewart.certify.envelope", "certify"), ("stewart.nowhere", None),
 ])
 def test_layer_of_reads_the_table(module, layer):

@@ -331,7 +331,10 @@ samples = 40
         p.kill()
     assert not gone, "pool workers outlived the killed sweep"
 
-    res = CliRunner().invoke(app, cmd[3:])  # the same command resumes; in this process, with its own pool
+    # The same command resumes, in this process and serial: what it must get right is the folder the
+    # killed one left (a resume reads the dataset and the journal, whatever runs the batches), and
+    # a pool of its own would spawn two more interpreters (the pool's guarantees: test_executor.py).
+    res = CliRunner().invoke(app, [*cmd[3:-3], "--scheduler", "serial", "--no-progress"])
     assert res.exit_code == 0, res.output
     ref = run_campaign(camp, tmp_path / "ref", scheduler="serial", progress=False)  # uninterrupted, in this process
     assert ref["computed"] == total

@@ -326,9 +326,12 @@ def _cmdline(pid: int) -> bytes:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scheduler", ["processes", "local:2"])
+# Two pool workers: CPython's pool spawns them one per submitted job, so the second is told to the
+# watchdog after the first. One Dask worker: a LocalCluster starts its workers together, and every
+# orphan of the kill imports the whole stack before it notices (seconds of CPU each).
+@pytest.mark.parametrize("scheduler, workers", [("processes", 2), ("local:1", 1)], ids=["processes", "local"])
 @pytest.mark.subprocess
-def test_sigkill_right_after_start_leaves_no_worker(tmp_path, scheduler):
+def test_sigkill_right_after_start_leaves_no_worker(tmp_path, scheduler, workers):
     camp = _campaign(tmp_path, TWO.replace("[1000.0, 1100.0]", "[1000.0, 1100.0, 1200.0, 1300.0]"), T=1.0)
     mark = f"STEWART_TEST_MARK={uuid.uuid4().hex}"
     env = dict(os.environ, STEWART_TEST_MARK=mark.split("=")[1])
@@ -342,7 +345,7 @@ def test_sigkill_right_after_start_leaves_no_worker(tmp_path, scheduler):
             "--out",
             str(tmp_path / "out"),
             "--workers",
-            "2",
+            str(workers),
             "--scheduler",
             scheduler,
             "--no-progress",

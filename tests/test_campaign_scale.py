@@ -6,9 +6,9 @@ runs, ids and values as one whose every run is validated."""
 from __future__ import annotations
 
 import pytest
+from conftest import CachedCliRunner
 from test_campaign import _campaign
 from test_campaign_reliability import _error_line
-from typer.testing import CliRunner
 
 import stewart.campaign.expand as expand_mod
 from stewart.campaign.expand import expand, iter_runs, load_campaign
@@ -91,7 +91,7 @@ def test_a_campaign_over_the_run_cap_is_refused_before_its_runs_are_listed(tmp_p
     monkeypatch.setattr(expand_mod, "iter_runs", never)
     out = tmp_path / "out"
     line = _error_line(
-        CliRunner().invoke(
+        CachedCliRunner().invoke(
             app, ["sweep", str(_campaign(tmp_path, UNIFORM.format(samples=samples))), "--out", str(out), "--no-progress"]
         )
     )

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tomli_w
-from typer.testing import CliRunner
+from conftest import CachedCliRunner
 
 import stewart as st
 from stewart.analysis import force_bound as float_bound
@@ -15,7 +15,7 @@ from stewart.cli import app
 from stewart.simulation import build_controller
 
 ROOT = Path(__file__).parents[1]
-runner = CliRunner()
+runner = CachedCliRunner()
 BOX = ["--box", "0.28,0.18,0.58,0.18,0.48,0.98", "0.32,0.22,0.62,0.22,0.52,1.02"]
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
+from conftest import CachedCliRunner
 
 import stewart as st
 from stewart.analysis.theorem import xi_chi_estimate
@@ -18,7 +18,7 @@ from stewart.simulation import AXES, build_controller
 
 ROOT = Path(__file__).parents[1]
 CERTIFIED = ROOT / "scenarios" / "certified.toml"
-runner = CliRunner()
+runner = CachedCliRunner()
 
 
 @pytest.fixture(scope="module")
@@ -41,10 +41,16 @@ def _extremes(scenario, name):
     return float(tau), err
 
 
+#: Each controller on the analytic plant with and without the impulse, and on MuJoCo with it. A MuJoCo
+#: run without the impulse (2 s each) took the MuJoCo path of the run with it and the undisturbed path
+#: of the analytic run, and met the same extremes as both, to four digits: the initial transient, not
+#: the impulse at 4 s, sets the largest force and error of these runs.
+RUNS = [(name, impulse, engine) for name in ("TCAC", "AC")
+        for impulse, engine in ((True, "analytic"), (False, "analytic"), (True, "mujoco"))]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("engine", ["analytic", "mujoco"])
-@pytest.mark.parametrize("impulse", [True, False])
-@pytest.mark.parametrize("name", ["TCAC", "AC"])
+@pytest.mark.parametrize("name, impulse, engine", RUNS)
 def test_runs_stay_inside_the_certified_envelope(scenario, envelopes, name, engine, impulse):
     env = envelopes[name]
     assert env.certified, env.verdict

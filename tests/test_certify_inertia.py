@@ -53,7 +53,17 @@ def _dense_extremes(platform, lo, hi, n=20000, seed=0):
     return min(float(eig[:, 0].min()), float(low.fun)), max(float(eig[:, -1].max()), float(-top.fun))
 
 
-CASES = [("mathworks", MW, s) for s in range(16)] + [("liu-6-3", LIU, s) for s in range(16, 20)]
+# One box per way the branch and bound ends (seeds of `_random_box`; an odd seed gets 20 leaves, an
+# even one 3), not twenty boxes down the same few ways. The two tightest of the twenty boxes this
+# family used to hold (m_bar within 1.7 % and 1.9 % of the sampled maximum, m_low within 2 % and 5 %
+# of the minimum) are kept: they are the ones that catch a bound a few per cent off.
+#   mathworks 7   converged (both gaps reach rel_gap in 18 leaves): the tightest box;
+#   mathworks 11  the 20-leaf budget runs out with m_low proven positive: the second tightest;
+#   mathworks 15  the 20-leaf budget runs out with m_low not proven (a lower bound <= 0 is sound too);
+#   mathworks 2   3 leaves, m_low proven;
+#   mathworks 4   3 leaves, m_low not proven;
+#   liu-6-3 16, 17  the other preset's geometry and masses, with 3 and with 20 leaves.
+CASES = [("mathworks", MW, s) for s in (7, 11, 15, 2, 4)] + [("liu-6-3", LIU, s) for s in (16, 17)]
 
 
 @pytest.mark.parametrize("name, platform, seed", CASES, ids=[f"{c[0]}-{c[2]}" for c in CASES])
@@ -233,8 +243,10 @@ def test_xi_chi_bound_encloses_dense_sampled_maximum(seed):
     lo, hi = _random_box(rng)
     qd = rng.uniform(-0.3, 0.3, 6)
     res = xi_chi_bound(platform, gains, qd, lo, hi, max_leaves=3, samples=20, seed=seed)
+    # the 64 corners and 100 inner samples: each evaluation of S(q) costs 2 ms of complex-step partials,
+    # and the maximum of these boxes lies at a corner (600 samples found the same truth, to the bit)
     Q = np.vstack([np.array(np.meshgrid(*zip(lo, hi), indexing="ij")).reshape(6, -1).T,
-                   rng.uniform(lo, hi, (600, 6))])
+                   rng.uniform(lo, hi, (100, 6))])
     vals = [_rho_chi(platform, gains, q, qd) for q in Q]
     refined = minimize(lambda q: -_rho_chi(platform, gains, q, qd), Q[int(np.argmax(vals))], method="L-BFGS-B",
                        bounds=list(zip(lo, hi)), options={"maxiter": 30})

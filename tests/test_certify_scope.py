@@ -20,18 +20,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import CachedCliRunner
 from rich.console import Console
-from typer.testing import CliRunner
 
 import stewart as st
 from stewart.certify.envelope import COVERED_LOOP, Envelope, Link, certify_scenario, scenario_assumptions
 from stewart.certify.region import legs_within_stroke
-from stewart.cli import _print_envelopes, app
+from stewart.cli import app
+from stewart.cli.certify import _print_envelopes
 
 ROOT = Path(__file__).parents[1]
 CERTIFIED = ROOT / "scenarios" / "certified.toml"
 PAPER = ROOT / "scenarios" / "paper.toml"
-runner = CliRunner()
+runner = CachedCliRunner()
 
 
 @pytest.fixture(scope="module")

@@ -110,7 +110,7 @@ def _one_file_copy(folder: Path, module: str = "tcac2_law") -> str:
     """control/types/tcac.py renamed (type "tcac2", TCAC2), its relative imports made absolute: the
     whole of the new type. Returns its "module:NAME"."""
     text = (TYPES / "tcac.py").read_text(encoding="utf-8")
-    text = text.replace("from ..registry import", "from stewart.control.registry import")
+    text = text.replace("from ..declaration import", "from stewart.control.declaration import")
     text = re.sub(r"from \.(\w+) import", r"from stewart.control.types.\1 import", text)
     text = text.replace('"tcac"', '"tcac2"').replace("TCAC", "TCAC2")
     (folder / f"{module}.py").write_text(text, encoding="utf-8")

@@ -379,7 +379,7 @@ def test_the_design_bar_appears_at_its_first_update():
 
     from rich.console import Console
 
-    from stewart.design.cli import progress_bar
+    from stewart.cli.design import progress_bar
 
     quiet, shown = io.StringIO(), io.StringIO()
     with progress_bar(Console(file=quiet, width=80), True):

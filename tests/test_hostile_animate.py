@@ -19,12 +19,12 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import CachedCliRunner
 from test_data_safety import _short_scenario, _snapshot
-from typer.testing import CliRunner
 
 from stewart.cli import app
 
-runner = CliRunner()
+runner = CachedCliRunner()
 
 
 @pytest.fixture(scope="module")

@@ -341,11 +341,11 @@ DEGENERATE_REFUSED = [
 
 @pytest.mark.parametrize("options, field, reason", DEGENERATE_REFUSED, ids=[" ".join(o)[:40] for o, _, _ in DEGENERATE_REFUSED])
 def test_platform_new_refuses_degenerate_geometry_naming_the_option(tmp_path, options, field, reason):
-    from typer.testing import CliRunner
+    from conftest import CachedCliRunner
 
     from stewart.cli import app
 
-    result = CliRunner().invoke(app, ["platform", "new", "--out", str(tmp_path / "plant.toml"), *options])
+    result = CachedCliRunner().invoke(app, ["platform", "new", "--out", str(tmp_path / "plant.toml"), *options])
     lines = [line for line in result.output.splitlines() if line.strip()]
     assert result.exit_code == 2 and len(lines) == 1, result.output
     assert lines[0].startswith(f"error: {field} = ") and reason in lines[0], lines[0]
@@ -368,11 +368,11 @@ DEGENERATE_ACCEPTED = [
 def test_a_degenerate_platform_that_is_written_can_start_a_short_run(tmp_path, options):
     import json
 
-    from typer.testing import CliRunner
+    from conftest import CachedCliRunner
 
     from stewart.cli import app
 
-    runner = CliRunner()
+    runner = CachedCliRunner()
     result = runner.invoke(app, ["platform", "new", "--out", str(tmp_path / "plant.toml"), *options])
     assert result.exit_code == 0, result.output
     (tmp_path / "s.toml").write_text(

@@ -13,12 +13,12 @@ from pathlib import Path
 
 import pytest
 import tomli_w
-from typer.testing import CliRunner
+from conftest import CachedCliRunner
 
 from stewart.cli import app
 
 ROOT = Path(__file__).parents[1]
-runner = CliRunner()
+runner = CachedCliRunner()
 
 # item, a text the error line must hold (the key it names)
 REFUSED = [

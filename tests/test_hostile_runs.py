@@ -13,8 +13,8 @@ import json
 import numpy as np
 import pytest
 import tomli_w
+from conftest import CachedCliRunner
 from malformed import DEVICE, EIO, FIFO, HUGE, LOOP, SCENARIO, Case, make
-from typer.testing import CliRunner
 
 import stewart as st
 from stewart.cli import app
@@ -23,7 +23,7 @@ from stewart.simulation import scenario_from_dict
 from stewart.simulation.scenario import MIN_ATOL
 from stewart.trajectory.table import MAX_TABLE_BYTES
 
-runner = CliRunner()
+runner = CachedCliRunner()
 
 #: Every status a run may end with (docs/control.md, "Statuses").
 STATUSES = {"completed", "singular", "diverged", "stopped", "fk_failed", "stroke_limit", "controller_error"}

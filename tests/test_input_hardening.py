@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tomli_w
+from conftest import CachedCliRunner
 from hypothesis import HealthCheck, given, settings
 from malformed import PLATFORM, PLATFORM_FAMILIES, SCENARIO, SCENARIO_FAMILIES, make
-from typer.testing import CliRunner
 
 from stewart.cli import app
 from stewart.control import BoundedGains, LegPID, diagonal
@@ -27,9 +27,9 @@ from stewart.platform import Platform
 from stewart.platform_io import MAX_DEPTH, load_platform, platform_from_dict, read_toml
 from stewart.presets import by_name, mathworks
 from stewart.simulation import load_scenario, scenario_from_dict
-from stewart.simulation.scenario import ROW_BYTES, ControllerSpec, default_max_rows
+from stewart.simulation.scenario import FLAT_NAMES, ROW_BYTES, ControllerSpec, default_max_rows
 
-runner = CliRunner()
+runner = CachedCliRunner()
 
 # -- the generated suites -------------------------------------------------------------------------
 
@@ -408,13 +408,19 @@ def test_replace_cannot_build_an_invalid_scenario(change, key):
     assert err.value.field == key and err.value.source == "s.toml"
 
 
+PARTS = ("task", "actuators", "sensor", "integration", "stops")
+
+
 def test_replace_with_valid_values_gives_a_new_scenario_and_leaves_the_old_one():
     """Its cost (a replace validates again) is benchmarks/bench_scenario_replace.py's to measure."""
     sc = scenario_from_dict(copy.deepcopy(SCENARIO), "s.toml")
     short = dataclasses.replace(sc, duration=sc.control_period, disturbances=())
     assert (short.duration, short.n_steps, short.disturbances) == (sc.control_period, 1, ())
     assert sc.n_steps == 100 and len(sc.disturbances) == 1  # the original is untouched
-    unchanged = [f.name for f in dataclasses.fields(sc) if f.name not in ("duration", "disturbances")]
+    # every field and every flat name of the parts (sc.q0 is sc.task.q0), but the two replaced
+    flat = [f.name for f in dataclasses.fields(sc) if f.name not in PARTS] + list(FLAT_NAMES)
+    unchanged = [n for n in flat if n not in ("duration", "disturbances")]
+    assert all(getattr(short, p) is getattr(sc, p) for p in PARTS if p != "task")  # only the task is new
     assert all(np.array_equal(getattr(short, n), getattr(sc, n)) if isinstance(getattr(sc, n), np.ndarray)
                else getattr(short, n) == getattr(sc, n) for n in unchanged)
 

@@ -13,20 +13,20 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from numba import njit, types
+from numba import njit, typeof, types
 
 import stewart
 from stewart import fast, presets
-from stewart._jit import warmup
+from stewart._jit import closed_loop, sampling, warmup
 from stewart._jit.kernels import pack
 
 #: The batch kernels behind the analysis piece's calls (fast.jacobian etc. on a (2, 6) batch).
 ANALYSIS_KERNELS = (fast._jacobian_batch, fast._gravity_regressor_batch, fast._mass_matrix_batch)
-#: How the module doc splits the work between the two helpers: the RK4 step then the loop around
-#: it in one, the per-sample work and the analysis kernels in the other.
-HELPER_SPLIT = [("segment", "loop"), ("sampling", "analysis")]
+#: How the module doc splits the work between the two helpers: the RK4 step, the loop around it and
+#: the stepwise loop's plant in one, the per-sample work and the analysis kernels in the other.
+HELPER_SPLIT = [("segment", "loop", "stepwise"), ("sampling", "analysis")]
 #: What the calling process then loads from the cache: every piece the helpers built.
-EVERY_PIECE = ("segment", "loop", "sampling", "analysis")
+EVERY_PIECE = ("segment", "loop", "stepwise", "sampling", "analysis")
 
 
 def _takes_a_batch(dispatcher) -> bool:
@@ -55,11 +55,86 @@ def test_warm_builds_the_named_piece_and_leaves_it_in_the_cache():
 def test_warm_runs_every_piece_by_default_in_order_on_one_model(monkeypatch):
     calls = []
     monkeypatch.setattr(warmup, "_PIECES", {name: (lambda model, name=name: calls.append((name, model)))
-                                            for name in ("segment", "sampling", "loop", "analysis")})
+                                            for name in ("segment", "sampling", "loop", "stepwise", "analysis")})
     warmup.warm()
-    assert [name for name, _ in calls] == ["segment", "sampling", "loop", "analysis"]
+    assert [name for name, _ in calls] == ["segment", "sampling", "loop", "stepwise", "analysis"]
     assert len({id(model) for _, model in calls}) == 1  # packed once, shared by the pieces
     np.testing.assert_array_equal(calls[0][1], pack(presets.mathworks()))
+
+
+def _spy(monkeypatch, module, *names):
+    """Replace the kernels ``names`` of ``module`` by recorders of their arguments: a piece then
+    runs in no time and says what it would have compiled."""
+    calls = {name: [] for name in names}
+    for name in names:
+        monkeypatch.setattr(module, name, lambda *args, name=name: calls[name].append(args))
+    return calls
+
+
+def test_the_rk4_step_piece_builds_the_step_alone(monkeypatch):
+    """`stewart run` never calls the stepwise loop's plant (advance_period): compiling it around the
+    RK4 step cost the run's helper a second of CPU or more, on the path the run waits for."""
+    calls = _spy(monkeypatch, closed_loop, "_rk4_segment", "advance_period", "work_arrays")
+    warmup.warm(("segment",))
+    assert len(calls["_rk4_segment"]) == 1 and not calls["advance_period"] and not calls["work_arrays"]
+    calls = _spy(monkeypatch, closed_loop, "_rk4_segment", "advance_period")
+    warmup.warm(("stepwise",))
+    assert len(calls["advance_period"]) == 1 and not calls["_rk4_segment"]
+
+
+def test_the_per_sample_piece_also_builds_the_loop_scratch_and_the_legs_a_run_reports(monkeypatch):
+    """The helper that builds the per-sample work is done first: it builds the loop's scratch and
+    the legs along a run too, which the other helper and the calling process would build otherwise."""
+    step = _spy(monkeypatch, sampling, "sample_step", "legs_along")
+    work = _spy(monkeypatch, closed_loop, "work_arrays")
+    warmup.warm(("sampling",))
+    assert [len(step["sample_step"]), len(step["legs_along"]), len(work["work_arrays"])] == [1, 1, 1]
+
+
+def test_the_loop_piece_runs_the_loop_without_building_a_scenario(monkeypatch):
+    """The loop piece calls the compiled loop itself, so that its helper imports nothing of the
+    simulation layer (its scenario files, controllers and tables: a second of CPU)."""
+    import stewart.simulation
+    calls = _spy(monkeypatch, closed_loop, "run_rk4_periods")
+    monkeypatch.setattr(stewart.simulation, "simulate", lambda *a, **k: pytest.fail("the loop piece ran simulate"))
+    warmup.warm(("loop",))
+    assert len(calls["run_rk4_periods"]) == 1
+
+
+@pytest.mark.parametrize(("piece", "module", "kernel"), [("loop", closed_loop, "run_rk4_periods"),
+                                                     ("sampling", sampling, "legs_along")])
+def test_a_piece_builds_the_very_specialisation_a_run_then_calls(monkeypatch, piece, module, kernel):
+    """The pieces call the kernels from Python on arrays made here: a type that differed from what
+    a run passes (a layout, a read-only flag) would build a specialisation no run uses, and the run
+    would compile its own, cold, after the helpers. The piece's argument types (recorded, the kernel
+    not run) must be the signature a short run then calls (these two kernels are called from Python,
+    so the run's signature is the dispatcher's, loaded from the cache or compiled)."""
+    from stewart.simulation import scenario_from_dict, simulate
+    dispatcher = getattr(module, kernel)
+    recorded = _spy(monkeypatch, module, kernel)
+    warmup.warm((piece,))
+    monkeypatch.undo()
+    (args,) = recorded[kernel]
+    sc = scenario_from_dict({
+        "plant": {"preset": "mathworks"},
+        "task": {"q0": [0.0] * 6, "qd": [0.0, 0.0, 0.01, 0.0, 0.0, 0.0], "duration": 2e-3, "control_period": 1e-3},
+        "controller": [{"name": "w", "type": "tpd", "LP1": 1.0, "LP2": 1.0, "LD": 1.0, "alpha": 0.5}],
+    })
+    simulate(sc, "w").L  # the loop, then the legs along it
+    assert tuple(typeof(a) for a in args) in dispatcher.signatures, (kernel, dispatcher.signatures)
+
+
+def test_the_rk4_step_piece_builds_the_step_on_the_scratch_the_loop_builds(monkeypatch):
+    """The RK4 step is called from compiled code only (the loop's scratch, ``work_arrays``, made
+    there): the scratch the piece makes in NumPy must have the very type of the compiled one, or
+    the helper would build a step the loop never calls and then the loop's own."""
+    recorded = _spy(monkeypatch, closed_loop, "_rk4_segment")
+    warmup.warm(("segment",))
+    monkeypatch.undo()
+    (args,) = recorded["_rk4_segment"]
+    closed_loop.work_arrays()  # loaded from the cache (or compiled), with its return type
+    (signature,) = closed_loop.work_arrays.nopython_signatures
+    assert typeof(args[-1]) == signature.return_type
 
 
 def test_an_unknown_piece_is_refused_by_name():

@@ -7,8 +7,8 @@ Afterwards, whatever the signal and the moment:
 * no process of the command is alive 5 s later: found by process group and by an environment
   marker (a re-parented orphan has ppid 1 and may have left the group, but keeps the marker);
 * no temporary output (``*.partial``, ``*.tmp``) is left, except after SIGKILL, where the next run
-  of the same command removes it (the sweep's next run goes in-process, serial, through CliRunner:
-  what it is tested on is the folder the killed one left, and it saves a command and its pool);
+  of the same command removes it (the next `run` and `sweep` go in-process, the sweep serial, through
+  CliRunner: what they are tested on is the folder the killed one left, and each saves a command);
 * the user's file next to the output is byte for byte what it was;
 * the exit status is 130 after SIGINT, 143 after SIGTERM, -9 after SIGKILL. Before the command
   has installed its handlers (while Python imports it) the signal's default action ends it, which
@@ -17,6 +17,7 @@ Afterwards, whatever the signal and the moment:
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import signal
@@ -147,6 +148,25 @@ class Command:
         return self.stderr.read_text(errors="replace")[-3000:]
 
 
+@contextlib.contextmanager
+def _sigint_reaches_the_command():
+    """Let the command be started with SIGINT's default disposition even when this process ignores it.
+
+    A test run started with SIGINT ignored (under ``nohup``, or in the background of a script
+    without job control) hands that on through exec, and the command rightly keeps it ignored:
+    every SIGINT case would then wait out its exit bound for nothing. A Python handler, unlike
+    ``SIG_IGN``, is reset to the default by exec, so one is installed for the time of the start.
+    """
+    if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
+        yield
+        return
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _start(folder: Path, args: list[str], env: dict | None = None, user_seed: int = 0) -> Command:
     """Start ``python -m stewart.cli ARGS`` in ``folder`` (created, with a user file in it), in a
     new session, with a unique marker in its environment."""
@@ -159,7 +179,7 @@ def _start(folder: Path, args: list[str], env: dict | None = None, user_seed: in
     # The command runs the stewart this test imported (a checkout's src/, or the installed one).
     path = os.pathsep.join(x for x in (str(Path(stewart.__file__).parents[1]), os.environ.get("PYTHONPATH")) if x)
     full_env = {**os.environ, TAG: tag, "PYTHONPATH": path, **(env or {})}
-    with open(stderr, "wb") as err:
+    with open(stderr, "wb") as err, _sigint_reaches_the_command():
         proc = subprocess.Popen([sys.executable, "-m", "stewart.cli", *args], cwd=folder, env=full_env,
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err,
                                 start_new_session=True)
@@ -305,10 +325,11 @@ def test_run_sigkill_then_the_next_run_cleans_up(tmp_path, started):
     _send(cmd, signal.SIGKILL)
     _check_after(cmd, signal.SIGKILL, -9)
     assert not (cmd.folder / "out").exists()
+    # The next run, in this process: what it is tested on is the folder the killed one left (the
+    # signals of a run's own process are the tests above), and it saves a command's start-up.
     _write(path, _paper(0.05))
-    again = _start(cmd.folder, ["run", str(path), "--out", "out"])
-    started.append(again)
-    assert again.proc.wait(timeout=120) == 0, again.log()
+    res = CliRunner().invoke(app, ["run", str(path), "--out", str(cmd.folder / "out")])
+    assert res.exit_code == 0, res.output
     assert (cmd.folder / "out" / "summary.json").is_file()
     assert _leftovers(cmd.folder) == []
     assert cmd.user_file.read_bytes() == cmd.user_bytes
@@ -377,12 +398,18 @@ def test_reproduce_sigkill_while_its_workers_run_then_the_next_run_cleans_up(tmp
 #: Runs of the campaign (one per batch), 10 s simulated at 4 RK4 steps a period each: enough that
 #: the sweep is still busy when its first part file appears.
 SWEEP_RUNS = 8
+#: Pool workers of the sweeps here. One is enough: each worker is started with the same hygiene and
+#: watched by the same watchdog, so the check that none outlives the command holds it to what it holds
+#: a second one to (two, the second told to the watchdog after the first: test_campaign_reliability.py),
+#: and every worker more is a spawned interpreter importing the simulation stack (seconds of CPU). The
+#: default, one worker per CPU, would also grow with the machine.
+SWEEP_WORKERS = 1
 
 
 def _sweep_mid_run(tmp_path, started, sig, runs: int = SWEEP_RUNS) -> tuple[Command, Path]:
     (tmp_path / "work").mkdir()
     campaign = _campaign(tmp_path / "work", 10.0, 4, runs)
-    cmd = _start(tmp_path / "work", ["sweep", str(campaign), "--out", "out", "--no-progress"])
+    cmd = _start(tmp_path / "work", ["sweep", str(campaign), "--out", "out", "--no-progress", "--workers", str(SWEEP_WORKERS)])
     started.append(cmd)
     parts = cmd.folder / "out" / "runs"
     _wait_until(cmd, "writing a part file", lambda: parts.is_dir() and any(parts.glob("part-*.parquet")))

@@ -80,14 +80,9 @@ def test_leg_lengths_at_home_and_unit_vectors(platform):
     np.testing.assert_allclose(st.jacobian(platform, np.zeros(6)), platform.home_jacobian, atol=1e-15)
 
 
-@pytest.mark.slow
-def test_forward_kinematics_recovers_1000_poses_from_home(platform):
-    worst = 0.0
-    for q in random_poses(1000, seed=5):
-        res = st.forward_kinematics(platform, st.leg_lengths(platform, q))
-        worst = max(worst, np.max(np.abs(res.q - q)))
-        assert res.residual <= 1e-11 and res.iterations > 0
-    assert worst < 1e-10
+# Forward kinematics from home over the documented box: 10 000 poses per preset in
+# tests/test_reliability.py (test_forward_kinematics_over_10000_poses, slow), which checks the residual
+# and the step count too.
 
 
 def test_forward_kinematics_from_displaced_guess(platform):

@@ -319,7 +319,7 @@ def test_scenario_engine_key_and_summary(tmp_path):
 
 @pytest.mark.slow
 def test_cli_plant_option(tmp_path):
-    from typer.testing import CliRunner
+    from conftest import CachedCliRunner
 
     from stewart.cli import app
     text = (SCENARIOS / "paper.toml").read_text().replace("duration = 4.0", "duration = 0.01")
@@ -327,13 +327,13 @@ def test_cli_plant_option(tmp_path):
     path = tmp_path / "short.toml"
     path.write_text(text)
     out = tmp_path / "res"
-    res = CliRunner().invoke(app, ["run", str(path), "--out", str(out), "--plant", "mujoco", "--controller", "TCAC"],
-                             env={"COLUMNS": "160"})
+    res = CachedCliRunner().invoke(app, ["run", str(path), "--out", str(out), "--plant", "mujoco", "--controller", "TCAC"],
+                                   env={"COLUMNS": "160"})
     assert res.exit_code == 0, res.output
     summary = json.loads((out / "summary.json").read_text())
     assert summary["engine"] == "mujoco"
     assert 0 < summary["runs"]["TCAC"]["worst_constraint_violation"] < 1e-6
-    bad = CliRunner().invoke(app, ["run", str(path), "--out", str(tmp_path / "x"), "--plant", "ode"])
+    bad = CachedCliRunner().invoke(app, ["run", str(path), "--out", str(tmp_path / "x"), "--plant", "ode"])
     assert bad.exit_code == 2 and "--plant" in bad.output
 
 
@@ -445,7 +445,7 @@ def _unchecked_plant(p):
 def test_cli_mujoco_run_refuses_a_massless_leg_cleanly(tmp_path):
     """`stewart run --plant mujoco` with 0 kg lower legs (valid for the analytic plant): exit 2,
     one error line naming the field, nothing written; the same from a scenario's engine key."""
-    from typer.testing import CliRunner
+    from conftest import CachedCliRunner
 
     from stewart.cli import app
     text = (SCENARIOS / "paper.toml").read_text().replace("duration = 4.0", "duration = 0.01")
@@ -454,7 +454,7 @@ def test_cli_mujoco_run_refuses_a_massless_leg_cleanly(tmp_path):
     path = tmp_path / "massless.toml"
     path.write_text(text)
     out = tmp_path / "res"
-    res = CliRunner().invoke(app, ["run", str(path), "--out", str(out), "--plant", "mujoco", "--controller", "AC"])
+    res = CachedCliRunner().invoke(app, ["run", str(path), "--out", str(out), "--plant", "mujoco", "--controller", "AC"])
     assert res.exit_code == 2, res.output
     assert "lower_leg.mass" in res.output and "mjMINVAL" in res.output and "Traceback" not in res.output
     assert not out.exists()

@@ -16,9 +16,9 @@ from conftest import PRESET_FACTORIES
 from typer.testing import CliRunner
 
 import stewart as st
+from stewart.cli.model import model as model_command
 from stewart.mujoco_plant import MujocoPlant, build_mjcf
 from stewart.mujoco_plant import plant as plant_module
-from stewart.mujoco_plant.cli import model as model_command
 from stewart.mujoco_plant.mjcf import VISUAL_GROUP, visual_sizes
 from stewart.mujoco_plant.video import RenderError, frame_indices, render_run
 from stewart.simulation import load_scenario, simulate

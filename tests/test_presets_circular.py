@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from stewart.cli.platform import platform_app
 from stewart.errors import ValidationError
 from stewart.platform import LegBody, RigidBody
-from stewart.platform_cli import platform_app
 from stewart.platform_io import load_platform, platform_to_dict
 from stewart.presets import (
     DEMO_DENSITY,

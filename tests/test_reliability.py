@@ -13,10 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tomli_w
-from conftest import random_poses
+from conftest import CachedCliRunner, random_poses
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st_
-from typer.testing import CliRunner
 
 import stewart as st
 from stewart.cli import app
@@ -25,7 +24,7 @@ ROOT = Path(__file__).parents[1]
 BASE = tomllib.loads((ROOT / "scenarios" / "paper.toml").read_text())
 BASE["task"]["duration"] = 0.05  # keep the valid runs short
 BASE["disturbance"][0].update(start=0.02, stop=0.03)
-runner = CliRunner()
+runner = CachedCliRunner()
 
 # -- malformed scenario files: each mutation returns (data, the key its error must name) ----------
 
@@ -211,12 +210,13 @@ def test_sigkill_mid_run_leaves_no_folder_and_a_rerun_succeeds(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["mathworks", "liu-6-3"])
 def test_forward_kinematics_over_10000_poses(name):
-    """From the home guess, inside the documented box (+-0.3 m, +-0.3 rad): converged within 1e-10
-    or an explicit failure. The target, and what we get, is 100 % convergence.
+    """From the home guess, inside the documented box (+-0.3 m, +-0.3 rad): converged within 1e-10,
+    with a leg-length residual within 1e-11 m after at least one step, or an explicit failure. The
+    target, and what we get, is 100 % convergence.
 
-    Slow on purpose: each solve is MINPACK calling back into Python (about 0.8 ms), and the claim is
+    Slow on purpose: each solve is MINPACK calling back into Python (about 0.9 ms), and the claim is
     about forward_kinematics itself on 10 000 poses, so no compiled stand-in would prove it; the
-    quick subset holds 1000 poses (tests/test_kinematics.py)."""
+    quick subset solves 200 poses from displaced guesses (tests/test_kinematics.py)."""
     platform = st.presets.by_name(name)
     converged, failed, worst = 0, 0, 0.0
     for q in random_poses(10_000, seed=100):
@@ -225,6 +225,7 @@ def test_forward_kinematics_over_10000_poses(name):
         except st.ForwardKinematicsError:
             failed += 1
             continue
+        assert res.residual <= 1e-11 and res.iterations > 0, (q, res)
         err = float(np.max(np.abs(res.q - q)))
         worst = max(worst, err)
         converged += err <= 1e-10

@@ -432,6 +432,30 @@ def test_html_check_never_overwrites_a_file_and_writes_nothing_in_the_current_fo
     main([str(tmp_path / "missing.html")])  # Chromium missing or the page missing: either way no file here
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.png"]
 
+def test_the_longest_runs_are_queued_first_and_each_status_keeps_the_plan_order(tmp_path, monkeypatch):
+    """The pool takes its jobs in the order given. The reproduction's DOP853 run (some ten times the
+    CPU of any RK4 run) used to come last in the plan and ran alone at the end while the other core
+    idled; run_jobs now queues the adaptive-step run first, the MuJoCo runs next, and still writes
+    each folder's status.json in the plan's order of controllers."""
+    from stewart.reproduce.pool import RunJob, run_jobs
+    jobs = [RunJob(v.key, v.scenario, spec.name) for v in variants() for spec in v.scenario.controllers]
+    ran = []
+
+    def record(self, runs_dir):  # no simulation: only the order is under test
+        ran.append((self.folder, self.controller))
+        return {"status": "completed", "message": ""}
+
+    monkeypatch.setattr(RunJob, "execute", record)
+    status = run_jobs(jobs, tmp_path / "runs", workers=1)  # one worker: this process, in queue order
+    assert sorted(ran) == sorted((j.folder, j.controller) for j in jobs)
+    assert ran[0] == ("demo-literal", "PID")
+    mujoco = [r for r in ran if r[0].endswith("-mujoco")]
+    assert len(mujoco) == 6 and ran[1:7] == mujoco
+    for folder, entries in status.items():
+        assert list(entries) == [j.controller for j in jobs if j.folder == folder]
+        assert list(json.loads((tmp_path / "runs" / folder / "status.json").read_text())) == list(entries)
+
+
 
 # -- the `certified` column ---------------------------------------------------------------------
 def _certify_dict(scenario, name: str, budget: CertifyBudget) -> dict:
@@ -570,7 +594,7 @@ def test_the_design_record_is_quoted_and_a_broken_one_is_refused_before_any_run(
     from typer.testing import CliRunner
 
     from stewart.cli import app
-    from stewart.reproduce.report import _certified_section
+    from stewart.reproduce.certified import certified_section
     from stewart.reproduce.runs import SCENARIO_DIR, read_provenance
     out, _ = repro
     folder = tmp_path / "sc"
@@ -586,7 +610,7 @@ def test_the_design_record_is_quoted_and_a_broken_one_is_refused_before_any_run(
     assert [list(e) for e in prov["controllers"]] == [["controller", "trials", "seed", "study", "command"]] * 2
     n = json.loads((out / "report.json").read_text())
     n["certified"] = {**n["certified"], "provenance": prov, "provenance_file": "certified.design.json"}
-    (intro,) = [b[1] for b in _certified_section(n) if b[0] == "p" and "comes from" in b[1]]
+    (intro,) = [b[1] for b in certified_section(n) if b[0] == "p" and "comes from" in b[1]]
     assert ("as certified.design.json beside it records: maneuver_rule = q0 = q_d + 0.04 (q0_paper - q_d); "
             "controller = TCAC, trials = 200, seed = 7, study = s-TCAC, command = `stewart design x.toml --controller "
             "TCAC`; controller = AC, trials = 200, seed = 7, study = s-AC, command = `stewart design x.toml "
@@ -605,7 +629,7 @@ def test_the_design_record_is_quoted_and_a_broken_one_is_refused_before_any_run(
 def test_an_envelope_that_is_not_certified_is_shown_with_its_failing_link(repro):
     """If a controller's gains are not certified, C5 on the column fails naming the first failing
     link, the envelope list says so, and its runs are shown with no bound to compare against."""
-    from stewart.reproduce.report import _certified_section
+    from stewart.reproduce.certified import certified_section
     out, _ = repro
     n = json.loads((out / "report.json").read_text())
     text = "M is not proven positive definite and bounded over R (m_low = -inf, m_bar = inf)"
@@ -617,7 +641,7 @@ def test_an_envelope_that_is_not_certified_is_shown_with_its_failing_link(repro)
                                                   n["certified"]["force_budget"])
     assert ev["verdicts"]["C5"]["verdict"] == V.FAILS
     assert ev["verdicts"]["C5"]["why"] == f"no certified gains: AC: not certified: mass: {text}"
-    blocks = _certified_section(n)
+    blocks = certified_section(n)
     (items,) = [b[1] for b in blocks if b[0] == "ul"]
     assert f"AC: **not certified**, failing link: mass: {text}" in items
     (table,) = [b for b in blocks if b[0] == "table"]

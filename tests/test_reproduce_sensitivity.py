@@ -13,8 +13,8 @@ from stewart.reproduce import verdicts as V
 from stewart.reproduce.document import to_html, to_markdown
 from stewart.reproduce.evidence import run_numbers
 from stewart.reproduce.pool import run_jobs
-from stewart.reproduce.report import _sensitivity_section
 from stewart.reproduce.runs import SCENARIO_DIR
+from stewart.reproduce.sensitivity import sensitivity_section
 from stewart.simulation import ControllerSpec, load_scenario, simulate
 
 #: A reduced grid around the paper's gains (Gamma = 5, epsilon = 500, scale 1), and a short run.
@@ -141,7 +141,7 @@ def test_the_figure_is_written_and_the_same_numbers_give_the_same_bytes(small, t
 def test_the_section_states_the_counts_of_the_numbers(small, tmp_path):
     _, _, numbers = small
     F.fig_sensitivity(numbers, tmp_path / "fig_sensitivity", "C1 across the grid")
-    blocks = _sensitivity_section(numbers, "fig_sensitivity.png")
+    blocks = sensitivity_section(numbers, "fig_sensitivity.png")
     md, html = to_markdown(blocks), to_html(blocks, tmp_path, "t")
     c = Counter(r["verdict"] for r in numbers["points"])
     sentence = (f"C1 holds at {c[V.HOLDS]} of the {len(numbers['points'])} grid points, fails at {c[V.FAILS]} "

@@ -157,7 +157,7 @@ def test_help_says_a_shipped_name_will_do():
 
 @pytest.mark.subprocess
 def test_the_list_modules_import_no_numerical_library():
-    code = ("import sys, stewart\nbefore = set(sys.modules)\nimport stewart.shipped_cli, stewart.shipped\n"
+    code = ("import sys, stewart\nbefore = set(sys.modules)\nimport stewart.cli.list_shipped, stewart.shipped\n"
             "print(sorted(m for m in set(sys.modules) - before if m.split('.')[0] in ('numpy', 'scipy', 'numba')))")
     res = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0 and res.stdout.strip() == "[]", res.stdout + res.stderr

@@ -9,7 +9,7 @@ and a moment has passed. Then, as in the kill matrix: exit 143 after SIGTERM and
 the command left, the user's file untouched, no temporary or half-written output, no traceback.
 
 Heavy by nature: each case is one command of its own (a signal ends it), and most of its cost is
-that process's start-up (imports, and for `design` its two workers' as well).
+that process's start-up (imports, and for `design` under Ctrl-C its two workers' as well).
 """
 
 from __future__ import annotations
@@ -112,6 +112,15 @@ def _trials_started(db: Path) -> int:
         return 0
 
 
+#: Design's workers per signal. Ctrl-C reaches the command and a pool of two spawned workers, which
+#: leave it to the command, which must end them. SIGTERM, sent to the command alone, lands in a trial
+#: that runs in the command itself (``--workers 1``), inside optuna: a path the pool does not take.
+#: The pool is left the same way whichever signal ended the command (by the exception it raises;
+#: SIGTERM to a pool: the kill matrix's sweep), and the two workers saved are two interpreters
+#: importing optuna and the simulation (about 3 s of CPU each).
+DESIGN_WORKERS = {signal.SIGINT: 2, signal.SIGTERM: 1}
+
+
 @INTERRUPTS
 def test_design_interrupted_while_its_trials_run(tmp_path, started, sig):  # noqa: F811
     work = tmp_path / "work"
@@ -131,7 +140,7 @@ def test_design_interrupted_while_its_trials_run(tmp_path, started, sig):  # noq
             "--draws",
             "0",
             "--workers",
-            "2",
+            str(DESIGN_WORKERS[sig]),
             "--no-progress",
         ],
     )

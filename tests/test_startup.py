@@ -23,21 +23,37 @@ HEAVY = ("numba", "scipy", "matplotlib", "mujoco", "dask", "distributed", "plotl
 PARSING = ["pydantic"]
 
 
-def loaded_after(code: str) -> list[str]:
-    """The HEAVY top-level packages in ``sys.modules`` after a fresh interpreter runs ``code``."""
-    probe = (f"import sys\n{code}\nimport json\n"
-             f"print(json.dumps(sorted({{m.partition('.')[0] for m in sys.modules}} & set({HEAVY!r}))))")
+def loaded_after_each(steps: list[str]) -> list[list[str]]:
+    """The HEAVY top-level packages in ``sys.modules`` after each of ``steps``, run one after the
+    other in one fresh interpreter."""
+    report = f"print('heavy:', json.dumps(sorted({{m.partition('.')[0] for m in sys.modules}} & set({HEAVY!r}))))"
+    probe = "import sys\nimport json\n" + "".join(f"{code}\n{report}\n" for code in steps)
     proc = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
-    return json.loads(proc.stdout.splitlines()[-1])
+    loaded = [json.loads(line.removeprefix("heavy:")) for line in proc.stdout.splitlines() if line.startswith("heavy:")]
+    assert len(loaded) == len(steps), proc.stdout
+    return loaded
+
+
+def loaded_after(code: str) -> list[str]:
+    """The HEAVY top-level packages in ``sys.modules`` after a fresh interpreter runs ``code``."""
+    return loaded_after_each([code])[0]
+
+
+#: Steps that must load nothing heavy, each cumulative on the ones before it.
+LIGHT_STEPS = ["import stewart", "import stewart.cli", "from stewart import __version__, errors",
+               "from stewart.cli import main\nimport sys\nsys.argv = ['stewart', '--help']\n"
+               "try:\n    main()\nexcept SystemExit as stop:\n    assert not stop.code"]
 
 
 @pytest.mark.subprocess
-@pytest.mark.parametrize("code", ["import stewart", "import stewart.cli", "from stewart import __version__, errors",
-                                  "from stewart.cli import main\nimport sys\nsys.argv = ['stewart', '--help']\n"
-                                  "try:\n    main()\nexcept SystemExit as stop:\n    assert not stop.code"])
-def test_importing_the_package_and_the_cli_loads_nothing_heavy(code):
-    assert loaded_after(code) == []
+def test_importing_the_package_and_the_cli_loads_nothing_heavy():
+    """The steps in one interpreter, the heavy packages listed after each. An interpreter per step
+    would find no more: what is loaded only grows, and a module that an earlier step imported ran
+    there the code it would run in a fresh interpreter, so a step that loads a heavy package shows
+    it at that step (or an earlier one), and three interpreter start-ups are saved."""
+    loaded = loaded_after_each(LIGHT_STEPS)
+    assert dict(zip(LIGHT_STEPS, loaded, strict=True)) == dict.fromkeys(LIGHT_STEPS, [])
 
 
 @pytest.mark.subprocess

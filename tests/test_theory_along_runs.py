@@ -25,7 +25,10 @@ def test_lyapunov_24_is_non_increasing_when_theorem_1_holds():
                             "phi_max": [1300, 108, 72], "phi0": p.phi.tolist()}]}
     sc = scenario_from_dict(data)
     gains = build_controller(sc.controllers[0]).gains
-    assert [c["status"] for c in theorem1_conditions(p, gains, q0, qd, phi_true=p.phi)] == ["satisfied"] * 3
+    # 200 samples of M and 50 of S(q), not 2000 and 400: the conditions hold here by factors of 500
+    # or more, and the sampled m_bar is the same to the bit, so the sample count decides nothing
+    conditions = theorem1_conditions(p, gains, q0, qd, phi_true=p.phi, samples=200, chi_samples=50)
+    assert [c["status"] for c in conditions] == ["satisfied"] * 3
     res = simulate(sc, "T")
     tau_cmd = np.column_stack([res.table[f"tau_cmd_{i}"] for i in range(1, 7)])
     assert np.abs(tau_cmd).max() < sc.force_limit  # no saturation

@@ -144,8 +144,9 @@ def _singular(q: np.ndarray, state: int | None = None) -> SingularPoseError:
 
 # -- compiled checks, in the same call as the kernel ----------------------------------------------
 # These call the kernels of stewart._jit.kernels. Numba's cache does not notice a change in a
-# callee defined in another file: after editing kernels.py, clear the __pycache__ of this module
-# too (the closed loop of stewart._jit has the same limitation).
+# callee defined in another file: after editing a module of stewart._jit, clear the __pycache__ of
+# this module too (the kernels of stewart._jit, which call each other across their modules, have
+# the same limitation; CONTRIBUTING.md gives the command).
 #
 # Return codes: 0 success; 1, 2, 3 when the first, second, third argument holds NaN or inf (or, a
 # pose, a position past POSITION_LIMIT); 4 when M is not positive definite (forward dynamics);

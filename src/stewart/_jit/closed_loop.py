@@ -22,7 +22,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .kernels import _forward_dynamics, _workspace
+from .dynamics import _forward_dynamics
+from .kinematics import _workspace
 from .sampling import (
     RUNAWAY_RATE,
     STATUS_COMPLETED,
@@ -40,7 +41,7 @@ from .sampling import (
 
 __all__ = ["advance_interval", "advance_period", "run_rk4", "run_rk4_chunked", "run_rk4_periods", "CHUNK_RK4_STEPS",
            "disturbance_at", "RUNAWAY_RATE", "STATUS_NAMES", "STATUS_RUNNING", "STATUS_COMPLETED", "STATUS_SINGULAR",
-           "STATUS_DIVERGED", "STATUS_STOPPED", "STATUS_FK_FAILED", "STATUS_STROKE", "work_arrays"]
+           "STATUS_DIVERGED", "STATUS_STOPPED", "STATUS_FK_FAILED", "STATUS_STROKE", "work_arrays", "stage_scratch"]
 
 
 @njit(cache=True)
@@ -105,12 +106,23 @@ STATUS_RUNNING = -1
 CHUNK_RK4_STEPS = 8192
 
 
+def stage_scratch(ws):
+    """Scratch for :func:`advance_interval` around the model workspace ``ws``
+    (:func:`stewart._jit.kinematics.workspace_views`): ``(ws, k1, k2, k3, k4, xt, force, dist)``,
+    the RK4 stages and the stage state (12,), the force and the disturbance (6,). Plain Python, so
+    that the warm-up builds the very tuple the compiled loop builds (:func:`work_arrays`)."""
+    return (ws, np.empty(12), np.empty(12), np.empty(12), np.empty(12), np.empty(12), np.empty(6), np.empty(6))
+
+
+_stage_scratch = njit(cache=True, inline="always")(stage_scratch)
+
+
 @njit(cache=True)
 def work_arrays():
-    """Scratch for :func:`advance_interval`: the model workspace, the RK4 stages k1..k4 and the
-    stage state (12,), the force and the disturbance (6,)."""
-    return (_workspace(), np.empty(12), np.empty(12), np.empty(12), np.empty(12), np.empty(12), np.empty(6),
-            np.empty(6))
+    """:func:`stage_scratch` around a new model workspace. A function of its own (about a second to
+    compile, for the 23 arrays it can return to Python), which the warm-up builds beside the
+    per-sample work, while the RK4 step is compiled in the other helper."""
+    return _stage_scratch(_workspace())
 
 
 @njit(cache=True, inline="always")

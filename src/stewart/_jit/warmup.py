@@ -1,12 +1,14 @@
 """Compile (or load from numba's on-disk cache) the kernels a job needs, on both cores.
 
-Cold, the compiled closed loop takes about half a minute of CPU to build. Most of it is two
-independent pieces: the RK4 step (the whole model inlined) and the per-sample work (control law,
-sensor, forward kinematics). :func:`warm_in_parallel` builds the first and then the loop around
-both in one helper process, the second (and, for ``stewart reproduce``, the analysis kernels) in
-another; the pieces meet in numba's cache, from which the calling process then loads them. Warm,
-each call only loads the cache (a fraction of a second). The same two pieces are the stepwise
-loop's (``advance_period``, ``sample_step``), so a warm-up serves every driver.
+Cold, the compiled closed loop takes about 25 s of CPU to build. Most of it is two independent
+pieces: the RK4 step (the whole model inlined, some 10 s alone) and the per-sample work (control
+law, sensor, forward kinematics). :func:`warm_in_parallel` builds the first and then the loop
+around both in one helper process, the second (and, for ``stewart reproduce``, the analysis
+kernels) in another; the pieces meet in numba's cache, from which the calling process then loads
+them. Warm, each call only loads the cache (a fraction of a second). The RK4 step is built on its
+own, called from here: the stepwise loop's plant around it (``advance_period``, for Python
+controllers) is a piece of its own that ``stewart run`` does not build, since each compiled
+function that calls the RK4 step optimises and emits its whole machine code again (about a second).
 """
 
 from __future__ import annotations
@@ -43,28 +45,44 @@ def _one_period(model):
 
 
 def _segment(model):
-    """The RK4 step (the whole model inlined), through the stepwise loop's RK4 plant."""
+    """The RK4 step (the whole model inlined), called from here with the scratch the loop builds, so
+    that nothing else is compiled around it (the stepwise loop's ``advance_period``, which the
+    compiled loop never calls, is the ``stepwise`` piece)."""
+    from .closed_loop import _rk4_segment, stage_scratch
+    from .kinematics import workspace_views
+    _law, problem, _rec, st = _one_period(model)
+    work = stage_scratch(workspace_views(np.empty((7, 6, 6))))
+    _rk4_segment(model, st, problem.actuators.lag, problem.actuators.rate_limit, 0.0, 0.0, problem.control_period,
+                 problem.substeps, work)
+
+
+def _stepwise(model):
+    """The stepwise loop's RK4 plant (``advance_period``, around the cached RK4 step), which runs
+    Python controllers on the analytic plant. The compiled loop never calls it."""
     from .closed_loop import advance_period
     _law, problem, _rec, st = _one_period(model)
     advance_period(model, 0, problem.control_period, problem.substeps, problem.disturbances, problem.actuators, st)
 
 
 def _sampling(model):
-    """The per-sample work: sensor, control law, forward kinematics, actuator limit and status."""
-    from .sampling import sample_step
+    """The per-sample work: sensor, control law, forward kinematics, actuator limit and status; the
+    loop's scratch (``work_arrays``); and the legs along a run (``legs_along``), which a run's
+    summary asks for."""
+    from .closed_loop import work_arrays
+    from .sampling import legs_along, sample_step
     law, problem, rec, st = _one_period(model)
     sample_step(0, law, problem, rec, st, np.empty((3, 6)))
+    work_arrays()
+    legs_along(model, rec.Q, rec.QDOT, np.empty((1, 6)), np.empty((1, 6)))
 
 
-def _loop(_model_unused):
-    """The whole analytic closed loop (run_rk4_periods), through the public entry point, one period."""
-    from ..simulation import scenario_from_dict, simulate
-    sc = scenario_from_dict({
-        "plant": {"preset": "mathworks"},
-        "task": {"q0": [0.0] * 6, "qd": [0.0] * 6, "duration": 1e-3, "control_period": 1e-3},
-        "controller": [{"name": "w", "type": "tpd", "LP1": 1.0, "LP2": 1.0, "LD": 1.0, "alpha": 0.5}],
-    })
-    simulate(sc, "w")
+def _loop(model):
+    """The whole analytic closed loop (``run_rk4_periods``), one period, called from here on the
+    structures :func:`stewart.simulate` passes it (no scenario is built, so that the helper imports
+    nothing of the simulation layer)."""
+    from .closed_loop import run_rk4_periods
+    law, problem, rec, st = _one_period(model)
+    run_rk4_periods(0, 1, law, model, problem, rec, st)
 
 
 def _analysis(_model_unused):
@@ -74,10 +92,10 @@ def _analysis(_model_unused):
         getattr(fast, name)(p, Q)
 
 
-_PIECES = {"segment": _segment, "sampling": _sampling, "loop": _loop, "analysis": _analysis}
+_PIECES = {"segment": _segment, "sampling": _sampling, "loop": _loop, "stepwise": _stepwise, "analysis": _analysis}
 
 
-def warm(pieces=("segment", "sampling", "loop", "analysis")) -> None:
+def warm(pieces=("segment", "sampling", "loop", "stepwise", "analysis")) -> None:
     """Build the named pieces in this process."""
     model = _model()
     for name in pieces:
@@ -128,10 +146,11 @@ def _start_helper(pieces):
     return subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL)
 
 
-#: The pieces each helper builds, in order: the RK4 step and then the loop around both pieces in
-#: one, the per-sample work (and the analysis kernels) in the other. The second is cached by the
-#: time the first, done with the RK4 step, builds the loop around both.
-SPLIT = (("segment", "loop"), ("sampling", "analysis"))
+#: The pieces each helper builds, in order: the RK4 step, the loop around both pieces and the
+#: stepwise loop's plant around the RK4 step in one; the per-sample work (and the analysis kernels)
+#: in the other. The second is cached by the time the first, done with the RK4 step, builds the
+#: loop around both.
+SPLIT = (("segment", "loop", "stepwise"), ("sampling", "analysis"))
 #: What `stewart run` needs: the closed loop only.
 LOOP_SPLIT = (("segment", "loop"), ("sampling",))
 
@@ -139,8 +158,8 @@ LOOP_SPLIT = (("segment", "loop"), ("sampling",))
 def loop_cached() -> bool:
     """Whether numba's cache holds the closed loop's pieces (loading them then takes a fraction of a second)."""
     from .closed_loop import _rk4_segment, run_rk4_periods
-    from .sampling import sample_step
-    return all(_cached(kernel) for kernel in (_rk4_segment, sample_step, run_rk4_periods))
+    from .sampling import legs_along, sample_step
+    return all(_cached(kernel) for kernel in (_rk4_segment, sample_step, run_rk4_periods, legs_along))
 
 
 def warm_in_parallel(split=SPLIT) -> None:

@@ -14,8 +14,8 @@ import sys
 
 from .._lazy import lazy_names
 
-#: Where each name lives; imported on first use, so that the command line (`stewart model` is
-#: registered from :mod:`.cli`) starts without loading mujoco or numba.
+#: Where each name lives; imported on first use, so that importing the package loads neither
+#: mujoco nor numba.
 _WHERE = {**dict.fromkeys(("DEFAULT_INTEGRATOR", "SOLIMP_D", "build_mjcf", "leg_frames"), "mjcf"),
           **dict.fromkeys(("ASSEMBLY_TOL", "AssemblyError", "MujocoPlant"), "plant"),
           **dict.fromkeys(("MAX_TOP_TO_UPPER_MASS_RATIO", "MJ_MAXVAL", "MJ_MINVAL", "check_platform_for_mujoco"),

@@ -56,6 +56,7 @@ in the `paper` runs at dt = 0.5 ms; docs/mujoco.md has the measurements and the 
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
@@ -63,10 +64,11 @@ import numpy as np
 
 from ..dynamics import gravity
 from ..dynamics.spin import universal_joint_axes
+from ..errors import ValidationError
 from ..kinematics import jacobian
 from ..platform import Platform
 
-__all__ = ["DEFAULT_INTEGRATOR", "SOLIMP_D", "VisualSizes", "build_mjcf", "leg_frames", "visual_sizes"]
+__all__ = ["DEFAULT_INTEGRATOR", "SOLIMP_D", "VisualSizes", "build_mjcf", "leg_frames", "mjcf_text", "visual_sizes"]
 
 #: Impedance of the connect constraints (MuJoCo caps it at 0.9999).
 SOLIMP_D = 0.9999
@@ -279,3 +281,37 @@ def build_mjcf(platform: Platform, timestep: float, *, integrator: str = DEFAULT
         ET.SubElement(keyframe, "key", name="home", ctrl=_v(_holding_forces_at_home(platform)))
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def mjcf_text(platform: Platform, timestep: float, source: str | None = None) -> str:
+    """The MJCF document of ``platform`` with its visual geoms, checked to compile (what
+    ``stewart model --mjcf FILE.xml`` writes).
+
+    Parameters
+    ----------
+    platform : Platform
+    timestep : float [s]
+        MuJoCo's integration step written into the model.
+    source : str, optional
+        Where the platform came from, for messages.
+
+    Raises
+    ------
+    ValidationError
+        A timestep that is not a positive finite number, a platform MuJoCo cannot simulate
+        (:func:`~stewart.mujoco_plant.check_platform_for_mujoco`), or a model MuJoCo's compiler refuses.
+    """
+    import mujoco
+
+    from . import plant  # noqa: F401  (importing it routes MuJoCo's warnings to logging, not to a file)
+    from .requirements import check_platform_for_mujoco
+    if isinstance(timestep, bool) or not (isinstance(timestep, (int, float)) and math.isfinite(timestep)
+                                          and timestep > 0):
+        raise ValidationError("--timestep", timestep, "a MuJoCo timestep in seconds, finite and above 0")
+    check_platform_for_mujoco(platform, source=source)
+    xml = build_mjcf(platform, float(timestep))
+    try:
+        mujoco.MjModel.from_xml_string(xml)
+    except ValueError as err:  # MuJoCo's compiler: a platform the checks above did not foresee
+        raise ValidationError("--mjcf", platform.name, f"a platform MuJoCo can compile ({err})", source) from None
+    return xml

@@ -44,8 +44,9 @@ def reproduce(out: Path, scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, 
     by_key = {v.key: v for v in plan}
     jobs = [RunJob(v.key, v.scenario, spec.name) for v in plan for spec in v.scenario.controllers]
     certificates = C.certificate_jobs(plan, certify_budget)
-    # The grid's runs are short: queued after the variants, they keep both cores busy to the end.
-    # Its gains are checked here, before any compiling, too.
+    # The grid's runs are short: run_jobs queues them after the longer runs of the variants (it
+    # queues the longest first), so they keep both cores busy to the end. Its gains are checked
+    # here, before any compiling, too.
     if sensitivity is not None:
         jobs += grid_jobs(grid_points(by_key["paper"].scenario, sensitivity))
     if progress:

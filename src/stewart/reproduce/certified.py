@@ -27,11 +27,14 @@ import numpy as np
 from ..errors import ValidationError
 from ..simulation import AXES, Scenario
 from . import verdicts as V
+from .document import number_text
 from .evidence import PAPER_CONTROLLERS, scenario_evidence, without_wall_clock
 from .runs import CERTIFIED, DESIGN_FILE, Variant
+from .verdicts import NOT_APPLICABLE
 
 __all__ = ["DEFAULT_BUDGET", "FOLDER", "CertifyBudget", "CertifyJob", "certificate_jobs", "certified_evidence",
-           "certified_numbers", "maneuver", "read_certificates", "run_checks", "write_about"]
+           "certified_numbers", "certified_section", "maneuver", "read_certificates", "run_checks",
+           "write_about"]
 
 #: Where the certificates go, in the output folder.
 FOLDER = "certificates"
@@ -198,3 +201,133 @@ def certified_numbers(plan: list[Variant], directory: Path) -> dict:
             "maneuver": maneuver(sc, by_key["paper"].scenario), "force_budget": sc.force_limit,
             "provenance": about.get("provenance"), "provenance_file": about.get("provenance_file"),
             "budget": about.get("budget"), "envelopes": envelopes}
+
+
+#: How the report names an engine.
+_ENGINE_NAMES = {"mujoco": "MuJoCo"}
+
+
+def _quoted(entry: dict) -> str:
+    """``key = value, ...``; a command in backticks, so that it reads as one."""
+    return ", ".join(
+        f"{k} = " + (f"`{v}`" if k == "command" else v if isinstance(v, str) else json.dumps(v)) for k, v in entry.items()
+    )
+
+
+def _provenance(prov: dict) -> str:
+    """The design record's quoted keys (:func:`stewart.reproduce.runs.read_provenance`) as text."""
+    parts = [_quoted({k: v for k, v in prov.items() if k != "controllers"})]
+    parts += [_quoted(e) for e in prov.get("controllers", [])]
+    parts = [p for p in parts if p]
+    return "; ".join(parts) if parts else "none of the keys quoted here (controller, trials, seed, study, command)"
+
+
+def _percent(x: float) -> str:
+    return f"{100 * x:.3g} %"
+
+
+def _maneuver_sentence(m: dict) -> str:
+    """What `certified`'s maneuver is, relative to `paper`'s (:func:`stewart.reproduce.certified.maneuver`)."""
+    size = f"largest |q_i(0) - q_d,i| {m['max_abs']['certified']:.3g} against `paper`'s {m['max_abs']['paper']:.3g} [m, rad]"
+    target = "toward the same q_d" if m["same_qd"] else "toward its own q_d (not `paper`'s)"
+    if m["collinear"]:
+        return (
+            f"Its maneuver is {_percent(m['fraction'])} of `paper`'s, {target}: q(0) - q_d = {m['fraction']:.4g} "
+            f"(q_paper(0) - q_d) ({size})."
+        )
+    lo, hi = m["ratio_range"] or (float("nan"), float("nan"))
+    return (
+        f"Its maneuver, {target}, is not along `paper`'s: per axis it is {_percent(lo)} to {_percent(hi)} of "
+        f"`paper`'s, {_percent(m['fraction'])} by least squares ({size})."
+    )
+
+
+def certified_section(n: dict) -> list[tuple]:
+    """What the `certified` column is, and each certificate against the runs it covers."""
+    cert = n[CERTIFIED]
+    head = [("h2", f"The `{CERTIFIED}` column: gains under a certificate")]
+    if not cert["present"]:
+        return head + [
+            (
+                "p",
+                f"Absent: {cert['why']}. Put a {CERTIFIED}.toml (for example one written by "
+                "`stewart design`) beside paper.toml to get it.",
+            )
+        ]
+    ev = n["evidence"][CERTIFIED]
+    prov = cert["provenance"]
+    if prov is not None:
+        origin = f"The gains come from `stewart design`, as {cert['provenance_file']} beside it records: {_provenance(prov)}."
+    else:
+        origin = f"No {CERTIFIED}.design.json lies beside it: the gains are hand-set."
+    others = [e for e in cert["engines"] if e != "analytic"]
+    sc_runs = ", ".join(f"`{k}`" for k in cert["variants"])
+    budget = ", ".join(f"{k} = {v}" for k, v in (cert["budget"] or {}).items())
+    intro = (
+        f"This column comes from `{cert['scenario_file']}` in the scenario folder. {_maneuver_sentence(cert['maneuver'])} "
+        f"Both TCAC and AC face the same force budget, the actuator limit of {cert['force_budget']:.6g} N per leg, "
+        f"and each is certified against it by `stewart.certify` (certify_scenario; proof budget {budget}). {origin} "
+        "The certificate covers the continuous-time closed loop (the law applied at every instant, q and q' exact, "
+        f"the impulse included); the sampled loop the runs use (a {cert['control_period'] * 1e3:g} ms zero-order "
+        "hold) is not certified, and the runs check the certificate on it by simulation only, on the analytic plant"
+        + (f" and on the {' and '.join(_ENGINE_NAMES.get(e, e) for e in others)} one" if others else "")
+        + f", without and with the impulse: {sc_runs}. "
+        "C1-C4 use the same rules as the other columns; C5 uses the certificate in place of (39) and C6 "
+        "takes Theorem 1's conditions over the certified region."
+    )
+    items = []
+    for name, e in cert["envelopes"].items():
+        items.append(
+            f"{name}: **{e['verdict']}**"
+            if e["certified"]
+            else f"{name}: **not certified**, failing link: {e['verdict'].removeprefix('not certified: ')}"
+        )
+    rows = []
+    for label, c in ev["certificate_checks"].items():
+        e = cert["envelopes"][c["controller"]]
+        if e["certified"]:
+            ratios = [x / r for x, r in zip(c["max_abs_error"], e["radius"])]
+            inside = c["peak_commanded"] <= e["force_bound"] and all(q <= 1 for q in ratios)
+            cells = [
+                number_text(e["force_bound"], ".6g", " N"),
+                f"{c['peak_commanded'] / e['force_bound']:.3g}",
+                number_text(max(e["radius"]), ".4g"),
+                f"{max(ratios):.3g} ({AXES[int(np.argmax(ratios))]})",
+                "yes" if inside else "**no: it left the certificate**",
+            ]
+        else:
+            cells = ["none (not certified)", NOT_APPLICABLE, NOT_APPLICABLE, NOT_APPLICABLE, NOT_APPLICABLE]
+        rows.append(
+            [
+                f"`{c['variant']}`",
+                c["controller"],
+                c["status"],
+                number_text(c["peak_commanded"], ".4g", " N"),
+                cells[0],
+                cells[1],
+                number_text(max(c["max_abs_error"]), ".3g"),
+                *cells[2:],
+            ]
+        )
+    v5 = ev["verdicts"]["C5"]
+    return head + [
+        ("p", intro),
+        ("ul", items),
+        (
+            "table",
+            [
+                "run",
+                "controller",
+                "status",
+                "peak commanded",
+                "certified bound",
+                "peak / bound",
+                "max abs(e_i)",
+                "certified radius (largest)",
+                "max_t abs(e_i) / r_i (worst axis)",
+                "inside",
+            ],
+            rows,
+        ),
+        ("p", f"C5 on `{CERTIFIED}`: **{v5['verdict']}**: {v5['why']}."),
+    ]

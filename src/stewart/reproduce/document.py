@@ -13,7 +13,9 @@ import html
 import re
 from pathlib import Path
 
-__all__ = ["to_markdown", "to_html"]
+import numpy as np
+
+__all__ = ["to_markdown", "to_html", "number_text", "settle_text"]
 
 
 def to_markdown(blocks: list[tuple]) -> str:
@@ -93,3 +95,16 @@ def to_html(blocks: list[tuple], figure_dir: Path, title: str) -> str:
             raise ValueError(f"unknown block {kind!r}")
     out.append(_CHECK + "</body></html>")
     return "\n".join(out)
+
+
+def number_text(x, fmt: str = ".3g", unit: str = "") -> str:
+    """A number as a cell of the report: ``x`` formatted with ``fmt`` and ``unit``; "never" for None (a
+    time that was never reached), "inf" for a non-finite float."""
+    if x is None or (isinstance(x, float) and not np.isfinite(x)):
+        return "never" if x is None else "inf"
+    return f"{x:{fmt}}{unit}"
+
+
+def settle_text(x) -> str:
+    """A settling time [s] as a cell of the report; "never" for None (not settled by the end)."""
+    return "never" if x is None else f"{x:.3f} s"

@@ -17,7 +17,7 @@ from pathlib import Path
 from ..executor import raise_if_died
 from ..simulation import Scenario
 
-__all__ = ["RunJob", "run_in_pool", "run_jobs"]
+__all__ = ["RunJob", "expected_cost", "run_in_pool", "run_jobs"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,6 +38,16 @@ class RunJob:
         table = res.table if self.columns is None else {c: res.table[c] for c in self.columns}
         write_table(table, runs_dir / self.folder / f"{self.controller}.csv")
         return {"status": res.status, "message": res.message, **res.meta}
+
+
+def expected_cost(job: RunJob) -> tuple[bool, bool, float]:
+    """A sort key of a run's cost, to queue the longest runs first: an adaptive-step integrator
+    before the fixed-step RK4 (its cost is set by the tolerance, not by the steps, and is the
+    largest: the reproduction's DOP853 run costs some ten times its RK4 twin), then another
+    engine than the analytic plant (MuJoCo's steps are dearer), then the number of control
+    periods ``duration / control_period``."""
+    sc = job.scenario
+    return sc.integrator != "rk4", sc.engine != "analytic", sc.duration / sc.control_period
 
 
 def _execute(job, directory: Path) -> dict:
@@ -106,7 +116,11 @@ def run_jobs(jobs: list[RunJob], runs_dir: Path,
     if certificates:
         Path(certificate_dir).mkdir(parents=True)
     done: dict[str, dict[str, dict]] = {folder: {} for folder in order}
-    work = [(c, Path(certificate_dir)) for c in certificates] + [(job, runs_dir) for job in jobs]
+    # The longest jobs first (certificates, then the runs by expected cost), so that no long run
+    # starts last and leaves the other cores idle while it finishes; the outputs do not depend on
+    # the order the jobs run in.
+    work = [(c, Path(certificate_dir)) for c in certificates] + \
+        [(job, runs_dir) for job in sorted(jobs, key=expected_cost, reverse=True)]
     # closing(): an exception raised here, between two results, stops the pool before the
     # caller's temporary folder is removed.
     with contextlib.closing(run_in_pool(_execute, work, workers)) as finished:

@@ -25,6 +25,7 @@ from ..control.registry import CONTROLLER_TYPES, lookup
 from ..errors import ValidationError
 from ..simulation import AXES, Scenario, build_controller
 from . import verdicts as V
+from .document import number_text, settle_text
 from .evidence import PAPER_CONTROLLERS, TOLERANCES
 from .pool import RunJob
 from .runs import read_csv_table
@@ -41,6 +42,7 @@ __all__ = [
     "overall_settling",
     "own_point",
     "sensitivity_numbers",
+    "sensitivity_section",
     "summary_sentence",
     "with_gains",
 ]
@@ -216,3 +218,60 @@ def summary_sentence(numbers: dict) -> str:
         text += (f"; at the scenario's own gains (Gamma = {own[0]['Gamma']:g}, epsilon = {own[0]['epsilon']:g}, "
                  f"LP scale 1) it {own[0]['verdict']}")
     return text + "."
+
+
+def sensitivity_section(sens: dict, figure: str) -> list[tuple]:
+    """C1 over the gain grid: what the grid is, the counts, the figure and one row per point."""
+    ax = sens["axes"]
+    lp = "; ".join(
+        f"{name}'s {', '.join(f'{k} = {_gain(v)}' for k, v in gains.items())}" for name, gains in sens["scaled_gains"].items()
+    )
+    own = sens["own_point"]
+    rows = [
+        [
+            number_text(r["lp_scale"], "g"),
+            number_text(r["Gamma"], "g"),
+            number_text(r["epsilon"], "g"),
+            f"**{r['verdict']}**" + (" (the scenario's own gains)" if r["own"] else ""),
+            *(f"{settle_text(r['settling']['TCAC'][k])} / {settle_text(r['settling']['AC'][k])}" for k in sens["tolerances"]),
+            r["why"]
+            if all(s == "completed" for s in r["status"].values())
+            else r["why"] + ": " + ", ".join(f"{k} {s}" for k, s in r["status"].items()),
+        ]
+        for r in sens["points"]
+    ]
+    by_scale = "; ".join(
+        f"LP scale {s:g}: "
+        + ", ".join(f"{sum(r['verdict'] == v and r['lp_scale'] == s for r in sens['points'])} {v}" for v in VERDICTS)
+        for s in ax["lp_scale"]
+    )
+    return [
+        ("h2", "Sensitivity of C1 to the gains"),
+        (
+            "p",
+            f"C1 judged again, by the same rule, on `paper` without the disturbance ({number_text(sens['duration'], 'g')} s, "
+            f"analytic plant) over a grid of {sens['total']} gain points: Gamma in "
+            f"{{{', '.join(f'{x:g}' for x in ax['Gamma'])}}} "
+            f"and epsilon in {{{', '.join(f'{x:g}' for x in ax['epsilon'])}}}, set in both TCAC and AC, and an LP scale in "
+            f"{{{', '.join(f'{x:g}' for x in ax['lp_scale'])}}} multiplying {lp}. Every other gain is the scenario's own. "
+            + (
+                "The scenario's own gains are outlined in black."
+                if own
+                else "The scenario's own gains are not a point of this grid."
+            ),
+        ),
+        ("p", f"{summary_sentence(sens)} By LP scale: {by_scale}."),
+        (
+            "img",
+            figure,
+            (
+                "C1 over the gain grid, one panel per LP scale: each cell is coloured by the verdict and shows "
+                "TCAC's and AC's overall settling times at each tolerance (never: not settled by the end)."
+            ),
+        ),
+        ("table", ["LP scale", "Gamma", "epsilon", "C1", *(f"settle {k} TCAC / AC" for k in sens["tolerances"]), "why"], rows),
+    ]
+
+
+def _gain(v) -> str:
+    return ", ".join(f"{x:g}" for x in v) if isinstance(v, list) else f"{v:g}"

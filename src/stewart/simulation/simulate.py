@@ -39,7 +39,7 @@ import numpy as np
 
 from .._jit import pack
 from .._jit.closed_loop import RUNAWAY_RATE, STATUS_NAMES, run_rk4_chunked
-from .._jit.loop_types import Actuators, Disturbances, Law, LoopState, Problem, Record, Sensor, Stops
+from .._jit.loop_types import Disturbances, Law, LoopState, Problem, Record
 from .._jit.sampling import legs_along
 from ..control import Controller
 from ..control.tracking import base_rows
@@ -161,42 +161,9 @@ class SimResult:
         return out
 
 
-def _noise(scenario: Scenario, n_rows: int) -> np.ndarray:
-    """Seeded Gaussian noise plus the constant bias, per sample, shape (rows, 12)."""
-    sigma = np.concatenate([scenario.noise_q, scenario.noise_qdot])
-    bias = np.concatenate([scenario.bias_q, scenario.bias_qdot])
-    if not np.any(sigma > 0):
-        return np.zeros((n_rows, 12)) + bias
-    rng = np.random.default_rng(scenario.seed)
-    return rng.standard_normal((n_rows, 12)) * sigma + bias
-
-
-def _sensor_source(scenario: Scenario, n_rows: int) -> np.ndarray:
-    """Which sample the sensor reports at each row: its own, or a stale one, shape (rows,)."""
-    src = np.arange(n_rows, dtype=np.int64)
-    if scenario.stale_start is not None and scenario.stale_periods > 0:
-        k0 = int(np.ceil(scenario.stale_start / scenario.control_period - 1e-9))
-        src[k0 : k0 + scenario.stale_periods] = k0
-    return src
-
-
-def _force_bounds(scenario: Scenario, n_rows: int) -> tuple[np.ndarray, np.ndarray]:
-    """Applied-force bounds per row and leg: the actuator limit, with actuator faults folded in."""
-    lo = np.full((n_rows, 6), -scenario.force_limit)
-    hi = np.full((n_rows, 6), scenario.force_limit)
-    t = np.arange(n_rows) * scenario.control_period
-    for f in scenario.actuator_faults:
-        on = (t >= f.start - 1e-12) & (t < f.stop - 1e-12)
-        i = f.leg - 1
-        if f.mode == "stuck":
-            lo[on, i] = hi[on, i] = f.value
-        else:
-            lo[on, i] = np.maximum(lo[on, i], -f.value)
-            hi[on, i] = np.minimum(hi[on, i], f.value)
-    return lo, hi
-
-
 def _disturbance_arrays(scenario: Scenario):
+    """The disturbance windows as the loop's arrays: starts, stops (n_d,) [s], forces (n_d, 6) [N]
+    and the sorted edges where an interval is cut."""
     d = scenario.disturbances
     start = np.array([x.start for x in d], dtype=float)
     stop = np.array([x.stop for x in d], dtype=float)
@@ -364,17 +331,15 @@ def simulate(scenario: Scenario, controller: str | Any, driver: str = "auto") ->
     Q, QDOT, TAU_CMD, TAU = (np.zeros((rows, 6)) for _ in range(4))
     rec = Record(np.zeros(rows), Q, QDOT, TAU_CMD, TAU, np.zeros((rows, 3)), np.zeros(rows))
     x0 = np.concatenate([scenario.q0, scenario.qdot0])
-    L_min, L_max = scenario.stroke or (-np.inf, np.inf)
-    d_start, d_stop, d_force, edges = _disturbance_arrays(scenario)
-    problem = Problem(
+    problem = Problem(  # the scenario's parts, each laid out as its group of the loop's inputs
         float(scenario.control_period),
         n,
         scenario.substeps,
         REF,
-        Sensor(_noise(scenario, rows), _sensor_source(scenario, rows), scenario.measure == "legs"),
-        Actuators(*_force_bounds(scenario, rows), float(scenario.actuator_lag), float(scenario.rate_limit)),
-        Disturbances(d_start, d_stop, d_force, edges),
-        Stops(float(scenario.singular_cond), float(L_min), float(L_max), float(scenario.stop_error)),
+        scenario.sensor.for_loop(rows, scenario.control_period),
+        scenario.actuators.for_loop(rows, scenario.control_period),
+        Disturbances(*_disturbance_arrays(scenario)),
+        scenario.stops.for_loop(scenario.stroke),
     )
     st = LoopState(x0.copy(), x0[:6].copy(), np.zeros(6), np.zeros(6))
     model_ctrl, model_plant = pack(scenario.model), pack(scenario.plant)

@@ -3,8 +3,8 @@
 * :mod:`.run_folder`: read a ``stewart run`` output folder back (tables, summary, scenario);
 * :mod:`.poses`: the frames' times and the platform's points at each (numpy only);
 * :mod:`.animate`: the plotly figure, the self-contained HTML file and an embeddable fragment;
-* :mod:`.cli`: the ``stewart animate`` command (``--video`` renders through
-  :mod:`stewart.mujoco_plant.video`).
+* the ``stewart animate`` command itself is :mod:`stewart.cli.animate` (``--video`` renders
+  through :mod:`stewart.mujoco_plant.video`).
 
 plotly is imported by :mod:`.animate` alone, and only when a figure is built, so that importing
 :mod:`stewart` (and starting the command line) stays fast.

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
-from ..registry import ControllerType, DesignSpace
+from ..declaration import ControllerType, DesignSpace
 from .bounded import bounded_maker
 from .keys import FEEDFORWARD_DOC, Feedforward, Gain3, Gain6, Params, Vec3
 

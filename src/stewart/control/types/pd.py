@@ -7,7 +7,7 @@ from __future__ import annotations
 from pydantic import Field
 
 from ..controllers import LinearPD
-from ..registry import ControllerType
+from ..declaration import ControllerType
 from .keys import FEEDFORWARD_DOC, Feedforward, Gain6, Params
 
 __all__ = ["PD", "PDParams"]

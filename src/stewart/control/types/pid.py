@@ -8,7 +8,7 @@ from typing import Literal
 from pydantic import Field
 
 from ..controllers import LegPID
-from ..registry import ControllerType
+from ..declaration import ControllerType
 from .keys import Params
 
 __all__ = ["PID", "PIDParams"]

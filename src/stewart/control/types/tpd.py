@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
-from ..registry import ControllerType
+from ..declaration import ControllerType
 from .bounded import bounded_maker
 from .keys import FEEDFORWARD_DOC, Feedforward, Gain6, Params
 

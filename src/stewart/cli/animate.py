@@ -7,25 +7,31 @@ from pathlib import Path
 
 import typer
 
-from ..console import fail as _fail
-from ..console import out_console
+from ..console import fail, out_console
 from ..errors import StewartError, ValidationError
+from .common import FORCE_FILE_HELP
 
 __all__ = ["animate"]
 
 
-def animate(run_dir: Path = typer.Argument(..., help="A `stewart run` output folder."),
-            out: Path | None = typer.Option(None, "--out", help="The HTML file to write (a new file; see --force)."),
-            video: Path | None = typer.Option(None, "--video", help="Also or instead: an MP4 of one run, rendered "
-                                              "offscreen by MuJoCo (EGL or OSMesa; needs stewart[video])."),
-            controller: list[str] | None = typer.Option(None, "--controller",
-                                                        help="A run to show (repeat for two); default: every run."),
-            layout: str = typer.Option("side", "--layout", help="side (one panel per run) or overlay (one panel)."),
-            fps: float = typer.Option(25.0, "--fps", help="Frames per second of simulated time."),
-            scenario: Path | None = typer.Option(None, "--scenario", help="The scenario file the run was made "
-                                                 "from, if summary.json's is gone or was given relative to "
-                                                 "another folder."),
-            force: bool = typer.Option(False, "--force", help="Let --out replace an existing regular file.")) -> None:
+def animate(
+    run_dir: Path = typer.Argument(..., help="A `stewart run` output folder."),
+    out: Path | None = typer.Option(None, "--out", help="The HTML file to write (a new file; see --force)."),
+    video: Path | None = typer.Option(
+        None,
+        "--video",
+        help="Also or instead: an MP4 of one run, rendered offscreen by MuJoCo (EGL or OSMesa; needs stewart[video]).",
+    ),
+    controller: list[str] | None = typer.Option(None, "--controller", help="A run to show (repeat for two); default: every run."),
+    layout: str = typer.Option("side", "--layout", help="side (one panel per run) or overlay (one panel)."),
+    fps: float = typer.Option(25.0, "--fps", help="Frames per second of simulated time."),
+    scenario: Path | None = typer.Option(
+        None,
+        "--scenario",
+        help="The scenario file the run was made from, if summary.json's is gone or was given relative to another folder.",
+    ),
+    force: bool = typer.Option(False, "--force", help=FORCE_FILE_HELP),
+) -> None:
     """Animate a run in 3-D: legs coloured by force, the reference pose as a ghost; one HTML file
     (--out), or an MP4 of one run (--video)."""
     console = out_console()
@@ -33,32 +39,47 @@ def animate(run_dir: Path = typer.Argument(..., help="A `stewart run` output fol
         if out is None and video is None:
             raise ValidationError("--out", None, "an .html file to write (or --video FILE.mp4)")
         _check_options(out, video, force, layout, fps)  # the cheap checks first, before reading the run
-        from .run_folder import load_run_folder
+        from ..viz.run_folder import load_run_folder
+
         folder = load_run_folder(run_dir, tuple(controller or ()), scenario)
         for path, option in ((out, "--out"), (video, "--video")):
             _check_outside(path, folder.path, option)
         if video is not None:  # first: the slow part, and the one that may find no renderer
             if len(folder.runs) != 1:
-                raise ValidationError("--controller", [r.controller for r in folder.runs],
-                                      "exactly one run for --video (name it with --controller)")
+                raise ValidationError(
+                    "--controller", [r.controller for r in folder.runs], "exactly one run for --video (name it with --controller)"
+                )
             from ..mujoco_plant.video import render_run
+
             res = render_run(folder.runs[0], folder.platform, video, fps=fps, force=force)
-            console.print(f"wrote {video} ({res.frames} frames, {res.width}x{res.height}, MUJOCO_GL={res.backend})",
-                          markup=False, highlight=False)
+            console.print(
+                f"wrote {video} ({res.frames} frames, {res.width}x{res.height}, MUJOCO_GL={res.backend})",
+                markup=False,
+                highlight=False,
+            )
         if out is not None:
             size, frames = _write_html(folder, out, layout, fps, force)
             console.print(f"wrote {out} ({size / 1e6:.1f} MB, {frames} frames)", markup=False, highlight=False)
     except StewartError as err:
-        _fail(err)
+        fail(err)
 
 
 def _write_html(folder, out: Path, layout: str, fps: float, force: bool) -> tuple[int, int]:
     """Build the animation of ``folder``'s runs and write it; return (bytes, frames)."""
-    from .animate import animation_figure, animation_html, write_animation
+    from ..viz.animate import animation_figure, animation_html, write_animation
+
     names = ", ".join(r.controller for r in folder.runs)
     title = f"{folder.scenario.name}: {names}; legs coloured by |tau| / force limit ({folder.force_limit:.6g} N)"
-    fig = animation_figure(folder.platform, folder.runs, folder.force_limit, folder.stroke, fps=fps,
-                           duration=folder.duration, layout=layout, title=title)
+    fig = animation_figure(
+        folder.platform,
+        folder.runs,
+        folder.force_limit,
+        folder.stroke,
+        fps=fps,
+        duration=folder.duration,
+        layout=layout,
+        title=title,
+    )
     size = write_animation(animation_html(fig, title=f"stewart animate: {folder.scenario.name}"), out, force)
     return size, len(fig.frames)
 
@@ -70,7 +91,8 @@ def _check_options(out: Path | None, video: Path | None, force: bool, layout: st
     import math
 
     from ..io import check_new_file
-    from .poses import LAYOUTS
+    from ..viz.poses import LAYOUTS
+
     for path, option, suffixes in ((out, "--out", (".html", ".htm")), (video, "--video", (".mp4",))):
         if path is None:
             continue
@@ -89,5 +111,9 @@ def _check_outside(out: Path | None, run_dir: Path, option: str = "--out") -> No
     """Refuse an output inside the run folder: a file added to a stewart output makes `stewart run`
     refuse to replace that folder later."""
     if out is not None and Path(run_dir).resolve() in Path(out).resolve().parents:
-        raise ValidationError(option, str(out), f"a path outside the run folder {run_dir} (a file added to a "
-                              "stewart output makes `stewart run` refuse to replace it)")
+        raise ValidationError(
+            option,
+            str(out),
+            f"a path outside the run folder {run_dir} (a file added to a "
+            "stewart output makes `stewart run` refuse to replace it)",
+        )

@@ -13,9 +13,10 @@ def list_shipped(paths: bool = typer.Option(False, "--paths", help="Also print w
     campaign file takes its name."""
     from rich.markup import escape
 
-    from .console import fail, out_console
-    from .errors import StewartError
-    from .shipped import KINDS, shipped
+    from ..console import fail, out_console
+    from ..errors import StewartError
+    from ..shipped import KINDS, shipped
+
     try:
         items = shipped()
     except StewartError as err:
@@ -29,5 +30,8 @@ def list_shipped(paths: bool = typer.Option(False, "--paths", help="Also print w
             con.print(f"  {escape(s.name.ljust(width))}  {escape(s.description)}", highlight=False)
             if paths:
                 con.print(f"  {' ' * width}  {escape(str(s.path))}", highlight=False)
-    con.print("Give a name in place of a file: stewart run paper --out DIR; stewart sweep payload --out DIR "
-              "(a file of that name in the current folder wins).", highlight=False)
+    con.print(
+        "Give a name in place of a file: stewart run paper --out DIR; stewart sweep payload --out DIR "
+        "(a file of that name in the current folder wins).",
+        highlight=False,
+    )

@@ -1,0 +1,121 @@
+"""``stewart platform new``: write the TOML of a circular hexapod (:func:`stewart.presets.circular`).
+
+Every option but ``--out`` has the MathWorks demo's value as its default, so
+``stewart platform new --out plant.toml`` writes the demo's platform with its bodies computed
+from the demo's dimensions (docs/platforms.md). The file is written by
+:func:`stewart.platform_io.save_platform`: a new file only, unless ``--force`` (which still never
+replaces a folder, symlink, FIFO or device).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from ..console import fail, out_console
+from ..errors import StewartError
+from .common import FORCE_FILE_HELP
+
+__all__ = ["platform_app", "new"]
+
+platform_app = typer.Typer(
+    help="Build platforms: `stewart platform new ... --out plant.toml`.", no_args_is_help=True, add_completion=False
+)
+
+
+@platform_app.callback()
+def _group() -> None:
+    """Build platforms: `stewart platform new ... --out plant.toml`."""  # a group, even with one command
+
+
+@platform_app.command()
+def new(
+    out: Path = typer.Option(..., "--out", help="The platform TOML file to write (a new file)."),
+    base_radius: float = typer.Option(3.0, "--base-radius", help="Radius of the base joint circle (m)."),
+    top_radius: float = typer.Option(1.0, "--top-radius", help="Radius of the top joint circle (m)."),
+    base_half_angle: float = typer.Option(
+        2.5, "--base-half-angle", help="Half the angle between the two base joints of a pair (deg), in [0, 60)."
+    ),
+    top_half_angle: float = typer.Option(
+        10.0, "--top-half-angle", help="Half the angle between the two top joints of a pair (deg), in [0, 60)."
+    ),
+    home_height: float = typer.Option(2.0, "--home-height", help="Height of the plate's centre at home (m)."),
+    force_limit: float = typer.Option(5e5, "--force-limit", help="Actuator limit |tau_i| (N)."),
+    stroke: tuple[float, float] | None = typer.Option(
+        None, "--stroke", help="L_MIN L_MAX: leg-length limits in m (default: none)."
+    ),
+    name: str = typer.Option("circular", "--name", help="The platform's name (a safe name)."),
+    density: float | None = typer.Option(
+        None, "--density", help="Density of every body (kg/m^3) (default: the demo's steel, 76e3/9.81)."
+    ),
+    plate_thickness: float | None = typer.Option(None, "--plate-thickness", help="Top disc thickness, m (default 0.05)."),
+    plate_radius: float | None = typer.Option(None, "--plate-radius", help="Top disc radius, m (default: --top-radius)."),
+    tube_outer_radius: float | None = typer.Option(None, "--tube-outer-radius", help="Lower leg tube, m (default 0.05)."),
+    tube_inner_radius: float | None = typer.Option(None, "--tube-inner-radius", help="Lower leg tube, m (default 0.03)."),
+    rod_radius: float | None = typer.Option(None, "--rod-radius", help="Upper leg rod, m (default 0.03)."),
+    leg_fraction: float | None = typer.Option(
+        None,
+        "--leg-fraction",
+        help="Length of the tube and of the rod, each from its own joint, over the home leg length (default 0.75).",
+    ),
+    force: bool = typer.Option(False, "--force", help=FORCE_FILE_HELP),
+) -> None:
+    """Write a circular hexapod (the MathWorks construction) as a platform TOML file."""
+    from ..io import OutputError, check_new_file
+    from ..platform_io import save_platform
+    from ..presets import circular, circular_singular_error
+
+    try:
+        check_new_file(out, force, option="--out")  # a bad --out is refused before anything is computed
+        plat = circular(
+            base_radius,
+            top_radius,
+            base_half_angle,
+            top_half_angle,
+            home_height,
+            force_limit=force_limit,
+            stroke=stroke,
+            name=name,
+            density=density,
+            plate_thickness=plate_thickness,
+            plate_radius=plate_radius,
+            tube_outer_radius=tube_outer_radius,
+            tube_inner_radius=tube_inner_radius,
+            rod_radius=rod_radius,
+            leg_fraction=leg_fraction,
+        )
+        cond, limit = _home_condition(plat)
+        if not cond < limit:  # a scenario's start is refused there: say so now, not at the first run
+            raise circular_singular_error(
+                base_radius,
+                top_radius,
+                base_half_angle,
+                top_half_angle,
+                home_height,
+                f"cond_F(J) = {cond:.3g} at home, where a scenario starts only below simulation.singular_cond = {limit:g}",
+            )
+        try:
+            save_platform(plat, out, force=force)
+        except OutputError as err:  # save_platform names its path --save, as `stewart model` calls it
+            raise OutputError("--out", err.value, err.allowed, err.source) from None
+    except StewartError as err:
+        fail(err)
+    leg = plat.lower_leg
+    out_console().print(
+        f"wrote {out}: {plat.name}, home leg length {plat.home_leg_lengths[0]:.6g} m, plate {plat.top.mass:.6g} kg, "
+        f"leg bodies {leg.mass:.6g} + {plat.upper_leg.mass:.6g} kg",
+        markup=False,
+        highlight=False,
+    )
+
+
+def _home_condition(plat) -> tuple[float, float]:
+    """cond_F(J) at home, and the default ``simulation.singular_cond`` a scenario's start must be below."""
+    import numpy as np
+
+    from ..kinematics import singularity_measures
+    from ..simulation.scenario import Stops
+
+    limit = Stops().singular_cond  # a scenario's default stops
+    return float(singularity_measures(plat, np.zeros(6)).cond_F), float(limit)

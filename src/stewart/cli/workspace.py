@@ -1,0 +1,128 @@
+"""``stewart workspace``: workspace and singularity maps of a platform in X-Y slices
+(:func:`stewart.analysis.workspace.workspace_slice`), and with a scenario's controller a proven
+bound of its force over each cell (:func:`stewart.analysis.workspace.certified_force_map`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+from rich.markup import escape
+
+from ..console import fail, out_console
+from ..errors import StewartError
+from .common import FORCE_FILE_HELP, pose_list
+
+__all__ = ["workspace"]
+
+
+def workspace(
+    platform: str = typer.Argument(..., help="Preset name (mathworks, liu-6-3) or a platform TOML file."),
+    out: Path = typer.Option(..., "--out", help="Figure file to write (.png or .svg; a new file)."),
+    z: list[float] | None = typer.Option(None, "--z", help="Slice height Z from home [m] (repeatable; default 0)."),
+    tilt: list[str] | None = typer.Option(
+        None, "--tilt", help="Slice orientation 'beta,gamma,delta' [rad] (repeatable, paired with --z in order; default 0,0,0)."
+    ),
+    span: float = typer.Option(2.0, "--span", help="Half-width of the X-Y square [m]."),
+    n: int = typer.Option(121, "--n", help="Grid points per axis."),
+    payload: float = typer.Option(0.0, "--payload", help="Mass added to the top plate [kg]."),
+    stroke: tuple[float, float] | None = typer.Option(
+        None, "--stroke", help="L_MIN L_MAX [m]: leg end-stops (default: the platform's, if any)."
+    ),
+    scenario: Path | None = typer.Option(
+        None, "--scenario", help="With --controller: a scenario whose bounded-family controller's force is certified per cell."
+    ),
+    controller: str | None = typer.Option(
+        None, "--controller", help="The controller (tcac, ac or tpd) of --scenario whose force bound is proven over each cell."
+    ),
+    cells: int = typer.Option(16, "--cells", help="Cells per axis of the certified map."),
+    force: bool = typer.Option(False, "--force", help=FORCE_FILE_HELP),
+) -> None:
+    """Workspace and singularity maps in X-Y slices: cond_2(J), the holding force, the reachable set, and
+    (with --scenario and --controller) a proven bound of the law's force over each cell."""
+    from dataclasses import replace
+
+    from ..analysis.workspace import workspace_figure, workspace_slice
+    from ..errors import ValidationError
+    from ..io import check_new_file, write_new_file
+    from ..platform_io import platform_from_spec
+
+    try:
+        plat = platform_from_spec(platform)
+        if stroke is not None:
+            plat = replace(plat, stroke=tuple(stroke))
+        if out.suffix.lower() not in (".png", ".svg"):
+            raise ValidationError("--out", str(out), "a .png or .svg file name")
+        check_new_file(out, force, "--out")
+        heights, tilts = list(z or [0.0]), [pose_list(t, "--tilt", 3) for t in (tilt or ["0,0,0"])]
+        count = max(len(heights), len(tilts))
+        heights += [heights[-1]] * (count - len(heights))
+        tilts += [tilts[-1]] * (count - len(tilts))
+        gains = _certified_gains(scenario, controller, plat)
+        slices = [
+            workspace_slice(plat, z=h, tilt=t, x_range=(-span, span), y_range=(-span, span), n=n, payload=payload)
+            for h, t in zip(heights, tilts)
+        ]
+        maps = None
+        if gains is not None:
+            from ..analysis.workspace import certified_force_map
+
+            maps = [
+                certified_force_map(
+                    plat, gains, controller, z=h, tilt=t, x_range=(-span, span), y_range=(-span, span), cells=cells
+                )
+                for h, t in zip(heights, tilts)
+            ]
+        import io as _io
+
+        buf = _io.BytesIO()
+        workspace_figure(slices, buf, title=plat.name, fmt=out.suffix.lower()[1:], certified=maps)
+        write_new_file(out, buf.getvalue(), force, "--out")
+    except StewartError as err:
+        fail(err)
+    import numpy as np
+
+    con = out_console()
+    for sl in slices:
+        con.print(
+            f"Z = {sl.z:g} m, tilt {sl.tilt.tolist()} rad: reachable {sl.reachable_fraction:.1%}, "
+            f"cond_2(J) up to {np.nanmax(np.where(np.isfinite(sl.cond), sl.cond, np.nan)):.3g}, "
+            f"holding force up to {np.nanmax(np.where(np.isfinite(sl.holding), sl.holding, np.nan)):.4g} N"
+            + (", crosses the singular locus" if np.any(sl.det_sign > 0) and np.any(sl.det_sign < 0) else "")
+        )
+    for m in maps or ():
+        con.print(
+            f"{escape(m.controller)}: the commanded force proven under {m.force_limit:.4g} N at every pose of "
+            f"{m.certified_fraction:.1%} of the cells, whatever q' and the estimates (outward-rounded interval bounds "
+            "over each whole cell; a property of the law at each pose, so of the sampled loop's commands too, not a "
+            "claim about where a motion goes or what a lagging actuator delivers)"
+        )
+    con.print(f"wrote {escape(str(out))}")
+
+
+def _certified_gains(scenario: Path | None, controller: str | None, plat):
+    """The bound gains of --scenario's --controller (both or neither), or None; refused when the
+    map could not bound that law's force over ``plat``'s slices."""
+    from ..errors import ValidationError
+
+    if (scenario is None) != (controller is None):
+        raise ValidationError("--controller", controller, "both --scenario and --controller, or neither")
+    if scenario is None:
+        return None
+    import numpy as np
+
+    from ..certify.box import box_gains
+    from ..simulation import load_scenario
+
+    sc = load_scenario(scenario)
+    gains = box_gains(sc, controller)
+    # the law computes J^-T with its model: a map over another platform's poses would bound another law
+    if not (np.array_equal(sc.model.base_points, plat.base_points) and np.array_equal(sc.model.top_points, plat.top_points)):
+        raise ValidationError(
+            "--scenario",
+            str(scenario),
+            f"a scenario whose controllers' model has the geometry of the mapped platform "
+            f"{plat.name!r} (its model is {sc.model.name!r})",
+            sc.source,
+        )
+    return gains
