@@ -49,10 +49,11 @@ if ARGS.cold:  # must happen before numba is imported
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
-from stewart import fast, presets  # noqa: E402
+from stewart import fast  # noqa: E402
 from stewart._jit import kernels as K  # noqa: E402
 from stewart.dynamics import bias_forces, forward_dynamics, gravity, gravity_regressor, mass_matrix  # noqa: E402
 from stewart.kinematics import jacobian  # noqa: E402
+from stewart.platform import presets  # noqa: E402
 
 TARGET_US = 3.0
 RUN_SECONDS = 0.02

@@ -104,12 +104,12 @@ for q in (np.zeros(6), np.zeros((2, 6))):
     fast.bias_forces(platform, q, q)
     fast.forward_dynamics(platform, q, q, q)
 """
-_WARM_LOOP = "from stewart._jit.warmup import warm_in_parallel\nwarm_in_parallel()\n"
+_WARM_LOOP = "from stewart.simulation.warmup import warm_in_parallel\nwarm_in_parallel()\n"
 
 
 def _kernels_cached() -> bool:
     from stewart import fast
-    from stewart._jit.warmup import _cached, loop_cached
+    from stewart.simulation.warmup import _cached, loop_cached
     return loop_cached() and all(_cached(k) for k in (fast._jacobian_one, fast._forward_dynamics_batch))
 
 

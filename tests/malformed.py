@@ -23,8 +23,8 @@ import tomli_w
 from hypothesis import strategies as st_
 
 from stewart.errors import printable
-from stewart.platform_io import platform_to_dict
-from stewart.presets import mathworks
+from stewart.platform.presets import mathworks
+from stewart.platform.toml_file import platform_to_dict
 
 ROOT = Path(__file__).parents[1]
 SCENARIO = tomllib.loads((ROOT / "scenarios" / "paper.toml").read_text())
@@ -186,7 +186,7 @@ def scenario_markup(draw) -> Case:
 
 
 def _safe(text: str) -> bool:
-    from stewart.names import SAFE_NAME
+    from stewart._internal.names import SAFE_NAME
     return SAFE_NAME.fullmatch(text) is not None
 
 

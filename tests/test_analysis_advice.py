@@ -28,9 +28,9 @@ from stewart.analysis.advice import (
 )
 from stewart.analysis.bounds import force_bound, force_bound_along
 from stewart.analysis.theorem import V_M
-from stewart.checks import check_scenario, report_json
 from stewart.cli import app
 from stewart.errors import ValidationError
+from stewart.report.checks import check_scenario, report_json
 from stewart.simulation import build_controller, load_scenario
 
 PAPER = Path(__file__).resolve().parents[1] / "scenarios" / "paper.toml"
@@ -115,7 +115,7 @@ def shared_sampled_constants():
     has its box bounds (recomputing these took most of each re-check's time).
     """
     import stewart.analysis.theorem as theorem
-    import stewart.checks as checks
+    import stewart.report.checks as checks
     from stewart import fast
 
     def model(platform) -> bytes:

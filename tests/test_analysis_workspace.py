@@ -7,7 +7,7 @@ import pytest
 from typer.testing import CliRunner
 
 import stewart as st
-from stewart.analysis.workspace import workspace_figure, workspace_slice
+from stewart.certify.workspace import workspace_figure, workspace_slice
 from stewart.cli import app
 from stewart.errors import ValidationError
 
@@ -94,7 +94,7 @@ def test_the_command_writes_a_new_file_only(tmp_path):
 @pytest.mark.slow
 def test_the_certified_map_bounds_the_law_everywhere_in_each_cell():
     from stewart.analysis import force_bound
-    from stewart.analysis.workspace import certified_force_map
+    from stewart.certify.workspace import certified_force_map
     from stewart.simulation import build_controller
     sc = st.load_scenario(Path(__file__).parents[1] / "scenarios" / "paper.toml")
     gains = build_controller(sc.controller("TCAC")).bound_gains(sc.model)

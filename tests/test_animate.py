@@ -164,7 +164,7 @@ def test_overlay_layout_shares_one_scene_and_one_ghost(folder):
     assert names.count("reference pose q_d (ghost)") == 1
     assert "TCAC: top plate" in names and "AC: top plate" in names
     plates = {tr.name: tr.line.color for tr in fig.data if (tr.name or "").endswith("top plate")}
-    # each controller in its colour of every figure (stewart.styles): TCAC C3, AC C0 of matplotlib's cycle
+    # each controller in its colour of every figure (stewart._internal.styles): TCAC C3, AC C0 of matplotlib's cycle
     assert plates == {"TCAC: top plate": "rgb(214, 39, 40)", "AC: top plate": "rgb(31, 119, 180)"}
     assert not any("stroke" in (n or "") for n in names)  # no stroke given: no stroke markers
     assert len(fig.frames) == 6
@@ -345,7 +345,7 @@ def test_scenario_gone_or_changed_is_refused(tmp_path):
 
 def test_a_real_run_animates(tmp_path):
     """End to end: `stewart run` of a short `paper` and its animation, frames on the table's rows."""
-    from stewart.runner import RunOptions, run_scenario
+    from stewart.report.runner import RunOptions, run_scenario
     text = Path("scenarios/paper.toml").read_text().replace("duration = 4.0", "duration = 0.2")
     text = text.replace("start = 2.0", "start = 0.1").replace("stop = 2.01", "stop = 0.11")
     scenario = tmp_path / "short.toml"

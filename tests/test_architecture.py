@@ -27,19 +27,18 @@ SRC = ROOT / "src"
 DOC = ROOT / "docs" / "architecture.md"
 
 #: Bottom to top. Keys are module or package names under ``stewart``; a package entry covers every
-#: module under it, unless a longer entry names the module (``_jit.warmup`` is not a kernel). The command
+#: module under it, unless a longer entry names the module. The command
 #: line is the one package ``cli``, a module per command (see :func:`test_each_command_is_a_module_of_the_cli_package`).
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
-    ("foundation", ("errors", "names", "console", "styles", "_proc", "executor", "_lazy", "_version", "io", "shipped", "_jit")),
-    ("platform", ("platform", "platform_io", "presets")),
+    ("foundation", ("errors", "_internal", "io", "_jit")),
+    ("platform", ("platform", "presets")),
     ("kinematics", ("kinematics",)),
     ("dynamics", ("dynamics", "fast", "mujoco_plant")),
     ("control", ("control", "trajectory")),
-    ("simulation", ("simulation", "_jit.warmup")),  # the warm-up compiles the kernels by running simulate
+    ("simulation", ("simulation",)),
     ("analysis", ("analysis", "")),  # "": the package itself, whose lazy public names reach up to linearize
-    ("certify", ("certify", "analysis.workspace")),  # the workspace's certified map proves its cells' bounds
-    ("report", ("checks", "runner", "overrides", "plots", "viz", "campaign", "design", "reproduce",
-                "schema_docs")),
+    ("certify", ("certify",)),
+    ("report", ("report", "viz", "campaign", "design", "reproduce")),
     ("cli", ("cli", "__main__")),
 ]
 RANK = {name: i for i, (name, _) in enumerate(LAYERS)}
@@ -199,15 +198,12 @@ def test_imports_point_down_the_layers():
 
 
 def jit_kernel_imports() -> list[str]:
-    """The imports of other stewart modules by the kernels: the modules under ``stewart._jit`` whose
-    entry in LAYERS is ``_jit`` itself (one with an entry of its own, like the warm-up, drives the
-    kernels and is not one)."""
+    """The imports of other stewart modules by the kernels, the modules under ``stewart._jit``."""
     outside = []
     for path in sorted((SRC / "stewart" / "_jit").rglob("*.py")):
         mod = module_name(path)
-        if key_of(mod) == "_jit":
-            outside += [f"{where(path, line)}: {mod} imports {dep}" for dep, line in imports_of(path).items()
-                        if not dep.startswith("stewart._jit")]
+        outside += [f"{where(path, line)}: {mod} imports {dep}" for dep, line in imports_of(path).items()
+                    if not dep.startswith("stewart._jit")]
     return outside
 
 
@@ -216,15 +212,15 @@ def test_the_jit_kernels_import_no_other_stewart_module():
     # cache (and the compile time) to them
     outside = jit_kernel_imports()
     assert not outside, ("the kernels under stewart._jit import nothing else from stewart (a module that drives "
-                         "them, like _jit.warmup, gets an entry of its own in LAYERS):\n" + "\n".join(outside))
+                         "them, like the warm-up, lives in the layer it belongs to):\n" + "\n".join(outside))
 
 
 @pytest.mark.parametrize("module, layer", [
-    ("stewart.errors", "foundation"), ("stewart._jit.kernels", "foundation"), ("stewart._jit.warmup", "simulation"),
+    ("stewart.errors", "foundation"), ("stewart._jit.kernels", "foundation"), ("stewart.simulation.warmup", "simulation"),
     ("stewart.kinematics.legs", "kinematics"), ("stewart.cli.sweep", "cli"), ("stewart.cli.platform", "cli"),
-    ("stewart.campaign.runner", "report"), ("stewart.campaign.cli", "report"), ("stewart.cli", "cli"),
+    ("stewart.campaign.batches", "report"), ("stewart.campaign.cli", "report"), ("stewart.cli", "cli"),
     ("stewart", "analysis"), ("stewart.analysis.bounds", "analysis"),
-    ("stewart.analysis.workspace", "certify"), ("stewart.certify.envelope", "certify"), ("stewart.nowhere", None),
+    ("stewart.certify.workspace", "certify"), ("stewart.certify.envelope", "certify"), ("stewart.nowhere", None),
 ])
 def test_layer_of_reads_the_table(module, layer):
     assert layer_of(module) == layer
@@ -256,7 +252,6 @@ def test_a_kernel_that_imports_the_model_in_a_function_is_caught(tmp_path, monke
     jit = tmp_path / "src" / "stewart" / "_jit"
     jit.mkdir(parents=True)
     (jit / "kernels.py").write_text("from .sampling import x\n\ndef f():\n    from .. import presets\n")
-    (jit / "warmup.py").write_text("def f():\n    from .. import presets\n")  # a driver: its own entry in LAYERS
     (jit.parent / "presets.py").write_text("")
     monkeypatch.setitem(globals(), "SRC", tmp_path / "src")
     assert jit_kernel_imports() == ["src/stewart/_jit/kernels.py:4: stewart._jit.kernels imports stewart.presets"]
@@ -267,10 +262,10 @@ def test_a_lazy_public_name_counts_as_an_import_of_its_package(tmp_path, monkeyp
     pkg = tmp_path / "src" / "stewart" / "control"
     pkg.mkdir(parents=True)
     (pkg / "__init__.py").write_text(
-        "from .._lazy import lazy_names\n_WHERE = {**dict.fromkeys(('a', 'b'), 'gains'), 'c': '.registry'}\n"
+        "from .._internal.lazy import lazy_names\n_WHERE = {**dict.fromkeys(('a', 'b'), 'gains'), 'c': '.registry'}\n"
         "_MODULES = ('laws',)\nOTHER = {'d': 'not_a_module'}\n")
     monkeypatch.setitem(globals(), "SRC", tmp_path / "src")
-    assert imports_of(pkg / "__init__.py") == {"stewart._lazy": 1, "stewart.control.gains": 2,
+    assert imports_of(pkg / "__init__.py") == {"stewart._internal.lazy": 1, "stewart.control.gains": 2,
                                                "stewart.control.registry": 2, "stewart.control.laws": 3}
 
 

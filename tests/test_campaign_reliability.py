@@ -111,7 +111,7 @@ def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path):
 def test_tls_options_make_a_security_and_need_tls(tmp_path):
     from distributed.security import Security
 
-    from stewart.campaign.runner import tls_security
+    from stewart.campaign.batches import tls_security
 
     ca, cert = tmp_path / "ca.pem", tmp_path / "me.pem"
     ca.write_text("ca")
@@ -285,7 +285,7 @@ def test_a_dying_worker_is_retried_then_recorded_and_the_sweep_ends(tmp_path, mo
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(plugin), os.environ.get("PYTHONPATH", "")]))
     import stewart_test_killer
 
-    from stewart.campaign import runner
+    from stewart.campaign import batches as runner
 
     monkeypatch.setattr(runner, "run_batch", stewart_test_killer.run_batch_or_die)
     body = (
@@ -721,7 +721,7 @@ def test_the_watchdog_ignores_the_groups_ctrl_c_and_forgets_pids_of_a_closed_poo
     import signal as _signal
     import time as _time
 
-    from stewart.campaign.runner import _Reaper
+    from stewart.campaign.batches import _Reaper
 
     victim = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
     try:
@@ -745,7 +745,7 @@ def test_the_watchdog_ignores_the_groups_ctrl_c_and_forgets_pids_of_a_closed_poo
 
 
 def _proc_alive(pid):
-    from stewart._proc import pid_alive
+    from stewart._internal.processes import pid_alive
 
     return pid_alive(pid)
 

@@ -15,8 +15,7 @@ from scipy.integrate import quad
 import stewart as st
 from stewart.analysis.lyapunov import lyapunov_24
 from stewart.certify.arb import upper_bound
-from stewart.certify.inertia import mass_constants
-from stewart.certify.lyapunov import (
+from stewart.certify.decrease import (
     condition1_margin,
     dissipation_margin,
     disturbance_growth,
@@ -28,6 +27,7 @@ from stewart.certify.lyapunov import (
     sublevel_radius,
     sublevel_value,
 )
+from stewart.certify.inertia import mass_constants
 from stewart.certify.region import disturbance_speed, legs_within_stroke
 from stewart.control.functions import Tanh, sig
 from stewart.control.laws import adaptive_rate, bounded_wrench, lift_to_legs

@@ -178,7 +178,7 @@ def test_the_envelope_header_prints_a_constant_as_proven_only_when_it_was(scenar
 
 
 def test_check_says_what_theorem_1_covers_and_reads_the_initial_velocity(scenario, monkeypatch):
-    from stewart import checks
+    from stewart.report import checks
 
     scope = checks.theorem1_scope(replace(scenario, actuator_bandwidth=20.0, qdot0=np.full(6, 0.01)))
     assert "continuous-time closed loop (23)" in scope["covers"] and scope["control_period"] == scenario.control_period
@@ -199,7 +199,7 @@ def test_check_says_what_theorem_1_covers_and_reads_the_initial_velocity(scenari
 
 
 def test_check_cli_prints_what_theorem_1_is_about(monkeypatch):
-    from stewart import checks
+    from stewart.report import checks
 
     def scoped(sc, **kwargs):  # a report of the real layout without the proofs
         return {

@@ -15,7 +15,7 @@ from conftest import PAPER_Q0, PAPER_QD, table1_gains
 
 import stewart as st
 from stewart.analysis.theorem import V_M, chi, chi_matrix, default_region, theorem1_conditions
-from stewart.certify.theorem import theorem1_certified, v_m_upper
+from stewart.certify.conditions import theorem1_certified, v_m_upper
 from stewart.errors import ValidationError
 
 QD = PAPER_QD

@@ -19,13 +19,13 @@ from malformed import SCENARIO
 from test_design import stand_in  # noqa: F401  (a fixture: the stand-in certificate of the design tests)
 from typer.testing import CliRunner
 
+from stewart._internal.styles import controller_style
 from stewart.certify.envelope import certify_scenario as real_certify_scenario
 from stewart.cli import app
 from stewart.control import CONTROLLER_TYPES, BoundedController, family, lookup, registry
 from stewart.control.types import BUILT_IN
 from stewart.errors import ValidationError
 from stewart.simulation import build_controller, scenario_from_dict
-from stewart.styles import controller_style
 
 ROOT = Path(__file__).parents[1]
 TYPES = ROOT / "src" / "stewart" / "control" / "types"
@@ -35,7 +35,7 @@ runner = CliRunner()
 # -- the declarations --------------------------------------------------------------------------------
 def test_each_built_in_type_is_one_module_and_declares_its_keys_colour_and_compiled_kind():
     from stewart._jit import control_law
-    from stewart.presets import mathworks
+    from stewart.platform.presets import mathworks
 
     assert [k.name for k in BUILT_IN] == list(CONTROLLER_TYPES)[:5] == ["tcac", "ac", "tpd", "pd", "pid"]
     gains = {c["type"]: {k: v for k, v in c.items() if k not in ("name", "type")} for c in SCENARIO["controller"]}
@@ -81,7 +81,7 @@ def test_the_families_are_the_declared_flags():
 
 def test_each_type_documents_its_own_keys():
     """pd's KP is a gain in N/m, ac's a slope in 1/m: one description each, from its own model."""
-    from stewart import schema_docs
+    from stewart.report import schema_docs
 
     text = schema_docs.render()
     pd = text.split('#### `type = "pd"`')[1].split("\n#")[0]

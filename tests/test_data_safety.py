@@ -243,7 +243,7 @@ def test_mat_files_are_byte_stable(tmp_path):
 
 @pytest.mark.parametrize("code", [errno.ENOSPC, errno.EROFS])
 def test_disk_full_or_read_only_is_a_clean_exit_2_with_nothing_left(tmp_path, monkeypatch, code):
-    import stewart.runner as runner_mod
+    import stewart.report.runner as runner_mod
     scenario = _short_scenario(tmp_path / "s.toml")
 
     def failing_write(*args, **kwargs):

@@ -42,8 +42,8 @@ def _refused(res, *words: str) -> str:
 
 def _platform_file(path: Path, note: str = "# my platform, tuned by hand\n") -> Path:
     """The `mathworks` preset as a user's platform file, with a comment a rewrite would lose."""
-    from stewart.platform_io import platform_to_dict
-    from stewart.presets import by_name
+    from stewart.platform.presets import by_name
+    from stewart.platform.toml_file import platform_to_dict
 
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(note + tomli_w.dumps(platform_to_dict(by_name("mathworks"))))
@@ -78,7 +78,7 @@ def _track(path: Path) -> Path:
 
 
 def test_the_scenario_lists_every_file_it_reads_after_the_overrides(tmp_path):
-    from stewart.overrides import load_with_overrides
+    from stewart.report.overrides import load_with_overrides
 
     _platform_file(tmp_path / "plat" / "mine.toml")
     _track(tmp_path / "data" / "track.csv")
@@ -630,7 +630,7 @@ def test_an_existing_output_file_is_said_to_exist(tmp_path):
 
 @pytest.mark.parametrize("kind", ["missing", "folder", "fifo", "big"])
 def test_a_platform_file_that_cannot_be_read_is_said_to_be_what_it_is(tmp_path, kind):
-    from stewart.platform_io import MAX_FILE_BYTES, load_platform
+    from stewart.platform.toml_file import MAX_FILE_BYTES, load_platform
 
     path = tmp_path / "plant.toml"
     if kind == "folder":

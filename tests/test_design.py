@@ -36,7 +36,7 @@ from stewart.design.space import designed_gains, designed_spec
 from stewart.design.storage import check_storage, default_storage
 from stewart.design.study import sampler_seed, shares
 from stewart.errors import ValidationError
-from stewart.platform_io import read_toml
+from stewart.platform.toml_file import read_toml
 from stewart.simulation import (
     build_controller,
     load_scenario,
@@ -490,8 +490,8 @@ def test_a_study_begun_with_one_tolerance_for_all_axes_is_refused(tmp_path, stan
 
 
 def test_scenario_from_designed_toml_keeps_a_relative_plant_file_working(tmp_path, stand_in):
-    from stewart.platform_io import save_platform
-    from stewart.presets import by_name
+    from stewart.platform.presets import by_name
+    from stewart.platform.toml_file import save_platform
     (tmp_path / "plants").mkdir()
     save_platform(by_name("mathworks"), tmp_path / "plants" / "m.toml")
     data = read_toml(short_scenario_file(tmp_path, duration=0.5), "scenario")

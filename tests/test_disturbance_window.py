@@ -13,10 +13,10 @@ import pytest
 from stewart._jit.closed_loop import disturbance_at
 from stewart.campaign.expand import apply_overrides, apply_path, expand, load_campaign
 from stewart.errors import ValidationError
-from stewart.platform_io import read_toml
+from stewart.platform.toml_file import read_toml
 from stewart.simulation import scenario_from_dict, simulate
-from stewart.simulation.plants import interval_pieces
-from stewart.simulation.simulate import _disturbance_arrays
+from stewart.simulation.engines import interval_pieces
+from stewart.simulation.simulator import _disturbance_arrays
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "scenarios" / "paper.toml"  # its impulse: 5e4 N on each leg, 2.0 <= t < 2.01 s

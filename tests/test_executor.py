@@ -1,4 +1,4 @@
-"""The one executor (:mod:`stewart.executor`): the ``--scheduler``/``--workers`` grammar that
+"""The one executor (:mod:`stewart._internal.executor`): the ``--scheduler``/``--workers`` grammar that
 ``sweep``, ``design`` and ``reproduce`` share, its refusals on each command, and the guarantees of
 the process pool (a dead worker retried then recorded, no worker left after the ``with`` block,
 none left when the parent is SIGKILLed, the start-up hygiene)."""
@@ -17,10 +17,10 @@ import pytest
 from test_campaign_reliability import _campaign, _error_line
 from typer.testing import CliRunner
 
-from stewart._proc import pid_alive
+from stewart._internal.executor import GRAMMAR, LOCAL_KINDS, ProcessPool, WorkerDied, parse_scheduler, raise_if_died
+from stewart._internal.processes import pid_alive
 from stewart.cli import app
 from stewart.errors import ValidationError
-from stewart.executor import GRAMMAR, LOCAL_KINDS, ProcessPool, WorkerDied, parse_scheduler, raise_if_died
 
 ROOT = Path(__file__).parents[1]
 PAPER = ROOT / "scenarios" / "paper.toml"
@@ -282,7 +282,7 @@ def test_a_pool_of_no_workers_is_refused():
 
 PARENT = textwrap.dedent("""
     import sys, time
-    from stewart.executor import ProcessPool
+    from stewart._internal.executor import ProcessPool
     with ProcessPool(1) as pool:  # spawned: the worker is still importing when its parent dies
         def tell():
             if pool.pids():

@@ -24,8 +24,8 @@ from stewart.cli import app
 from stewart.control import BoundedGains, LegPID, diagonal
 from stewart.errors import ValidationError
 from stewart.platform import Platform
-from stewart.platform_io import MAX_DEPTH, load_platform, platform_from_dict, read_toml
-from stewart.presets import by_name, mathworks
+from stewart.platform.presets import by_name, mathworks
+from stewart.platform.toml_file import MAX_DEPTH, load_platform, platform_from_dict, read_toml
 from stewart.simulation import load_scenario, scenario_from_dict
 from stewart.simulation.scenario import FLAT_NAMES, ROW_BYTES, ControllerSpec, default_max_rows
 
@@ -491,7 +491,7 @@ def test_the_paper_scenarios_still_load():
 
 
 def test_platform_files_still_round_trip(tmp_path):
-    from stewart.platform_io import platform_to_dict
+    from stewart.platform.toml_file import platform_to_dict
     for name in ("mathworks", "liu-6-3"):
         plat = by_name(name)
         (tmp_path / f"{name}.toml").write_text(tomli_w.dumps(platform_to_dict(plat)))

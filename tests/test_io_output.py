@@ -11,7 +11,7 @@ from scipy.io import loadmat
 
 from stewart.errors import ValidationError
 from stewart.io.output import METADATA_KEY, column_unit, write_table
-from stewart.simulation.simulate import table_columns
+from stewart.simulation.simulator import table_columns
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -114,7 +114,7 @@ def test_run_writes_units_and_metadata_and_prints_units(tmp_path):
     import tomli_w
     from rich.console import Console
 
-    from stewart.runner import RunOptions, run_scenario
+    from stewart.report.runner import RunOptions, run_scenario
     data = tomllib.loads((ROOT / "scenarios" / "paper.toml").read_text())
     data["task"]["duration"] = 0.05
     data["disturbance"] = []
@@ -147,7 +147,7 @@ def test_a_moving_reference_measures_the_maneuver_along_its_samples():
     from types import SimpleNamespace
 
     from stewart.analysis.metrics import maneuver_tolerance
-    from stewart.runner import _desired_path
+    from stewart.report.runner import _desired_path
 
     class Circle:  # q_d(t): a 0.1 m circle in X, Y and a 0.3 rad swing in gamma, starting at q0
         constant = False

@@ -13,11 +13,12 @@ import gc
 import numpy as np
 import pytest
 
-from stewart import fast, presets
+from stewart import fast
 from stewart._jit import kernels as K
 from stewart.dynamics import bias_forces, forward_dynamics, gravity, gravity_regressor, mass_matrix
 from stewart.errors import SingularPoseError, ValidationError
 from stewart.kinematics import jacobian
+from stewart.platform import presets
 
 RTOL = 1e-12
 ATOL_REL = 1e-12  # atol = ATOL_REL * max|ref| of the state

@@ -1,4 +1,4 @@
-"""The warm-up of the compiled kernels (stewart._jit.warmup), in this process: what each piece
+"""The warm-up of the compiled kernels (stewart.simulation.warmup), in this process: what each piece
 builds, the cache test, and how the parallel warm-up splits the work and ends its helpers. No
 helper process is started here (the kill tests in test_kill_matrix.py start real ones)."""
 
@@ -16,9 +16,11 @@ import pytest
 from numba import njit, typeof, types
 
 import stewart
-from stewart import fast, presets
-from stewart._jit import closed_loop, sampling, warmup
+from stewart import fast
+from stewart._jit import closed_loop, sampling
 from stewart._jit.kernels import pack
+from stewart.platform import presets
+from stewart.simulation import warmup
 
 #: The batch kernels behind the analysis piece's calls (fast.jacobian etc. on a (2, 6) batch).
 ANALYSIS_KERNELS = (fast._jacobian_batch, fast._gravity_regressor_batch, fast._mass_matrix_batch)

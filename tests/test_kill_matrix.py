@@ -338,8 +338,8 @@ def test_run_sigkill_then_the_next_run_cleans_up(tmp_path, started):
 # -- stewart reproduce --------------------------------------------------------------------------
 
 def _is_warm_up_helper(cmdline: str) -> bool:
-    """A `python -c` helper of stewart._jit.warmup (or a multiprocessing child, as it once was)."""
-    return "stewart._jit.warmup" in cmdline or "spawn_main" in cmdline
+    """A `python -c` helper of stewart.simulation.warmup (or a multiprocessing child, as it once was)."""
+    return "stewart.simulation.warmup" in cmdline or "spawn_main" in cmdline
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["SIGTERM", "SIGKILL"])

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import stewart as st
-from stewart.simulation.plants import interval_pieces
+from stewart.simulation.engines import interval_pieces
 from stewart.simulation.scenario import ActuatorFault
 
 ROOT = Path(__file__).parents[1]

@@ -118,7 +118,7 @@ def _stewart(inst: dict, *args, timeout: float = 600) -> subprocess.CompletedPro
 
 def test_the_installed_package_is_the_one_imported_and_holds_every_shipped_file(installed):
     site = installed["site"].resolve()
-    lines = _python(installed, "import stewart, stewart.shipped as s\n"
+    lines = _python(installed, "import stewart, stewart._internal.shipped as s\n"
                                "print(stewart.__file__)\n"
                                "print(s.shipped_dir('scenario'))\n"
                                "print(s.shipped_dir('campaign'))\n").splitlines()

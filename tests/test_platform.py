@@ -4,7 +4,7 @@ import pytest
 import stewart as st
 from stewart.errors import ValidationError
 from stewart.platform import LegBody, Platform, RigidBody
-from stewart.platform_io import load_platform, platform_from_dict, platform_to_dict, save_platform
+from stewart.platform.toml_file import load_platform, platform_from_dict, platform_to_dict, save_platform
 
 
 def _kwargs(p: Platform) -> dict:

@@ -10,14 +10,14 @@ from typer.testing import CliRunner
 from stewart.cli.platform import platform_app
 from stewart.errors import ValidationError
 from stewart.platform import LegBody, RigidBody
-from stewart.platform_io import load_platform, platform_to_dict
-from stewart.presets import (
+from stewart.platform.presets import (
     DEMO_DENSITY,
     circular,
     circular_points,
     cylinder_inertia,
     mathworks,
 )
+from stewart.platform.toml_file import load_platform, platform_to_dict
 
 MW_ARGS = (3.0, 1.0, 2.5, 10.0, 2.0)
 

@@ -1,5 +1,5 @@
 """The simulation loop in bounded compiled calls (same numbers as one call), the controller
-argument of `simulate`, and the worker-process helpers of :mod:`stewart._proc`. The commands
+argument of `simulate`, and the worker-process helpers of :mod:`stewart._internal.processes`. The commands
 themselves, killed at every moment, are in test_kill_matrix.py."""
 
 from __future__ import annotations
@@ -19,12 +19,12 @@ import numpy as np
 import pytest
 
 import stewart as st
-from stewart import _proc
+from stewart._internal import processes as _proc
 from stewart._jit import closed_loop
 from stewart.simulation import build_controller, scenario_from_dict, simulate
 
 ROOT = Path(__file__).parents[1]
-simulate_module = importlib.import_module("stewart.simulation.simulate")
+simulate_module = importlib.import_module("stewart.simulation.simulator")
 
 
 def _scenario(stroke=None, **sections):
@@ -199,7 +199,7 @@ def test_sigterm_turned_into_another_error_by_a_library_still_exits_143(monkeypa
     """numba's cache writer, interrupted by SIGTERM mid-compile, raises RuntimeError instead of
     letting Terminated through: the command must still end as terminated (143), not as a crash."""
     import stewart.cli as cli
-    from stewart import _proc
+    from stewart._internal import processes as _proc
 
     def app():
         try:

@@ -13,7 +13,7 @@ from test_animate import _expected_top, _no_remote_request
 from test_animate import _segments as _leg_ends  # (6, 2, 3): base and top end of each leg
 from test_animate import sent_figure as _figure
 
-from stewart import presets
+from stewart.platform import presets
 from stewart.reproduce.animation import DEMO_CONTROLLERS, DIV_ID, FPS, animation_block
 from stewart.reproduce.runs import SCENARIO_DIR
 from stewart.simulation import load_scenario, simulate

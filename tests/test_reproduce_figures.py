@@ -1,4 +1,4 @@
-"""The reproduction's figures tell the truth: one style per controller (that of stewart.styles),
+"""The reproduction's figures tell the truth: one style per controller (that of stewart._internal.styles),
 forces on linear axes with the limit drawn (and an inset when they stay far below it), errors never
 mixing m and rad, units on every axis, and status labels inside the figure."""
 
@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from matplotlib.colors import to_rgba
 
+from stewart._internal.styles import LIMIT_STYLE, controller_style
 from stewart.reproduce import figures as F
-from stewart.reproduce import workspace as W
-from stewart.styles import LIMIT_STYLE, controller_style
+from stewart.reproduce import workspace_section as W
 
 matplotlib.use("Agg")
 

@@ -10,7 +10,7 @@ import pytest
 from malformed import SCENARIO
 
 from stewart.errors import ValidationError
-from stewart.presets import mathworks
+from stewart.platform.presets import mathworks
 from stewart.simulation import ControllerSpec, scenario_from_dict
 from stewart.simulation.scenario import (
     FLAT_NAMES,

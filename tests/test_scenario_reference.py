@@ -97,7 +97,7 @@ def test_controller_keys_follow_the_registry():
 def test_set_point_tools_refuse_a_tracking_scenario(tmp_path):
     sc = scenario_from_dict(BASE)
     from stewart.certify.envelope import certify_scenario
-    from stewart.checks import check_scenario
+    from stewart.report.checks import check_scenario
     for call in (lambda: check_scenario(sc), lambda: certify_scenario(sc, "PD")):
         with pytest.raises(ValidationError) as err:
             call()

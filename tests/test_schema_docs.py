@@ -1,14 +1,14 @@
-"""docs/schemas.md is what stewart.schema_docs renders from the pydantic models (so it cannot drift)."""
+"""docs/schemas.md is what stewart.report.schema_docs renders from the pydantic models (so it cannot drift)."""
 
 import runpy
 from pathlib import Path
 
 import pytest
 
-from stewart import schema_docs
 from stewart.control import CONTROLLER_TYPES
 from stewart.control.types import BUILT_IN
-from stewart.platform_io import PlatformSchema
+from stewart.platform.toml_file import PlatformSchema
+from stewart.report import schema_docs
 from stewart.simulation.scenario import _ScenarioFile
 from stewart.trajectory import REFERENCE_TYPES
 
@@ -18,12 +18,12 @@ DOCS = Path(__file__).resolve().parents[1] / "docs" / "schemas.md"
 def test_committed_schemas_md_is_current():
     rendered = schema_docs.render()
     assert DOCS.read_text(encoding="utf-8") == rendered, (
-        "docs/schemas.md is stale: regenerate it with `python -m stewart.schema_docs > docs/schemas.md`")
+        "docs/schemas.md is stale: regenerate it with `python -m stewart.report.schema_docs > docs/schemas.md`")
 
 
-@pytest.mark.filterwarnings("ignore:'stewart.schema_docs' found in sys.modules:RuntimeWarning")  # re-run in place
+@pytest.mark.filterwarnings("ignore:'stewart.report.schema_docs' found in sys.modules:RuntimeWarning")  # re-run in place
 def test_python_m_prints_the_same_markdown(capsys):
-    runpy.run_module("stewart.schema_docs", run_name="__main__")  # what `python -m stewart.schema_docs` runs
+    runpy.run_module("stewart.report.schema_docs", run_name="__main__")  # what `python -m stewart.report.schema_docs` runs
     assert capsys.readouterr().out == schema_docs.render()
 
 

@@ -11,11 +11,8 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-import stewart.shipped as shipped_mod
-from stewart.campaign import load_campaign, load_campaign_spec
-from stewart.cli import app
-from stewart.errors import ValidationError
-from stewart.shipped import (
+import stewart._internal.shipped as shipped_mod
+from stewart._internal.shipped import (
     describe,
     resolve,
     resolve_campaign,
@@ -23,6 +20,9 @@ from stewart.shipped import (
     shipped,
     shipped_dir,
 )
+from stewart.campaign import load_campaign, load_campaign_spec
+from stewart.cli import app
+from stewart.errors import ValidationError
 from stewart.simulation import load_scenario
 
 runner = CliRunner()
@@ -157,7 +157,7 @@ def test_help_says_a_shipped_name_will_do():
 
 @pytest.mark.subprocess
 def test_the_list_modules_import_no_numerical_library():
-    code = ("import sys, stewart\nbefore = set(sys.modules)\nimport stewart.cli.list_shipped, stewart.shipped\n"
+    code = ("import sys, stewart\nbefore = set(sys.modules)\nimport stewart.cli.list_shipped, stewart._internal.shipped\n"
             "print(sorted(m for m in set(sys.modules) - before if m.split('.')[0] in ('numpy', 'scipy', 'numba')))")
     res = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0 and res.stdout.strip() == "[]", res.stdout + res.stderr

@@ -91,8 +91,10 @@ except SystemExit as stop:
 
 def test_every_public_name_resolves_to_its_home_modules_object():
     import stewart
-    from stewart import analysis, dynamics, kinematics, platform, presets, simulation
+    from stewart import analysis, dynamics, kinematics, simulation
     from stewart.analysis import linearize as linearize_module
+    from stewart.platform import bodies as platform
+    from stewart.platform import presets
     home = {**dict.fromkeys(("Platform", "RigidBody", "LegBody"), platform),
             **dict.fromkeys(("load_scenario", "simulate", "SimResult"), simulation),
             **dict.fromkeys(("linearize", "Linearization"), linearize_module)}
@@ -148,7 +150,7 @@ def test_reading_and_checking_a_scenario_loads_no_numba(tmp_path):
     bad.write_text((ROOT / "scenarios" / "paper.toml").read_text().replace("LP1 = ", "LPX1 = "))
     code = f"""
 from stewart.errors import ValidationError
-from stewart.overrides import load_with_overrides
+from stewart.report.overrides import load_with_overrides
 from stewart.simulation import build_controller, load_scenario
 sc = load_scenario("scenarios/paper.toml")
 assert [build_controller(c) for c in sc.controllers]

@@ -9,7 +9,7 @@ and ``stewart.simulate`` work as ever, and load what that name needs.
 
 from importlib import import_module
 
-from ._version import __version__ as __version__  # the public name; its home is _version (foundation)
+from ._internal.version import __version__ as __version__  # the public name; its home is _internal.version
 from .errors import ForwardKinematicsError, SingularPoseError, StewartError, ValidationError
 
 #: Where each lazily imported public name lives: the module, relative to this package.

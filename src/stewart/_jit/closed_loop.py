@@ -22,8 +22,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .dynamics import _forward_dynamics
-from .kinematics import _workspace
+from .packed_dynamics import _forward_dynamics
+from .packed_kinematics import _workspace
 from .sampling import (
     RUNAWAY_RATE,
     STATUS_COMPLETED,
@@ -108,7 +108,7 @@ CHUNK_RK4_STEPS = 8192
 
 def stage_scratch(ws):
     """Scratch for :func:`advance_interval` around the model workspace ``ws``
-    (:func:`stewart._jit.kinematics.workspace_views`): ``(ws, k1, k2, k3, k4, xt, force, dist)``,
+    (:func:`stewart._jit.packed_kinematics.workspace_views`): ``(ws, k1, k2, k3, k4, xt, force, dist)``,
     the RK4 stages and the stage state (12,), the force and the disturbance (6,). Plain Python, so
     that the warm-up builds the very tuple the compiled loop builds (:func:`work_arrays`)."""
     return (ws, np.empty(12), np.empty(12), np.empty(12), np.empty(12), np.empty(12), np.empty(6), np.empty(6))

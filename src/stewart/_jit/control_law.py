@@ -29,9 +29,9 @@ from math import sqrt, tanh
 import numpy as np
 from numba import njit
 
-from .dynamics import _gravity_from_regressor, _regressor_from_geometry
-from .kinematics import _workspace
-from .kinematics import pose_geometry as _pose_geometry
+from .packed_dynamics import _gravity_from_regressor, _regressor_from_geometry
+from .packed_kinematics import _workspace
+from .packed_kinematics import pose_geometry as _pose_geometry
 
 __all__ = ["control_step", "inverse_or_none", "cond_frobenius", "KIND_BOUNDED", "KIND_PID", "KIND_LINEAR_PD", "BOUNDED_LAYOUT",
            "PID_LAYOUT", "PD_LAYOUT", "layout_offsets", "pack_params", "REF_ROWS", "REF_QD", "REF_QD_DOT", "REF_FF",

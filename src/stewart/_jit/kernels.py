@@ -10,8 +10,8 @@ the outputs it is given and allocates one small scratch buffer; the ``*_batch_in
 allocate it once and loop over the rows of (N, 6) inputs.
 
 The model itself is in three modules, one idea each: :mod:`stewart._jit.packed_model` (the platform
-as one array, :func:`pack`), :mod:`stewart._jit.kinematics` (the pose geometry and J) and
-:mod:`stewart._jit.dynamics` (M, h, Y, G and forward dynamics). This module re-exports the layout
+as one array, :func:`pack`), :mod:`stewart._jit.packed_kinematics` (the pose geometry and J) and
+:mod:`stewart._jit.packed_dynamics` (M, h, Y, G and forward dynamics). This module re-exports the layout
 and :func:`pack`, which the Python layers read from here.
 """
 
@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .dynamics import (
+from .packed_dynamics import (
     _bias_from_geometry_outlined,
     _forward_dynamics_outlined,
     _gravity_from_regressor_outlined,
@@ -30,7 +30,7 @@ from .dynamics import (
     _terms_outlined,
     _world_inertia_outlined,
 )
-from .kinematics import _workspace, pose_geometry
+from .packed_kinematics import _workspace, pose_geometry
 from .packed_model import (
     BASE,
     GRAVITY,

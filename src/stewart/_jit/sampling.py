@@ -20,8 +20,8 @@ import numpy as np
 from numba import njit
 
 from .control_law import REF_QD, cond_frobenius, control_step, inverse_or_none
-from .kinematics import _workspace
-from .kinematics import pose_geometry as _pose_geometry
+from .packed_kinematics import _workspace
+from .packed_kinematics import pose_geometry as _pose_geometry
 
 __all__ = ["legs_along", "STATUS_COMPLETED", "STATUS_SINGULAR", "STATUS_DIVERGED", "STATUS_STOPPED", "STATUS_FK_FAILED",
            "STATUS_STROKE", "RUNAWAY_RATE", "STATUS_NAMES", "sample_step", "runaway", "leg_lengths_into", "fk_newton",

@@ -1,7 +1,7 @@
 """Analysis on top of the model and the controllers: plant summaries, run metrics, the a-priori
 force bound (39), Theorem 1's conditions and the Lyapunov function (24)."""
 
-from .._lazy import lazy_names
+from .._internal.lazy import lazy_names
 
 #: Where each name lives; imported on first use, so that `stewart run` (which needs the metrics
 #: only) does not load scipy.optimize and scipy.integrate for the bounds and the Lyapunov function.
@@ -9,7 +9,7 @@ _WHERE = {**dict.fromkeys(("ForceBound", "force_bound", "force_bound_along", "fo
           **dict.fromkeys(("lyapunov_24", "lyapunov_along_table", "lyapunov_lower_bound_positive",
                            "tanh_sig_integral_rows"), "lyapunov"),
           **dict.fromkeys(("maneuver_tolerance", "run_metrics", "settling_time"), "metrics"),
-          **dict.fromkeys(("PlantSummary", "plant_summary"), "plant"),
+          **dict.fromkeys(("PlantSummary", "plant_summary"), "plant_facts"),
           **dict.fromkeys(("V_M", "chi", "chi_matrix", "default_region", "mass_bounds", "theorem1_conditions",
                            "xi_chi_estimate"), "theorem")}
 

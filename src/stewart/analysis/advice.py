@@ -20,7 +20,7 @@ above the target.
 sampled ``m_bar``, ``mu_M`` and ``xi_chi`` (a violation is always shown with them), and the advice
 makes the condition hold with them with the margin the sampled verdict asks of a pass
 (:data:`stewart.analysis.theorem.MARGIN`). That takes the condition out of "violated"; "satisfied"
-still needs the proven constants (:mod:`stewart.certify.theorem`), which a wide region may not give.
+still needs the proven constants (:mod:`stewart.certify.conditions`), which a wide region may not give.
 
 * Condition 1, ``m_bar eps^2 <= lambda_min(LP1) / lambda_max(KP1)``: the largest epsilon, the LP1
   to raise to, or the KP1 to lower to, each in closed form.

@@ -3,7 +3,7 @@ processes or a Dask cluster, stored as a resumable Parquet dataset (``stewart sw
 
 Modules: :mod:`.spec` (the campaign file and its semantics), :mod:`.expand` (runs and their ids),
 :mod:`.execute` (the run function and the row's columns), :mod:`.store` (the dataset),
-:mod:`.runner` (schedulers, batches, resume), :mod:`.summary` (tables and figures).
+:mod:`.batches` (schedulers, batches, resume), :mod:`.summary` (tables and figures).
 The names below are imported on first use, so that ``stewart --help`` stays fast. The run list of
 a campaign is ``stewart.campaign.expand.expand(load_campaign(path))`` (``expand`` is also the module).
 
@@ -12,7 +12,7 @@ a campaign is ``stewart.campaign.expand.expand(load_campaign(path))`` (``expand`
 from importlib import import_module
 
 _WHERE = {"Campaign": "expand", "RunSpec": "expand", "load_campaign": "expand",
-          "run_campaign": "runner", "CampaignSpec": "spec", "load_campaign_spec": "spec",
+          "run_campaign": "batches", "CampaignSpec": "spec", "load_campaign_spec": "spec",
           "read_runs": "store", "read_manifest": "store", "summarize": "summary"}
 
 __all__ = sorted(_WHERE)

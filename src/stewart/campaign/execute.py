@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from .._proc import init_worker
+from .._internal.processes import init_worker
 from ..simulation import Scenario, build_controller, simulate
 from .expand import RunSpec
 from .spec import SettlingTolerance, tol_name

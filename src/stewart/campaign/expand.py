@@ -33,8 +33,8 @@ from typing import Any
 
 import numpy as np
 
+from .._internal.names import check_name
 from ..errors import ValidationError
-from ..names import check_name
 from ..simulation import Scenario, scenario_from_dict
 from .spec import AxisSpec, CampaignSpec, campaign_spec_from_dict, read_campaign_toml, split_path
 
@@ -302,7 +302,7 @@ def load_campaign(path: str | Path) -> Campaign:
     ValidationError
         Naming the campaign file and the key (``axis[i].path`` for a path the scenario lacks).
     """
-    from ..shipped import resolve_campaign, resolve_scenario
+    from .._internal.shipped import resolve_campaign, resolve_scenario
     path = resolve_campaign(path)
     source = str(path)
     spec = campaign_spec_from_dict(read_campaign_toml(path, "campaign", "CAMPAIGN"), source)

@@ -55,7 +55,7 @@ Semantics
   boolean, a float or a string; a number key takes an integer or a float, not a boolean or a
   string. Integers stay within 64 bits (``0 <= seed < 2**64``, values within int64), numbers are finite,
   a uniform or normal axis must draw finite values (``low = -1e308, high = 1e308`` is refused).
-  ``name`` is a safe name (:mod:`stewart.names`); strings are capped (paths 256 characters, string
+  ``name`` is a safe name (:mod:`stewart._internal.names`); strings are capped (paths 256 characters, string
   values 256, ``base`` 4096).
 * **Settling tolerances** (``tolerances``, at most 100) are per axis or relative to the maneuver,
   never one number for all six axes (it would be metres on X, Y, Z and radians on beta, gamma,
@@ -91,9 +91,9 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 from pydantic import ValidationError as PydanticValidationError
 
+from .._internal.names import SafeName
 from ..errors import ValidationError
-from ..names import SafeName
-from ..platform_io import raise_from_pydantic, read_toml
+from ..platform.toml_file import raise_from_pydantic, read_toml
 
 __all__ = [
     "AxisSpec",
@@ -459,7 +459,7 @@ def _check_consistent(spec: CampaignSpec, source: str | None) -> None:
 
 
 def read_campaign_toml(path: Path, what: str, field: str, source: str | None = None) -> dict[str, Any]:
-    """:func:`stewart.platform_io.read_toml` (which refuses folders, devices, non-UTF-8 bytes, deep
+    """:func:`stewart.platform.toml_file.read_toml` (which refuses folders, devices, non-UTF-8 bytes, deep
     nesting...); for a file the campaign refers to (``source`` given), the error names the
     campaign's key ``field`` that led there."""
     try:
@@ -473,7 +473,7 @@ def read_campaign_toml(path: Path, what: str, field: str, source: str | None = N
 
 def load_campaign_spec(path: str | Path) -> CampaignSpec:
     """Read and validate a campaign TOML file, or the shipped campaign of that name (``"payload"``)."""
-    from ..shipped import resolve_campaign
+    from .._internal.shipped import resolve_campaign
 
     path = resolve_campaign(path)
     return campaign_spec_from_dict(read_campaign_toml(path, "campaign", "CAMPAIGN"), source=str(path))

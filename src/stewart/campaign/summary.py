@@ -229,7 +229,7 @@ def _axis_label(path: str) -> str:
 def _axis_figure(path, axis, values, ctrl, names, success, settle, tol) -> Path:
     from matplotlib.ticker import MaxNLocator
 
-    from ..styles import controller_style
+    from .._internal.styles import controller_style
     groups = _groups(axis, values)
     numeric = _numeric(values)
     on_axis = np.array([v is not None for v in values])
@@ -299,7 +299,7 @@ def _save(fig, path: Path) -> None:
 def _peak_figure(path, ctrl, names, peak, limit) -> Path:
     from matplotlib.ticker import MaxNLocator
 
-    from ..styles import LIMIT_STYLE, controller_style
+    from .._internal.styles import LIMIT_STYLE, controller_style
     one_limit = np.unique(limit[np.isfinite(limit)]).size <= 1
     fig, ax = plt.subplots(1, len(names), figsize=(4.5 * len(names), 3.6), sharex=True, sharey=True,
                            squeeze=False, constrained_layout=True)

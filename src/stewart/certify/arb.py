@@ -18,7 +18,7 @@ import numpy as np
 from flint import arb, arb_mat, ctx
 
 from ..errors import ValidationError
-from ..platform import MAX_MAGNITUDE
+from ..platform.bodies import MAX_MAGNITUDE
 
 __all__ = ["box_balls", "upper_abs", "lower_bound", "upper_bound", "ball_upper", "ball_lower", "to_arb_mat",
            "midpoints", "radii",

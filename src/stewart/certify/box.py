@@ -64,7 +64,7 @@ def scenario_box(scenario: Scenario, lower=None, upper=None) -> tuple[np.ndarray
     if (lower is None) != (upper is None):
         raise ValidationError("--box", (lower, upper), "both LOWER and UPPER, or neither")
     if lower is None and scenario.tracking:
-        from ..simulation.simulate import reference_samples
+        from ..simulation.simulator import reference_samples
         path = np.vstack([scenario.q0, reference_samples(scenario, scenario.n_steps + 1)[0]])
         return default_region(path.min(axis=0), path.max(axis=0))
     if lower is None:

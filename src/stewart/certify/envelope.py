@@ -38,8 +38,7 @@ from ..kinematics.legs import jacobian
 from ..simulation import Scenario, build_controller
 from .arb import ball_upper
 from .bound import Certificate, force_bound
-from .inertia import mass_constants, xi_chi_bound
-from .lyapunov import (
+from .decrease import (
     condition1_margin,
     dissipation_margin,
     disturbance_growth,
@@ -49,6 +48,7 @@ from .lyapunov import (
     sublevel_radius,
     sublevel_value,
 )
+from .inertia import mass_constants, xi_chi_bound
 from .region import disturbance_speed, legs_within_stroke
 
 __all__ = ["Link", "Envelope", "certify_scenario", "scenario_assumptions", "loop_assumptions", "Uncovered", "sampled_loop_note",
@@ -452,7 +452,7 @@ def certify_scenario(scenario: Scenario, controller: str, max_iterations: int = 
             break
     theorem1 = None
     if theorem and mass.m_low > 0:
-        from .theorem import theorem1_certified
+        from .conditions import theorem1_certified
         theorem1 = theorem1_certified(pb.plant, pb.gains, pb.q0, pb.qd, phi_true=pb.plant.phi, region=region,
                                       samples=500, chi_samples=100, mass_leaves=int(mass_leaves),
                                       chi_leaves=int(xi_leaves))

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import typer
 
-from ..console import error_console, fail
+from .._internal.console import error_console, fail
 
 # the modules, not their functions, are the package's attributes: `stewart.cli.design` stays the
 # module, so that patching or importing from it reaches what the command uses
@@ -134,7 +134,7 @@ def main() -> None:
     """Entry point. SIGTERM unwinds like Ctrl-C (temporary outputs are removed) and exits 143."""
     import sys
 
-    from .._proc import EXIT_SIGTERM, Terminated, terminate_as_interrupt, termination_seen
+    from .._internal.processes import EXIT_SIGTERM, Terminated, terminate_as_interrupt, termination_seen
 
     terminate_as_interrupt()
     try:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from ..console import fail, out_console
+from .._internal.console import fail, out_console
 from ..errors import StewartError, ValidationError
 from .common import FORCE_FILE_HELP
 

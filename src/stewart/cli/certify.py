@@ -9,7 +9,7 @@ from pathlib import Path
 import typer
 from rich.markup import escape
 
-from ..console import fail, out_console
+from .._internal.console import fail, out_console
 from ..errors import StewartError
 from .common import pose_list, scenario_arg, sets_option
 
@@ -53,7 +53,7 @@ def certify(
     from ..certify.box import certify_box, scenario_box
     from ..certify.envelope import certify_scenario
     from ..errors import ValidationError
-    from ..overrides import load_with_overrides
+    from ..report.overrides import load_with_overrides
 
     try:
         if not 0 < rel_gap <= 10:

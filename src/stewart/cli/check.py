@@ -1,5 +1,5 @@
 """``stewart check``: before simulating, the path's singularities, the a-priori force bounds,
-Theorem 1's conditions and the advice on what to change (:func:`stewart.checks.check_scenario`),
+Theorem 1's conditions and the advice on what to change (:func:`stewart.report.checks.check_scenario`),
 printed as text or as JSON."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from pathlib import Path
 import typer
 from rich.markup import escape
 
-from ..console import fail, out_console
+from .._internal.console import fail, out_console
 from ..errors import StewartError
 from .common import scenario_arg, sets_option
 
@@ -31,9 +31,9 @@ def check(
 ) -> None:
     """Before simulating: the path's singularities, the a-priori force bounds, Theorem 1's conditions,
     and for whatever fails, which gain to change and to what."""
-    from ..checks import check_scenario, failed_checks, report_json
     from ..errors import ValidationError
-    from ..overrides import load_with_overrides
+    from ..report.checks import check_scenario, failed_checks, report_json
+    from ..report.overrides import load_with_overrides
 
     try:
         if samples < 1 or samples > 10_000_000:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import typer
 
-from ..shipped import scenario_argument
+from .._internal.shipped import scenario_argument
 
 __all__ = [
     "SET_HELP",
@@ -44,7 +44,7 @@ CONNECT_TIMEOUT_HELP = "Seconds a tcp:// or tls:// scheduler has to answer."
 
 def scenario_arg():
     """The SCENARIO argument of ``run``, ``check``, ``certify`` and ``design``: a file or a shipped
-    name, resolved to a path when the command line is parsed (:func:`stewart.shipped.scenario_argument`)."""
+    name, resolved to a path when the command line is parsed (:func:`stewart._internal.shipped.scenario_argument`)."""
     return typer.Argument(..., help=SCENARIO_HELP, parser=scenario_argument)
 
 

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import typer
 
-from ..console import fail, wide_console
+from .._internal.console import fail, wide_console
+from .._internal.executor import SCHEDULER_HELP
 from ..errors import StewartError
-from ..executor import SCHEDULER_HELP
 from .common import (
     CONNECT_TIMEOUT_HELP,
     FORCE_FOLDER_HELP,

@@ -13,9 +13,9 @@ def list_shipped(paths: bool = typer.Option(False, "--paths", help="Also print w
     campaign file takes its name."""
     from rich.markup import escape
 
-    from ..console import fail, out_console
+    from .._internal.console import fail, out_console
+    from .._internal.shipped import KINDS, shipped
     from ..errors import StewartError
-    from ..shipped import KINDS, shipped
 
     try:
         items = shipped()

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from ..console import fail, out_console
+from .._internal.console import fail, out_console
 from ..errors import StewartError, ValidationError
 
 __all__ = ["DEFAULT_MJCF_TIMESTEP", "model"]
@@ -36,7 +36,7 @@ def model(
 
     from ..analysis import plant_summary
     from ..io import check_new_file, write_new_file
-    from ..platform_io import platform_from_spec as _platform  # one rule for "a preset name or a TOML file"
+    from ..platform.toml_file import platform_from_spec as _platform  # one rule for "a preset name or a TOML file"
 
     try:
         plat = _platform(platform)
@@ -77,7 +77,7 @@ def model(
     )
     try:
         if save is not None:
-            from ..platform_io import save_platform
+            from ..platform.toml_file import save_platform
 
             save_platform(plat, save, force=force)
             out.print(f"wrote {escape(str(save))}")

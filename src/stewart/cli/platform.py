@@ -3,7 +3,7 @@
 Every option but ``--out`` has the MathWorks demo's value as its default, so
 ``stewart platform new --out plant.toml`` writes the demo's platform with its bodies computed
 from the demo's dimensions (docs/platforms.md). The file is written by
-:func:`stewart.platform_io.save_platform`: a new file only, unless ``--force`` (which still never
+:func:`stewart.platform.toml_file.save_platform`: a new file only, unless ``--force`` (which still never
 replaces a folder, symlink, FIFO or device).
 """
 
@@ -13,7 +13,7 @@ from pathlib import Path
 
 import typer
 
-from ..console import fail, out_console
+from .._internal.console import fail, out_console
 from ..errors import StewartError
 from .common import FORCE_FILE_HELP
 
@@ -63,8 +63,8 @@ def new(
 ) -> None:
     """Write a circular hexapod (the MathWorks construction) as a platform TOML file."""
     from ..io import OutputError, check_new_file
-    from ..platform_io import save_platform
-    from ..presets import circular, circular_singular_error
+    from ..platform.presets import circular, circular_singular_error
+    from ..platform.toml_file import save_platform
 
     try:
         check_new_file(out, force, option="--out")  # a bad --out is refused before anything is computed

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from ..console import fail, wide_console
+from .._internal.console import fail, wide_console
 from ..errors import StewartError
 from .common import OUT_FOLDER_HELP, WORKERS_HELP
 
@@ -35,7 +35,7 @@ def reproduce(
     ),
 ) -> None:
     """Reproduce the paper: all runs, Figs. 2-6 analogues, report.md and report.html with verdicts."""
-    from ..executor import LOCAL_KINDS, parse_scheduler
+    from .._internal.executor import LOCAL_KINDS, parse_scheduler
 
     try:  # before the heavy imports below, so that a mistyped option answers at once
         pool = parse_scheduler(scheduler, workers, allowed=LOCAL_KINDS)

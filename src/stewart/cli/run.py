@@ -1,4 +1,4 @@
-"""``stewart run``: simulate a scenario into an output folder (:func:`stewart.runner.run_scenario`)."""
+"""``stewart run``: simulate a scenario into an output folder (:func:`stewart.report.runner.run_scenario`)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from ..console import fail, wide_console
+from .._internal.console import fail, wide_console
 from ..errors import StewartError
 from .common import FORCE_FOLDER_HELP, OUT_FOLDER_HELP, scenario_arg, sets_option
 
@@ -31,7 +31,7 @@ def run(
     figure: bool = typer.Option(False, "--figure/--no-figure", help="Also draw DIR/runs.png (matplotlib: about 1.3 s more)."),
 ) -> None:
     """Simulate a scenario: DIR/<controller>.csv and DIR/summary.json (and DIR/runs.png with --figure)."""
-    from ..runner import RunOptions, run_scenario
+    from ..report.runner import RunOptions, run_scenario
 
     try:
         opts = RunOptions(

@@ -1,4 +1,4 @@
-"""``stewart sweep``: run or resume a campaign (:func:`stewart.campaign.runner.run_campaign`), or summarise one
+"""``stewart sweep``: run or resume a campaign (:func:`stewart.campaign.batches.run_campaign`), or summarise one
 (:func:`stewart.campaign.summary.summarize`)."""
 
 from __future__ import annotations
@@ -7,10 +7,10 @@ from pathlib import Path
 
 import typer
 
-from ..console import fail, wide_console
+from .._internal.console import fail, wide_console
+from .._internal.executor import SCHEDULER_HELP, check_connect_timeout
+from .._internal.shipped import campaign_argument
 from ..errors import StewartError, ValidationError
-from ..executor import SCHEDULER_HELP, check_connect_timeout
-from ..shipped import campaign_argument
 from .common import CONNECT_TIMEOUT_HELP, TLS_CA_HELP, TLS_CERT_HELP, TLS_KEY_HELP
 
 __all__ = ["sweep"]
@@ -59,7 +59,7 @@ def sweep(
         if campaign is None or out is None:
             raise ValidationError("CAMPAIGN", campaign, "a campaign file and --out DIR (or --summary DIR)")
         check_connect_timeout(connect_timeout)
-        from ..campaign.runner import run_campaign, tls_security
+        from ..campaign.batches import run_campaign, tls_security
 
         security = tls_security(scheduler, tls_ca_file, tls_cert, tls_key)
         res = run_campaign(

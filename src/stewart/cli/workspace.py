@@ -1,6 +1,6 @@
 """``stewart workspace``: workspace and singularity maps of a platform in X-Y slices
-(:func:`stewart.analysis.workspace.workspace_slice`), and with a scenario's controller a proven
-bound of its force over each cell (:func:`stewart.analysis.workspace.certified_force_map`)."""
+(:func:`stewart.certify.workspace.workspace_slice`), and with a scenario's controller a proven
+bound of its force over each cell (:func:`stewart.certify.workspace.certified_force_map`)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pathlib import Path
 import typer
 from rich.markup import escape
 
-from ..console import fail, out_console
+from .._internal.console import fail, out_console
 from ..errors import StewartError
 from .common import FORCE_FILE_HELP, pose_list
 
@@ -42,10 +42,10 @@ def workspace(
     (with --scenario and --controller) a proven bound of the law's force over each cell."""
     from dataclasses import replace
 
-    from ..analysis.workspace import workspace_figure, workspace_slice
+    from ..certify.workspace import workspace_figure, workspace_slice
     from ..errors import ValidationError
     from ..io import check_new_file, write_new_file
-    from ..platform_io import platform_from_spec
+    from ..platform.toml_file import platform_from_spec
 
     try:
         plat = platform_from_spec(platform)
@@ -65,7 +65,7 @@ def workspace(
         ]
         maps = None
         if gains is not None:
-            from ..analysis.workspace import certified_force_map
+            from ..certify.workspace import certified_force_map
 
             maps = [
                 certified_force_map(

@@ -1,6 +1,6 @@
 """Controllers: TCAC (17), AC (22), PD and terminal PD with gravity compensation, per-leg PID."""
 
-from .._lazy import lazy_names
+from .._internal.lazy import lazy_names
 from .controllers import BoundedController, Controller, LegPID, LinearPD
 from .functions import Tanh, ln_cosh, sig, tanh_sig_integral
 from .gains import BoundedGains, diagonal, real

@@ -22,10 +22,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._internal.names import check_name
 from ..dynamics import gravity, gravity_regressor
 from ..errors import ValidationError
 from ..kinematics import jacobian, leg_lengths
-from ..names import check_name
 from ..platform import Platform
 from .gains import BoundedGains, diagonal, real
 from .laws import adaptive_rate, bounded_wrench, lift_to_legs, project_step

@@ -77,7 +77,7 @@ class ControllerType:
     design_space : DesignSpace or None
         What ``stewart design`` searches; None: the type is not designable.
     style : str or None
-        Its matplotlib colour in every figure (:mod:`stewart.styles`); None: one from a cycle.
+        Its matplotlib colour in every figure (:mod:`stewart._internal.styles`); None: one from a cycle.
     compiled : str or None
         The name of its compiled kind in :mod:`stewart._jit.control_law` (``"KIND_BOUNDED"``), the
         code its controller's ``kernel_spec`` returns; None: its Python ``step`` runs.
@@ -139,7 +139,7 @@ class ControllerType:
         names ``field_prefix + key``, the value and what is allowed."""
         if self.params is None:
             return
-        from ..platform_io import raise_from_pydantic
+        from ..platform.toml_file import raise_from_pydantic
         try:
             self.params.model_validate(dict(given))
         except PydanticValidationError as err:

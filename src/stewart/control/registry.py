@@ -49,7 +49,7 @@ def register(kind: ControllerType) -> ControllerType:
         raise ValueError(f"controller type {kind.name!r} is already registered")
     CONTROLLER_TYPES[kind.name] = kind
     if kind.style is not None:
-        from ..styles import set_type_color
+        from .._internal.styles import set_type_color
         set_type_color(kind.name, kind.style)
     return kind
 
@@ -71,7 +71,7 @@ def _declared(obj, where: str, field_name: str, type_: str, source) -> Controlle
         raise ValidationError(field_name, type_, f"a stewart.control.ControllerType at {where}; found "
                               f"{type(obj).__name__}", source)
     if obj.style is not None:  # the scenario's string and the controllers' label, never a registered type's
-        from ..styles import set_type_color
+        from .._internal.styles import set_type_color
         for label in {type_, obj.name} - set(CONTROLLER_TYPES):
             set_type_color(label, obj.style)
     return obj

@@ -10,8 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from ..errors import ValidationError
-from ..executor import (
+from .._internal.executor import (
     CONNECT_TIMEOUT_S,
     MAX_WORKERS,
     Scheduler,
@@ -20,9 +19,10 @@ from ..executor import (
     parse_scheduler,
     tls_security,
 )
+from .._internal.names import check_name
+from ..errors import ValidationError
 from ..io import atomic_output_dir, check_output_target
-from ..names import check_name
-from ..platform_io import read_toml
+from ..platform.toml_file import read_toml
 from ..simulation import Scenario
 from ..simulation.scenario import MAX_SEED, scenario_from_dict
 from .objective import (
@@ -79,12 +79,12 @@ class DesignOptions:
     workers : int, optional
         Processes; default the CPUs this process may use (1: in this process).
     scheduler : str, optional
-        Where the trials run, one of :data:`stewart.executor.GRAMMAR` (``processes[:N]``,
+        Where the trials run, one of :data:`stewart._internal.executor.GRAMMAR` (``processes[:N]``,
         ``serial``, ``local:N``, ``tcp://HOST:PORT``, ``tls://HOST:PORT``); default ``processes``.
     dask : str, optional
         The older name of ``scheduler`` (``--dask``), kept as an alias; not both.
     tls : (ca_file, cert, key) of Path or None
-        PEM files for a ``tls://`` scheduler (:func:`stewart.executor.tls_security`).
+        PEM files for a ``tls://`` scheduler (:func:`stewart._internal.executor.tls_security`).
     connect_timeout : float [s]
         How long a ``tcp://`` or ``tls://`` scheduler has to answer.
     span : float
@@ -95,7 +95,7 @@ class DesignOptions:
     force : bool
         Replace a non-empty ``--out`` folder that is not a stewart output.
     sets : tuple of str
-        ``KEY.PATH=VALUE`` overrides of the scenario (:mod:`stewart.overrides`), applied before it
+        ``KEY.PATH=VALUE`` overrides of the scenario (:mod:`stewart.report.overrides`), applied before it
         is validated; the study, ``design.json`` and the designed TOML are those of the overridden
         scenario.
     """
@@ -225,7 +225,7 @@ def load_overridden(scenario_path: Path, sets: tuple[str, ...] = ()) -> tuple[di
         overridden scenario failing validation.
     """
     from ..campaign.expand import apply_overrides
-    from ..overrides import parse_set
+    from ..report.overrides import parse_set
     data = read_toml(scenario_path, "scenario")
     items = [(key, value, f"--set {key}") for key, value in map(parse_set, sets)]
     apply_overrides(data, items, str(scenario_path))
@@ -269,7 +269,7 @@ def design(scenario_path: Path, out: Path, opts: DesignOptions, progress=None) -
     """
     t0 = time.perf_counter()
     trials, n_draws, seed, where, security = _validate(opts)
-    from ..shipped import resolve_scenario  # a path, or the name of a shipped scenario ("paper")
+    from .._internal.shipped import resolve_scenario  # a path, or the name of a shipped scenario ("paper")
     scenario_path, out = resolve_scenario(scenario_path), Path(out)
     sets = tuple(opts.sets)
     data, sc = load_overridden(scenario_path, sets)

@@ -3,12 +3,12 @@ Dask cluster, all on one shared RDB storage.
 
 * ``workers = 1``: in this process (a serial run is reproducible: the sampler is seeded, the
   payload draws are fixed, the simulation is deterministic);
-* ``workers = W > 1``: W spawned processes (:class:`stewart.executor.ProcessPool`), each running
+* ``workers = W > 1``: W spawned processes (:class:`stewart._internal.executor.ProcessPool`), each running
   ``study.optimize`` on the storage (Optuna's threads would share one GIL). Each dies with this
   process; a chunk whose worker died is run again, and a chunk that kills its worker every time
   ends the run with an error;
 * a Dask client (``--scheduler local:N``, ``tcp://HOST:PORT`` or ``tls://HOST:PORT``,
-  :func:`stewart.executor.dask_client`): one optimise chunk per Dask worker thread. The workers
+  :func:`stewart._internal.executor.dask_client`): one optimise chunk per Dask worker thread. The workers
   must reach the storage (for SQLite: the same file system).
 
 The study wants ``total`` COMPLETE trials. A chunk runs its share of what is missing when the run
@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..executor import ProcessPool, raise_if_died
+from .._internal.executor import ProcessPool, raise_if_died
 from ..simulation import Scenario
 from .objective import constraints, evaluate, plant_scenarios, tolerance
 from .space import search_space

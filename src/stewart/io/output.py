@@ -138,7 +138,7 @@ def _mat_bytes(table: dict[str, np.ndarray], cols: list[str], meta: str | None) 
     """A MATLAB 5 file of the table, with a fixed header text (scipy writes the time into it)."""
     from scipy.io import savemat
 
-    from .._version import __version__
+    from .._internal.version import __version__
     buf = io.BytesIO()
     variables = {c: np.asarray(table[c]).reshape(-1, 1) for c in cols}
     variables["columns"] = np.array(cols, dtype=object)

@@ -36,7 +36,7 @@ import tempfile
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
-from .._proc import signals_deferred
+from .._internal.processes import signals_deferred
 from ..errors import ValidationError
 
 __all__ = [
@@ -300,7 +300,7 @@ def folder_lock(folder: Path) -> Iterator[None]:
 
 
 def _write_marker(root: Path, kind: str) -> None:
-    from .._version import __version__
+    from .._internal.version import __version__
 
     files = dict(sorted(_listing(root).items()))
     body = {"tool": "stewart", "kind": kind, "version": __version__, "files": files,

@@ -12,7 +12,7 @@ See docs/mujoco.md for the cross-checks against the analytic model.
 
 import sys
 
-from .._lazy import lazy_names
+from .._internal.lazy import lazy_names
 
 #: Where each name lives; imported on first use, so that importing the package loads neither
 #: mujoco nor numba.

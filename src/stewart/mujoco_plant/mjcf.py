@@ -68,7 +68,8 @@ from ..errors import ValidationError
 from ..kinematics import jacobian
 from ..platform import Platform
 
-__all__ = ["DEFAULT_INTEGRATOR", "SOLIMP_D", "VisualSizes", "build_mjcf", "leg_frames", "mjcf_text", "visual_sizes"]
+__all__ = ["DEFAULT_INTEGRATOR", "SOLIMP_D", "VisualSizes", "build_mjcf", "leg_frames", "mjcf_text", "route_mujoco_warnings",
+           "visual_sizes"]
 
 #: Impedance of the connect constraints (MuJoCo caps it at 0.9999).
 SOLIMP_D = 0.9999
@@ -303,15 +304,29 @@ def mjcf_text(platform: Platform, timestep: float, source: str | None = None) ->
     """
     import mujoco
 
-    from . import plant  # noqa: F401  (importing it routes MuJoCo's warnings to logging, not to a file)
     from .requirements import check_platform_for_mujoco
     if isinstance(timestep, bool) or not (isinstance(timestep, (int, float)) and math.isfinite(timestep)
                                           and timestep > 0):
         raise ValidationError("--timestep", timestep, "a MuJoCo timestep in seconds, finite and above 0")
     check_platform_for_mujoco(platform, source=source)
+    route_mujoco_warnings()
     xml = build_mjcf(platform, float(timestep))
     try:
         mujoco.MjModel.from_xml_string(xml)
     except ValueError as err:  # MuJoCo's compiler: a platform the checks above did not foresee
         raise ValidationError("--mjcf", platform.name, f"a platform MuJoCo can compile ({err})", source) from None
     return xml
+
+
+def _log_warning(message: str) -> None:
+    import logging
+    logging.getLogger("stewart.mujoco").warning("MuJoCo: %s", message.strip())
+
+
+def route_mujoco_warnings() -> None:
+    """Route MuJoCo's warnings to Python logging (logger ``stewart.mujoco``), unless the user installed
+    a handler of their own: MuJoCo's default handler appends to MUJOCO_LOG.TXT in the current folder,
+    a file the user never asked for. Every module here that hands MuJoCo a model calls it first."""
+    import mujoco
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_log_warning)

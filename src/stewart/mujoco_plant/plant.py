@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from ..platform import Platform
-from .mjcf import DEFAULT_INTEGRATOR, SOLIMP_D, build_mjcf
+from .mjcf import DEFAULT_INTEGRATOR, SOLIMP_D, build_mjcf, route_mujoco_warnings
 from .requirements import check_platform_for_mujoco
 from .state import (
     LEG_QVEL,
@@ -32,16 +32,7 @@ from .state import (
     read_task_state_into,
 )
 
-
-def _log_warning(message: str) -> None:
-    import logging
-    logging.getLogger("stewart.mujoco").warning("MuJoCo: %s", message.strip())
-
-
-# MuJoCo's default warning handler appends to MUJOCO_LOG.TXT in the current folder: a file the user
-# never asked for. Route its warnings to Python logging instead, unless the user installed a handler.
-if mujoco.get_mju_user_warning() is None:
-    mujoco.set_mju_user_warning(_log_warning)
+route_mujoco_warnings()
 
 __all__ = ["MujocoPlant", "AssemblyError", "ASSEMBLY_TOL", "AccelerationCheck", "acceleration_check", "spin_bias"]
 

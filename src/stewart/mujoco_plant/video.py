@@ -265,7 +265,7 @@ def _render(job: dict) -> None:
 
 def _child_main(argv: Sequence[str]) -> int:
     job = pickle.loads(Path(argv[0]).read_bytes())  # written by render_run in a private temp folder
-    from .._proc import die_with_parent
+    from .._internal.processes import die_with_parent
     die_with_parent(job["parent"])
     try:
         _render(job)

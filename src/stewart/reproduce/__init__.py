@@ -38,7 +38,7 @@ def reproduce(out: Path, scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, 
     workers : int, optional
         Worker processes for the runs and certificates (default: every core; 1: in this process).
     """
-    from .._jit.warmup import warm_in_parallel
+    from ..simulation.warmup import warm_in_parallel
     plan = variants(Path(scenario_dir), engines)  # bad scenario files fail here, before any compiling
     provenance = read_provenance(Path(scenario_dir))  # and a broken design record, too
     by_key = {v.key: v for v in plan}

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..analysis import force_bound, force_bound_along, run_metrics, settling_time
-from ..certify.theorem import theorem1_certified
+from ..certify.conditions import theorem1_certified
 from ..control.registry import family
 from ..kinematics import scan_path
 from ..simulation import AXES, Scenario, build_controller

@@ -1,9 +1,9 @@
 """The reproduction's figures, analogues of the paper's Figs. 2-6, each saved as PNG and SVG.
 
 Every controller keeps the one style it has in every figure of the package
-(:func:`stewart.styles.controller_style`): as in the paper, AC solid and TCAC dashed; a
+(:func:`stewart._internal.styles.controller_style`): as in the paper, AC solid and TCAC dashed; a
 feedforward variant ``<name>-ff`` its base's colour dash-dotted; the limits as
-:data:`stewart.styles.LIMIT_STYLE`. Forces are drawn on linear axes with the limit, with an inset
+:data:`stewart._internal.styles.LIMIT_STYLE`. Forces are drawn on linear axes with the limit, with an inset
 when they stay far below it; the largest error is drawn per unit (m, rad), never mixed. The
 estimate figures show the adaptive controllers only (the others have no estimates).
 """
@@ -18,9 +18,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..plots import AXIS_LABELS  # noqa: E402
+from .._internal.styles import LIMIT_STYLE, controller_style  # noqa: E402
+from ..report.plots import AXIS_LABELS  # noqa: E402
 from ..simulation import AXES  # noqa: E402
-from ..styles import LIMIT_STYLE, controller_style  # noqa: E402
 from . import verdicts as V  # noqa: E402
 
 __all__ = ["fig_errors", "fig_forces", "fig_estimates", "fig_literal", "fig_long", "fig_sensitivity",
@@ -146,7 +146,7 @@ def _finite_peak(tables: dict, columns) -> float:
 
 def fig_forces(tables: dict, limit: float, stem: Path, title: str) -> list[str]:
     """Fig. 3 / Fig. 6: the six applied leg forces on linear axes with the actuator limit drawn
-    (:data:`~stewart.styles.LIMIT_STYLE`); a leg whose forces stay below :data:`INSET_BELOW` of the
+    (:data:`~stewart._internal.styles.LIMIT_STYLE`); a leg whose forces stay below :data:`INSET_BELOW` of the
     limit gets an inset on its own scale (on the limit's they are a flat band)."""
     fig, axes = plt.subplots(2, 3, figsize=(14, 6.5), constrained_layout=True, sharex=True)
     span = 1.08 * max(limit, _finite_peak(tables, [f"tau_{i}" for i in range(1, 7)]))

@@ -14,7 +14,7 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..executor import raise_if_died
+from .._internal.executor import raise_if_died
 from ..simulation import Scenario
 
 __all__ = ["RunJob", "expected_cost", "run_in_pool", "run_jobs"]
@@ -57,20 +57,20 @@ def _execute(job, directory: Path) -> dict:
 
 def run_in_pool(work: Callable, jobs: list[tuple], workers: int | None = None) -> Iterator[tuple[int, object]]:
     """Yield ``(i, work(*jobs[i]))`` as the jobs finish, on ``workers`` processes (default: every
-    core; 1: in this process). The workers are forked (:class:`stewart.executor.ProcessPool`), so
+    core; 1: in this process). The workers are forked (:class:`stewart._internal.executor.ProcessPool`), so
     they start with the numba kernels already compiled in this process's memory.
 
     ``work`` must be a module-level function (the jobs are pickled to the workers). The workers
     die with this process, even by SIGKILL. If this generator is closed before the last result
     (an interrupt, SIGTERM, an error: close it with ``contextlib.closing``), the pool is stopped
     at once, running jobs included, so that no worker is left writing into a folder that is
-    being removed. A job whose worker died every time it ran it is a :class:`stewart.executor.WorkerDied`
+    being removed. A job whose worker died every time it ran it is a :class:`stewart._internal.executor.WorkerDied`
     result.
     """
     import multiprocessing
     import os
 
-    from ..executor import ProcessPool
+    from .._internal.executor import ProcessPool
     workers = min(workers or os.cpu_count() or 1, len(jobs))
     if workers < 2 or "fork" not in multiprocessing.get_all_start_methods():
         for i, args in enumerate(jobs):

@@ -5,7 +5,7 @@ number in the report is typed in. This module gathers the numbers and draws the 
 of each part lives beside its numbers: :mod:`~stewart.reproduce.claims` (verdicts, metrics,
 details, findings), :mod:`~stewart.reproduce.certified`, :mod:`~stewart.reproduce.sensitivity`,
 :mod:`~stewart.reproduce.comparisons` (long horizon, faults, MuJoCo),
-:mod:`~stewart.reproduce.workspace` and :mod:`~stewart.reproduce.tracking`.
+:mod:`~stewart.reproduce.workspace_section` and :mod:`~stewart.reproduce.tracking`.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from . import comparisons as K
 from . import figures as F
 from . import sensitivity as S
 from . import tracking as T
-from . import workspace as W
+from . import workspace_section as W
 from .animation import DEMO_CONTROLLERS, animation_block
 from .claims import (
     CLAIMS,
@@ -242,7 +242,7 @@ class _FigurePool:
     def __enter__(self):
         import os
 
-        from ..executor import ProcessPool
+        from .._internal.executor import ProcessPool
 
         workers = min(len(self.jobs), self.workers or os.cpu_count() or 1)
         self.pool = ProcessPool(workers, start="fork").__enter__() if workers >= 2 else None

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .._internal.shipped import shipped_dir
 from ..errors import ValidationError
-from ..shipped import shipped_dir
 from ..simulation import Scenario, load_scenario
 
 __all__ = ["Variant", "variants", "certified_variants", "tracking_variants", "read_csv_table", "SCENARIO_DIR",

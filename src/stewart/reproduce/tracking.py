@@ -19,7 +19,7 @@ import numpy as np
 
 from ..analysis import run_metrics, settling_time
 from ..analysis.metrics import AXIS_UNITS
-from ..platform import MAX_MAGNITUDE
+from ..platform.bodies import MAX_MAGNITUDE
 from ..simulation import AXES, Scenario
 from ..trajectory.demo import DEMO_HEIGHT
 from . import figures as F

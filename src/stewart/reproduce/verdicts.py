@@ -216,7 +216,7 @@ def verdict_c5_certified(envelopes: dict, checks: dict, limit: float) -> dict:
 def verdict_c6(conditions: list[dict]) -> dict:
     """C6, Theorem 1's conditions hold for the gains used. Rule: holds if all three are satisfied;
     fails if any is violated; undecided otherwise. The conditions come decided rigorously
-    (:func:`stewart.certify.theorem.theorem1_certified`): 'satisfied' proven with the rigorous
+    (:func:`stewart.certify.conditions.theorem1_certified`): 'satisfied' proven with the rigorous
     constants, 'violated' shown by a sampled witness."""
     rule = (
         "Conditions 1-3 all satisfied (proven with the rigorous m_bar, m_low and xi_chi) -> holds; any violated "

@@ -2,7 +2,7 @@
 
 Each period k: the controller's sample (:meth:`Sampler.sample`: record row k, sense, compute the
 force, apply the actuator limit and faults, decide the status), then the plant's interval
-(:meth:`stewart.simulation.plants.Plant.advance` over [t_k, t_k+1]), then the checks after it (a
+(:meth:`stewart.simulation.engines.Plant.advance` over [t_k, t_k+1]), then the checks after it (a
 runaway state, a leg past its stroke). Two samplers (a compiled law, a Python controller) and three
 plants (compiled RK4, scipy's DOP853, MuJoCo) plug in.
 

@@ -19,7 +19,7 @@ from pydantic import BaseModel
 from pydantic import ValidationError as PydanticValidationError
 
 from ..errors import ValidationError
-from ..platform_io import raise_from_pydantic
+from ..platform.toml_file import raise_from_pydantic
 from .base import Reference
 
 __all__ = ["FIELD", "REFERENCE_TYPES", "reference_from_dict", "register_reference"]

@@ -16,7 +16,7 @@ from pydantic import Field
 from scipy.interpolate import CubicSpline
 
 from ..errors import ValidationError
-from ..platform_io import open_regular_file
+from ..platform.toml_file import open_regular_file
 from .base import AXES, Reference, ReferenceParams
 from .registry import register_reference
 

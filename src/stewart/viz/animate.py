@@ -9,7 +9,7 @@ What one panel shows (docs/animate.md):
   length sits in its stroke, on :data:`STROKE_COLORSCALE` (0: L_min, 0.5: mid-stroke, 1: L_max),
   with a second colour bar (a second colour channel, so the leg's own colour stays the force);
 * the top plate through the top joints at the pose q, in the controller's colour (the one it has in
-  every figure, :func:`stewart.styles.controller_color`);
+  every figure, :func:`stewart._internal.styles.controller_color`);
 * a translucent grey "ghost" of the top plate and legs at the reference pose q_d.
 
 Frames are taken at a fixed rate of simulated time (``fps``), each showing the table row closest
@@ -169,8 +169,8 @@ def plate_color(run: RunTrack) -> str:
     """The run's top-plate colour, ``"rgb(r, g, b)"``: its controller's colour in every figure."""
     from matplotlib.colors import to_rgb
 
+    from .._internal.styles import controller_color
     from ..control import registry  # noqa: F401  (each controller type declares its colour there)
-    from ..styles import controller_color
     r, g, b = (round(255 * c) for c in to_rgb(controller_color(run.controller, run.kind)))
     return f"rgb({r}, {g}, {b})"
 

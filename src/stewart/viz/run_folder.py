@@ -14,13 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .._internal.names import check_name
 from ..errors import ValidationError
 from ..io.output import FORMATS
 from ..io.safe import path_kind
 from ..kinematics import leg_lengths
-from ..names import check_name
 from ..platform import Platform
-from ..platform_io import open_regular_file
+from ..platform.toml_file import open_regular_file
 from ..simulation import load_scenario
 from ..simulation.scenario import Scenario
 
@@ -64,7 +64,7 @@ class RunTrack:
         The applied leg forces at each row.
     kind : str or None
         The controller's type (``tcac``, ``ac``, ``pd``, ...), which picks its colour
-        (:func:`stewart.styles.controller_style`) when its name is not one of the known ones.
+        (:func:`stewart._internal.styles.controller_style`) when its name is not one of the known ones.
     """
 
     controller: str

@@ -61,7 +61,7 @@ Layout::
 
 A scalar gain means that value times the identity, a list of 6 (or 3 for Gamma) a diagonal.
 Types are strict: a number is a TOML number (an integer is fine for a float), never a string or a
-boolean. Names (``name``, ``controller.name``) become file names and follow :mod:`stewart.names`.
+boolean. Names (``name``, ``controller.name``) become file names and follow :mod:`stewart._internal.names`.
 
 The package answers one question a module:
 

@@ -8,11 +8,11 @@ from dataclasses import dataclass
 from difflib import get_close_matches
 from typing import Any
 
+from ..._internal.names import check_name
 from ...control import Controller
 from ...control.registry import build as build_registered
 from ...control.registry import lookup as lookup_type
 from ...errors import ValidationError
-from ...names import check_name
 
 __all__ = ["ControllerSpec", "build_controller", "controller_spec"]
 

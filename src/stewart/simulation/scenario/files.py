@@ -3,7 +3,7 @@
 They check what one table can hold by itself (types, ranges, unknown keys with a hint); what
 several keys, the platform or the run decide together is :mod:`.consistency`'s, and the objects
 the tables become are :mod:`.parts`' (:func:`.loading.scenario_from_dict` makes one from the
-other). ``docs/schemas.md`` is generated from these models (``stewart.schema_docs``).
+other). ``docs/schemas.md`` is generated from these models (``stewart.report.schema_docs``).
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from ...names import SafeName
-from ...platform import MAX_MAGNITUDE
+from ..._internal.names import SafeName
+from ...platform.bodies import MAX_MAGNITUDE
 from .values import MAX_PATH_CHARS, MAX_PRESET_CHARS, MAX_SEED, MAX_STALE_PERIODS, MIN_ATOL, MIN_RTOL, ROW_BYTES, physical_memory
 
 # The models keep their leading underscore: they are the file's grammar, not objects to build, and

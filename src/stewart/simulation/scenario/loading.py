@@ -14,7 +14,7 @@ import numpy as np
 from pydantic import ValidationError as PydanticValidationError
 
 from ...errors import ValidationError
-from ...platform_io import load_platform, raise_from_pydantic, read_toml
+from ...platform.toml_file import load_platform, raise_from_pydantic, read_toml
 from ..targets import task_target
 from .consistency import check_in_run, check_timing
 from .controllers import controller_spec
@@ -74,7 +74,7 @@ def scenario_from_dict(
     # First the run's length: cheap, and what the rest (and any allocation, the reference's
     # samples over the run) relies on. The Scenario checks it again when built (a few divisions).
     check_timing(f.task.duration, f.task.control_period, f.simulation.max_rows, source)
-    from ...presets import by_name
+    from ...platform.presets import by_name
 
     inputs = [] if path is None else [Path(path)]
     try:
@@ -190,7 +190,7 @@ def load_scenario(path: str | Path) -> Scenario:
         Naming the file, the key, the value and what is allowed; for neither a file nor a shipped
         name, the names there are.
     """
-    from ...shipped import resolve_scenario  # a path or a shipped name (stewart.shipped)
+    from ..._internal.shipped import resolve_scenario  # a path or a shipped name (stewart._internal.shipped)
 
     path = resolve_scenario(path)
     return scenario_from_dict(read_toml(path, "scenario"), source=str(path), base_dir=path.parent, path=path)

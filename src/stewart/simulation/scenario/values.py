@@ -9,7 +9,7 @@ import os
 import numpy as np
 
 from ...errors import ValidationError
-from ...platform import MAX_MAGNITUDE
+from ...platform.bodies import MAX_MAGNITUDE
 
 __all__ = [
     "ROW_BYTES",

@@ -16,8 +16,8 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from ..._internal.names import check_name
 from ...errors import ValidationError
-from ...names import check_name
 from ...platform import Platform
 from .consistency import check_controllers, check_timing
 from .controllers import ControllerSpec
@@ -55,7 +55,7 @@ class Scenario:
     Attributes
     ----------
     name : str
-        A safe name (:mod:`stewart.names`).
+        A safe name (:mod:`stewart._internal.names`).
     model, plant : Platform
     task : Task
         Start, target or reference, duration and control period.

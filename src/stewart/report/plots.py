@@ -14,7 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .styles import LIMIT_STYLE, controller_style
+from .._internal.styles import LIMIT_STYLE, controller_style
 
 __all__ = ["run_figure", "AXIS_LABELS", "MAX_POINTS"]
 
@@ -37,7 +37,7 @@ def run_figure(results: Sequence, force_limit: float, path: Path, phi_true=None,
     """One figure per scenario: errors per axis, the largest error in m and in rad (log), cond_F(J),
     the leg forces on linear axes with the limit drawn (and an inset on the forces when they stay
     far below it), and the gravity estimates. Each controller keeps its style
-    (:func:`stewart.styles.controller_style`).
+    (:func:`stewart._internal.styles.controller_style`).
 
     Parameters
     ----------

@@ -13,7 +13,7 @@ from typing import Annotated
 
 from pydantic import AfterValidator
 
-from .errors import ValidationError
+from ..errors import ValidationError
 
 __all__ = ["SAFE_NAME", "NAME_RULE", "check_name", "SafeName"]
 

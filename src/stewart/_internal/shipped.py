@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from importlib.resources import files
 from pathlib import Path
 
-from .errors import ValidationError
+from ..errors import ValidationError
 
 __all__ = ["KINDS", "Shipped", "campaign_argument", "describe", "resolve", "resolve_campaign", "resolve_scenario",
            "scenario_argument", "shipped", "shipped_dir"]

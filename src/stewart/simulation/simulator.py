@@ -44,8 +44,8 @@ from .._jit.sampling import legs_along
 from ..control import Controller
 from ..control.tracking import base_rows
 from ..errors import ValidationError
+from .engines import Dop853Plant, MujocoLoopPlant, Rk4Plant
 from .loop import STATUS_CONTROLLER_ERROR, LawSampler, PythonSampler, is_python_controller, run_loop
-from .plants import Dop853Plant, MujocoLoopPlant, Rk4Plant
 from .scenario import Scenario, build_controller
 
 __all__ = ["SimResult", "simulate", "AXES", "table_columns", "DRIVERS", "compile_loop"]
@@ -260,7 +260,7 @@ def compile_loop(announce=None) -> bool:
     """Build the compiled closed loop before a command's first run, if numba's cache lacks it.
 
     Cold (the first run after install, or after the kernels' source changed) the loop's two big
-    pieces are built at once, one per core (:func:`stewart._jit.warmup.warm_in_parallel`), and
+    pieces are built at once, one per core (:func:`stewart.simulation.warmup.warm_in_parallel`), and
     ``announce`` gets one line to show first: until then a cold run would print nothing for half
     a minute. Warm, this only checks the cache.
 
@@ -274,7 +274,7 @@ def compile_loop(announce=None) -> bool:
     bool
         True if it compiled, False if the cache already held the loop.
     """
-    from .._jit.warmup import LOOP_SPLIT, loop_cached, warm_in_parallel
+    from .warmup import LOOP_SPLIT, loop_cached, warm_in_parallel
     if loop_cached():
         return False
     if announce is not None:

@@ -1,5 +1,5 @@
 """The report's Workspace section: where the `mathworks` platform can go, as three X-Y slices of
-:mod:`stewart.analysis.workspace` (level at home height, level 0.5 m above it, and tilted to
+:mod:`stewart.certify.workspace` (level at home height, level 0.5 m above it, and tilted to
 (0.5, 0.5, 1.2) rad at home height), with a 2.4-4.6 m stroke; the numbers are read off the slices.
 """
 
@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.workspace import WorkspaceSlice, workspace_figure, workspace_slice
-from ..presets import mathworks
+from ..certify.workspace import WorkspaceSlice, workspace_figure, workspace_slice
+from ..platform.presets import mathworks
 
 __all__ = ["STROKE", "SLICES", "GRID_POINTS", "workspace_slices", "workspace_numbers", "fig_workspace",
            "workspace_section"]
@@ -88,7 +88,7 @@ def workspace_section(numbers: list[dict], figure: str) -> list[tuple]:
     return [("h2", "Workspace"),
             ("p", f"Where `mathworks` can go with legs of {STROKE[0]:g}-{STROKE[1]:g} m stroke, on a {side:g} m x {side:g} m "
                   f"X-Y square around home ({GRID_POINTS} x {GRID_POINTS} poses per slice, "
-                  "`stewart.analysis.workspace`, docs/workspace.md). A pose is reachable when its legs are within the "
+                  "`stewart.certify.workspace`, docs/workspace.md). A pose is reachable when its legs are within the "
                   "stroke, cond_2(J) < 1e6 and every leg force that holds the platform still there (J^-T G) is within "
                   "the limit. " + " ".join(_slice_sentence(s) for s in numbers) + " These are static maps at the "
                   "grid's poses: the forces a motion adds on top of holding still are the controller's, and "

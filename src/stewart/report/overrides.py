@@ -10,13 +10,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .campaign.expand import apply_overrides
-from .campaign.spec import split_path
-from .errors import ValidationError
-from .platform_io import MAX_DEPTH, check_depth, read_toml
-from .shipped import resolve_scenario
-from .simulation import Scenario
-from .simulation.scenario import scenario_from_dict
+from .._internal.shipped import resolve_scenario
+from ..campaign.expand import apply_overrides
+from ..campaign.spec import split_path
+from ..errors import ValidationError
+from ..platform.toml_file import MAX_DEPTH, check_depth, read_toml
+from ..simulation import Scenario
+from ..simulation.scenario import scenario_from_dict
 
 __all__ = ["load_with_overrides", "parse_set"]
 
@@ -34,7 +34,7 @@ def parse_value(text: str, key: str = "--set") -> Any:
     ValidationError
         (field ``key``) text that parses as more than one TOML value (``0.02\n[plant]...``: the
         rest would be dropped silently), a value nested deeper than
-        :data:`~stewart.platform_io.MAX_DEPTH`, or an integer past CPython's 4300-digit limit.
+        :data:`~stewart.platform.toml_file.MAX_DEPTH`, or an integer past CPython's 4300-digit limit.
     """
     try:
         document = tomllib.loads(f"v = {text}")

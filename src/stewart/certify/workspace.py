@@ -206,7 +206,7 @@ def certified_force_map(platform: Platform, gains, controller: str, z: float = 0
         The budget of each cell's certificate (:func:`stewart.certify.force_bound`): a looser gap
         only makes the bound less tight, never wrong.
     """
-    from ..certify import force_bound
+    from . import force_bound
     if not (isinstance(cells, (int, np.integer)) and 1 <= cells <= 64):
         raise ValidationError("cells", cells, "an integer in [1, 64]")
     tilt = np.asarray(tilt, dtype=float).reshape(-1)

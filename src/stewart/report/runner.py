@@ -19,11 +19,11 @@ from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from . import __version__
-from .errors import ValidationError
-from .io import FORMATS, atomic_output_dir, write_summary, write_table
-from .io.output import column_unit
-from .names import check_name
+from .. import __version__
+from .._internal.names import check_name
+from ..errors import ValidationError
+from ..io import FORMATS, atomic_output_dir, write_summary, write_table
+from ..io.output import column_unit
 
 __all__ = ["RunOptions", "run_scenario"]
 
@@ -36,7 +36,7 @@ class RunOptions:
     integrator: str | None = None
     plant: str | None = None
     force: bool = False  #: replace a non-empty --out folder that is not a stewart output
-    sets: tuple[str, ...] = ()  #: ``KEY.PATH=VALUE`` overrides of the scenario (:mod:`stewart.overrides`)
+    sets: tuple[str, ...] = ()  #: ``KEY.PATH=VALUE`` overrides of the scenario (:mod:`stewart.report.overrides`)
     figure: bool = False  #: also draw ``runs.png`` (``--figure``)
 
     def __post_init__(self):
@@ -55,17 +55,17 @@ def run_scenario(path: Path, out: Path, opts: RunOptions = RunOptions(), console
     or, without one, :func:`~stewart.analysis.metrics.maneuver_tolerance` (2 % of the maneuver
     of each unit group); tracking errors are taken after ``[task] transient`` seconds.
     """
-    from .analysis.metrics import maneuver_tolerance, run_metrics
+    from .._internal.shipped import resolve_scenario
+    from ..analysis.metrics import maneuver_tolerance, run_metrics
+    from ..simulation.scenario import check_engine
     from .overrides import load_with_overrides
-    from .shipped import resolve_scenario
-    from .simulation.scenario import check_engine
 
     console = console or Console(soft_wrap=True)
     path = resolve_scenario(path)  # a shipped name is its file: the output check protects it too
     sc = load_with_overrides(path, opts.sets)
-    from .console import error_console
-    from .simulation import simulate  # the compiled loop (numba): only once the scenario is valid
-    from .simulation.simulate import compile_loop
+    from .._internal.console import error_console
+    from ..simulation import simulate  # the compiled loop (numba): only once the scenario is valid
+    from ..simulation.simulator import compile_loop
     if opts.no_disturbance:
         sc = sc.without_disturbances()
     if opts.integrator:

@@ -1,7 +1,7 @@
 """What `stewart check` reports before anything is simulated: the path's singularities, the
 a-priori force bounds against the limit, and Theorem 1's conditions, for each controller.
 
-Theorem 1 is decided rigorously (:func:`stewart.certify.theorem.theorem1_certified`): "satisfied"
+Theorem 1 is decided rigorously (:func:`stewart.certify.conditions.theorem1_certified`): "satisfied"
 only when proven with the rigorous constants, "violated" only with a witness, "undecided"
 otherwise. The theorem is about the continuous-time closed loop (23); the report's ``theorem1_scope``
 says so, names the sampled loop at the scenario's control period as not covered, and lists each way
@@ -15,14 +15,14 @@ import json
 
 import numpy as np
 
-from .analysis import default_region, force_bound, force_bound_along, force_bound_over_box
-from .analysis.advice import advise_controller
-from .certify.envelope import loop_assumptions, sampled_loop_note
-from .certify.theorem import theorem1_certified
-from .control import lookup
-from .errors import ValidationError
-from .kinematics import scan_path
-from .simulation import Scenario, build_controller
+from ..analysis import default_region, force_bound, force_bound_along, force_bound_over_box
+from ..analysis.advice import advise_controller
+from ..certify.conditions import theorem1_certified
+from ..certify.envelope import loop_assumptions, sampled_loop_note
+from ..control import lookup
+from ..errors import ValidationError
+from ..kinematics import scan_path
+from ..simulation import Scenario, build_controller
 
 __all__ = ["check_scenario", "failed_checks", "report_json", "singular_pose_in_box", "theorem1_scope"]
 
@@ -149,8 +149,8 @@ def singular_pose_in_box(platform, lower, upper, samples: int = 2000, seed: int 
     -------
     list of 6 floats [m, rad], or None
     """
-    from . import fast
-    from .analysis.bounds import box_corners
+    from .. import fast
+    from ..analysis.bounds import box_corners
     lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     rng = np.random.default_rng(seed)
     Q = np.vstack([box_corners(lower, upper), rng.uniform(lower, upper, (int(samples), 6))])
@@ -196,5 +196,5 @@ def failed_checks(report: dict) -> list[str]:
 def report_json(report: dict) -> str:
     """``check_scenario``'s report as strict JSON text: a number that is not finite (a bound at a
     singular pose) becomes ``null``, arrays become lists."""
-    from .io.output import json_ready
+    from ..io.output import json_ready
     return json.dumps(json_ready(report), indent=2, allow_nan=False)

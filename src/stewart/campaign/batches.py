@@ -1,8 +1,8 @@
 """Run a campaign: expand it, skip the runs already in its dataset, run the rest in batches on
 local worker processes or a Dask cluster, write each finished batch as one part file.
 
-The scheduler (``scheduler``, with ``workers``) is one of :data:`stewart.executor.GRAMMAR`:
-``processes[:N]`` (a spawned :class:`stewart.executor.ProcessPool`, default: the CPUs this process
+The scheduler (``scheduler``, with ``workers``) is one of :data:`stewart._internal.executor.GRAMMAR`:
+``processes[:N]`` (a spawned :class:`stewart._internal.executor.ProcessPool`, default: the CPUs this process
 may use), ``serial`` (in this process), ``local:N`` (a Dask LocalCluster on 127.0.0.1) or
 ``tcp://HOST:PORT`` / ``tls://HOST:PORT`` (an existing ``dask.distributed`` scheduler; its workers
 need stewart installed, their results come back to this process, which alone writes DIR). The
@@ -18,7 +18,7 @@ At most ``2 x workers`` batches are in flight; a batch is in flight from its sub
 part file is renamed into place. Killed at any moment (even by SIGKILL), a sweep loses at most those
 batches: rerun the same command and it computes only the runs missing from the dataset. Pool workers
 end when the sweep that started them dies, even by SIGKILL and while they are still starting
-(:class:`stewart.executor.ProcessPool`). A batch whose worker died every time it ran it
+(:class:`stewart._internal.executor.ProcessPool`). A batch whose worker died every time it ran it
 (:data:`MAX_POOL_BREAKS` breaks, the last one alone) is stored as rows of status ``"error"`` saying
 that the worker died, so the sweep always ends. An output folder holds one campaign: a
 changed campaign file (anything but ``name`` and ``batch_size``) or a changed base is refused
@@ -42,9 +42,17 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from .. import __version__
+from .._internal.executor import (
+    CONNECT_TIMEOUT_S,
+    MAX_POOL_BREAKS,
+    ProcessPool,
+    WorkerDied,
+    dask_client,
+    parse_scheduler,
+    tls_security,
+)
+from .._internal.executor import Reaper as _Reaper  # noqa: F401 (its old name here, which tests use)
 from ..errors import StewartError, ValidationError
-from ..executor import CONNECT_TIMEOUT_S, MAX_POOL_BREAKS, ProcessPool, WorkerDied, dask_client, parse_scheduler, tls_security
-from ..executor import Reaper as _Reaper  # noqa: F401 (its old name here, which tests use)
 from ..io.safe import path_kind
 from .execute import error_batch, metric_names, run_batch, warm_up
 from .expand import Campaign, RunSpec, expand, load_campaign, run_count
@@ -222,7 +230,7 @@ def _drive_serial(batches, keep, tols, sink) -> None:
 
 
 def _drive_pool(batches, n, sample, names, keep, tols, sink) -> None:
-    """Run the batches on a spawned :class:`stewart.executor.ProcessPool` of ``n`` workers, at most
+    """Run the batches on a spawned :class:`stewart._internal.executor.ProcessPool` of ``n`` workers, at most
     ``2 n`` in flight; a batch whose worker died every time becomes rows of status ``"error"``."""
 
     def broken(lost: list[int]) -> None:

@@ -22,7 +22,7 @@ __all__ = ["pose_geometry", "workspace_views"]
 # Building blocks. The closed loop's RK4 step inlines them at numba-IR level (inline='always'):
 # called as separate functions, passing their many array arguments made forward dynamics about a
 # third slower at this size. The other kernels call the pose geometry's compiled twin
-# (pose_geometry, below) and the dynamics blocks' (stewart._jit.dynamics).
+# (pose_geometry, below) and the dynamics blocks' (stewart._jit.packed_dynamics).
 
 
 @njit(cache=True, fastmath=False)
@@ -38,7 +38,7 @@ def workspace_views(w):
 
     One allocation: at this size each np.empty costs about as much as a leg's arithmetic (and
     reshaping slices of a flat buffer goes through a C helper, which is worse). Plain Python, so
-    that the warm-up (:mod:`stewart._jit.warmup`) builds from NumPy the very scratch the compiled
+    that the warm-up (:mod:`stewart.simulation.warmup`) builds from NumPy the very scratch the compiled
     code builds (:func:`_workspace`): a kernel it calls from Python then has the signature the
     closed loop calls it with.
 

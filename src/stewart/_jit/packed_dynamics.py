@@ -1,11 +1,11 @@
 """Numba dynamics at one state, as scalar loops over the six legs: M(q), h(q, q') = C q', the
 gravity regressor Y(q) and G = Y phi, and forward dynamics by a 6x6 Cholesky
 (:mod:`stewart.dynamics.model` and :mod:`stewart.dynamics.solve` are the NumPy reference; the
-notation is :mod:`stewart._jit.kinematics`'s).
+notation is :mod:`stewart._jit.packed_kinematics`'s).
 
 Each block fills outputs it is given, from the pose geometry of
-:func:`stewart._jit.kinematics.pose_geometry`, in the scratch of
-:func:`stewart._jit.kinematics._workspace`. The closed loop's RK4 step inlines the whole of
+:func:`stewart._jit.packed_kinematics.pose_geometry`, in the scratch of
+:func:`stewart._jit.packed_kinematics._workspace`. The closed loop's RK4 step inlines the whole of
 :func:`_forward_dynamics` at numba-IR level; the public kernels (:mod:`stewart._jit.kernels`) call
 the blocks' compiled twins (``*_outlined``).
 
@@ -24,7 +24,7 @@ from math import sqrt
 import numpy as np
 from numba import njit
 
-from .kinematics import _cross, _pose_geometry
+from .packed_kinematics import _cross, _pose_geometry
 from .packed_model import GRAVITY, I_TOP, IT_SUM, K_LEG, L_LOWER, L_UPPER, M_LOWER, M_TOP, M_UPPER
 
 __all__: list[str] = []  # internal: stewart._jit.kernels is the public face
@@ -348,7 +348,7 @@ def _outlined(block):
     kernel that uses it (numba's IR inlining deep-copies the callee's IR at every nesting level:
     that took most of the cold compile of stewart.fast), and LLVM still inlines the small ones.
     The twins run the same operations in the same order, so the results are bit for bit the same.
-    (The pose geometry's twin is :func:`stewart._jit.kinematics.pose_geometry`.)
+    (The pose geometry's twin is :func:`stewart._jit.packed_kinematics.pose_geometry`.)
 
     Parameters
     ----------

@@ -4,7 +4,7 @@ The file's schema is checked by pydantic (types, lengths, unknown keys with a "d
 hint); the physics (positive definite inertia, degenerate geometry, singular home) is checked by
 the Platform itself. Both raise :class:`~stewart.errors.ValidationError` naming file and key.
 Types are strict (``true`` or ``"2.0"`` is not a number; an integer for a float is fine) and
-``name`` must be a safe name (:mod:`stewart.names`). :func:`read_toml`, the one reader of every
+``name`` must be a safe name (:mod:`stewart._internal.names`). :func:`read_toml`, the one reader of every
 input file (platforms, scenarios, campaigns), refuses what is not a regular UTF-8 file of at most
 16 MiB nesting at most 32 levels.
 
@@ -48,10 +48,10 @@ import tomli_w
 from pydantic import BaseModel, ConfigDict, Field
 from pydantic import ValidationError as PydanticValidationError
 
-from .errors import ValidationError
-from .io.safe import file_kind
-from .names import SafeName
-from .platform import GRAVITY, LegBody, Platform, RigidBody
+from .._internal.names import SafeName
+from ..errors import ValidationError
+from ..io.safe import file_kind
+from .bodies import GRAVITY, LegBody, Platform, RigidBody
 
 __all__ = [
     "open_regular_file",
@@ -444,6 +444,6 @@ def save_platform(platform: Platform, path: str | Path, force: bool = False) -> 
     An existing file is refused unless ``force``; a folder, symlink, FIFO or device is always
     refused, and so is a missing parent folder (:func:`stewart.io.write_new_file`).
     """
-    from .io.safe import write_new_file
+    from ..io.safe import write_new_file
 
     write_new_file(Path(path), tomli_w.dumps(platform_to_dict(platform)).encode("utf-8"), force=force)

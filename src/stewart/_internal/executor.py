@@ -21,7 +21,7 @@ and what happens to the processes that run it.
 
 :class:`ProcessPool` is the one way stewart starts worker processes. Its guarantees:
 
-* start-up hygiene: every worker first runs :func:`stewart._proc.init_worker` with this process's
+* start-up hygiene: every worker first runs :func:`stewart._internal.processes.init_worker` with this process's
   pid (passed, not read in the worker: a worker still importing when its parent is killed would
   read the pid of its new parent), so it dies with this process, leaves Ctrl-C to it and ends at
   once on SIGTERM; then the caller's initializer;
@@ -29,14 +29,14 @@ and what happens to the processes that run it.
   this process dies, even by SIGKILL and while the workers are still importing;
 * no worker outlives the ``with`` block: leaving it normally waits for the work in flight, leaving
   it by an exception (an interrupt, SIGTERM, a failed job) ends the workers at once
-  (:func:`stewart._proc.terminate_pool`);
+  (:func:`stewart._internal.processes.terminate_pool`);
 * a worker that dies (killed, out of memory, a crash in native code) breaks the pool: the jobs in
   flight run again, one at a time, on a fresh pool, and a job that breaks a pool again while alone
   (:data:`MAX_POOL_BREAKS` breaks in all) comes back as a :class:`WorkerDied` result instead of
   its value, for the caller to record; the work always ends;
 * with the ``fork`` start method (workers that start with this process's compiled kernels in
   memory), SIGINT and SIGTERM are held back while the workers are forked
-  (:func:`stewart._proc.signals_deferred`), so that an interrupt is never lost in there.
+  (:func:`stewart._internal.processes.signals_deferred`), so that an interrupt is never lost in there.
 """
 
 from __future__ import annotations
@@ -50,8 +50,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from urllib.parse import urlsplit
 
-from ._proc import init_worker, signals_deferred, terminate_pool
-from .errors import StewartError, ValidationError
+from ..errors import StewartError, ValidationError
+from .processes import init_worker, signals_deferred, terminate_pool
 
 __all__ = [
     "CONNECT_TIMEOUT_S",
@@ -309,7 +309,7 @@ def dask_client(spec: Scheduler, security=None, connect_timeout: float = CONNECT
 class Reaper:
     """A forked watchdog that kills a pool's workers the moment the process that started them dies.
 
-    Workers are told their parent's pid (:func:`stewart._proc.init_worker`), but a worker can only
+    Workers are told their parent's pid (:func:`stewart._internal.processes.init_worker`), but a worker can only
     act on it once its start-up imports are done, which on a busy machine takes many seconds. The
     watchdog needs no imports: it blocks reading a pipe that only the parent writes, and at end of
     file (the parent is gone, even by SIGKILL) it sends SIGKILL to every worker pid it was given. A
@@ -386,7 +386,7 @@ class WorkerDied:
 
 
 def _start_worker(parent_pid: int, initializer: Callable | None, initargs: tuple) -> None:
-    """Every pool worker's initializer: the hygiene of :func:`stewart._proc.init_worker` first, then
+    """Every pool worker's initializer: the hygiene of :func:`stewart._internal.processes.init_worker` first, then
     the caller's own (module level, so that a spawned worker can unpickle it)."""
     init_worker(parent_pid)
     if initializer is not None:

@@ -26,8 +26,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import ValidationError
-from .names import check_name
+from .._internal.names import check_name
+from ..errors import ValidationError
 
 __all__ = ["RigidBody", "LegBody", "Platform", "GRAVITY"]
 
@@ -184,7 +184,7 @@ class Platform:
     gravity : float [m/s^2]
         Magnitude of gravity along ``-z``.
     name : str
-        A label for reports and file names: a safe name (see :mod:`stewart.names`).
+        A label for reports and file names: a safe name (see :mod:`stewart._internal.names`).
     """
 
     base_points: np.ndarray

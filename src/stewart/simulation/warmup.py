@@ -19,15 +19,15 @@ __all__ = ["warm", "warm_in_parallel"]
 
 
 def _model():
-    from .. import presets
-    from .kernels import pack
+    from .._jit.kernels import pack
+    from ..platform import presets
     return pack(presets.mathworks())
 
 
 def _one_period(model):
     """A law, problem, record and loop state of one period, typed as :func:`stewart.simulate` types them."""
-    from .control_law import BOUNDED_LAYOUT, KIND_BOUNDED, REF_ROWS, pack_params
-    from .loop_types import Actuators, Disturbances, Law, LoopState, Problem, Record, Sensor, Stops
+    from .._jit.control_law import BOUNDED_LAYOUT, KIND_BOUNDED, REF_ROWS, pack_params
+    from .._jit.loop_types import Actuators, Disturbances, Law, LoopState, Problem, Record, Sensor, Stops
     rows = 1
     state = np.array([1000.0, 62.0, 31.0])
     one6, one3 = np.ones(6), np.ones(3)
@@ -48,8 +48,8 @@ def _segment(model):
     """The RK4 step (the whole model inlined), called from here with the scratch the loop builds, so
     that nothing else is compiled around it (the stepwise loop's ``advance_period``, which the
     compiled loop never calls, is the ``stepwise`` piece)."""
-    from .closed_loop import _rk4_segment, stage_scratch
-    from .kinematics import workspace_views
+    from .._jit.closed_loop import _rk4_segment, stage_scratch
+    from .._jit.packed_kinematics import workspace_views
     _law, problem, _rec, st = _one_period(model)
     work = stage_scratch(workspace_views(np.empty((7, 6, 6))))
     _rk4_segment(model, st, problem.actuators.lag, problem.actuators.rate_limit, 0.0, 0.0, problem.control_period,
@@ -59,7 +59,7 @@ def _segment(model):
 def _stepwise(model):
     """The stepwise loop's RK4 plant (``advance_period``, around the cached RK4 step), which runs
     Python controllers on the analytic plant. The compiled loop never calls it."""
-    from .closed_loop import advance_period
+    from .._jit.closed_loop import advance_period
     _law, problem, _rec, st = _one_period(model)
     advance_period(model, 0, problem.control_period, problem.substeps, problem.disturbances, problem.actuators, st)
 
@@ -68,8 +68,8 @@ def _sampling(model):
     """The per-sample work: sensor, control law, forward kinematics, actuator limit and status; the
     loop's scratch (``work_arrays``); and the legs along a run (``legs_along``), which a run's
     summary asks for."""
-    from .closed_loop import work_arrays
-    from .sampling import legs_along, sample_step
+    from .._jit.closed_loop import work_arrays
+    from .._jit.sampling import legs_along, sample_step
     law, problem, rec, st = _one_period(model)
     sample_step(0, law, problem, rec, st, np.empty((3, 6)))
     work_arrays()
@@ -80,13 +80,14 @@ def _loop(model):
     """The whole analytic closed loop (``run_rk4_periods``), one period, called from here on the
     structures :func:`stewart.simulate` passes it (no scenario is built, so that the helper imports
     nothing of the simulation layer)."""
-    from .closed_loop import run_rk4_periods
+    from .._jit.closed_loop import run_rk4_periods
     law, problem, rec, st = _one_period(model)
     run_rk4_periods(0, 1, law, model, problem, rec, st)
 
 
 def _analysis(_model_unused):
-    from .. import fast, presets
+    from .. import fast
+    from ..platform import presets
     p, Q = presets.mathworks(), np.zeros((2, 6))
     for name in ("jacobian", "gravity_regressor", "mass_matrix"):
         getattr(fast, name)(p, Q)
@@ -129,9 +130,9 @@ except (OSError, AttributeError):
 if os.getppid() != {parent}:
     os._exit(1)
 sys.path.insert(0, {root!r})
-from stewart._proc import init_worker
+from stewart._internal.processes import init_worker
 init_worker({parent})
-from stewart._jit.warmup import warm
+from stewart.simulation.warmup import warm
 warm({pieces!r})
 """
 
@@ -157,8 +158,8 @@ LOOP_SPLIT = (("segment", "loop"), ("sampling",))
 
 def loop_cached() -> bool:
     """Whether numba's cache holds the closed loop's pieces (loading them then takes a fraction of a second)."""
-    from .closed_loop import _rk4_segment, run_rk4_periods
-    from .sampling import legs_along, sample_step
+    from .._jit.closed_loop import _rk4_segment, run_rk4_periods
+    from .._jit.sampling import legs_along, sample_step
     return all(_cached(kernel) for kernel in (_rk4_segment, sample_step, run_rk4_periods, legs_along))
 
 
