@@ -29,16 +29,21 @@ lint: $(STAMP)
 
 # Two workers, whole files each (module fixtures are built once), the longest files first
 # (tests/conftest.py, HEAVY_FIRST; the kernels are compiled once before the workers start). The budget is
-# 6 minutes on 2 cores from a fresh clone; it takes about 8 today (9 with the install), and cutting it is open work.
+# 6 minutes on 2 cores from a fresh clone (docs/timings.md says what it takes today).
+# pytest keeps its assertion-rewritten test modules as bytecode in tests/__pycache__, unless
+# PYTHONDONTWRITEBYTECODE is set (some environments set it): then every worker rewrites all 80 test
+# files again on every run, about 4 s of CPU each. The test targets unset it for pytest.
+PYTEST := env -u PYTHONDONTWRITEBYTECODE $(PY) -m pytest
+
 test: $(STAMP)
-	$(PY) -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder
+	$(PYTEST) -q -n 2 --dist loadfile --no-loadscope-reorder
 
 # The quick subset: no test marked slow, subprocess or e2e (CONTRIBUTING.md); about a minute on 2
 # cores once the numba cache is warm. `make quick-coverage` checks that it still exercises every module.
 QUICK := not slow and not subprocess and not e2e
 
 test-quick: $(STAMP)
-	$(PY) -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder -m '$(QUICK)'
+	$(PYTEST) -q -n 2 --dist loadfile --no-loadscope-reorder -m '$(QUICK)'
 
 quick-coverage: $(STAMP)
 	$(PY) tests/check_quick_coverage.py -m '$(QUICK)'
@@ -50,8 +55,9 @@ typecheck: $(STAMP)
 reproduce: $(STAMP)
 	$(VENV)/bin/stewart reproduce --out results
 
-# Runs every benchmarks/bench_*.py (all but bench_design.py, a ten-minute study) and `stewart reproduce`,
-# echoing their output, and writes the figures to docs/timings.md (benchmarks/timings_table.py).
+# Runs every benchmarks/bench_*.py (all but bench_design.py, a ten-minute study), echoing their output,
+# and writes the figures to docs/timings.md (benchmarks/timings_table.py). It includes the cold start,
+# the reproduction warm and cold, the quick subset and a fresh clone's CI: about half an hour.
 bench: $(STAMP)
 	$(PY) benchmarks/timings_table.py
 

@@ -1,7 +1,6 @@
-import functools
 import sys
+import weakref
 from pathlib import Path
-from unittest import mock
 
 import numpy as np
 import pytest
@@ -38,29 +37,32 @@ def rel_err(a, b):
     return float(np.max(np.abs(np.asarray(a) - np.asarray(b))) / np.max(np.abs(b)))
 
 
-@functools.cache
-def _click_command(app: typer.Typer):
-    """The click command of a Typer app, built on the first call and kept for the session."""
-    return typer.main.get_command(app)
+#: The click command built for each Typer app, with the shape of the app it was built from.
+_BUILT: "weakref.WeakKeyDictionary[typer.Typer, tuple]" = weakref.WeakKeyDictionary()
+_build_command = typer.testing._get_command
 
 
-class CachedCliRunner(typer.testing.CliRunner):
-    """typer's CliRunner that builds each app's click command once, not on every ``invoke``.
+def _kept_command(app: typer.Typer):
+    """typer's ``_get_command``, built once per app (and again only if commands were added since).
 
     ``typer.testing.CliRunner.invoke`` rebuilds the click command from the Typer app on each call:
-    about 10 ms of CPU for ``stewart.cli.app``, more than most refusals take to run, and the
-    hostile-input families invoke the CLI hundreds of times. The command is built from the app's
-    registered commands alone, which ``stewart.cli`` fixes at import, so one build serves every
-    call (click makes a fresh context for each run). A test that registers a command on an app after
-    that app's first invoke needs the stock runner.
+    about 10 ms of CPU for ``stewart.cli.app``, more than most refusals take to run, and the suite
+    invokes the CLI in-process thousands of times. The command depends on the app's registered
+    commands, groups and callback alone, so one build serves every call while those stay the same
+    (click makes a fresh context for each run). Kept by the app object itself (a weak key), never by
+    its id, which a later app may reuse.
     """
+    shape = (len(app.registered_commands), len(app.registered_groups), app.registered_callback)
+    kept = _BUILT.get(app)
+    if kept is None or kept[0] != shape:
+        kept = _BUILT[app] = (shape, _build_command(app))
+    return kept[1]
 
-    def invoke(self, app, *args, **kwargs):
-        command = _click_command(app)
-        # typer's invoke builds the command through this module-level name: for the length of this
-        # one call it hands back the kept build (a typer without that name makes patch.object fail loudly)
-        with mock.patch.object(typer.testing, "_get_command", lambda _app: command):
-            return super().invoke(app, *args, **kwargs)
+
+# Every CliRunner of every test module (xdist workers import this file too) goes through it.
+typer.testing._get_command = _kept_command
+#: The name some tests import; every typer CliRunner now keeps its commands (above).
+CachedCliRunner = typer.testing.CliRunner
 
 
 #: The paper's Section 4 poses (with the twist error mirrored, as in the `paper` scenario).

@@ -188,6 +188,22 @@ def test_fast_takes_every_real_presentation_and_agrees_with_the_numpy_model(pres
             np.testing.assert_allclose(result, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max(), err_msg=name)
 
 
+def test_a_read_only_input_meets_the_compiled_specialisation_a_writeable_one_does():
+    # numba types a read-only array apart: passed on as it is, it compiled a second copy of every
+    # kernel (some 20 s of CPU on a cold cache) and kept two specialisations per kernel
+    kernels = [getattr(fast, k) for k in dir(fast) if k.endswith(("_one", "_batch")) and hasattr(getattr(fast, k), "signatures")]
+    for name, (fn, names) in FAST_API.items():
+        for states in (STATES, BATCH):
+            fn(P, *[states[arg] for arg in names])  # the writeable specialisation, compiled or loaded
+    before = {k.__name__: len(k.signatures) for k in kernels}
+    for name, (fn, names) in FAST_API.items():
+        for states in (STATES, BATCH):
+            given = [_readonly(states[arg]) for arg in names]
+            np.testing.assert_array_equal(fn(P, *given), fn(P, *[states[arg] for arg in names]), err_msg=name)
+            assert not any(g.flags.writeable for g in given)  # and the caller's arrays stay as they were
+    assert {k.__name__: len(k.signatures) for k in kernels} == before
+
+
 @pytest.mark.parametrize("name", sorted(FAST_API))
 def test_an_empty_batch_gives_an_empty_answer_of_the_right_shape(name):
     fn, names = FAST_API[name]

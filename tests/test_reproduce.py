@@ -105,7 +105,7 @@ CHANGED_BY_THE_SLOWER_TCAC = ("C1", "C3", "C4")
 class _DrawnAlready:
     """Stands in for the report's figure pool: hands back the names of the figures the reproduction
     drew (the copied folder holds them) and draws nothing. Drawing is some 30 s of CPU a rebuild;
-    test_the_report_gives_the_same_bytes_from_the_same_runs redraws them all."""
+    test_the_report_gives_the_same_bytes_from_the_same_runs draws one of each kind again."""
 
     def __init__(self, drawn: dict, jobs: dict):
         self.drawn, self.jobs = drawn, dict(jobs)
@@ -121,6 +121,22 @@ class _DrawnAlready:
 
     def __exit__(self, *exc):
         return None
+
+
+class _RedrawSome(_DrawnAlready):
+    """The figure pool of a rebuild that draws again only the figures ``redrawn`` (here, one after
+    the other) and hands back the reproduction's names for the rest."""
+
+    def __init__(self, drawn: dict, jobs: dict, redrawn: tuple[str, ...]):
+        super().__init__(drawn, jobs)
+        self.redrawn = redrawn
+
+    def result(self) -> dict:
+        names = super().result()
+        for key in self.redrawn:
+            job = self.jobs[key]
+            names[key] = job[0](*job[1:])
+        return names
 
 
 class _Undrawn(_DrawnAlready):
@@ -527,11 +543,25 @@ def test_certified_runs_stay_inside_their_certificates(repro):
 @pytest.mark.e2e
 def test_the_report_gives_the_same_bytes_from_the_same_runs(repro, tmp_path):
     """report.json, .md and .html rebuilt from the same runs and certificates are byte-identical
-    (they used to carry the wall-clock seconds of the Theorem 1 proofs)."""
-    out, _ = repro
+    (they used to carry the wall-clock seconds of the Theorem 1 proofs). The evidence is computed
+    again; of the figures, one of each kind of drawing is drawn again (log-scale error panels, the
+    workspace's filled slices, a tracking figure with its reference), since report.html embeds
+    their PNG bytes, and the others are the reproduction's (test_figures_give_the_same_bytes_every_time
+    holds the figure writer itself to the same bytes)."""
+    import stewart.reproduce.report as report_module
+    out, numbers = repro
     copy = tmp_path / "copy"
     shutil.copytree(out, copy)
-    build_report(copy, variants(), theorem_samples=300, sensitivity=SMALL_GRID)
+    redrawn = ("fig2", "workspace", "tracking_errors")
+    for key in redrawn:  # so that a figure not drawn again would show in the bytes
+        for name in numbers["figures"][key]:
+            (copy / name).unlink()
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(report_module, "_FigurePool", lambda jobs, workers=None: _RedrawSome(numbers["figures"], jobs, redrawn))
+        build_report(copy, variants(), theorem_samples=300, sensitivity=SMALL_GRID)
+    for key in redrawn:
+        for name in numbers["figures"][key]:
+            assert (copy / name).read_bytes() == (out / name).read_bytes(), name
     for name in ("report.json", "report.md", "report.html"):
         assert (copy / name).read_bytes() == (out / name).read_bytes(), name
     assert "_seconds" not in (out / "report.json").read_text()

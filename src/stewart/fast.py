@@ -5,7 +5,8 @@ Same names and argument order as the reference, and the same numbers to rounding
 them to 1e-12 relative). Every function takes either one state, ``q`` of shape (6,), or a batch,
 ``q`` of shape (N, 6), and returns the matching shape: (6, 6) or (N, 6, 6) and so on, never
 squeezed. Unlike the reference these take real input only (no complex step); inputs are converted
-to C-contiguous float64 (a read-only input array makes numba compile, once, a read-only variant).
+to C-contiguous, writeable float64 (a read-only array is copied: numba would otherwise compile a
+read-only variant of each kernel, some 20 s of CPU on a cold cache).
 
 The arguments are checked as on the NumPy side: a wrong shape, NaN or inf, complex input (whose
 imaginary part a cast would drop), a masked array, or a pose whose position is past
@@ -77,11 +78,14 @@ _ARRAY = np.ndarray
 
 
 def _real(x, name: str) -> np.ndarray:
-    """``x`` as C-contiguous float64: as it is when it already is one (the hot path), else
-    converted, refusing complex, strings, booleans and ragged input."""
-    if type(x) is _ARRAY and x.dtype is _F64 and x.flags.c_contiguous:
+    """``x`` as C-contiguous, writeable float64: as it is when it already is one (the hot path),
+    else converted, refusing complex, strings, booleans and ragged input. A read-only array is
+    copied, so that every call meets the one compiled specialisation (a read-only array type would
+    compile a second copy of each kernel)."""
+    if type(x) is _ARRAY and x.dtype is _F64 and x.flags.c_contiguous and x.flags.writeable:
         return x
-    return np.ascontiguousarray(real_array(name, x, "(6,) or (N, 6)"))
+    a = np.ascontiguousarray(real_array(name, x, "(6,) or (N, 6)"))
+    return a if a.flags.writeable else a.copy()
 
 
 def _batch(x: np.ndarray, raw, name: str = "q") -> int:
