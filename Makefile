@@ -12,12 +12,16 @@ $(PY):
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet uv || true
 
-# Bytecode is compiled at install (uv's --compile-bytecode; pip does it by default), and stewart's own
-# sources too: where PYTHONDONTWRITEBYTECODE is set, a venv without .pyc files recompiles numpy, scipy,
-# matplotlib and the rest from source in every process (about 3 s of CPU each, and the suite starts
-# hundreds of processes).
+# Bytecode: where the environment sets PYTHONDONTWRITEBYTECODE, a venv without .pyc files recompiles
+# numpy, scipy, matplotlib and the rest from source in every process (about 3 s of CPU each, and the
+# suite starts hundreds of processes), and pytest rewrites all 80 test modules in every worker. The
+# recipes here run without it (unexport, below): each module is compiled once, by the first process that
+# imports it, into this checkout's .venv, src and tests. That is cheaper than compiling every installed
+# module at install (uv's --compile-bytecode: 20 s more of install, most of it modules nothing imports).
+unexport PYTHONDONTWRITEBYTECODE
+
 $(STAMP): $(PY) pyproject.toml
-	$(VENV)/bin/uv pip install --python $(PY) --quiet --compile-bytecode -e '.[test,video,xarray]' || $(PY) -m pip install --quiet -e '.[test,video,xarray]'
+	$(VENV)/bin/uv pip install --python $(PY) --quiet -e '.[test,video,xarray]' || $(PY) -m pip install --quiet -e '.[test,video,xarray]'
 	$(PY) -m compileall -q -j 0 src
 	touch $(STAMP)
 
@@ -30,15 +34,12 @@ lint: $(STAMP)
 # Two workers, whole files each (module fixtures are built once), the longest files first
 # (tests/conftest.py, HEAVY_FIRST; the kernels are compiled once before the workers start). The budget is
 # 6 minutes on 2 cores from a fresh clone (docs/timings.md says what it takes today).
-# pytest keeps its assertion-rewritten test modules as bytecode in tests/__pycache__, unless
-# PYTHONDONTWRITEBYTECODE is set (some environments set it): then every worker rewrites all 80 test
-# files again on every run, about 4 s of CPU each. The test targets unset it for pytest.
-PYTEST := env -u PYTHONDONTWRITEBYTECODE $(PY) -m pytest
+PYTEST := $(PY) -m pytest
 
 test: $(STAMP)
 	$(PYTEST) -q -n 2 --dist loadfile --no-loadscope-reorder
 
-# The quick subset: no test marked slow, subprocess or e2e (CONTRIBUTING.md); about a minute on 2
+# The quick subset: no test marked slow, subprocess or e2e (CONTRIBUTING.md); about 50 s on 2
 # cores once the numba cache is warm. `make quick-coverage` checks that it still exercises every module.
 QUICK := not slow and not subprocess and not e2e
 

@@ -1,5 +1,9 @@
 """Rigorous bounds on the eigenvalues of M(q) over a box of poses: Theorem 1's ``m_bar`` and ``m_low``.
 
+One idea in one file (over 500 lines for that reason): the constants Theorem 1 takes from the
+inertia over a box, ``m_bar``, ``m_low`` and ``xi_chi`` (below), all from the one enclosure of M
+and of its derivatives per leaf, and the one branch and bound that refines it.
+
 Theorem 1 needs ``m_bar >= lambda_max(M(q))`` and ``0 < m_low <= lambda_min(M(q))`` for every pose q
 of a region (Properties 1-2). :func:`stewart.analysis.theorem.mass_bounds` estimates them by sampling,
 which only ever sees the inside of the true range. Here they are proven, by branch and bound on
