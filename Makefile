@@ -8,9 +8,12 @@ STAMP := $(VENV)/.installed
 
 .PHONY: install lint test test-quick quick-coverage typecheck reproduce bench clean
 
+# The venv is made without pip (ensurepip alone costs about 7 s) and this Python's own pip puts uv into
+# it; where that pip cannot (none, or one older than 22.3, without --python), the venv gets pip of its
+# own and that pip gets uv.
 $(PY):
-	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet uv || true
+	$(PYTHON) -m venv --without-pip $(VENV)
+	$(PYTHON) -m pip --python $(PY) install --quiet uv || { $(PY) -m ensurepip --default-pip >/dev/null && $(PY) -m pip install --quiet uv; } || true
 
 # Bytecode: where the environment sets PYTHONDONTWRITEBYTECODE, a venv without .pyc files recompiles
 # numpy, scipy, matplotlib and the rest from source in every process (about 3 s of CPU each, and the
@@ -21,7 +24,8 @@ $(PY):
 unexport PYTHONDONTWRITEBYTECODE
 
 $(STAMP): $(PY) pyproject.toml
-	$(VENV)/bin/uv pip install --python $(PY) --quiet -e '.[test,video,xarray]' || $(PY) -m pip install --quiet -e '.[test,video,xarray]'
+	$(VENV)/bin/uv pip install --python $(PY) --quiet -e '.[test,video,xarray]' || \
+		{ $(PY) -m pip --version >/dev/null 2>&1 || $(PY) -m ensurepip --default-pip >/dev/null; $(PY) -m pip install --quiet -e '.[test,video,xarray]'; }
 	$(PY) -m compileall -q -j 0 src
 	touch $(STAMP)
 

@@ -162,3 +162,13 @@ else:
     raise AssertionError("the misspelt gain was accepted")
 """
     assert "numba" not in loaded_after(code)
+
+
+@pytest.mark.subprocess
+def test_a_scenario_without_a_table_reference_loads_no_spline():
+    # scipy.interpolate costs about 0.7 s to import: every `stewart run` paid it for the table
+    # reference's spline, which a scenario without a table never builds
+    code = ("import sys\nfrom stewart.simulation import load_scenario\nload_scenario('scenarios/paper.toml')\n"
+            "print('heavy:[' + ('\"interpolate\"' if 'scipy.interpolate' in sys.modules else '') + ']')")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
+    assert proc.stdout.strip().endswith("heavy:[]"), proc.stdout

@@ -9,16 +9,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 from pydantic import Field
-from scipy.interpolate import CubicSpline
 
 from ..errors import ValidationError
 from ..platform.toml_file import open_regular_file
 from .base import AXES, Reference, ReferenceParams
 from .registry import register_reference
+
+if TYPE_CHECKING:
+    from scipy.interpolate import CubicSpline
 
 __all__ = ["MAX_TABLE_BYTES", "MIN_ROWS", "SPAN_TOLERANCE", "SUFFIXES", "Table"]
 
@@ -69,7 +71,7 @@ class Table(Reference):
     path: str
     t: np.ndarray = field(repr=False)
     pose: np.ndarray = field(repr=False)
-    _spline: CubicSpline = field(init=False, repr=False)
+    _spline: "CubicSpline" = field(init=False, repr=False)
 
     def __post_init__(self):
         t, pose = _checked_rows(self.t, self.pose, ("t", "pose"), str(self.path))
@@ -179,13 +181,16 @@ def _checked_rows(t, pose, names, source: str) -> tuple[np.ndarray, np.ndarray]:
     return t_arr, pose_arr
 
 
-def _spline(t: np.ndarray, pose: np.ndarray, t_name: str, source: str) -> CubicSpline:
+def _spline(t: np.ndarray, pose: np.ndarray, t_name: str, source: str) -> "CubicSpline":
     """The not-a-knot spline through the checked rows, refused unless its cubics are finite.
 
     Rows closer than the arithmetic can divide by (a sub-normal spacing, or times near the float
     range's edge) make the spline's system singular or its coefficients overflow: q_d' and q_d''
     would be inf or NaN between them.
     """
+    # imported on first use: scipy.interpolate costs 0.7 s to import, and most runs have no table
+    from scipy.interpolate import CubicSpline
+
     try:
         with np.errstate(all="ignore"):  # the overflow is refused below, not printed as a warning
             spline = CubicSpline(t, pose, axis=0, bc_type="not-a-knot", extrapolate=True)
