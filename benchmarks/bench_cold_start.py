@@ -17,13 +17,13 @@ from __future__ import annotations
 
 import argparse
 import os
-import resource
 import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from timing import timed_process
 
 COMMAND = ["-m", "stewart", "run", "paper", "--controller", "TCAC"]
 
@@ -67,16 +67,7 @@ for name, spent in sorted(own.items(), key=lambda kv: -kv[1]):
 def _timed_run(cache: Path, out: Path) -> tuple[float, float, str]:
     """One `stewart run` with numba's cache in ``cache``: (wall [s], CPU [s], stderr)."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.perf_counter()
-    done = subprocess.run(
-        [sys.executable, *COMMAND, "--out", str(out)], env=env, capture_output=True, text=True, stdin=subprocess.DEVNULL
-    )
-    wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if done.returncode != 0:
-        raise SystemExit(f"stewart run failed ({done.returncode}):\n{done.stderr}")
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    wall, cpu, done = timed_process([sys.executable, *COMMAND, "--out", out], env=env)
     return wall, cpu, done.stderr
 
 

@@ -17,13 +17,12 @@ from __future__ import annotations
 
 import argparse
 import os
-import resource
 import statistics
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from timing import timed_process
 
 ROOT = Path(__file__).resolve().parents[1]
 WARM_TARGET = 40.0  #: warm `stewart reproduce`, wall [s]
@@ -39,15 +38,7 @@ def stewart_command() -> list[str]:
 def timed_reproduce(extra: list[str], env: dict[str, str]) -> tuple[float, float]:
     """One `stewart reproduce` into a new temporary folder: (wall, CPU) [s]. Raises on failure."""
     with tempfile.TemporaryDirectory(prefix="stewart-bench-reproduce-") as tmp:
-        cmd = [*stewart_command(), "reproduce", "--out", str(Path(tmp) / "results"), *extra]
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        t0 = time.perf_counter()
-        res = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, check=False)
-        wall = time.perf_counter() - t0
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if res.returncode != 0:
-        raise SystemExit(f"`{' '.join(cmd)}` exited {res.returncode}:\n{res.stdout[-2000:]}{res.stderr[-2000:]}")
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+        wall, cpu, _ = timed_process([*stewart_command(), "reproduce", "--out", Path(tmp) / "results", *extra], ROOT, env)
     return wall, cpu
 
 

@@ -15,12 +15,12 @@ from __future__ import annotations
 import argparse
 import os
 import re
-import resource
 import statistics
 import subprocess
 import tempfile
-import time
 from pathlib import Path
+
+from timing import timed_process
 
 ROOT = Path(__file__).resolve().parents[1]
 QUICK_TARGET = 45.0  #: `make test-quick`, warm, wall [s]
@@ -28,16 +28,9 @@ FRESH_TARGET = 360.0  #: `make test` from a fresh clone, wall [s]
 
 
 def timed(command: list[str], cwd: Path, env: dict[str, str] | None = None) -> tuple[float, float, str]:
-    """Run ``command`` to its end: (wall [s], CPU of it and its children [s], its output). Raises on failure."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.perf_counter()
-    proc = subprocess.run(command, cwd=cwd, env=env, capture_output=True, text=True, check=False)
-    wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if proc.returncode != 0:
-        raise SystemExit(f"error: {' '.join(command)} exited {proc.returncode}:\n{proc.stdout[-3000:]}{proc.stderr[-3000:]}")
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return wall, cpu, proc.stdout + proc.stderr
+    """(wall [s], CPU [s], output) of ``command`` run to its end."""
+    wall, cpu, done = timed_process(command, cwd, env)
+    return wall, cpu, done.stdout + done.stderr
 
 
 def pytest_line(output: str) -> str:

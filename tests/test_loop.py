@@ -111,3 +111,21 @@ def test_the_problem_is_grouped_by_role(paper):
     assert Actuators._fields == ("TAU_LO", "TAU_HI", "lag", "rate_limit")
     assert Disturbances._fields == ("d_start", "d_stop", "d_force", "edges")
     assert Stops._fields == ("singular_cond", "L_min", "L_max", "stop_error")
+
+
+def test_a_bound_kernel_calls_the_overload_the_dispatcher_picks_for_the_same_types():
+    # the Python-stepped loop calls its kernels through Bound (no type resolution per call): the same
+    # compiled code, so the same numbers, and no new specialisation
+    from stewart import presets
+    from stewart._jit.bound import Bound
+    from stewart._jit.kernels import jacobian_into, pack
+    model, q = pack(presets.mathworks()), np.array([0.01, -0.02, 0.03, 0.04, -0.05, 0.06])
+    expected, got = np.empty((6, 6)), np.empty((6, 6))
+    jacobian_into(model, q, expected)
+    before = len(jacobian_into.signatures)
+    bound = Bound(jacobian_into)
+    for _ in range(2):
+        bound(model, q, got)
+    np.testing.assert_array_equal(got, expected)
+    assert bound.call is jacobian_into.overloads[jacobian_into.signatures[0]].entry_point
+    assert len(jacobian_into.signatures) == before

@@ -82,8 +82,10 @@ def _real(x, name: str) -> np.ndarray:
     else converted, refusing complex, strings, booleans and ragged input. A read-only array is
     copied, so that every call meets the one compiled specialisation (a read-only array type would
     compile a second copy of each kernel)."""
-    if type(x) is _ARRAY and x.dtype is _F64 and x.flags.c_contiguous and x.flags.writeable:
-        return x
+    if type(x) is _ARRAY and x.dtype is _F64:
+        flags = x.flags  # one flags object for both tests (each .flags builds a new one)
+        if flags.c_contiguous and flags.writeable:
+            return x
     a = np.ascontiguousarray(real_array(name, x, "(6,) or (N, 6)"))
     return a if a.flags.writeable else a.copy()
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._jit.bound import Bound
 from .._jit.closed_loop import STATUS_COMPLETED, STATUS_DIVERGED, advance_period, disturbance_at
 from .._jit.kernels import forward_dynamics_into
 from .._jit.sampling import actuator_forces, actuators_carry_over, has_actuator_dynamics
@@ -63,10 +64,11 @@ class Plant:
 class Rk4Plant(Plant):
     def __init__(self, model_plant: np.ndarray):
         self.model, self.stats = model_plant, {}
+        self.advance_period = Bound(advance_period)  # one plant serves one run: one set of argument types
 
     def advance(self, problem, st, k):
-        return advance_period(self.model, k, problem.control_period, problem.substeps, problem.disturbances,
-                              problem.actuators, st)
+        return self.advance_period(self.model, k, problem.control_period, problem.substeps, problem.disturbances,
+                                   problem.actuators, st)
 
 
 class Dop853Plant(Plant):

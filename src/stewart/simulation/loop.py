@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._jit.bound import Bound
 from .._jit.closed_loop import STATUS_COMPLETED, STATUS_DIVERGED
 from .._jit.sampling import STATUS_FK_FAILED, STATUS_NAMES, STATUS_STROKE, apply_command, check_state, sample_step, sense_into
 
@@ -47,13 +48,14 @@ class LawSampler:
     def __init__(self, law):
         self.law = law
         self.scratch = np.empty((3, 6))
+        self.step = Bound(sample_step)  # this run's argument types
 
     @property
     def phi_state(self) -> np.ndarray:
         return self.law.state
 
     def sample(self, k, problem, rec, st) -> int:
-        return sample_step(k, self.law, problem, rec, st, self.scratch)
+        return self.step(k, self.law, problem, rec, st, self.scratch)
 
 
 class PythonSampler:
@@ -72,6 +74,7 @@ class PythonSampler:
         self.qm, self.qdot_m = np.empty(6), np.empty(6)
         self.phi_state = self._phi_hat()
         self.failure = ""  #: why the run ended as controller_error (the period, t, what the step gave)
+        self.sense, self.apply = Bound(sense_into), Bound(apply_command)  # this run's argument types
 
     def _phi_hat(self) -> np.ndarray:
         phi = getattr(self.ctrl, "phi_hat", None)
@@ -85,7 +88,7 @@ class PythonSampler:
     def sample(self, k, problem, rec, st) -> int:
         x, t = st.x, k * problem.control_period
         rec.T[k], rec.Q[k], rec.QDOT[k], rec.PHI[k] = t, x[:6], x[6:], self.phi_state
-        cond = sense_into(k, problem.sensor, self.model, rec.Q, rec.QDOT, st.guess, self.qm, self.qdot_m)
+        cond = self.sense(k, problem.sensor, self.model, rec.Q, rec.QDOT, st.guess, self.qm, self.qdot_m)
         if cond != cond:  # NaN: forward kinematics of the sensed legs failed
             rec.TAU_CMD[k], rec.TAU[k], rec.COND[k] = np.nan, np.nan, np.nan
             return STATUS_FK_FAILED
@@ -101,7 +104,7 @@ class PythonSampler:
             self.phi_state = self._phi_hat()
         except Exception as err:  # a phi_hat property of its own that fails
             return self._fail(k, t, rec, f"phi_hat raised {type(err).__name__}: {_first_line(err)}")
-        return apply_command(k, tau, cond, problem, st, rec)
+        return self.apply(k, tau, cond, problem, st, rec)
 
     def _fail(self, k: int, t: float, rec, what: str) -> int:
         """Row k becomes the stop row (no force: NaN, never applied); the status is controller_error."""
@@ -155,6 +158,7 @@ def run_loop(sampler, plant, model_plant, problem, rec, st) -> tuple[int, int]:
     """Run the loop from the loop state ``st`` (:class:`stewart._jit.loop_types.LoopState`);
     fill ``rec``. Returns (status code, rows)."""
     L = np.empty(6)
+    check = Bound(check_state)
     for k in range(problem.n_steps + 1):
         status = sampler.sample(k, problem, rec, st)
         if status != STATUS_COMPLETED:
@@ -163,7 +167,7 @@ def run_loop(sampler, plant, model_plant, problem, rec, st) -> tuple[int, int]:
             break
         if not plant.advance(problem, st, k):
             return plant.finish(STATUS_DIVERGED, k + 1)
-        status = check_state(k, st.x, model_plant, problem.stops, problem.control_period, sampler.phi_state, rec, L)
+        status = check(k, st.x, model_plant, problem.stops, problem.control_period, sampler.phi_state, rec, L)
         if status != STATUS_COMPLETED:
             return plant.finish(status, k + (2 if status == STATUS_STROKE else 1))  # a stroke's row k + 1 is recorded
     return plant.finish(STATUS_COMPLETED, problem.n_steps + 1)
