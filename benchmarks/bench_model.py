@@ -51,9 +51,38 @@ import numpy as np  # noqa: E402
 
 from stewart import fast  # noqa: E402
 from stewart._jit import kernels as K  # noqa: E402
+from stewart._jit.packed_dynamics import _rhs, _terms_outlined  # noqa: E402
 from stewart.dynamics import bias_forces, forward_dynamics, gravity, gravity_regressor, mass_matrix  # noqa: E402
 from stewart.kinematics import jacobian  # noqa: E402
 from stewart.platform import presets  # noqa: E402
+
+# Three kernels the package does not use, built here (not cached, so that their first call below is
+# always a compile): all five terms of the model in one pass (one state, and a batch), and the forward
+# dynamics with LAPACK's solve in place of the 6x6 Cholesky, which shows the cost that motivated it.
+
+
+@numba.njit(cache=False, fastmath=False)
+def terms_into(model, q, qdot, J, M, h, G, Y):
+    """J (6, 6), M (6, 6), h (6,), G (6,) and Y (6, 3) at one state, in one pass sharing the geometry."""
+    _terms_outlined(model, q, qdot, K._workspace(), J, M, h, G, Y)
+
+
+@numba.njit(cache=False, fastmath=False)
+def terms_batch_into(model, Q, Qdot, J, M, h, G, Y):
+    """:func:`terms_into` at every state, into (N, 6, 6), (N, 6, 6), (N, 6), (N, 6), (N, 6, 3)."""
+    ws = K._workspace()
+    for n in range(Q.shape[0]):
+        _terms_outlined(model, Q[n], Qdot[n], ws, J[n], M[n], h[n], G[n], Y[n])
+
+
+@numba.njit(cache=False, fastmath=False)
+def forward_dynamics_lapack_into(model, q, qdot, tau, qddot):
+    """q'' as ``K.forward_dynamics_into``, solving with np.linalg.solve (LAPACK dgesv)."""
+    ws = K._workspace()
+    h, G, rhs, J, M, Y = ws[9], ws[10], ws[11], ws[12], ws[13], ws[15]
+    _terms_outlined(model, q, qdot, ws, J, M, h, G, Y)
+    _rhs(J, tau, h, G, rhs)
+    qddot[:] = np.linalg.solve(M, rhs)
 
 TARGET_US = 3.0
 RUN_SECONDS = 0.02
@@ -78,6 +107,29 @@ def first_call_ms(fn, *args) -> float:
     return (time.perf_counter() - t0) * 1e3
 
 
+def check_local_kernels(model, q, qd, tau, Q, Qd) -> None:
+    """The kernels built here compute what the package's do (else their timings mean nothing)."""
+    J, M, h, G, Y = np.empty((6, 6)), np.empty((6, 6)), np.empty(6), np.empty(6), np.empty((6, 3))
+    terms_into(model, q, qd, J, M, h, G, Y)
+    for name, got, args, shape in (("J", J, (q,), (6, 6)), ("M", M, (q,), (6, 6)), ("h", h, (q, qd), (6,)),
+                                   ("G", G, (q,), (6,)), ("Y", Y, (q,), (6, 3))):
+        want = np.empty(shape)
+        kernel = {"J": K.jacobian_into, "M": K.mass_matrix_into, "h": K.bias_forces_into, "G": K.gravity_into,
+                  "Y": K.gravity_regressor_into}[name]
+        kernel(model, *args, want)
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9, err_msg=f"terms_into: {name}")
+    n = Q.shape[0]
+    Mb = np.empty((n, 6, 6))
+    terms_batch_into(model, Q, Qd, np.empty((n, 6, 6)), Mb, np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6, 3)))
+    Mw = np.empty((n, 6, 6))
+    K.mass_matrix_batch_into(model, Q, Mw)
+    np.testing.assert_allclose(Mb, Mw, rtol=1e-12, atol=1e-9, err_msg="terms_batch_into: M")
+    a, b = np.empty(6), np.empty(6)
+    forward_dynamics_lapack_into(model, q, qd, tau, a)
+    K.forward_dynamics_into(model, q, qd, tau, b)
+    np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9, err_msg="forward_dynamics_lapack_into")
+
+
 def main() -> None:
     p = getattr(presets, ARGS.preset)()
     model = fast.packed(p)
@@ -100,15 +152,15 @@ def main() -> None:
         ("bias_forces_into", first_call_ms(K.bias_forces_into, model, q, qd, o6)),
         ("gravity_regressor_into", first_call_ms(K.gravity_regressor_into, model, q, o63)),
         ("gravity_into", first_call_ms(K.gravity_into, model, q, o6)),
-        ("terms_into", first_call_ms(K.terms_into, model, q, qd, o66, o66b, o6, o6b, o63)),
+        ("terms_into (here, compiled)", first_call_ms(terms_into, model, q, qd, o66, o66b, o6, o6b, o63)),
         ("forward_dynamics_into", first_call_ms(K.forward_dynamics_into, model, q, qd, tau, o6)),
-        ("_forward_dynamics_lapack_into", first_call_ms(K._forward_dynamics_lapack_into, model, q, qd, tau, o6)),
+        ("forward_dynamics_lapack_into (here)", first_call_ms(forward_dynamics_lapack_into, model, q, qd, tau, o6)),
         ("jacobian_batch_into", first_call_ms(K.jacobian_batch_into, model, Q, B66)),
         ("mass_matrix_batch_into", first_call_ms(K.mass_matrix_batch_into, model, Q, B66)),
         ("bias_forces_batch_into", first_call_ms(K.bias_forces_batch_into, model, Q, Qd, B6)),
         ("gravity_regressor_batch_into", first_call_ms(K.gravity_regressor_batch_into, model, Q, B63)),
         ("gravity_batch_into", first_call_ms(K.gravity_batch_into, model, Q, B6)),
-        ("terms_batch_into", first_call_ms(K.terms_batch_into, model, Q, Qd, B66, B66b, B6, B6b, B63)),
+        ("terms_batch_into (here, compiled)", first_call_ms(terms_batch_into, model, Q, Qd, B66, B66b, B6, B6b, B63)),
         ("forward_dynamics_batch_into", first_call_ms(K.forward_dynamics_batch_into, model, Q, Qd, Tau, B6)),
     ]
     # the facade's own first calls (its kernels are now loaded; this is conversion + dispatch)
@@ -116,7 +168,10 @@ def main() -> None:
                      (fast.forward_dynamics, (p, Q, Qd, Tau))]:
         fn(*args)
 
+    check_local_kernels(model, q, qd, tau, Q, Qd)
     env = dict(p=p, model=model, q=q, qd=qd, tau=tau, Q=Q, Qd=Qd, Tau=Tau, K=K, fast=fast,
+               terms_into=terms_into, terms_batch_into=terms_batch_into,
+               forward_dynamics_lapack_into=forward_dynamics_lapack_into,
                o66=o66, o66b=o66b, o66c=o66c, o6=o6, o6b=o6b, o63=o63,
                B66=B66, B66b=B66b, B6=B6, B6b=B6b, B6c=B6c, B63=B63,
                jacobian=jacobian, mass_matrix=mass_matrix, bias_forces=bias_forces,
@@ -142,14 +197,14 @@ def main() -> None:
          "fast.gravity(p, Q)", "K.gravity_batch_into(model, Q, B6)"),
         ("J,M,h,G,Y  terms_into",
          "jacobian(p, q); mass_matrix(p, q); bias_forces(p, q, qd); gravity(p, q); gravity_regressor(p, q)",
-         None, "K.terms_into(model, q, qd, o66, o66b, o6, o6b, o63)",
-         None, "K.terms_batch_into(model, Q, Qd, B66, B66b, B6, B6b, B63)"),
+         None, "terms_into(model, q, qd, o66, o66b, o6, o6b, o63)",
+         None, "terms_batch_into(model, Q, Qd, B66, B66b, B6, B6b, B63)"),
         ("qdd forward_dynamics",
          "forward_dynamics(p, q, qd, tau)", "fast.forward_dynamics(p, q, qd, tau)",
          "K.forward_dynamics_into(model, q, qd, tau, o6)",
          "fast.forward_dynamics(p, Q, Qd, Tau)", "K.forward_dynamics_batch_into(model, Q, Qd, Tau, B6)"),
         ("qdd  (np.linalg.solve)",
-         None, None, "K._forward_dynamics_lapack_into(model, q, qd, tau, o6)", None, None),
+         None, None, "forward_dynamics_lapack_into(model, q, qd, tau, o6)", None, None),
     ]
 
     results = {}

@@ -6,7 +6,7 @@ import pytest
 
 import stewart as st
 from stewart.analysis.bounds import force_bound as float_force_bound
-from stewart.analysis.bounds import force_bound_along, refine_max
+from stewart.analysis.bounds import force_bound_along, peak_force, peak_force_along, refine_max
 from stewart.certify import BoxEnclosure, certify_gains, enclose_box, force_bound
 from stewart.control.gains import BoundedGains
 from stewart.errors import ValidationError
@@ -25,15 +25,19 @@ def random_box(rng, half_min=0.02, half_max=0.1):
     return centre - half, centre + half
 
 
-def dense_maximum(platform, lo, hi, gains, seed, samples=20_000):
-    """Per-leg maximum of the float row-wise bound: 20k seeded samples, then L-BFGS-B per leg."""
+def dense_maximum(platform, lo, hi, gains, seed, samples=20_000, form="rowwise"):
+    """Per-leg maximum of the float row-wise bound (``form="rowwise"``) or of the peak force
+    (``form="peak"``, the largest |tau_i| the law can command at a pose): 20k seeded samples, then
+    L-BFGS-B per leg."""
     rng = np.random.default_rng(seed)
     Q = rng.uniform(lo, hi, (samples, 6))
-    row = force_bound_along(platform, Q, gains).rowwise
+    if form == "peak":
+        row, at = peak_force_along(platform, Q, gains), (lambda q: peak_force(platform, q, gains))
+    else:
+        row, at = force_bound_along(platform, Q, gains).rowwise, (lambda q: float_force_bound(platform, q, gains).rowwise)
     best = row.max(axis=0)
     for leg in range(6):
-        val, _ = refine_max(lambda q, i=leg: float(float_force_bound(platform, q, gains).rowwise[i]),
-                            Q[int(np.argmax(row[:, leg]))], lo, hi)
+        val, _ = refine_max(lambda q, i=leg: float(at(q)[i]), Q[int(np.argmax(row[:, leg]))], lo, hi)
         best[leg] = max(best[leg], val)
     return best
 
@@ -62,8 +66,11 @@ def test_upper_bounds_dense_sampled_maximum(preset, seed, half_min, half_max, ma
     cert = force_bound(platform, lo, hi, PAPER_TCAC, rel_gap=1.0, max_leaves=max_leaves)
     sampled = dense_maximum(platform, lo, hi, PAPER_TCAC, seed)
     assert cert.singular_leaf is None and np.all(np.isfinite(cert.upper))  # else the check below is empty
-    assert np.all(cert.upper >= sampled), (cert.upper, sampled)
-    assert cert.upper39 >= cert.upper.max()  # the row-wise bound's maximum is below (39)'s
+    assert np.all(cert.upper_rowwise >= sampled), (cert.upper_rowwise, sampled)
+    # upper (the smaller of the peak and the row-wise bound per leaf) bounds the largest force itself
+    peak = dense_maximum(platform, lo, hi, PAPER_TCAC, seed, form="peak")
+    assert np.all(cert.upper >= peak) and np.all(cert.upper <= cert.upper_rowwise), (cert.upper, peak)
+    assert cert.upper39 >= cert.upper_rowwise.max()  # the row-wise bound's maximum is below (39)'s
     assert np.all(cert.upper >= cert.lower) and cert.gap >= 1.0
     if max_leaves < 512:  # the case is there for the budget stop: make sure it is the one taken
         assert cert.leaves == max_leaves and cert.gap > 2.0
@@ -73,17 +80,22 @@ def test_upper_bounds_dense_sampled_maximum_quick():
     platform = st.presets.mathworks()
     lo, hi = random_box(np.random.default_rng(7))
     cert = force_bound(platform, lo, hi, PAPER_TCAC, rel_gap=0.5, max_leaves=16)
-    assert np.all(cert.upper >= dense_maximum(platform, lo, hi, PAPER_TCAC, 7))
+    assert np.all(cert.upper_rowwise >= dense_maximum(platform, lo, hi, PAPER_TCAC, 7))
+    assert np.all(cert.upper >= dense_maximum(platform, lo, hi, PAPER_TCAC, 7, form="peak"))
 
 
 def test_degenerate_box_equals_float_bound():
     platform = st.presets.mathworks()
     cert = force_bound(platform, Q_REF, Q_REF, PAPER_TCAC)
     ref = float_force_bound(platform, Q_REF, PAPER_TCAC)
-    assert np.all(cert.upper >= ref.rowwise) and cert.upper39 >= ref.bound39
-    np.testing.assert_allclose(cert.upper, ref.rowwise, rtol=1e-12)
+    assert np.all(cert.upper_rowwise >= ref.rowwise) and cert.upper39 >= ref.bound39
+    np.testing.assert_allclose(cert.upper_rowwise, ref.rowwise, rtol=1e-12)
     np.testing.assert_allclose(cert.upper39, ref.bound39, rtol=1e-12)
-    np.testing.assert_allclose(cert.lower, ref.rowwise, rtol=0)
+    # upper is now the peak form (signs of J^-T Y kept), 1e-4 below the row-wise bound at this pose
+    peak = peak_force(platform, Q_REF, PAPER_TCAC)
+    assert np.all(cert.upper >= peak)
+    np.testing.assert_allclose(cert.upper, peak, rtol=1e-12)
+    np.testing.assert_allclose(cert.lower, peak, rtol=0)
     assert cert.leaves == 1 and cert.gap == pytest.approx(1.0, abs=1e-12)
 
 
@@ -97,9 +109,9 @@ def test_refining_never_raises_upper_and_gap_shrinks():
     assert fine.gap < coarse.gap
     for c in (coarse, fine):
         assert np.all(c.upper >= c.lower)
-        # the witness is a pose of the box and lower is the float bound there
+        # the witness is a pose of the box and lower is the float peak force there (the quantity upper bounds)
         assert np.all(c.witness >= lo) and np.all(c.witness <= hi)
-        np.testing.assert_array_equal(c.lower, float_force_bound(platform, c.witness, PAPER_TCAC).rowwise)
+        np.testing.assert_array_equal(c.lower, peak_force(platform, c.witness, PAPER_TCAC))
 
 
 @pytest.mark.slow
@@ -122,7 +134,8 @@ def test_certify_gains_reuses_enclosure():
                          epsilon=0.0, phi_min=[900.0, 50.0, 20.0], phi_max=[1500.0, 120.0, 80.0],
                          phi0=[900.0, 50.0, 20.0])
     cert2 = certify_gains(enc, other)
-    assert np.all(cert2.upper >= dense_maximum(platform, lo, hi, other, 3, samples=5000))
+    assert np.all(cert2.upper_rowwise >= dense_maximum(platform, lo, hi, other, 3, samples=5000))
+    assert np.all(cert2.upper >= dense_maximum(platform, lo, hi, other, 3, samples=5000, form="peak"))
     assert np.all(cert2.upper >= cert2.lower)
 
 
@@ -199,7 +212,8 @@ def test_gap_within_ten_percent_at_half_width_005():
     centre = np.random.default_rng(0).uniform(-0.3, 0.3, 6)
     cert = force_bound(platform, centre - 0.05, centre + 0.05, PAPER_TCAC, rel_gap=0.10)
     assert cert.singular_leaf is None and cert.gap <= 1.10
-    assert cert.upper.max() >= dense_maximum(platform, centre - 0.05, centre + 0.05, PAPER_TCAC, 0).max()
+    assert cert.upper_rowwise.max() >= dense_maximum(platform, centre - 0.05, centre + 0.05, PAPER_TCAC, 0).max()
+    assert cert.upper.max() >= dense_maximum(platform, centre - 0.05, centre + 0.05, PAPER_TCAC, 0, form="peak").max()
 
 
 def test_gain_free_enclosure_certifies_any_gains():
@@ -209,7 +223,8 @@ def test_gain_free_enclosure_certifies_any_gains():
     enc = enclose_box(platform, lo, hi, rel_gap=0.05, max_leaves=64)
     assert enc.singular_leaf is None and 1 < enc.n_leaves <= 64
     cert = certify_gains(enc, PAPER_TCAC)
-    assert np.all(cert.upper >= dense_maximum(platform, lo, hi, PAPER_TCAC, 5, samples=5000))
+    assert np.all(cert.upper_rowwise >= dense_maximum(platform, lo, hi, PAPER_TCAC, 5, samples=5000))
+    assert np.all(cert.upper >= dense_maximum(platform, lo, hi, PAPER_TCAC, 5, samples=5000, form="peak"))
     assert np.all(cert.upper >= cert.lower) and 1.0 <= cert.gap < 1.5
 
 

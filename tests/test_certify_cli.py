@@ -10,6 +10,7 @@ from conftest import CachedCliRunner
 
 import stewart as st
 from stewart.analysis import force_bound as float_bound
+from stewart.analysis.bounds import peak_force
 from stewart.certify.box import certify_box
 from stewart.cli import app
 from stewart.simulation import build_controller
@@ -42,8 +43,11 @@ def test_small_gains_are_certified_and_the_bound_holds_at_sampled_poses(tmp_path
     verdicts, mass = certify_box(sc, ["TCAC"], lo, hi)
     gains = build_controller(sc.controller("TCAC")).gains
     rng = np.random.default_rng(7)
-    for q in rng.uniform(lo, hi, (300, 6)):  # an independent truth: the float bound at poses of the box
-        assert np.all(float_bound(sc.model, q, gains).rowwise <= verdicts[0].certificate.upper)
+    cert = verdicts[0].certificate
+    for q in rng.uniform(lo, hi, (300, 6)):  # an independent truth: the float bounds at poses of the box
+        assert np.all(float_bound(sc.model, q, gains).rowwise <= cert.upper_rowwise)
+        # upper is the peak form (the signs of J^-T Y kept), at most the row-wise bound
+        assert np.all(peak_force(sc.model, q, gains) <= cert.upper) and np.all(cert.upper <= cert.upper_rowwise)
         assert mass.m_low <= np.linalg.eigvalsh(st.mass_matrix(sc.model, q))[0]
 
 

@@ -12,7 +12,7 @@ from conftest import CachedCliRunner
 import stewart as st
 from stewart.analysis.theorem import xi_chi_estimate
 from stewart.certify.design_region import DesignRegion
-from stewart.certify.envelope import certify_scenario
+from stewart.certify.envelope import SAMPLED_LINK, certify_scenario
 from stewart.cli import app
 from stewart.simulation import AXES, build_controller
 
@@ -52,8 +52,11 @@ RUNS = [(name, impulse, engine) for name in ("TCAC", "AC")
 @pytest.mark.slow
 @pytest.mark.parametrize("name, impulse, engine", RUNS)
 def test_runs_stay_inside_the_certified_envelope(scenario, envelopes, name, engine, impulse):
+    """The continuous-time loop (23) is certified; the sampled-data loop at 0.5 ms over 8 s is not
+    (its link fails, with numbers: tests/test_certify_sampled.py). The runs, sampled, stay inside the
+    continuous chain's box anyway: a check by simulation, not a proof."""
     env = envelopes[name]
-    assert env.certified, env.verdict
+    assert env.continuous_certified and not env.certified and env.failed_link.name == SAMPLED_LINK, env.verdict
     sc = replace(scenario, engine=engine)
     if not impulse:
         sc = sc.without_disturbances()
@@ -110,12 +113,13 @@ def test_design_region_refuses_bad_input(scenario):
 
 @pytest.mark.slow
 def test_cli_envelope_exit_codes(tmp_path):
-    # at 10 ms the sampled run leaves the tube: the same certificate must say it covers (23) only
+    # at 10 ms the sampled run leaves the continuous chain's box: the sampled-data link fails, named
     res = runner.invoke(app, ["certify", str(CERTIFIED), "--controller", "AC", "--set", "task.control_period=0.01"])
-    assert res.exit_code == 0, res.output
+    assert res.exit_code == 3, res.output
     text = " ".join(res.output.split())
-    assert "certified for the continuous-time closed loop (23): |tau_i| <=" in text
-    assert "zero-order hold at T_c = 10 ms) is not certified: simulation checks it only" in text
+    assert f"not certified: {SAMPLED_LINK}: at T_c = 10 ms over 801 periods, V <=" in text
+    assert "the continuous-time closed loop (23) alone is certified: |tau_i| <=" in text
+    assert "largest control period for which the chain closes:" in text and "does not close" in text
     assert "for every motion from this initial state" not in text
     assert "V' <= 0 on the sublevel set: holds" in res.output
     noisy = tmp_path / "noisy.toml"

@@ -24,8 +24,17 @@ from conftest import CachedCliRunner
 from rich.console import Console
 
 import stewart as st
-from stewart.certify.envelope import COVERED_LOOP, Envelope, Link, certify_scenario, scenario_assumptions
+from stewart.certify.envelope import (
+    CONTINUOUS_LOOP,
+    SAMPLED_LINK,
+    Envelope,
+    Link,
+    certify_scenario,
+    covered_loop,
+    scenario_assumptions,
+)
 from stewart.certify.region import legs_within_stroke
+from stewart.certify.sampled import SampledLevel
 from stewart.cli import app
 from stewart.cli.certify import _print_envelopes
 
@@ -155,13 +164,27 @@ def _envelope(
 
 
 def test_a_certified_verdict_says_which_loop_is_proven_and_that_the_sampled_one_is_not():
+    """A path without the sampled-data link (DesignRegion's chain) certifies the continuous-time loop only."""
     env = _envelope(True, float("nan"))
     text = env.verdict
     assert text.startswith("certified for the continuous-time closed loop (23)")
     assert "for every motion of that loop" in text and "for every motion from this initial state" not in text
     assert "the sampled loop the simulator runs (zero-order hold at T_c = 10 ms) is not certified" in text
     d = env.to_dict()
-    assert d["covers"] == COVERED_LOOP and d["control_period"] == 0.01 and d["xi_chi"] is None
+    assert d["covers"] == CONTINUOUS_LOOP and d["control_period"] == 0.01 and d["xi_chi"] is None
+
+
+def test_a_sampled_data_verdict_names_its_period_its_interval_and_what_it_does_not_claim():
+    level = SampledLevel(0.01, 8.0, 801, 1.0, 1e-4, np.zeros(3), np.zeros(3), ("-",) * 3, 0.0, 1.0, 1.5, 2.0)
+    base = _envelope(True, float("nan"))
+    env = replace(base, links=base.links + (Link(SAMPLED_LINK, True, -0.25, "V <= 1.5 J below 2 J"),),
+                  sampled=level, duration=8.0, continuous_certified=True)
+    text = env.verdict
+    assert text.startswith("certified for the sampled-data loop at T_c = 10 ms over t in [0, 8] s: |tau_i| <= 250000 N")
+    assert "nothing is claimed after t = 8 s" in text and "the exact ODE between samples" in text
+    d = env.to_dict()
+    assert d["covers"] == covered_loop(0.01, 8.0) and "zero-order hold" in d["covers"] and d["duration"] == 8.0
+    assert d["sampled"]["holds"] is True and d["continuous_certified"] is True
 
 
 def test_the_envelope_header_prints_a_constant_as_proven_only_when_it_was(scenario):
@@ -310,7 +333,7 @@ def test_an_extreme_box_gets_an_honest_certificate(lower, upper, singular):
     res = runner.invoke(app, ["certify", str(PAPER), "--controller", "AC", "--box", lower, upper, "--max-leaves", "64"])
     assert res.exit_code == 3, res.output  # paper's gains are above the limit either way
     assert "Traceback" not in res.output
-    bound = next(ln for ln in res.output.splitlines() if "row-wise |tau_i| <=" in ln)
+    bound = next(ln for ln in res.output.splitlines() if ln.startswith("AC: |tau_i| <="))
     if singular:  # the bound is printed as unbounded, not left out
         assert "[inf, inf, inf, inf, inf, inf] N" in bound and "may hold a singular pose" in res.output
     else:

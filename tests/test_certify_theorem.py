@@ -105,16 +105,25 @@ def test_between_the_sampled_and_the_proven_constants_is_undecided(plant, proven
 
 @pytest.mark.slow
 def test_a_region_too_wide_for_the_proof_is_undecided_with_the_reason(plant):
-    # the `paper` scenario's own region (twist from -0.1 to 1.1 rad, det J changing sign inside):
-    # within this budget the ball enclosure of M is too wide to prove M positive definite there
+    # the `paper` scenario's own region (twist from -0.1 to 1.1 rad) is too wide for the leaf search
+    # alone, but M's structure proves it positive definite there: Condition 1 is proven
     g = table1_gains(LP1=P1, epsilon=0.1, LD=1e8, KD=2.0)
-    c1, _, c3 = theorem1_certified(plant, g, PAPER_Q0, PAPER_QD, samples=200, chi_samples=50,
+    c1, _, _ = theorem1_certified(plant, g, PAPER_Q0, PAPER_QD, samples=200, chi_samples=50,
+                                  mass_leaves=20, chi_leaves=20)
+    assert c1["status"] == "satisfied" and c1["numbers"]["m_low_proven"] > 0
+    assert c1["numbers"]["mass_m_low_by"] == "structure"
+    # the same region with beta carried through pi/2 (gimbal lock: E and M singular there) leaves no
+    # positive lower bound to any proof, so the verdicts stay undecided, with the reason
+    lower, upper = default_region(PAPER_Q0, PAPER_QD)
+    upper[3] = 1.7
+    c1, _, c3 = theorem1_certified(plant, g, PAPER_Q0, PAPER_QD, region=(lower, upper), samples=200, chi_samples=50,
                                    mass_leaves=20, chi_leaves=20)
     assert c1["status"] == c3["status"] == "undecided"
     assert "m_low could not be proven > 0" in c1["how"] or "not come out finite" in c1["how"]
     json.dumps([c1, c3], allow_nan=False)
     # the sampled estimate alone calls Condition 1 satisfied here: that verdict was not a proof
-    assert theorem1_conditions(plant, g, PAPER_Q0, PAPER_QD, samples=200, chi_samples=50)[0]["status"] == "satisfied"
+    sampled = theorem1_conditions(plant, g, PAPER_Q0, PAPER_QD, region=(lower, upper), samples=200, chi_samples=50)
+    assert sampled[0]["status"] == "satisfied"
 
 
 def test_v_m_upper_bounds_the_float_formula():
@@ -134,9 +143,9 @@ def test_bad_budgets_are_refused(plant):
 
 @pytest.mark.slow
 def test_stewart_check_prints_the_rigorous_verdicts(tmp_path):
-    # `paper` with epsilon = 0.1: the sampled estimates alone called Condition 1 satisfied over the
-    # scenario's region, but M is not proven positive definite there (m_low > 0 is not proven
-    # within check's budget), so `check` now says "undecided"
+    # `paper` with epsilon = 0.1 over the scenario's region: M is proven positive definite there (by
+    # its structure; the leaf search alone could not within check's budget), so Condition 1 is
+    # proven; Condition 3's proven xi_chi is too loose to decide it
     from typer.testing import CliRunner
 
     from stewart.cli import app
@@ -148,10 +157,11 @@ def test_stewart_check_prints_the_rigorous_verdicts(tmp_path):
     assert res.exit_code == 0, res.output
     lines = [ln for ln in res.output.splitlines() if ln.strip().startswith("Condition")]
     assert len(lines) == 6  # TCAC and AC
-    assert all("undecided" in ln for ln in lines if ln.strip().startswith(("Condition 1", "Condition 3")))
+    assert all("satisfied" in ln for ln in lines if ln.strip().startswith("Condition 1"))
+    assert all("undecided" in ln for ln in lines if ln.strip().startswith("Condition 3"))
     assert all("satisfied" in ln for ln in lines if ln.strip().startswith("Condition 2"))  # 0.1 <= 0.5, exact
     assert "decided rigorously" in res.output
-    assert "m_low could not be proven > 0" in res.output or "proven not finite" in res.output
+    assert "but with the proven constants" in res.output and "m_low could not be proven > 0" not in res.output
 
 
 def test_condition_2_is_decided_exactly_where_floats_would_round_it_the_wrong_way(plant):

@@ -184,9 +184,10 @@ def test_a_one_file_type_is_certified_and_designed(plugin, tmp_path, stand_in): 
         res = runner.invoke(app, ["certify", str(path), "--max-leaves", "4", "--mass-leaves", "2", "--json"])
     finally:
         envelope.certify_scenario = stand_in_certificate
-    assert res.exit_code == 3, res.output  # paper's wide region: M's enclosure is not finite within 2 leaves
+    # paper's wide region: M's structure proves it positive definite, and eps = 500 then fails condition 1
+    assert res.exit_code == 3, res.output
     (envelope,) = json.loads(res.output)["envelopes"]
-    assert envelope["controller"] == "T2" and envelope["verdict"].startswith("not certified: mass")
+    assert envelope["controller"] == "T2" and envelope["verdict"].startswith("not certified: condition 1")
     stand_in["fraction"] = 6.0  # (39) of these gains is about 1.3e6 N: certified by the stand-in
     res = runner.invoke(
         app,

@@ -99,6 +99,8 @@ def stand_in(monkeypatch):
         return StandInRegion(scenario, settings["fraction"])
 
     def certify_scenario(scenario, controller):
+        if "recheck" in settings:  # an envelope of the test's own, for every recheck
+            return settings["recheck"]
         gains = build_controller(scenario.controller(controller)).gains
         return StandInRegion(scenario, settings["fraction"]).envelope(gains)
     from stewart.certify import envelope
@@ -417,6 +419,57 @@ def test_no_feasible_trial_exits_3_names_the_link_and_still_writes_the_table(tmp
     names = sorted(p.name for p in (tmp_path / "out").iterdir())
     assert names == [".stewart-output", "design.json", "pareto.png", "trials.csv"]
     assert len(list(csv.DictReader((tmp_path / "out" / "trials.csv").open()))) == 4
+
+
+def _sampled_refusal(sc):
+    """An envelope as certify_scenario gives one whose continuous-time links all hold and whose sampled-data
+    link fails (the numbers of AC on certified.toml, over the short scenario's 0.5 s): built with the chain's
+    own link and Envelope, so that its verdict is the real sentence."""
+    from types import SimpleNamespace
+
+    from stewart.certify.envelope import Envelope, _link, _sampled_link
+    from stewart.certify.sampled import SampledLevel
+    level = SampledLevel(sc.control_period, sc.duration, 1001, 630.0, 1.53, np.array([0.79, 0.22, 0.37]),
+                         np.array([1.64, 0.66, 1.40]), ("A", "A", "A"), 514.2, 181.9, 4.73e4, 215.3)
+    links = (_link("mass", -1.0, "m_low = 346.9 > 0 and m_bar = 1527.8 proven over R"),
+             _link("force under the limit", -0.65, "proven |tau_i| <= 176380 N over the sublevel box; limit 500000 N"),
+             _sampled_link(level))
+    r = np.full(6, 0.0556)
+    return Envelope("AC", False, links, (sc.qd - 2 * r, sc.qd + 2 * r), r, np.full(6, 1.18), 181.9, 215.3, 1527.8,
+                    346.9, 16683.9, SimpleNamespace(upper=np.full(6, 176380.0)), sc.force_limit, sc.qd, None, 1, 0.0,
+                    sc.control_period, sc.duration, level, True)
+
+
+def test_a_recheck_that_fails_at_the_sampled_data_link_names_it_and_both_loops(tmp_path, stand_in):
+    """The search's constraint (DesignRegion) is a certificate of the continuous-time loop (23); the recheck
+    (certify_scenario) is the verdict on the sampled-data loop the simulator runs. When the recheck refuses
+    every feasible trial at its sampled-data link, `stewart design` exits 3 (not_recertified) and says
+    which loop each verdict is about, with the link and its numbers; design.json's rechecks record the link."""
+    from typer.testing import CliRunner
+
+    from stewart.certify.envelope import SAMPLED_LINK
+    from stewart.cli import app
+    from stewart.design.api import RECHECK_MAX
+    path = short_scenario_file(tmp_path, duration=0.5)
+    sc = load_scenario(path)
+    stand_in["fraction"] = 1e6  # every trial feasible for the search
+    stand_in["recheck"] = env = _sampled_refusal(sc)
+    out = tmp_path / "out"
+    res = CliRunner().invoke(app, ["design", str(path), "--controller", "AC", "--out", str(out), "--trials", "4",
+                                   "--draws", "0", "--workers", "1", "--no-progress"])
+    assert res.exit_code == 3, res.output
+    text = " ".join(res.output.split())  # the console may wrap the verdict
+    assert ("4 trials are certified for the continuous-time loop (23), the search's constraint (DesignRegion), but "
+            "certify_scenario, the certificate of the sampled-data loop the simulator runs (zero-order hold at T_c = "
+            f"0.5 ms, t in [0, 0.5] s), did not confirm the best {RECHECK_MAX}: trial ") in text
+    assert f"not certified: {SAMPLED_LINK}: {env.links[-1].text}" in text
+    assert "V <= 47300 J must stay below the tube's level 215.3 J" in text
+    assert "(the continuous-time closed loop (23) alone is certified: |tau_i| <= 176380 N" in text
+    info = json.loads((out / "design.json").read_text())
+    assert info["status"] == "not_recertified" and info["designed_scenario"] is None
+    assert [(c["certified"], c["continuous_certified"], c["failed_link"]) for c in info["rechecks"]] == [
+        (False, True, SAMPLED_LINK)] * RECHECK_MAX
+    assert sorted(p.name for p in out.iterdir()) == [".stewart-output", "design.json", "pareto.png", "trials.csv"]
 
 
 @pytest.mark.e2e

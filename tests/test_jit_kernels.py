@@ -139,29 +139,10 @@ def test_gravity_regressor_into(case):
         assert_state_close(out, case.Y[n], f"Y state {n}")
 
 
-def test_terms_into(case):
-    J, M, h, G, Y = np.empty((6, 6)), np.empty((6, 6)), np.empty(6), np.empty(6), np.empty((6, 3))
-    for n, (q, qd) in enumerate(zip(case.Q, case.Qd)):
-        K.terms_into(case.model, q, qd, J, M, h, G, Y)
-        assert_state_close(J, case.J[n], f"J state {n}")
-        assert_state_close(M, case.M[n], f"M state {n}")
-        assert_state_close(h, case.h[n], f"h state {n}")
-        assert_state_close(G, case.G[n], f"G state {n}")
-        assert_state_close(Y, case.Y[n], f"Y state {n}")
-
-
 def test_forward_dynamics_into(case):
     out = np.empty(6)
     for n, (q, qd, t) in enumerate(zip(case.Q, case.Qd, case.Tau)):
         assert K.forward_dynamics_into(case.model, q, qd, t, out) is True
-        assert_state_close(out, case.qdd[n], f"qddot state {n}")
-
-
-def test_forward_dynamics_lapack_variant(case):
-    """The np.linalg.solve variant kept for the benchmark computes the same thing."""
-    out = np.empty(6)
-    for n, (q, qd, t) in enumerate(zip(case.Q, case.Qd, case.Tau)):
-        K._forward_dynamics_lapack_into(case.model, q, qd, t, out)
         assert_state_close(out, case.qdd[n], f"qddot state {n}")
 
 
@@ -204,17 +185,6 @@ def test_gravity_regressor_batch_into(case):
     out = np.empty((N_STATES, 6, 3))
     K.gravity_regressor_batch_into(case.model, case.Q, out)
     assert_batch_close(out, case.Y, "Y")
-
-
-def test_terms_batch_into(case):
-    N = N_STATES
-    J, M, h, G, Y = np.empty((N, 6, 6)), np.empty((N, 6, 6)), np.empty((N, 6)), np.empty((N, 6)), np.empty((N, 6, 3))
-    K.terms_batch_into(case.model, case.Q, case.Qd, J, M, h, G, Y)
-    assert_batch_close(J, case.J, "J")
-    assert_batch_close(M, case.M, "M")
-    assert_batch_close(h, case.h, "h")
-    assert_batch_close(G, case.G, "G")
-    assert_batch_close(Y, case.Y, "Y")
 
 
 def test_forward_dynamics_batch_into(case):

@@ -503,24 +503,38 @@ def test_certified_column_has_six_verdicts_and_the_envelopes_of_certify_scenario
     assert "| claim | paper-literal | paper | certified |" in md
     for name in names:
         assert cert["envelopes"][name] == fresh[name]  # every number, the verdict included
-        shown = cert["envelopes"][name]["verdict"]
-        assert (shown if fresh[name]["certified"] else shown.removeprefix("not certified: ")) in md
+        sampled, continuous = V.loop_certificates(fresh[name])
+        runs = f"{name}, the loop the runs use (sampled data: zero-order hold at 0.5 ms, t in [0, 8] s): "
+        assert (runs + ("**certified**" if sampled else f"**not certified**, failing link: {V.failing_link(fresh[name])}")) in md
+        assert f"{name}, the continuous-time closed loop (23) alone" in md
     # C6 there is decided over TCAC's certified region, not the default one
     assert data["evidence"]["certified"]["theorem1"] == fresh["TCAC"]["theorem1"]
     assert verdicts["C6"]["numbers"] == V.verdict_c6(fresh["TCAC"]["theorem1"])["numbers"]
 
 
 @pytest.mark.e2e
-def test_certified_runs_stay_inside_their_certificates(repro):
-    """Every run of the column (calm and kicked, analytic and MuJoCo plants): the peak commanded
-    force and max |e_i| of report.json are those of the CSVs, and below the certified bound and
-    radius; C5 says so."""
+def test_certified_runs_stay_inside_the_continuous_time_envelope_and_the_loop_they_use_is_not_certified(repro):
+    """The shipped certified.toml, as the chain judges it today: for the loop the runs use (sampled data,
+    zero-order hold at 0.5 ms over 8 s) it is not certified, at the sampled-data link, whose proven level
+    is above the tube's; the continuous-time loop (23) alone is. Every run of the column (calm and kicked,
+    analytic and MuJoCo plants) stays inside that continuous-time envelope: its peak commanded force and
+    max |e_i| (report.json's are the CSVs') are below its proven bound and radius, a check by simulation.
+    C5, which asks for a certificate of the loop that runs, fails, naming the link and its numbers."""
+    from stewart.reproduce.certified import certified_section
     out, _ = repro
     data = json.loads((out / "report.json").read_text())
     cert, ev = data["certified"], data["evidence"]["certified"]
     assert set(cert["variants"]) == {"certified", "certified-impulse", "certified-mujoco", "certified-impulse-mujoco"}
-    assert all(e["certified"] for e in cert["envelopes"].values()), (
-        "TEST_BUDGET no longer certifies scenarios/certified.toml: raise it (`stewart reproduce` uses the default)")
+    for name, env in cert["envelopes"].items():
+        assert V.loop_certificates(env) == (False, True), (
+            f"{name}: the chain's verdict on scenarios/certified.toml changed: update this test and the report's text")
+        link = next(lk for lk in env["links"] if not lk["holds"])
+        assert link["name"] == "sampled-data tube over [0, duration]" and all(
+            lk["holds"] for lk in env["links"] if lk is not link)
+        s = env["sampled"]
+        assert s["period"] == 0.0005 and s["duration"] == 8.0 and s["level"] > s["candidate"] == env["V_bar"]
+        assert f"V <= {s['level']:.6g} J must stay below the tube's level {s['candidate']:.6g} J" in link["text"]
+        assert env["force_bound"] < env["force_limit"]
     checks = ev["certificate_checks"]
     assert len(checks) == 8
     for key in cert["variants"]:
@@ -535,8 +549,17 @@ def test_certified_runs_stay_inside_their_certificates(repro):
             assert peak <= env["force_bound"] < env["force_limit"]
             assert np.all(err <= np.array(env["radius"]))
     c5 = ev["verdicts"]["C5"]
-    assert c5["verdict"] == V.HOLDS and "every run stayed inside" in c5["why"]
-    assert f"C5 on `certified`: **holds**: {c5['why']}" in (out / "report.md").read_text()
+    assert c5["verdict"] == V.FAILS
+    assert c5["why"].startswith("not certified for the sampled-data loop the runs use: TCAC: sampled-data tube over "
+                                "[0, duration] fails: V proven <= ")
+    assert "The continuous-time loop (23) alone is certified for TCAC and AC; every run stayed inside" in c5["why"]
+    assert "a check by simulation, not a proof" in c5["why"]
+    md = (out / "report.md").read_text()
+    assert f"C5 on `certified`: **fails**: {c5['why']}" in md
+    assert "under a certificate" not in md  # the old heading, which claimed the column was certified
+    (table,) = [b for b in certified_section(data) if b[0] == "table"]
+    assert len(table[2]) == 8
+    assert all(r[5] == "not certified (no bound)" and r[-1] == "yes" for r in table[2])
 
 
 @pytest.mark.slow  # 6-14 s: it recomputes the report or the certificates
@@ -587,7 +610,9 @@ def test_a_scenario_folder_without_certified_toml_gives_a_report_that_says_the_c
 
 
 def test_c5_certified_rule():
-    env = {"TCAC": {"certified": True, "force_bound": 1e5, "radius": [0.05] * 6, "verdict": "certified: ..."}}
+    sampled = {"period": 5e-4, "duration": 8.0, "periods": 16001, "level": 9.6e4, "candidate": 223.5, "holds": True}
+    env = {"TCAC": {"certified": True, "continuous_certified": True, "sampled": sampled, "force_bound": 1e5,
+                    "radius": [0.05] * 6, "verdict": "certified for the sampled-data loop ...", "links": []}}
     run = lambda peak, err, status="completed": {"r/TCAC": {"controller": "TCAC", "status": status,  # noqa: E731
                                                          "peak_commanded": peak, "max_abs_error": [err] * 6}}
     assert V.verdict_c5_certified(env, run(5e4, 0.04), 5e5)["verdict"] == V.HOLDS
@@ -596,10 +621,34 @@ def test_c5_certified_rule():
     assert V.verdict_c5_certified(env, run(5e4, 0.06), 5e5)["verdict"] == V.FAILS
     assert V.verdict_c5_certified(env, run(float("nan"), 0.04), 5e5)["verdict"] == V.FAILS
     assert V.verdict_c5_certified(env, run(5e4, 0.04, "stopped"), 5e5)["verdict"] == V.UNDECIDED
-    failed = {"TCAC": {"certified": False, "force_bound": None, "radius": [None] * 6,
-                       "verdict": "not certified: force under the limit: proven |tau_i| <= 6e5 N"}}
+    failed = {"TCAC": {"certified": False, "continuous_certified": False, "sampled": None, "force_bound": None,
+                       "radius": [None] * 6, "verdict": "not certified: force under the limit: proven |tau_i| <= 6e5 N"}}
     res = V.verdict_c5_certified(failed, run(5e4, 0.04), 5e5)
-    assert res["verdict"] == V.FAILS and "no certified gains" in res["why"] and "force under the limit" in res["why"]
+    assert res["verdict"] == V.FAILS and res["why"] == ("not certified for the sampled-data loop the runs use: TCAC: "
+                                                         "fails at force under the limit: proven |tau_i| <= 6e5 N")
+    # only the continuous-time loop (23) certified: C5 fails at the sampled-data link, with its numbers, and
+    # the runs are compared with the continuous-time envelope (a check, said so)
+    text = "at T_c = 0.5 ms over 16001 periods, V <= 96000 J must stay below the tube's level 223.5 J: ..."
+    only = {"TCAC": {**env["TCAC"], "certified": False, "sampled": {**sampled, "holds": False},
+                     "links": [{"name": "mass", "holds": True, "text": "m_low > 0"},
+                               {"name": "sampled-data tube over [0, duration]", "holds": False, "text": text}]}}
+    res = V.verdict_c5_certified(only, run(5e4, 0.04), 5e5)
+    assert res["verdict"] == V.FAILS
+    assert res["why"] == ("not certified for the sampled-data loop the runs use: TCAC: sampled-data tube over [0, duration] "
+                          "fails: V proven <= 9.6e+04 J against the tube's level 223.5 J (16001 periods of 0.5 ms). The "
+                          "continuous-time loop (23) alone is certified for TCAC; every run stayed inside the envelope it has "
+                          "(sampled data against the continuous-time certificate: a check by simulation, not a proof: at "
+                          "most 50% of the force bound and 80% of the radius)")
+    assert res["numbers"]["envelopes"]["TCAC"] == {"certified": False, "continuous_certified": True, "force_bound": 1e5,
+                                                   "radius": [0.05] * 6,
+                                                   "failing_link": f"sampled-data tube over [0, duration]: {text}"}
+    left = V.verdict_c5_certified(only, run(5e4, 0.06), 5e5)
+    assert left["verdict"] == V.FAILS and "; a run left that envelope: r/TCAC (commanded 5e+04 N" in left["why"]
+    # an envelope proven for the continuous-time loop alone, which never evaluated the sampled-data link
+    # (DesignRegion's path): not a certificate of the loop that runs
+    continuous_path = {"TCAC": {**env["TCAC"], "sampled": None}}
+    res = V.verdict_c5_certified(continuous_path, run(5e4, 0.04), 5e5)
+    assert res["verdict"] == V.FAILS and res["why"].startswith("not certified for the sampled-data loop the runs use: TCAC")
 
 
 def test_maneuver_is_measured_against_papers():
@@ -657,27 +706,40 @@ def test_the_design_record_is_quoted_and_a_broken_one_is_refused_before_any_run(
 
 @pytest.mark.e2e
 def test_an_envelope_that_is_not_certified_is_shown_with_its_failing_link(repro):
-    """If a controller's gains are not certified, C5 on the column fails naming the first failing
-    link, the envelope list says so, and its runs are shown with no bound to compare against."""
+    """If a controller's gains are not certified for either loop (here AC at the mass link), C5 on the
+    column fails naming each failing link (TCAC's the sampled-data one, with its numbers), the envelope
+    list says so for both loops, and AC's runs are shown with no bound to compare against."""
     from stewart.reproduce.certified import certified_section
     out, _ = repro
     n = json.loads((out / "report.json").read_text())
     text = "M is not proven positive definite and bounded over R (m_low = -inf, m_bar = inf)"
-    failed = {**n["certified"]["envelopes"]["AC"], "certified": False, "force_bound": None, "radius": [None] * 6,
+    failed = {**n["certified"]["envelopes"]["AC"], "certified": False, "continuous_certified": False, "sampled": None,
+              "force_bound": None, "radius": [None] * 6, "links": [{"name": "mass", "holds": False, "violation": 1e6,
+                                                                     "text": text}],
               "verdict": f"not certified: mass: {text}"}
     n["certified"]["envelopes"]["AC"] = failed
     ev = n["evidence"]["certified"]
     ev["verdicts"]["C5"] = V.verdict_c5_certified(n["certified"]["envelopes"], ev["certificate_checks"],
                                                   n["certified"]["force_budget"])
+    tcac = n["certified"]["envelopes"]["TCAC"]["sampled"]
     assert ev["verdicts"]["C5"]["verdict"] == V.FAILS
-    assert ev["verdicts"]["C5"]["why"] == f"no certified gains: AC: not certified: mass: {text}"
+    assert ev["verdicts"]["C5"]["why"].startswith(
+        f"not certified for the sampled-data loop the runs use: TCAC: sampled-data tube over [0, duration] fails: V proven "
+        f"<= {tcac['level']:.4g} J against the tube's level {tcac['candidate']:.4g} J (16001 periods of 0.5 ms); "
+        f"AC: fails at mass: {text}. The continuous-time loop (23) alone is certified for TCAC; every run stayed inside")
     blocks = certified_section(n)
     (items,) = [b[1] for b in blocks if b[0] == "ul"]
-    assert f"AC: **not certified**, failing link: mass: {text}" in items
+    loop = "the loop the runs use (sampled data: zero-order hold at 0.5 ms, t in [0, 8] s)"
+    assert f"AC, {loop}: **not certified**, failing link: mass: {text}" in items
+    assert ("AC, the continuous-time closed loop (23) alone (the law applied at every instant: not the loop the runs use): "
+            "not certified either, at the same link") in items
+    (tcac_item,) = [i for i in items if i.startswith(f"TCAC, {loop}")]
+    assert tcac_item.startswith(f"TCAC, {loop}: **not certified**, failing link: sampled-data tube over [0, duration]: ")
     (table,) = [b for b in blocks if b[0] == "table"]
     ac_rows = [r for r in table[2] if r[1] == "AC"]
-    assert len(ac_rows) == 4 and all(r[4] == "none (not certified)" and r[-1] == V.NOT_APPLICABLE for r in ac_rows)
-    assert all(r[-1] == "yes" for r in table[2] if r[1] == "TCAC")
+    assert len(ac_rows) == 4 and all(r[5] == "not certified (no bound)" and r[6] == "none (not certified)"
+                                     and r[-1] == V.NOT_APPLICABLE for r in ac_rows)
+    assert all(r[5] == "not certified (no bound)" and r[-1] == "yes" for r in table[2] if r[1] == "TCAC")
 
 
 @pytest.mark.slow

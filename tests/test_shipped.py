@@ -29,7 +29,7 @@ runner = CliRunner()
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "stewart"
 #: Each shipped file and the first clause of its opening comment, as the files say it.
 EXPECTED = {
-    ("scenario", "certified"): "A scenario that `stewart certify` certifies for both controllers",
+    ("scenario", "certified"): "Gains designed under the continuous-time certificate for both controllers",
     ("scenario", "demo"): "The MathWorks `mech_stewart_control` demo's motion as a tracking task for the paper's "
                           "controllers",
     ("scenario", "demo-literal"): "The MathWorks `mech_stewart_control` demo as its own files define it, on its own "

@@ -157,10 +157,12 @@ def advance_period(model_plant, k, control_period, substeps, disturbances, actua
     return advance_interval(model_plant, k, control_period, substeps, disturbances, actuators, st, work_arrays())
 
 
-@njit(cache=True)
 def run_rk4(law, model_plant, problem, rec, st):
     """Run the sampled-data loop in one compiled call from the loop state ``st``; fill rows
     0..n of ``rec``. Returns (status, rows).
+
+    A Python function around :func:`run_rk4_periods`, not a compiled one: compiled, its call with
+    the constant 0 made numba build a second, literal-typed copy of the whole loop (seconds of CPU).
 
     Row k holds the state sampled at t_k = k T_c, the force the controller computed from what its
     sensor reported (``TAU_CMD``), the force the actuators deliver at t_k (``TAU``, after the

@@ -17,7 +17,6 @@ and :func:`pack`, which the Python layers read from here.
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
 from .packed_dynamics import (
@@ -26,8 +25,6 @@ from .packed_dynamics import (
     _gravity_from_regressor_outlined,
     _mass_from_geometry_outlined,
     _regressor_from_geometry_outlined,
-    _rhs,
-    _terms_outlined,
     _world_inertia_outlined,
 )
 from .packed_kinematics import _workspace, pose_geometry
@@ -53,9 +50,9 @@ from .packed_model import (
 __all__ = [
     "MODEL_SIZE", "pack",
     "jacobian_into", "mass_matrix_into", "bias_forces_into", "gravity_regressor_into",
-    "gravity_into", "terms_into", "forward_dynamics_into",
+    "gravity_into", "forward_dynamics_into",
     "jacobian_batch_into", "mass_matrix_batch_into", "bias_forces_batch_into",
-    "gravity_regressor_batch_into", "gravity_batch_into", "terms_batch_into",
+    "gravity_regressor_batch_into", "gravity_batch_into",
     "forward_dynamics_batch_into",
     # the layout of the packed model (stewart._jit.packed_model), read from here by the tests
     "BASE", "TOP", "HOME_HEIGHT", "M_TOP", "I_TOP", "M_LOWER", "L_LOWER", "IT_LOWER", "M_UPPER", "L_UPPER", "IT_UPPER",
@@ -114,32 +111,12 @@ def gravity_into(model, q, G):
 
 
 @njit(cache=True, fastmath=False)
-def terms_into(model, q, qdot, J, M, h, G, Y):
-    """J (6, 6), M (6, 6), h (6,), G (6,) and Y (6, 3) at one state, in one pass sharing the
-    geometry."""
-    _terms_outlined(model, q, qdot, _workspace(), J, M, h, G, Y)
-
-
-@njit(cache=True, fastmath=False)
 def forward_dynamics_into(model, q, qdot, tau, qddot):
     """q'' from ``M q'' = J^T tau - h - G`` into qddot (6,) [m/s^2, rad/s^2].
 
     Returns True on success, False (qddot = NaN) when M is not numerically positive definite.
     """
     return _forward_dynamics_outlined(model, q, qdot, tau, _workspace(), qddot)
-
-
-@njit(cache=True, fastmath=False)
-def _forward_dynamics_lapack_into(model, q, qdot, tau, qddot):
-    """:func:`forward_dynamics_into` solving with np.linalg.solve (LAPACK dgesv) instead of the
-    Cholesky. Not used by the package: kept so that benchmarks/bench_model.py can show the cost
-    that motivated :func:`_cholesky_solve_6`."""
-    ws = _workspace()
-    h, G, rhs, J, M, Y = ws[9], ws[10], ws[11], ws[12], ws[13], ws[15]
-    _terms_outlined(model, q, qdot, ws, J, M, h, G, Y)
-    _rhs(J, tau, h, G, rhs)
-    qddot[:] = np.linalg.solve(M, rhs)
-    return True
 
 
 # =============================================================================================
@@ -196,14 +173,6 @@ def gravity_batch_into(model, Q, G):
         pose_geometry(model, Q[n], R, E, trig, a, L, u, J)
         _regressor_from_geometry_outlined(model, E, a, L, u, Y)
         _gravity_from_regressor_outlined(model, Y, G[n])
-
-
-@njit(cache=True, fastmath=False)
-def terms_batch_into(model, Q, Qdot, J, M, h, G, Y):
-    """J, M, h, G, Y at every state, into (N, 6, 6), (N, 6, 6), (N, 6), (N, 6), (N, 6, 3)."""
-    ws = _workspace()
-    for n in range(Q.shape[0]):
-        _terms_outlined(model, Q[n], Qdot[n], ws, J[n], M[n], h[n], G[n], Y[n])
 
 
 @njit(cache=True, fastmath=False)

@@ -12,6 +12,23 @@ Both hold for every state because each tanh term of (17) is bounded by its L, an
 (21) keeps every ``phi_hat_k`` in ``[phi_min_k, phi_max_k]`` with ``phi_min_k > 0``, so
 ``|(Y phi_hat)_j| <= sum_k |Y_jk| phi_max_k``. They hold before the actuator clip; the clip can
 only lower ``|tau|``. Taking the row sums of the row-wise form shows ``max_i rowwise_i <= (39)``.
+
+Both take the absolute values of J^-T and of Y apart, so the gravity term ``J^-T Y phi_hat`` loses
+its signs: the products ``(J^-T)_ij Y_jk``, which can cancel in the sum over j, are added in
+absolute value, and every estimate is taken at phi_max whatever the sign of its coefficient. (The
+top's column of Y is ``g e_z``, a single product per leg: the loss comes from the legs' columns and
+from the estimate's box.) The peak form keeps the signs. With ``A = J^-T Y`` (6, 3), the holding-force
+map, and ``ff`` the feedforward wrench of ``feedforward = "reference"`` (the law adds it inside the
+bracket) in a box ``[ff_lower, ff_upper]``::
+
+    peak_i(q) = max over phi_hat in [phi_min, phi_max], ff in the box of |(A phi_hat + J^-T ff)_i|
+                + sum_j |(J^-T)_ij| (LP1_j + LP2_j + LD_j)
+
+is the supremum of ``|tau_i|`` at the pose q over every value of the three saturated terms (each
+in ``(-1, 1)`` per axis, independently), every estimate in the projection box and every ff in its
+box. The first term is linear in ``(phi_hat, ff)``, so its maximum over the box is the interval
+product ``sum_k A_ik [phi_min_k, phi_max_k] + sum_j (J^-T)_ij [ff_lower_j, ff_upper_j]``, whose ends
+are taken at a vertex of the box. ``peak_i <= rowwise_i`` at every pose (the triangle inequality).
 """
 
 from __future__ import annotations
@@ -26,7 +43,8 @@ from ..dynamics import gravity_regressor, mass_matrix
 from ..kinematics import jacobian
 from ..platform import Platform
 
-__all__ = ["ForceBound", "force_bound", "force_bound_along", "force_bound_over_box"]
+__all__ = ["ForceBound", "force_bound", "force_bound_along", "force_bound_over_box", "peak_force", "peak_force_along",
+           "peak_from"]
 
 _NUMPY_BATCH = {"jacobian": jacobian, "gravity_regressor": gravity_regressor, "mass_matrix": mass_matrix}
 
@@ -54,17 +72,20 @@ class ForceBound(NamedTuple):
     rowwise: np.ndarray  #: row-wise bound on |tau_i| [N]
 
 
+def _inverse_transpose(J: np.ndarray) -> np.ndarray:
+    """J^-T for a stack J (N, 6, 6); ``inf`` where J is singular ((17) is not defined there)."""
+    JinvT = np.full(J.shape, np.inf)
+    ok = np.linalg.svd(J, compute_uv=False)[:, -1] > 0
+    JinvT[ok] = np.linalg.inv(np.transpose(J[ok], (0, 2, 1)))
+    return JinvT
+
+
 def _bounds_from(J: np.ndarray, Y: np.ndarray, gains: BoundedGains) -> tuple[np.ndarray, np.ndarray]:
     """Both bounds from stacks J (N, 6, 6) and Y (N, 6, 3): shapes (N,) and (N, 6) [N].
 
     A singular J gives ``inf``: (17) is not defined there.
     """
-    n = J.shape[0]
-    JinvT = np.full((n, 6, 6), np.inf)
-    sv = np.linalg.svd(J, compute_uv=False)
-    ok = sv[:, -1] > 0
-    JinvT[ok] = np.linalg.inv(np.transpose(J[ok], (0, 2, 1)))
-    A = np.abs(JinvT)
+    A = np.abs(_inverse_transpose(J))
     L = gains.LP1 + gains.LP2 + gains.LD  # (6,) each tanh term's amplitude, summed per axis
     # (39): ||J^-T||_inf (||Y||_inf ||phi_max||_inf + max_i (LP1 + LP2 + LD)_ii)
     norm_JinvT = A.sum(axis=2).max(axis=1)
@@ -74,6 +95,64 @@ def _bounds_from(J: np.ndarray, Y: np.ndarray, gains: BoundedGains) -> tuple[np.
     wrench_bound = np.abs(Y) @ gains.phi_max + L  # (N, 6)
     rowwise = np.einsum("nij,nj->ni", A, wrench_bound)
     return bound39, rowwise
+
+
+def peak_from(JinvT: np.ndarray, A: np.ndarray, gains: BoundedGains, feedforward: np.ndarray | None = None) -> np.ndarray:
+    """The peak form (module docstring) from stacks of values at poses, shape (N, 6) [N].
+
+    Parameters
+    ----------
+    JinvT : ndarray, shape (N, 6, 6)
+        J^-T at each pose (signed).
+    A : ndarray, shape (N, 6, 3) [N/kg]
+        J^-T Y at each pose (signed).
+    gains : BoundedGains
+        LP1, LP2, LD, phi_min and phi_max enter.
+    feedforward : ndarray, shape (2, 6) or (N, 2, 6), optional [N, N m]
+        The box ``[lower; upper]`` of the feedforward wrench (for all poses, or one per pose).
+    """
+    L = gains.LP1 + gains.LP2 + gains.LD
+    with np.errstate(invalid="ignore"):  # inf * 0 at a singular pose: inf there anyway
+        # the max and min of (A phi_hat)_i over the box of phi_hat (phi_min > 0): each term at its
+        # own vertex, the positive entries of A times phi_max for the max, times phi_min for the min
+        positive, negative = np.maximum(A, 0.0), np.minimum(A, 0.0)
+        high = positive @ gains.phi_max + negative @ gains.phi_min
+        low = positive @ gains.phi_min + negative @ gains.phi_max
+        if feedforward is not None:
+            ff = np.broadcast_to(np.asarray(feedforward, dtype=float), (JinvT.shape[0], 2, 6))
+            at_lower, at_upper = JinvT * ff[:, None, 0, :], JinvT * ff[:, None, 1, :]
+            high = high + np.maximum(at_lower, at_upper).sum(axis=2)
+            low = low + np.minimum(at_lower, at_upper).sum(axis=2)
+        peak = np.maximum(high, -low) + np.abs(JinvT) @ L
+    return np.where(np.isnan(peak), np.inf, peak)
+
+
+def peak_force_along(platform: Platform, Q, gains: BoundedGains, feedforward=None) -> np.ndarray:
+    """The peak form at every pose of a trajectory: ``sup |tau_i|`` of (17) there (module docstring).
+
+    Parameters
+    ----------
+    platform : Platform
+    Q : array_like, shape (N, 6) [m, rad]
+    gains : BoundedGains
+    feedforward : array_like, shape (2, 6), optional [N, N m]
+        The box ``[lower; upper]`` the feedforward wrench lies in (none: no feedforward).
+
+    Returns
+    -------
+    ndarray, shape (N, 6) [N]
+        ``inf`` where J is singular.
+    """
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    JinvT = _inverse_transpose(_batched("jacobian", platform, Q))
+    with np.errstate(invalid="ignore"):
+        A = JinvT @ _batched("gravity_regressor", platform, Q)
+    return peak_from(JinvT, A, gains, feedforward)
+
+
+def peak_force(platform: Platform, q, gains: BoundedGains, feedforward=None) -> np.ndarray:
+    """The peak form at one pose q (6,) [m, rad]: shape (6,) [N] (:func:`peak_force_along`)."""
+    return peak_force_along(platform, np.asarray(q, dtype=float)[None], gains, feedforward)[0]
 
 
 def force_bound(platform: Platform, q, gains: BoundedGains) -> ForceBound:

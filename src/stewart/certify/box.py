@@ -2,7 +2,8 @@
 each controller can command proven to stay under the actuator limit?
 
 This certifies the box, not the motion: it proves ``|tau_i| <= upper_i`` for every pose of the box
-(the row-wise bound of the family (17), whatever the velocities and estimates), and proves Theorem
+(the force bound of the family (17), whatever the velocities and estimates: the peak and row-wise
+forms of :mod:`.bound`), and proves Theorem
 1's ``m_bar`` and ``m_low`` over it. That the motion stays in a region is the certified envelope
 (:mod:`.envelope`), which ``stewart certify`` proves without ``--box``.
 
@@ -83,10 +84,11 @@ def box_gains(scenario: Scenario, name: str, field: str = "--controller"):
                               f"{name!r} is of type {spec.type!r}", scenario.source)
     ctrl = build_controller(spec)
     if ctrl.feedforward != "none" and scenario.tracking:
-        # (39) bounds each term of the bracket by its L; the feedforward wrench has no such bound
+        # the force bound takes a proven box of the feedforward wrench (force_bound(..., feedforward=)),
+        # but this command does not build one from the reference's bounds yet
         raise ValidationError(f"controller {name!r}.feedforward", ctrl.feedforward,
-                              "'none' for a force certificate: the feedforward wrench along a reference is "
-                              "not part of the bound (39)", scenario.source)
+                              "'none' for a force certificate over a box: the box certificate does not enclose "
+                              "the feedforward wrench along a reference", scenario.source)
     return ctrl.bound_gains(scenario.model)
 
 

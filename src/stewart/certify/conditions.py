@@ -202,10 +202,11 @@ def theorem1_certified(platform: Platform, gains: BoundedGains, q0, qd, qdot0=No
     def mass_numbers(mc) -> dict:
         return {"m_bar_proven": _json(mc.m_bar), "m_low_proven": _json(mc.m_low), "m_bar_sampled": mc.m_bar_sampled,
                 "m_low_sampled": mc.m_low_sampled, "mass_leaves": mc.leaves, "mass_converged": mc.converged,
-                "mass_seconds": mc.seconds}
+                "mass_seconds": mc.seconds, "mass_m_low_by": mc.m_low_by, "mass_m_bar_by": mc.m_bar_by}
 
-    how_proof_m = (f"proven m_bar, m_low by branch and bound over the region (at most {mass_leaves} leaves, ball "
-                   "arithmetic, Weyl and Ostrowski: stewart.certify.inertia)")
+    how_proof_m = (f"proven m_bar, m_low over the region, each the better of a branch and bound (at most {mass_leaves} "
+                   "leaves, ball arithmetic, Weyl and Ostrowski: stewart.certify.inertia) and the bound from M's "
+                   "structure (stewart.certify.structure; mass_m_low_by says which gave m_low)")
 
     # Condition 1
     c1 = {**c1s, "numbers": dict(c1s["numbers"])}

@@ -37,11 +37,10 @@ _SOURCE = "DesignRegion"
 DESIGN_GROWTH = 1.3
 
 
-def _sub_enclosure(enc: BoxEnclosure, lo: np.ndarray, hi: np.ndarray) -> BoxEnclosure:
-    """The leaves of ``enc`` that meet the box [lo, hi]: their bounds hold on them, and they cover it."""
-    keep = np.all((enc.leaves[:, 0] <= hi) & (enc.leaves[:, 1] >= lo), axis=1)
-    return replace(enc, leaves=enc.leaves[keep], JinvT_abs=enc.JinvT_abs[keep], Y_abs=enc.Y_abs[keep],
-                   centre_JinvT_abs=enc.centre_JinvT_abs[keep], centre_Y_abs=enc.centre_Y_abs[keep])
+def _meeting(enc: BoxEnclosure, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The mask (n,) of the leaves of ``enc`` that meet the box [lo, hi]: their bounds hold on them,
+    and they cover it."""
+    return np.all((enc.leaves[:, 0] <= hi) & (enc.leaves[:, 1] >= lo), axis=1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,7 +48,7 @@ class DesignRegion:
     """Gain-free proofs over a fixed region R, for re-evaluating the chain on many gain sets.
 
     ``envelope(gains)`` takes milliseconds: the force uses the kept per-leaf enclosures of
-    ``|J^-T|`` and ``|Y|`` (:func:`.certify_gains` on the leaves that meet the sublevel box), and
+    ``J^-T``, ``Y`` and ``J^-T Y`` (:func:`.certify_gains` on the leaves that meet the sublevel box), and
     xi_chi the gain-dependent bound ``max_i KP1_i m_bar + 1/2 sum_j tanh(KP1_j w_j) ||dM/dq_j||``
     (``rho(sym S) <= ||KP1 Sech^2 M|| + 1/2 ||sum_j T_j dM/dq_j||``, the triangle inequality),
     looser than :func:`.xi_chi_bound` but valid for every KP1. A gain set certified here is
@@ -114,7 +113,7 @@ class DesignRegion:
                                                        "V0": np.inf, "V_bar": np.inf, "force": None},
                              (self.m_bar, self.m_low, np.nan), 1, time.perf_counter() - t0)
         xi = self.xi_bound(gains) if gains.epsilon > 0 else np.nan  # nan: not needed, not computed
-        bound = lambda lo, hi, g: certify_gains(_sub_enclosure(self.enclosure, lo, hi), g)  # noqa: E731
+        bound = lambda lo, hi, g: certify_gains(self.enclosure, g, mask=_meeting(self.enclosure, lo, hi))  # noqa: E731
         # proven over all of R (which holds the box), or else tried on the box itself
         legs = lambda lo, hi: self.legs if self.legs[0] else legs_within_stroke(pb.plant, lo, hi, stroke=pb.stroke)  # noqa: E731
         links, nums = _chain(pb, self.region, self.m_bar, self.m_low, xi, self.speeds, bound, legs, complete=True)

@@ -1,4 +1,5 @@
-"""Per-leaf enclosures of ``|J^-T|`` and ``|Y|`` over a box of poses, and the bisection that makes them.
+"""Per-leaf enclosures of ``J^-T``, ``Y`` and the holding-force map ``A = J^-T Y`` over a box of poses,
+and the bisection that makes them.
 
 One leaf is a box ``[lower, upper]`` (6,) [m, rad]. The model's own NumPy functions evaluated on
 its balls give enclosures ``[J]`` (6, 6) and ``[Y]`` (6, 3) of every value over the leaf
@@ -29,6 +30,21 @@ Bisection splits a leaf along its widest axis, rotation widths weighed by the pl
 radius (a rotation of ``dtheta`` moves the top joints by about ``r_top dtheta``), so that both
 kinds of width are metres of joint motion. A child inherits its parent's bounds where they are
 tighter (they hold over the child too): refining never raises a bound.
+
+The holding-force map ``A = J^-T Y`` (6, 3) is enclosed as the intersection of the ball product
+``[J^-1]^T [Y]`` and its mean-value form around the leaf's centre c,
+
+    A(q) in A(c) + sum_k ( -[d_k J^-1]^T [Y] + [J^-1]^T [d_k Y] ) [q_k - c_k],
+    d_k J^-1 = -J^-1 (d_k J) J^-1,
+
+with every bracket a ball enclosure over the leaf (``d_k Y`` from the regressor run on dual
+numbers, :mod:`.dual`); ``[Y]`` itself is intersected with ``Y(c) + sum_k [d_k Y] [q_k - c_k]``.
+The product keeps the signs that ``|J^-T| |Y|`` drops (the products in the legs' columns of A
+partly cancel), and the force bound of :mod:`.bound` uses it for the gravity term. The mean-value
+form removes the product's dependency (``J^-T`` and ``Y`` vary together with q).
+
+:func:`enclose_feedforward` encloses the feedforward wrench ``M(q_d) q_d'' + C(q_d, q_d') q_d'``
+over boxes of ``q_d``, ``q_d'`` and ``q_d''`` (M and its partials on balls, C from them).
 """
 
 from __future__ import annotations
@@ -36,18 +52,20 @@ from __future__ import annotations
 import functools
 import pickle
 import weakref
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 from flint import arb, arb_mat
 
 from ..dynamics.model import _gravity_regressor
+from ..errors import ValidationError
 from ..kinematics.legs import _jacobian
 from ..platform import Platform
-from .arb import box_balls, midpoints, to_arb_mat, upper_abs, upper_bound
+from .arb import box_balls, check_box, lower_bound, midpoints, to_arb_mat, upper_abs, upper_bound
 from .dual import dual_box, gradients, values
 
-__all__ = ["LeafBounds", "BoxEnclosure", "leaf_bounds", "axis_scale", "split_leaf", "MIN_SCALED_WIDTH"]
+__all__ = ["LeafBounds", "BoxEnclosure", "leaf_bounds", "axis_scale", "split_leaf", "enclose_feedforward",
+           "MIN_SCALED_WIDTH"]
 
 #: Scaled width [m] below which a leaf that cannot be proven regular is reported as possibly
 #: singular instead of being bisected further.
@@ -60,8 +78,8 @@ _EYE6 = arb_mat([[1.0 if i == j else 0.0 for j in range(6)] for i in range(6)])
 class LeafBounds:
     """Proven float bounds over one leaf, and float values at its centre (not bounds).
 
-    ``regular`` False means rho(|I - C J|) < 1 was not proven: J may be singular in the leaf and
-    ``JinvT_abs`` is ``inf``.
+    ``regular`` False means rho(|I - C J|) < 1 was not proven: J may be singular in the leaf,
+    ``JinvT_abs`` and ``A_upper``, ``JinvT_upper`` are ``inf`` and ``A_lower``, ``JinvT_lower`` ``-inf``.
     """
 
     lower: np.ndarray  #: (6,) leaf's lower corner [m, rad]
@@ -72,6 +90,12 @@ class LeafBounds:
     centre_JinvT_abs: np.ndarray  #: (6, 6) |J^-T| at the centre, floats (inf if singular there)
     centre_Y_abs: np.ndarray  #: (6, 3) |Y| at the centre, floats
     centre_sigma_min: float  #: smallest singular value of J at the centre
+    JinvT_lower: np.ndarray  #: (6, 6) <= J^-T over the leaf, entrywise
+    JinvT_upper: np.ndarray  #: (6, 6) >= J^-T over the leaf, entrywise
+    A_lower: np.ndarray  #: (6, 3) <= A = J^-T Y over the leaf, entrywise [N/kg]
+    A_upper: np.ndarray  #: (6, 3) >= A = J^-T Y over the leaf, entrywise [N/kg]
+    centre_JinvT: np.ndarray  #: (6, 6) J^-T at the centre, floats (inf if singular there)
+    centre_A: np.ndarray  #: (6, 3) J^-T Y at the centre, floats [N/kg]
     split_axis: int | None = None  #: axis with the largest share of the mean-value width, if known
 
 
@@ -129,14 +153,17 @@ def _intersect(a: arb_mat, b: arb_mat) -> arb_mat:
 
 
 def _mean_value_inverse(Jc_balls: np.ndarray, Jinv_box: arb_mat, dJ: list, r: np.ndarray,
-                        sweeps: int = 2) -> tuple[arb_mat, np.ndarray] | None:
-    """Mean-value enclosure of J^-1 over the leaf, and each axis's share of its width.
+                        sweeps: int = 2) -> tuple[arb_mat, np.ndarray, arb_mat, list] | None:
+    """Mean-value enclosure of J^-1 over the leaf, each axis's share of its width, the ball of
+    J^-1 at the centre, and the last sweep's terms (``[d_k J^-1] [-r_k, r_k]``, None where r_k = 0).
 
     ``J^-1(q) = J^-1(c) + sum_k d_k J^-1(xi) (q_k - c_k)`` for some xi in the leaf, with
     ``d_k J^-1 = -J^-1 (d_k J) J^-1`` enclosed from the leaf's enclosures of J^-1 and d_k J.
     The result, intersected with the box enclosure, encloses J^-1 over the leaf again, so it can
-    replace ``Jinv_box`` in the derivative: ``sweeps`` passes. Returns the enclosure and the
-    width share (6,) of each axis (the sum of the upper bounds of ``|d_k J^-1| r_k``).
+    replace ``Jinv_box`` in the derivative: ``sweeps`` passes. The width share (6,) of each axis
+    is the sum of the upper bounds of ``|d_k J^-1| r_k``. The terms, ``[J^-1] (d_k J) [J^-1]`` times
+    ``[-r_k, r_k]``, hold ``-(d_k J^-1)(xi) (q_k - c_k)`` for every q and xi of the leaf: the
+    mean-value form of ``A = J^-T Y`` reuses them.
     """
     try:
         # J at the centre is a point up to rounding: arb's own elimination proves its inverse (a
@@ -148,25 +175,26 @@ def _mean_value_inverse(Jc_balls: np.ndarray, Jinv_box: arb_mat, dJ: list, r: np
         return None
     box = Jinv_box
     share = np.zeros(6)
+    terms: list = [None] * 6
     for sweep in range(sweeps):
         out = Jinv_c
         for k in range(6):
             if r[k] == 0:
                 continue
-            term = (box * dJ[k] * box) * _centred_ball(float(r[k]))
+            term = terms[k] = (box * dJ[k] * box) * _centred_ball(float(r[k]))
             if sweep == sweeps - 1:  # the last sweep's shares steer the split; earlier ones are overwritten
                 share[k] = float(np.sum(upper_abs(_as_objects(term))))
             out = out - term
         box = _intersect(out, Jinv_box)
-    return box, share
+    return box, share, Jinv_c, terms
 
 
 def leaf_bounds(platform: Platform, lower: np.ndarray, upper: np.ndarray) -> LeafBounds:
-    """Enclose ``|J^-T|`` and ``|Y|`` over the leaf ``[lower, upper]`` (6,) [m, rad] (unchecked).
+    """Enclose ``J^-T``, ``Y`` and ``A = J^-T Y`` over the leaf ``[lower, upper]`` (6,) [m, rad] (unchecked).
 
     ``|J^-1|`` is bounded by the intersection of the preconditioned enclosure over the leaf and
-    the mean-value form around its centre (both hold). The result's arrays are read-only: a
-    leaf's bounds are computed once per platform and kept.
+    the mean-value form around its centre (both hold), ``A`` as in the module docstring. The
+    result's arrays are read-only: a leaf's bounds are computed once per platform and kept.
     """
     lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     return _leaf_bounds(ByContent.of(platform), lower.tobytes(), upper.tobytes())
@@ -210,19 +238,31 @@ def _leaf_bounds(key: ByContent, lower_bytes: bytes, upper_bytes: bytes) -> Leaf
     lower, upper = np.frombuffer(lower_bytes), np.frombuffer(upper_bytes)
     balls = box_balls(lower, upper)
     J_duals = _jacobian(platform, dual_box(balls))
-    Y_abs = upper_abs(_gravity_regressor(platform, balls))
     centre = 0.5 * (lower + upper)
     r = _half_widths(lower, centre, upper)
+    radius = [_centred_ball(float(rk)) for rk in r]
     dJ = [to_arb_mat(D) for D in gradients(J_duals, 6)]
     # [J] is the intersection of the direct enclosure and the mean-value form around the centre
-    Jc_balls = _jacobian(platform, box_balls(centre, centre))
+    centre_balls = box_balls(centre, centre)
+    Jc_balls = _jacobian(platform, centre_balls)
     J_mean = to_arb_mat(Jc_balls)
-    J_terms = [dJ[k] * _centred_ball(float(r[k])) for k in range(6)]
+    J_terms = [dJ[k] * radius[k] for k in range(6)]
     for term in J_terms:
         J_mean = J_mean + term
     J_balls = _as_objects(_intersect(to_arb_mat(values(J_duals)), J_mean))
     Jinv_box = _regular_inverse(J_balls)
     regular = Jinv_box is not None
+    if regular:  # [Y] likewise, and d_k Y for A's mean-value form: the regressor on dual numbers
+        Y_duals = _gravity_regressor(platform, dual_box(balls))
+        dY = [to_arb_mat(D) for D in gradients(Y_duals, 6)]
+        Yc = to_arb_mat(_gravity_regressor(platform, centre_balls))
+        Y_mean = Yc
+        for k in range(6):
+            Y_mean = Y_mean + dY[k] * radius[k]
+        Y_mat = _intersect(to_arb_mat(values(Y_duals)), Y_mean)
+    else:  # every bound of the leaf is inf but |Y|'s: the direct enclosure suffices, at a seventh of the cost
+        Y_mat = to_arb_mat(_gravity_regressor(platform, balls))
+    Y_abs = upper_abs(_as_objects(Y_mat))
     mean = _mean_value_inverse(Jc_balls, Jinv_box, dJ, r) if regular else None
     if mean is not None:
         split_hint = int(np.argmax(mean[1]))  # the axis J^-1 varies most along
@@ -230,23 +270,44 @@ def _leaf_bounds(key: ByContent, lower_bytes: bytes, upper_bytes: bytes) -> Leaf
         split_hint = int(np.argmax([np.sum(upper_abs(_as_objects(term))) for term in J_terms]))
     if regular:
         Jinv = upper_abs(_as_objects(Jinv_box))
+        Jinv_mat = Jinv_box
         if mean is not None:
             Jinv = np.minimum(Jinv, upper_abs(_as_objects(mean[0])))
+            Jinv_mat = mean[0]  # already intersected with Jinv_box
         JinvT = Jinv.T.copy()
+        JinvT_mat = Jinv_mat.transpose()
+        # A = J^-T Y: the ball product, intersected with its mean-value form (module docstring)
+        A_mat = JinvT_mat * Y_mat
+        if mean is not None:
+            _, _, Jinv_c, terms = mean
+            A_mean = Jinv_c.transpose() * Yc
+            for k in range(6):
+                if terms[k] is not None:  # terms[k] holds -(d_k J^-1)(xi) (q_k - c_k); the sign is kept
+                    A_mean = A_mean - terms[k].transpose() * Y_mat + JinvT_mat * (dY[k] * radius[k])
+            A_mat = _intersect(A_mat, A_mean)
+        JinvT_obj, A_obj = _as_objects(JinvT_mat), _as_objects(A_mat)
+        JinvT_lo, JinvT_hi = lower_bound(JinvT_obj), upper_bound(JinvT_obj)
+        A_lo, A_hi = lower_bound(A_obj), upper_bound(A_obj)
     else:
         JinvT = np.full((6, 6), np.inf)
+        JinvT_lo, JinvT_hi = np.full((6, 6), -np.inf), np.full((6, 6), np.inf)
+        A_lo, A_hi = np.full((6, 3), -np.inf), np.full((6, 3), np.inf)
     Jc = _jacobian(platform, centre)
     sigma = float(np.linalg.svd(Jc, compute_uv=False)[-1])
     try:
-        centre_JinvT = np.abs(np.linalg.inv(Jc.T)) if sigma > 0 else np.full((6, 6), np.inf)
+        centre_JinvT_signed = np.linalg.inv(Jc.T) if sigma > 0 else np.full((6, 6), np.inf)
     except np.linalg.LinAlgError:
-        centre_JinvT = np.full((6, 6), np.inf)
-    centre_Y = np.abs(_gravity_regressor(platform, centre))
-    arrays = (np.array(lower, float), np.array(upper, float), JinvT, Y_abs, centre_JinvT, centre_Y)
-    for arr in arrays:
+        centre_JinvT_signed = np.full((6, 6), np.inf)
+    centre_Y_signed = _gravity_regressor(platform, centre)
+    with np.errstate(invalid="ignore"):
+        centre_A = centre_JinvT_signed @ centre_Y_signed
+    arrays = dict(lower=np.array(lower, float), upper=np.array(upper, float), JinvT_abs=JinvT, Y_abs=Y_abs,
+                  centre_JinvT_abs=np.abs(centre_JinvT_signed), centre_Y_abs=np.abs(centre_Y_signed),
+                  JinvT_lower=JinvT_lo, JinvT_upper=JinvT_hi, A_lower=A_lo, A_upper=A_hi,
+                  centre_JinvT=centre_JinvT_signed, centre_A=centre_A)
+    for arr in arrays.values():
         arr.setflags(write=False)
-    lo, hi, JinvT, Y_abs, centre_JinvT, centre_Y = arrays
-    return LeafBounds(lo, hi, regular, JinvT, Y_abs, centre_JinvT, centre_Y, sigma, split_hint)
+    return LeafBounds(regular=regular, centre_sigma_min=sigma, split_axis=split_hint, **arrays)
 
 
 def axis_scale(platform: Platform) -> np.ndarray:
@@ -272,9 +333,11 @@ def split_leaf(platform: Platform, leaf: LeafBounds, scale: np.ndarray) -> tuple
     children = []
     for lo, hi in ((leaf.lower, lo_hi), (hi_lo, leaf.upper)):
         c = leaf_bounds(platform, lo, hi)
-        children.append(LeafBounds(c.lower, c.upper, c.regular or leaf.regular,
-                                   np.minimum(c.JinvT_abs, leaf.JinvT_abs), np.minimum(c.Y_abs, leaf.Y_abs),
-                                   c.centre_JinvT_abs, c.centre_Y_abs, c.centre_sigma_min, c.split_axis))
+        children.append(replace(
+            c, regular=c.regular or leaf.regular,
+            JinvT_abs=np.minimum(c.JinvT_abs, leaf.JinvT_abs), Y_abs=np.minimum(c.Y_abs, leaf.Y_abs),
+            JinvT_lower=np.maximum(c.JinvT_lower, leaf.JinvT_lower), JinvT_upper=np.minimum(c.JinvT_upper, leaf.JinvT_upper),
+            A_lower=np.maximum(c.A_lower, leaf.A_lower), A_upper=np.minimum(c.A_upper, leaf.A_upper)))
     return children[0], children[1]
 
 
@@ -302,6 +365,13 @@ class BoxEnclosure:
         The smallest leaf that could not be proven free of singular poses, if any.
     seconds : float
         Wall time spent enclosing [s].
+    JinvT_lower, JinvT_upper : ndarray, shape (n, 6, 6)
+        Floats bounding J^-T over each leaf from below and above, entrywise (``-inf``, ``inf`` on a
+        leaf not proven regular).
+    A_lower, A_upper : ndarray, shape (n, 6, 3) [N/kg]
+        The same for the holding-force map ``A = J^-T Y``.
+    centre_JinvT, centre_A : ndarray, shapes (n, 6, 6), (n, 6, 3)
+        J^-T and A at each leaf's centre, in floats (values, not bounds).
     """
 
     lower: np.ndarray
@@ -313,6 +383,12 @@ class BoxEnclosure:
     centre_Y_abs: np.ndarray
     singular_leaf: np.ndarray | None
     seconds: float
+    JinvT_lower: np.ndarray
+    JinvT_upper: np.ndarray
+    A_lower: np.ndarray
+    A_upper: np.ndarray
+    centre_JinvT: np.ndarray
+    centre_A: np.ndarray
 
     @property
     def n_leaves(self) -> int:
@@ -322,6 +398,17 @@ class BoxEnclosure:
     def centres(self) -> np.ndarray:
         """Leaf centres, shape (n, 6) [m, rad]."""
         return 0.5 * (self.leaves[:, 0] + self.leaves[:, 1])
+
+    def subset(self, keep: np.ndarray) -> BoxEnclosure:
+        """The leaves selected by ``keep`` (a boolean mask or indices over the n leaves), every
+        per-leaf array with them; the box, ``singular_leaf`` and ``seconds`` are kept as they are."""
+        per_leaf = {f.name: getattr(self, f.name)[keep] for f in fields(self) if f.name in ("leaves",) + _PER_LEAF}
+        return replace(self, **per_leaf)
+
+
+#: The fields of :class:`BoxEnclosure` that hold one entry per leaf, and of :class:`LeafBounds` they stack.
+_PER_LEAF = ("JinvT_abs", "Y_abs", "centre_JinvT_abs", "centre_Y_abs", "JinvT_lower", "JinvT_upper", "A_lower",
+             "A_upper", "centre_JinvT", "centre_A")
 
 
 def enclosure_from_leaves(lower, upper, leaves: list[LeafBounds], scale: np.ndarray, seconds: float) -> BoxEnclosure:
@@ -335,8 +422,62 @@ def enclosure_from_leaves(lower, upper, leaves: list[LeafBounds], scale: np.ndar
     return BoxEnclosure(
         lower=np.array(lower, float), upper=np.array(upper, float),
         leaves=np.stack([np.stack([lf.lower, lf.upper]) for lf in leaves]),
-        JinvT_abs=np.stack([lf.JinvT_abs for lf in leaves]),
-        Y_abs=np.stack([lf.Y_abs for lf in leaves]),
-        centre_JinvT_abs=np.stack([lf.centre_JinvT_abs for lf in leaves]),
-        centre_Y_abs=np.stack([lf.centre_Y_abs for lf in leaves]),
-        singular_leaf=singular, seconds=float(seconds))
+        singular_leaf=singular, seconds=float(seconds),
+        **{name: np.stack([getattr(lf, name) for lf in leaves]) for name in _PER_LEAF})
+
+
+def enclose_feedforward(platform: Platform, qd_lower, qd_upper, qd_dot_lower, qd_dot_upper, qd_ddot_lower,
+                        qd_ddot_upper) -> np.ndarray:
+    """A proven box of the feedforward wrench ``ff = M(q_d) q_d'' + C(q_d, q_d') q_d'`` over boxes of
+    the reference's pose, velocity and acceleration.
+
+    The model is an exact Lagrangian system (:mod:`stewart.dynamics.model`), so its bias force, which
+    the law adds with ``feedforward = "reference"`` (:mod:`stewart.control.tracking`), is
+    ``C(q, v) v`` with C from the Christoffel symbols of M (:mod:`stewart.dynamics.christoffel`):
+
+        h_k(q, v) = sum_i (d_i M_ki - d_k M_ii / 2) v_i^2 + sum_(i<j) (d_i M_kj + d_j M_ki - d_k M_ij) v_i v_j,
+
+    a quadratic form in v whose coefficients come from M's partial derivatives ``d_i M`` over the pose
+    box. Both M and its partials are the leaf enclosures of :mod:`.inertia` (the model's own
+    ``_mass_matrix`` on dual numbers of balls, intersected with its mean-value form), and ``v_i^2``
+    is a ball square (never below zero). Evaluating the Kane form of the bias force on balls instead
+    loses every digit to cancellation (about 40 times the true range at 0.1 m/s). The box holds ff
+    for every combination of a pose, a velocity and an acceleration in the three boxes; its excess
+    width is first order in the boxes' widths: cover a path with small boxes for a tight bound.
+
+    Parameters
+    ----------
+    platform : Platform
+        The controller's model.
+    qd_lower, qd_upper : array_like, shape (6,) [m, rad]
+    qd_dot_lower, qd_dot_upper : array_like, shape (6,) [m/s, rad/s]
+    qd_ddot_lower, qd_ddot_upper : array_like, shape (6,) [m/s^2, rad/s^2]
+
+    Returns
+    -------
+    ndarray, shape (2, 6) [N, N m]
+        ``[lower; upper]``, floats rounded outward (``-inf``, ``inf`` where nothing is bounded, e.g.
+        a box that reaches gimbal lock).
+
+    Raises
+    ------
+    ValidationError
+        If ``platform`` is not a Platform, or a box is not six finite numbers a side with
+        lower <= upper (named ``qd``, ``qd_dot`` or ``qd_ddot``).
+    """
+    from .inertia import mass_enclosure  # the leaf enclosures of M; inertia imports this module
+    if not isinstance(platform, Platform):
+        raise ValidationError("platform", type(platform).__name__, "a stewart.Platform", "enclose_feedforward")
+    (q_lo, q_hi), (v_lo, v_hi), (a_lo, a_hi) = (
+        check_box(lo, hi, name, "enclose_feedforward")
+        for name, lo, hi in (("qd", qd_lower, qd_upper), ("qd_dot", qd_dot_lower, qd_dot_upper),
+                             ("qd_ddot", qd_ddot_lower, qd_ddot_upper)))
+    M, _, D, _ = mass_enclosure(platform, q_lo, q_hi)
+    v, a = box_balls(v_lo, v_hi), box_balls(a_lo, a_hi)
+    ff = M.dot(a)
+    for k in range(6):
+        for i in range(6):
+            ff[k] += (D[i][k, i] - D[k][i, i] / 2) * v[i] ** 2
+            for j in range(i + 1, 6):
+                ff[k] += (D[i][k, j] + D[j][k, i] - D[k][i, j]) * (v[i] * v[j])
+    return np.stack([lower_bound(ff), upper_bound(ff)])

@@ -13,9 +13,15 @@ q0 and holds the set point q_d, the chain of docs/certify.md ("The certified env
 4. V' <= 0 on that set (:func:`~.lyapunov.dissipation_margin`), the legs inside their stroke, and
    the force the law can command there below the actuator limit (so the clip never acts and the
    closed loop is (23));
-5. if the box fits strictly inside R, the motion never leaves it (the first exit would need V to
-   reach V_bar first): certified. Otherwise R grows to the box and the chain is run again (a fixed
-   point), up to ``max_iterations`` times.
+5. if the box fits strictly inside R, the continuous-time loop (23) never leaves it (the first exit
+   would need V to reach V_bar first). Otherwise R grows to the box and the chain is run again (a
+   fixed point), up to ``max_iterations`` times;
+6. the sampled-data loop the simulator runs (:mod:`.sampled`): over [0, duration], with the hold's
+   error, the estimate's jumps and the disturbance bounded on the tube ``{V <= V_bar}``, V stays below
+   a proven ``V_s``; if ``V_s < V_bar`` the tube is invariant over [0, duration]: certified. If not,
+   the tube's level is raised to ``V_s`` (with its own box, region and constants) and the chain is run
+   again, until it closes, another link fails, ``V_s`` exceeds the level by :data:`SAMPLED_GIVE_UP`, or
+   the iterations run out. The largest period for which the last tube closes is searched for too.
 
 :func:`certify_scenario` runs it with every proof made for the region at hand (seconds).
 :class:`~stewart.certify.design_region.DesignRegion` makes the gain-free proofs once over a fixed R
@@ -28,6 +34,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from flint import arb
 
 from ..analysis.theorem import default_region, mass_bounds
 from ..control import family, lookup
@@ -49,10 +56,12 @@ from .decrease import (
     sublevel_value,
 )
 from .inertia import mass_constants, xi_chi_bound
-from .region import disturbance_speed, legs_within_stroke
+from .region import disturbance_speed, legs_within_stroke, mass_partial_norms
+from .sampled import SampledLevel, TubeConstants, jacobian_partials, largest_period, regressor_partials, sampled_level
 
 __all__ = ["Link", "Envelope", "certify_scenario", "scenario_assumptions", "loop_assumptions", "Uncovered", "sampled_loop_note",
-           "COVERED_LOOP", "LEVEL_MARGIN", "REGION_GROWTH"]
+           "sampled_scope_note", "covered_loop", "COVERED_LOOP", "CONTINUOUS_LOOP", "LEVEL_MARGIN", "REGION_GROWTH",
+           "SAMPLED_GIVE_UP", "SAMPLED_LINK"]
 
 _SOURCE = "certify_scenario"
 #: Relative margin on V_bar (makes "V never reaches V_bar" strict).
@@ -67,16 +76,41 @@ FIRST_GROWTH = 0.15
 CONSTANT_GAP = 0.5
 #: Violation reported for a link that cannot be evaluated at all (Optuna needs a finite number).
 UNBOUNDED_VIOLATION = 1e6
-#: The loop every certificate of this module is about (docs/certify.md, "What the certificate covers").
-COVERED_LOOP = ("the continuous-time closed loop (23): the law applied at every instant to exact q and q', an ideal "
-                "actuator (no lag, no rate limit, no fault; the clip and the end-stops proven never to act), the analytic "
-                "plant with the scenario's masses, from rest at q0 towards the set point q_d")
+#: The name of the sampled-data link (:mod:`.sampled`).
+SAMPLED_LINK = "sampled-data tube over [0, duration]"
+#: When the sampled-data level exceeds the tube's level by this factor, the chain stops widening the tube:
+#: every bound it rests on grows with the tube.
+SAMPLED_GIVE_UP = 4.0
+#: The loop every certificate of :func:`certify_scenario` is about (docs/certify.md, "What the certificate
+#: covers"); :func:`covered_loop` adds the scenario's period and duration.
+COVERED_LOOP = ("the sampled-data closed loop the simulator runs: the law (17) read at every control period T_c from "
+                "exact q and q', its command held by a zero-order hold, the estimate updated and clipped once a "
+                "period, an ideal actuator (no lag, no rate limit, no fault; the clip at the limit and the end-stops "
+                "proven never to act), the analytic plant with the scenario's masses as an exact ODE between samples, "
+                "from rest at q0 towards the set point q_d, over the scenario's duration")
+#: The loop the chain proves without the sampled-data link (the law applied at every instant): kept for comparison.
+CONTINUOUS_LOOP = ("the continuous-time closed loop (23): the law applied at every instant to exact q and q', an ideal "
+                   "actuator (no lag, no rate limit, no fault; the clip and the end-stops proven never to act), the "
+                   "analytic plant with the scenario's masses, from rest at q0 towards the set point q_d")
+
+
+def covered_loop(control_period: float, duration: float) -> str:
+    """:data:`COVERED_LOOP` at the scenario's ``control_period`` and ``duration`` [s]."""
+    return f"{COVERED_LOOP} (T_c = {control_period * 1e3:g} ms, t in [0, {duration:g}] s)"
 
 
 def sampled_loop_note(control_period: float) -> str:
-    """What a certificate says of the loop the simulator runs at ``control_period`` [s]: nothing proven."""
+    """What a proof of the continuous-time loop (23) alone (Theorem 1, a path without the sampled-data
+    link) says of the loop the simulator runs at ``control_period`` [s]: nothing proven."""
     return (f"the sampled loop the simulator runs (zero-order hold at T_c = {control_period * 1e3:g} ms) is not "
             "certified: simulation checks it only")
+
+
+def sampled_scope_note(control_period: float, duration: float) -> str:
+    """What a certificate of the sampled-data loop at ``control_period`` over [0, ``duration``] [s] does not claim."""
+    return (f"nothing is claimed after t = {duration:g} s (the certificate is a tube over [0, duration], not "
+            f"convergence: with alpha < 1 no sampled loop converges); the RK4 substeps between samples are numerics, the proof "
+            f"(T_c = {control_period * 1e3:g} ms) is about the exact ODE between samples")
 
 
 @dataclass(frozen=True)
@@ -91,8 +125,8 @@ class Uncovered:
 def loop_assumptions(scenario: Scenario) -> list[Uncovered]:
     """Every way ``scenario``'s closed loop differs from :data:`COVERED_LOOP` ([] if none).
 
-    The sampling is not listed: no scenario is run in continuous time, so every certificate says
-    instead that the sampled loop is not covered (:func:`sampled_loop_note`). What is listed
+    The sampling is not listed: the chain's sampled-data link covers the zero-order hold at the
+    scenario's control period (:mod:`.sampled`). What is listed
     changes the loop's equations themselves (another sensor, actuator or plant, another start or
     target), so a certificate of (23) would say nothing about it. End-stops are not listed either:
     the chain proves the legs stay inside them (link "legs inside their stroke").
@@ -154,10 +188,10 @@ class Envelope:
     ----------
     controller : str
     certified : bool
-        Every link holds: for every motion of :data:`COVERED_LOOP` (the continuous-time loop (23))
-        from the initial state (any true parameters in the projection bounds that the constants
-        were proven for), the pose stays in ``q_d + [-radius, radius]`` and ``|tau_i| <=
-        force_bound``. The sampled loop the simulator runs is not covered.
+        Every link holds: for every motion of :data:`COVERED_LOOP` (the sampled-data loop at
+        ``control_period``) from the initial state (any true parameters in the projection bounds that
+        the constants were proven for), for t in [0, duration], the pose stays in
+        ``q_d + [-radius, radius]`` and ``|tau_i| <= force_bound``. Nothing is claimed after duration.
     links : tuple of Link
         In the order of the chain.
     region : (lower, upper)
@@ -180,7 +214,23 @@ class Envelope:
     iterations : int
     seconds : float
     control_period : float [s]
-        The scenario's sampling period: the sampled loop at it is not covered (:func:`sampled_loop_note`).
+        The scenario's sampling period, the one the sampled-data link is proven at.
+    duration : float [s]
+        The end of the interval [0, duration] the certificate is about.
+    sampled : SampledLevel or None
+        The sampled-data link's numbers on the last tube tried (None when the chain stopped before it,
+        or on a path that does not evaluate it: :class:`~.design_region.DesignRegion`).
+    continuous_certified : bool
+        Every link but the sampled-data one holds: the continuous-time loop (23) (:data:`CONTINUOUS_LOOP`)
+        stays in the box for all time; reported for comparison.
+    largest_period : float [s]
+        The largest control period found for which the last tube's chain closes (NaN: none tried closes,
+        or the chain stopped before the sampled-data link); :func:`.sampled.largest_period`.
+    period_resolution : float
+        Relative resolution of that search: the next period tried, ``largest_period (1 + resolution)``,
+        does not close (``inf``: the search's doublings never failed; NaN: no search).
+    tube : TubeConstants or None
+        The proven constants of the last tube whose continuous links held (the search's input).
     """
 
     controller: str
@@ -201,6 +251,12 @@ class Envelope:
     iterations: int = 1
     seconds: float = 0.0
     control_period: float = float("nan")
+    duration: float = float("nan")
+    sampled: SampledLevel | None = None
+    continuous_certified: bool = False
+    largest_period: float = float("nan")
+    period_resolution: float = float("nan")
+    tube: TubeConstants | None = None
 
     @property
     def force_bound(self) -> float:
@@ -219,19 +275,32 @@ class Envelope:
 
     @property
     def sampled_loop(self) -> str:
-        """What the certificate says of the loop the simulator runs: not certified."""
-        return sampled_loop_note(self.control_period)
+        """What a certificate of the sampled-data loop does not claim (:func:`sampled_scope_note`); on a path
+        without the sampled-data link (``sampled`` None), that the sampled loop is not certified
+        (:func:`sampled_loop_note`)."""
+        if self.sampled is None:
+            return sampled_loop_note(self.control_period)
+        return sampled_scope_note(self.control_period, self.duration)
 
     @property
     def verdict(self) -> str:
         """One sentence: what is proven, for which loop, and what is not; or the first link that fails."""
+        r = np.round(self.radius, 6).tolist()
+        if self.certified and self.sampled is not None:
+            return (f"certified for the sampled-data loop at T_c = {self.control_period * 1e3:g} ms over t in "
+                    f"[0, {self.duration:g}] s: |tau_i| <= {self.force_bound:.6g} N < limit {self.force_limit:.6g} N "
+                    f"for every motion of that loop from this initial state, and the pose stays in R = q_d +- {r} "
+                    f"[m, rad]; {self.sampled_loop}")
         if self.certified:
-            r = np.round(self.radius, 6).tolist()
             return (f"certified for the continuous-time closed loop (23): |tau_i| <= {self.force_bound:.6g} N < limit "
                     f"{self.force_limit:.6g} N for every motion of that loop from this initial state, and the pose "
                     f"stays in R = q_d +- {r} [m, rad]; {self.sampled_loop}")
         link = self.failed_link
-        return f"not certified: {link.name}: {link.text}"
+        text = f"not certified: {link.name}: {link.text}"
+        if self.continuous_certified:
+            text += (f" (the continuous-time closed loop (23) alone is certified: |tau_i| <= {self.force_bound:.6g} N, "
+                     f"R = q_d +- {r} [m, rad])")
+        return text
 
     def to_dict(self) -> dict:
         fin = lambda a: [float(x) if np.isfinite(x) else None for x in np.asarray(a, float)]  # noqa: E731
@@ -245,8 +314,14 @@ class Envelope:
                 "force_limit": self.force_limit, "theorem1": self.theorem1, "iterations": self.iterations,
                 "seconds": self.seconds,
                 "control_period": self.control_period if np.isfinite(self.control_period) else None,
-                "covers": COVERED_LOOP if self.certified else None,
-                "not_covered": [self.sampled_loop] + [link.text for link in self.links if link.name == "assumptions"]}
+                "duration": self.duration if np.isfinite(self.duration) else None,
+                "covers": (covered_loop(self.control_period, self.duration) if self.sampled is not None
+                           else CONTINUOUS_LOOP) if self.certified else None,
+                "not_covered": [self.sampled_loop] + [link.text for link in self.links if link.name == "assumptions"],
+                "continuous_certified": self.continuous_certified,
+                "sampled": self.sampled.to_dict() if self.sampled is not None else None,
+                "largest_period": self.largest_period if np.isfinite(self.largest_period) else None,
+                "period_resolution": self.period_resolution if np.isfinite(self.period_resolution) else None}
 
 
 def _link(name: str, violation: float, text: str) -> Link:
@@ -274,6 +349,7 @@ class _Problem:
     plant: object = field(repr=False)
     stroke: tuple | None = None  #: the end-stops the run enforces [m] (the scenario's stroke)
     control_period: float = float("nan")  #: [s]
+    duration: float = float("nan")  #: [s]
 
 
 def scenario_assumptions(scenario: Scenario, name: str) -> tuple[_Problem, list[str]]:
@@ -307,15 +383,17 @@ def scenario_assumptions(scenario: Scenario, name: str) -> tuple[_Problem, list[
     windows = tuple((d.start, d.stop, np.asarray(d.force, float)) for d in scenario.disturbances)
     phi_tilde0 = np.where(adapted, gains.phi0 - phi_true, 0.0)
     return _Problem(name, gains, scenario.q0, scenario.qd, phi_tilde0, windows, float(scenario.force_limit),
-                    scenario.model, scenario.plant, scenario.stroke, float(scenario.control_period)), broken
+                    scenario.model, scenario.plant, scenario.stroke, float(scenario.control_period),
+                    float(scenario.duration)), broken
 
 
 def _chain(pb: _Problem, region, m_bar: float, m_low: float, xi: float, speeds, force_fn, legs_fn,
-           complete: bool = False):
+           complete: bool = False, level: float | None = None):
     """One pass of the chain over region R with its proven constants. Returns the links and the
     numbers. The force and the legs are evaluated only when the pose part of the chain holds, or,
     with ``complete`` (cheap force functions: a search wants every link's violation), whenever the
-    radius is finite, over the part of the sublevel box inside R."""
+    radius is finite, over the part of the sublevel box inside R. ``level`` (optional) raises the
+    tube's level V_bar to it (the sampled-data loop's tube is a larger sublevel set)."""
     g, (lo, hi) = pb.gains, region
     w = np.minimum(pb.qd - lo, hi - pb.qd)
     links = []
@@ -334,6 +412,8 @@ def _chain(pb: _Problem, region, m_bar: float, m_low: float, xi: float, speeds, 
     V0 = lyapunov_start_upper(g, pb.q0 - pb.qd, pb.phi_tilde0)
     growth = disturbance_growth([(a, b, s) for (a, b, _), s in zip(pb.windows, speeds)])
     V_bar = sublevel_value(V0, growth, LEVEL_MARGIN)
+    if level is not None and level > ball_upper(V_bar):
+        V_bar = arb(float(level))
     r = sublevel_radius(g, m_bar, V_bar)
     v = speed_bound(g, V_bar, m_low, r)
     nums.update(radius=r, speed=v, V0=ball_upper(V0), V_bar=ball_upper(V_bar))
@@ -368,13 +448,24 @@ def _chain(pb: _Problem, region, m_bar: float, m_low: float, xi: float, speeds, 
     return links, nums
 
 
-def _envelope(pb, region, links, nums, consts, iterations, seconds, theorem1=None) -> Envelope:
-    certified = bool(links) and all(link.holds for link in links) and links[-1].name == "force under the limit"
+def _continuous_holds(links) -> bool:
+    """Every link of the continuous-time chain holds (the force link is its last)."""
+    cont = [link for link in links if link.name != SAMPLED_LINK]
+    return bool(cont) and all(link.holds for link in cont) and cont[-1].name == "force under the limit"
+
+
+def _envelope(pb, region, links, nums, consts, iterations, seconds, theorem1=None, sampled=None,
+              period=(float("nan"), float("nan")), tube=None) -> Envelope:
+    continuous = _continuous_holds(links)
+    # a path that evaluates the sampled-data link (sampled given) is certified only when it holds too
+    certified = continuous and all(link.holds for link in links) and (
+        sampled is None or any(link.name == SAMPLED_LINK for link in links))
     return Envelope(pb.name, certified, tuple(links), (np.asarray(region[0], float), np.asarray(region[1], float)),
                     np.asarray(nums["radius"], float), np.asarray(nums["speed"], float), float(nums["V0"]),
                     float(nums["V_bar"]), float(consts[0]), float(consts[1]), float(consts[2]), nums["force"],
                     pb.limit, np.asarray(pb.qd, float), theorem1, int(iterations), float(seconds),
-                    float(pb.control_period))
+                    float(pb.control_period), float(pb.duration), sampled, continuous, float(period[0]),
+                    float(period[1]), tube)
 
 
 def _initial_halfwidth(pb: _Problem) -> np.ndarray:
@@ -436,6 +527,7 @@ def certify_scenario(scenario: Scenario, controller: str, max_iterations: int = 
     w = _initial_halfwidth(pb) * (1 + FIRST_GROWTH)
     legs = lambda lo, hi: legs_within_stroke(pb.plant, lo, hi, stroke=pb.stroke)  # noqa: E731
     bound = lambda lo, hi, g: force_bound(pb.model, lo, hi, g, rel_gap=rel_gap, max_leaves=max_leaves)  # noqa: E731
+    level, sampled, closed = None, None, None  # the tube's level; the sampled link; the last tube whose chain held
     for it in range(1, int(max_iterations) + 1):
         region = (pb.qd - w, pb.qd + w)
         mass = _proven_mass(pb.plant, region, int(mass_leaves))
@@ -443,25 +535,75 @@ def certify_scenario(scenario: Scenario, controller: str, max_iterations: int = 
                            samples=50).xi_chi
               if pb.gains.epsilon > 0 and mass.m_low > 0 and np.isfinite(mass.m_bar) else np.nan)  # nan: not computed
         speeds = _disturbance_speeds(pb, region, mass.m_low)
-        links, nums = _chain(pb, region, mass.m_bar, mass.m_low, xi, speeds, bound, legs)
+        links, nums = _chain(pb, region, mass.m_bar, mass.m_low, xi, speeds, bound, legs, level=level)
+        if _continuous_holds(links):
+            tube = _tube_constants(pb, region, nums, mass.m_low, speeds)
+            sampled = sampled_level(pb.gains, tube, nums["V0"], pb.control_period, pb.duration)
+            closed = (tube, nums["V0"])
+            links.append(_sampled_link(sampled))
+            if sampled.holds or sampled.level > SAMPLED_GIVE_UP * sampled.candidate or it == max_iterations:
+                break
+            # a larger tube: its own constants, and a region that holds its box
+            level = sampled.level * (1 + REGION_GROWTH)
+            r = sublevel_radius(pb.gains, mass.m_bar, arb(level))
+            w = np.maximum(w, r * (1 + REGION_GROWTH)) if np.all(np.isfinite(r)) else r
+            if not np.all(np.isfinite(w)):
+                break
+            continue
         inside = next((link for link in links if link.name == "sublevel box inside R"), None)
         if inside is None or inside.holds or it == max_iterations:
             break
         w = np.maximum(w, nums["radius"]) * (1 + REGION_GROWTH)
         if not np.all(np.isfinite(w)):
             break
+    period = (np.nan, np.nan)
+    if closed is not None:
+        period = largest_period(pb.gains, closed[0], closed[1], pb.duration, pb.control_period)
     theorem1 = None
     if theorem and mass.m_low > 0:
         from .conditions import theorem1_certified
         theorem1 = theorem1_certified(pb.plant, pb.gains, pb.q0, pb.qd, phi_true=pb.plant.phi, region=region,
                                       samples=500, chi_samples=100, mass_leaves=int(mass_leaves),
                                       chi_leaves=int(xi_leaves))
-    return _envelope(pb, region, links, nums, (mass.m_bar, mass.m_low, xi), it, time.perf_counter() - t0, theorem1)
+    return _envelope(pb, region, links, nums, (mass.m_bar, mass.m_low, xi), it, time.perf_counter() - t0, theorem1,
+                     sampled, period, closed[0] if closed is not None else None)
 
+
+def _tube_constants(pb: _Problem, region, nums: dict, m_low: float, speeds) -> TubeConstants:
+    """The proven bounds the sampled-data links read, over region R and the tube of ``nums`` (one chain pass
+    whose continuous links held). J's bounds are the model's (the law's J^-T) and the plant's (its J^T),
+    Y's both as well (the law's Y phi_hat, the plant's G): the larger of each is used."""
+    lo, hi = region
+    Jm, DJm = jacobian_partials(pb.model, lo, hi)
+    Jp, DJp = jacobian_partials(pb.plant, lo, hi)
+    Ym, DYm = regressor_partials(pb.model, lo, hi)
+    Yp, DYp = regressor_partials(pb.plant, lo, hi)
+    V_bar = float(nums["V_bar"])
+    zeta = ball_upper((2 * arb(V_bar) / arb(float(m_low))).sqrt())
+    d = np.max([np.abs(f) for _, _, f in pb.windows], axis=0) if pb.windows else np.zeros(6)
+    D = ball_upper(sum(((arb(float(b)) - arb(float(a))) * arb(float(s)) for (a, b, _), s in zip(pb.windows, speeds)),
+                       arb(0)))
+    return TubeConstants(V_bar, np.asarray(nums["radius"], float), np.asarray(nums["speed"], float), zeta,
+                         np.asarray(nums["force"].upper, float), float(m_low), mass_partial_norms(pb.plant, lo, hi, 1),
+                         np.maximum(Jm, Jp), np.maximum(DJm, DJp), np.maximum(Ym, Yp), np.maximum(DYm, DYp), d, D)
+
+
+def _sampled_link(s: SampledLevel) -> Link:
+    """The sampled-data link: ``V_s < V_c`` (:mod:`.sampled`), with its numbers."""
+    ratio = s.level / s.candidate - 1.0 if np.isfinite(s.level) else UNBOUNDED_VIOLATION
+    share = ", ".join(f"{x:.3g} ({b})" for x, b in zip(s.periods * s.adaptation + s.adaptation_once,
+                                                         s.adaptation_bound))
+    return _link(SAMPLED_LINK, _strict(ratio),
+                 f"at T_c = {s.period * 1e3:g} ms over {s.periods} periods, V <= {s.level:.6g} J must stay below "
+                 f"the tube's level {s.candidate:.6g} J: V(0) <= {s.V0:.6g} J, hold error {s.periods * s.hold:.6g} J "
+                 f"({s.hold:.3g} J a period, |q''| <= {s.acceleration:.3g}), adaptation {share} J, disturbance "
+                 f"{s.disturbance:.3g} J")
 
 def _proven_mass(plant, region, leaves: int):
-    """Proven m_bar, m_low over the region; the leaf budget is raised fourfold once if m_low > 0 is
-    not shown with the first."""
+    """Proven m_bar, m_low over the region: each the better of the leaf search and the bound from M's
+    structure (:func:`~.inertia.mass_constants` proves both; ``m_low_by`` and ``m_bar_by`` say which
+    won), so a region too wide for the leaf search still gets ``m_low > 0`` if it is clear of gimbal
+    lock. The leaf budget is raised fourfold once if m_low > 0 is not shown with the first."""
     mass = mass_constants(plant, *region, max_leaves=leaves, rel_gap=CONSTANT_GAP, samples=200)
     if not mass.m_low > 0:
         mass = mass_constants(plant, *region, max_leaves=4 * leaves, rel_gap=CONSTANT_GAP, samples=200)

@@ -132,6 +132,10 @@ class MassConstants:
         Wall time of the call [s].
     converged : bool
         Both relative gaps reached ``rel_gap`` within ``max_leaves``.
+    m_low_by, m_bar_by : str
+        Which proof gave ``m_low`` and ``m_bar``: ``"leaf search"`` (the branch and bound above) or
+        ``"structure"`` (:func:`stewart.certify.structure.structure_mass_bounds`, from M's congruence
+        to the platform's spatial inertia); each is the better of the two.
     """
 
     m_bar: float
@@ -143,6 +147,8 @@ class MassConstants:
     leaves: int
     seconds: float
     converged: bool
+    m_low_by: str = "leaf search"
+    m_bar_by: str = "leaf search"
 
     @property
     def m_low_proven(self) -> bool:
@@ -253,7 +259,10 @@ def _identity_mat(n: int) -> arb_mat:
 def _orthogonality_defect(Va: arb_mat, n: int) -> arb:
     """A ball-exact float ``eta >= ||V^T V - I||_F >= ||V^T V - I||_2``."""
     G = Va.transpose() * Va - _identity_mat(n)
-    eta = sum((G[i, j] ** 2 for i in range(n) for j in range(n)), arb(0)).sqrt()
+    # squared from |G_ij| rounded up: arb's ``x ** 2`` of a ball centred on 0 is nan (an exactly
+    # orthogonal pair of columns), which made eta infinite and the whole spectrum (-inf, inf)
+    g = upper_abs(_to_object(G))
+    eta = sum((arb(x) * arb(x) for x in g.ravel()), arb(0)).sqrt()
     return arb(ball_upper(eta))
 
 
@@ -413,8 +422,14 @@ def _check_args(platform, lower, upper, max_leaves, rel_gap, samples, seed, sour
 
 
 def mass_constants(platform: Platform, lower, upper, max_leaves: int = 2000, rel_gap: float = 0.02,
-                   samples: int = 500, seed: int = 0) -> MassConstants:
+                   samples: int = 500, seed: int = 0, structure: bool = True) -> MassConstants:
     """Proven ``m_bar >= max lambda_max(M)`` and ``m_low <= min lambda_min(M)`` over a box of poses.
+
+    Each is the better of two proofs: the leaf search of this module and, with ``structure``, the
+    bounds from M's structure (:func:`stewart.certify.structure.structure_mass_bounds`: no branch and
+    bound, valid on boxes of any width clear of gimbal lock). Both hold, so the larger lower bound
+    and the smaller upper bound hold; the leaf search refines only a side the structure has not
+    already brought within ``rel_gap``.
 
     Parameters
     ----------
@@ -428,6 +443,9 @@ def mass_constants(platform: Platform, lower, upper, max_leaves: int = 2000, rel
         ``m_low_sampled <= (1 + rel_gap) m_low``.
     samples, seed : int
         Seeded samples of the witness side (:func:`stewart.analysis.theorem.mass_bounds`).
+    structure : bool
+        Also prove the structure bounds and keep the better of each pair (``False``: the leaf search
+        alone, as before they existed).
 
     Notes
     -----
@@ -438,8 +456,9 @@ def mass_constants(platform: Platform, lower, upper, max_leaves: int = 2000, rel
     Returns
     -------
     MassConstants
-        The bounds hold whatever the budget; ``converged`` says whether the gaps closed, and
-        ``m_low_proven`` whether M is proven positive definite over the box.
+        The bounds hold whatever the budget; ``converged`` says whether the gaps closed,
+        ``m_low_proven`` whether M is proven positive definite over the box, and ``m_low_by``,
+        ``m_bar_by`` which proof gave each bound.
 
     Raises
     ------
@@ -448,6 +467,15 @@ def mass_constants(platform: Platform, lower, upper, max_leaves: int = 2000, rel
     """
     t0 = time.perf_counter()
     lo, hi = _check_args(platform, lower, upper, max_leaves, rel_gap, samples, seed)
+    if not isinstance(structure, (bool, np.bool_)):
+        raise ValidationError("structure", structure, "True or False", _SOURCE)
+    # a lower bound <= 0 proves nothing Theorem 1 can use: only a positive structural one competes
+    shape_low, shape_bar = -np.inf, np.inf
+    if structure:
+        from .structure import structure_mass_bounds  # here, not at the top: structure imports this module
+
+        shape = structure_mass_bounds(platform, lo, hi)
+        shape_low, shape_bar = (shape.m_low if shape.m_low > 0 else -np.inf), shape.m_bar
     witness = mass_bounds(platform, lo, hi, samples=int(samples), seed=int(seed))
     best_max, q_max = float(witness["m_bar"]), np.asarray(witness["q_m_bar"], dtype=float)
     best_min, q_min = float(witness["m_low"]), np.asarray(witness["q_m_low"], dtype=float)
@@ -466,7 +494,8 @@ def mass_constants(platform: Platform, lower, upper, max_leaves: int = 2000, rel
     leaves = [visit(lo, hi)]
     gap = 1.0 + float(rel_gap)
     while True:
-        m_low, m_bar = min(leaf[0] for leaf in leaves), max(leaf[1] for leaf in leaves)
+        leaf_low, leaf_bar = min(leaf[0] for leaf in leaves), max(leaf[1] for leaf in leaves)
+        m_low, m_bar = max(leaf_low, shape_low), min(leaf_bar, shape_bar)
         need_bar = not m_bar <= gap * best_max
         need_low = not best_min <= gap * m_low
         if not (need_bar or need_low) or len(leaves) >= max_leaves:
@@ -480,9 +509,11 @@ def mass_constants(platform: Platform, lower, upper, max_leaves: int = 2000, rel
         leaves[k] = visit(*left)
         leaves.append(visit(*right))
     converged = not (need_bar or need_low)
+    low_by, bar_by = ("structure" if wins else "leaf search" for wins in (shape_low > leaf_low, shape_bar < leaf_bar))
     return MassConstants(m_bar=float(m_bar), m_low=float(m_low), m_bar_sampled=best_max, m_low_sampled=best_min,
                          q_m_bar_sampled=tuple(map(float, q_max)), q_m_low_sampled=tuple(map(float, q_min)),
-                         leaves=len(leaves), seconds=time.perf_counter() - t0, converged=bool(converged))
+                         leaves=len(leaves), seconds=time.perf_counter() - t0, converged=bool(converged),
+                         m_low_by=low_by, m_bar_by=bar_by)
 
 
 @dataclass(frozen=True)

@@ -44,6 +44,14 @@ def certify(
     as_json: bool = typer.Option(
         False, "--json", help="Print the certificates as JSON (a number that is not finite, or not computed, is null)."
     ),
+    save: Path | None = typer.Option(
+        None,
+        "--save",
+        metavar="FILE",
+        help="Also write the certificate document (JSON, schema stewart.certificate/1, docs/schemas.md) to FILE: "
+        "a new file; see --force.",
+    ),
+    force: bool = typer.Option(False, "--force", help="Let --save replace an existing regular file (never an input)."),
     sets: list[str] | None = sets_option(),
 ) -> None:
     """Prove that the motion stays in a region and the force under the limit (exit 0), or say which link fails (exit 3).
@@ -62,6 +70,10 @@ def certify(
             if not 1 <= value <= 1_000_000:
                 raise ValidationError(key, value, "a whole number from 1 to 1000000")
         sc = load_with_overrides(scenario, sets or ())
+        if save is not None:  # refused before any proof: a bad target costs nothing and writes nothing
+            from ..io.safe import check_new_file
+
+            check_new_file(save, force, option="--save", inputs=sc.input_files)
         from ..control.registry import family
 
         certifiable = family("certifiable")
@@ -81,6 +93,10 @@ def certify(
         else:
             lower, upper = scenario_box(sc, pose_list(box[0], "--box LOWER"), pose_list(box[1], "--box UPPER"))
             verdicts, mass = certify_box(sc, names, lower, upper, rel_gap=rel_gap, max_leaves=max_leaves)
+        if save is not None:
+            found = envelopes if box is None else (lower, upper, verdicts, mass)
+            _save(save, force, scenario, sets or (), sc, found, rel_gap=rel_gap, max_leaves=max_leaves,
+                  mass_leaves=mass_leaves)
     except StewartError as err:
         fail(err)
     out = out_console()
@@ -99,8 +115,30 @@ def certify(
         _print_envelopes(out, sc, envelopes)
     else:
         _print_box(out, sc, lower, upper, verdicts, mass)
+    if save is not None and not as_json:
+        out.print(f"wrote {escape(str(save))}")
     if not all(e.certified for e in (envelopes if box is None else verdicts)):
         raise typer.Exit(code=3)
+
+
+def _save(path, force, scenario_file, sets, sc, found, *, rel_gap, max_leaves, mass_leaves) -> None:
+    """Write the certificate document (:mod:`stewart.certify.record`) of this run to ``path``: ``found``
+    is the list of envelopes, or ``(lower, upper, verdicts, mass)`` of ``--box``."""
+    import inspect
+
+    from ..certify.box import certify_box
+    from ..certify.record import box_certificate, certificate_record, envelope_certificate, write_certificate
+
+    budget = {"rel_gap": rel_gap, "max_leaves": max_leaves}
+    if isinstance(found, list):
+        certs = [envelope_certificate(e, sc, mass_leaves=mass_leaves, **budget) for e in found]
+    else:
+        lower, upper, verdicts, mass = found
+        # --mass-leaves is the envelope's: --box proves M with certify_box's own budget
+        mass_budget = inspect.signature(certify_box).parameters["mass_leaves"].default
+        certs = [box_certificate(v, sc, lower, upper, mass, mass_leaves=mass_budget, **budget) for v in verdicts]
+    record = certificate_record(sc, certs, file=scenario_file, overrides=sets)
+    write_certificate(path, record, force=force, inputs=sc.input_files, option="--save")
 
 
 def _box_document(sc, lower, upper, verdicts, mass) -> dict:
@@ -116,6 +154,7 @@ def _box_document(sc, lower, upper, verdicts, mass) -> dict:
                 "certified": v.certified,
                 "verdict": v.verdict(),
                 "upper": v.certificate.upper,
+                "upper_rowwise": v.certificate.upper_rowwise,
                 "upper39": v.certificate.upper39,
                 "found": v.certificate.lower,
             }
@@ -127,7 +166,7 @@ def _box_document(sc, lower, upper, verdicts, mass) -> dict:
 
 
 def _print_box(out, sc, lower, upper, verdicts, mass) -> None:
-    """The ``--box`` certificates as text: per controller the proven row-wise and (39) bounds, the
+    """The ``--box`` certificates as text: per controller the proven force bound, the row-wise and (39) bounds, the
     largest value found and the verdict; then M's eigenvalue bounds over the box."""
     import numpy as np
 
@@ -135,7 +174,8 @@ def _print_box(out, sc, lower, upper, verdicts, mass) -> None:
     out.print("  proven over every pose of the box (outward-rounded ball arithmetic); 'found' is a pose's value")
     for v in verdicts:
         c = v.certificate
-        out.print(f"[bold]{escape(v.controller)}[/]: row-wise |tau_i| <= {_numbers(c.upper)} N, (39) <= {c.upper39:.6g} N")
+        out.print(f"[bold]{escape(v.controller)}[/]: |tau_i| <= {_numbers(c.upper)} N (row-wise bound "
+                  f"{float(np.max(c.upper_rowwise)):.6g} N, (39) <= {c.upper39:.6g} N)")
         out.print(
             f"  found {float(np.max(c.lower)):.6g} N at q = {_numbers(c.witness)}; gap {c.gap:.4f}, "
             f"{c.leaves} leaves, {c.seconds:.2f} s"
@@ -182,5 +222,22 @@ def _print_envelopes(out, sc, envelopes) -> None:
                 "  Theorem 1 over R (reported, not used by the chain): "
                 + "; ".join(f"{escape(c['name'])} {escape(c['status'])}" for c in e.theorem1)
             )
+        if np.isfinite(e.largest_period):
+            # the search's own resolution: the next period it tried did not close (inf: none it tried failed)
+            step = (
+                f"resolution {e.period_resolution:.2g} relative: {e.largest_period * (1 + e.period_resolution):.9g} s "
+                "does not close"
+                if np.isfinite(e.period_resolution)
+                else "every larger period tried closes too"
+            )
+            out.print(
+                f"  largest control period for which the chain closes: {e.largest_period:.6g} s "
+                f"(with this tube's proven constants; {step})"
+            )
+        elif e.sampled is not None:
+            from ..certify.sampled import PERIOD_STEPS
+
+            lowest = e.control_period * 2.0 ** -PERIOD_STEPS[0]
+            out.print(f"  largest control period for which the chain closes: none found (down to {lowest:.3g} s)")
         colour = "green" if e.certified else "red"
         out.print(f"  [{colour}]{escape(e.verdict)}[/]")

@@ -54,7 +54,8 @@ __all__ = ["MAX_DRAWS", "MAX_TRIALS", "MAX_WORKERS", "RECHECK_MAX", "DesignOptio
 
 MAX_TRIALS = 1_000_000
 MAX_DRAWS = 1000
-#: Feasible trials, best settling time first, re-checked by certify_scenario before giving up.
+#: Feasible trials (certified for the continuous-time loop (23) by DesignRegion), best settling time
+#: first, re-checked by certify_scenario (the sampled-data loop the simulator runs) before giving up.
 RECHECK_MAX = 3
 
 
@@ -124,8 +125,10 @@ class DesignResult:
     Attributes
     ----------
     status : str
-        ``"designed"`` (certified gains written), ``"infeasible"`` (no feasible trial) or
-        ``"not_recertified"`` (feasible trials, none confirmed by certify_scenario).
+        ``"designed"`` (gains certified for the sampled-data loop written), ``"infeasible"`` (no
+        feasible trial: none certified for the continuous-time loop (23), the search's constraint) or
+        ``"not_recertified"`` (feasible trials, none confirmed by certify_scenario, whose verdict is
+        about the sampled-data loop the simulator runs; the verdict names its failing link).
     trials, new_trials : int
         COMPLETE trials in the study, and how many this run added.
     chosen : dict or None
@@ -320,7 +323,10 @@ def _finish(scenario_path, data, out, opts, sc, space, rows, url, study_name, to
                                   name if len(name) <= 64 else None)
         designed = scenario_from_dict(candidate, source=str(out / toml_name), base_dir=scenario_path.parent)
         cert = certify_scenario(designed, opts.controller)
+        link = cert.failed_link
         checks.append({"trial": r["number"], "certified": bool(cert.certified), "force_bound": float(cert.force_bound),
+                       "failed_link": None if link is None else str(getattr(link, "name", link)),
+                       "continuous_certified": bool(getattr(cert, "continuous_certified", cert.certified)),
                        "verdict": str(cert.verdict)})
         if cert.certified:
             chosen, written = r, candidate
@@ -333,11 +339,14 @@ def _finish(scenario_path, data, out, opts, sc, space, rows, url, study_name, to
                    f"{checks[-1]['verdict']}")
     elif feasible:
         status = "not_recertified"
-        verdict = (f"{len(feasible)} trials passed the envelope but certify_scenario did not confirm the best "
-                   f"{len(checks)}: {checks[0]['verdict']}")
+        verdict = (f"{len(feasible)} trials are certified for the continuous-time loop (23), the search's constraint "
+                   f"(DesignRegion), but certify_scenario, the certificate of the sampled-data loop the simulator runs "
+                   f"(zero-order hold at T_c = {sc.control_period * 1e3:g} ms, t in [0, {sc.duration:g}] s), did not "
+                   f"confirm the best {len(checks)}: trial {checks[0]['trial']}: {checks[0]['verdict']}")
     else:
         status = "infeasible"
-        verdict = ("no trial is certified" + ("" if closest is None else
+        verdict = ("no trial is certified for the continuous-time loop (23), the search's constraint"
+                   + ("" if closest is None else
                    f"; the closest, trial {closest['number']} (violation {closest['violation']:.4g}), fails at "
                    f"{closest['failed_link']}: {closest['verdict']}"))
     summary = {

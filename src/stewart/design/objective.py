@@ -1,5 +1,6 @@
-"""What one trial of ``stewart design`` measures: its certified force bound, and its settling time
-and ITAE on the nominal plant and on seeded payload draws.
+"""What one trial of ``stewart design`` measures: its certified force bound (the envelope of the
+continuous-time loop (23), :class:`~stewart.certify.design_region.DesignRegion`, which has no
+sampled-data link), and its settling time and ITAE on the nominal plant and on seeded payload draws.
 
 * **Plants.** The scenario's own plant (``[plant.actual]`` included), then ``draws`` plants whose
   masses ``phi = (m_top, m_lower, m_upper)`` are drawn uniformly within the controller's
@@ -18,11 +19,13 @@ and ITAE on the nominal plant and on seeded payload draws.
      better; a run that ends early (diverged, singular, stopped) scores ``2 T``;
   2. ITAE summed over the six axes [m s^2, rad s^2]; a run that ends early scores
      ``ITAE_PENALTY`` times the ITAE of the initial error held for the whole run;
-  3. the certified force bound [N] of the envelope, capped at ``FORCE_CAP`` times the limit
-     (an unbounded or failed envelope scores the cap).
+  3. the certified force bound [N] of the continuous-time envelope, capped at ``FORCE_CAP`` times
+     the limit (an unbounded or failed envelope scores the cap).
 
-* **Constraint.** ``violation`` of the certified envelope (``<= 0`` iff certified), which Optuna's
-  ``constraints_func`` reads back from the trial's user attributes.
+* **Constraint.** ``violation`` of the continuous-time envelope (``<= 0`` iff the continuous-time
+  loop (23) is certified), which Optuna's ``constraints_func`` reads back from the trial's user
+  attributes. The sampled-data loop the simulator runs is judged only by the recheck of the best
+  trials (:func:`stewart.design.api.design`, ``certify_scenario``).
 """
 
 from __future__ import annotations
@@ -84,6 +87,7 @@ class Outcome:
     violation : float
         ``<= 0`` iff certified (capped at ``VIOLATION_CAP``).
     certified : bool
+        The continuous-time loop (23) is certified (DesignRegion's envelope; no sampled-data link).
     failed_link : str or None
     verdict : str
     statuses : tuple of str

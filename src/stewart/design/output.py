@@ -80,16 +80,17 @@ def pareto_front(points: np.ndarray) -> np.ndarray:
 
 
 def write_pareto(rows: list[dict], force_limit: float, chosen: int | None, path: Path, title: str) -> None:
-    """``pareto.png``: certified force bound against settling time, feasible and infeasible trials
-    marked, the feasible Pareto front drawn, the chosen trial starred."""
+    """``pareto.png``: the continuous-time envelope's certified force bound against settling time,
+    feasible and infeasible trials marked, the feasible Pareto front drawn, the chosen trial starred."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     done = [r for r in rows if r["state"] == "COMPLETE" and r["settling_time_s"] is not None]
     fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
     cap = 100 * force_limit
-    for feasible, style in ((False, {"marker": "x", "color": "tab:red", "label": "infeasible (not certified)"}),
-                            (True, {"marker": "o", "color": "tab:green", "label": "feasible (certified)"})):
+    styles = ((False, {"marker": "x", "color": "tab:red", "label": "infeasible (continuous-time loop not certified)"}),
+              (True, {"marker": "o", "color": "tab:green", "label": "feasible (continuous-time loop (23) certified)"}))
+    for feasible, style in styles:
         pts = [(r["settling_time_s"], min(r["force_bound_N"] if r["force_bound_N"] is not None else cap, cap))
                for r in done if bool(r["feasible"]) == feasible]
         if pts:
@@ -105,7 +106,7 @@ def write_pareto(rows: list[dict], force_limit: float, chosen: int | None, path:
     ax.axhline(force_limit, color="k", ls="--", lw=1, label=f"force limit {force_limit:.3g} N")
     ax.set_yscale("log")
     ax.set_xlabel("settling time, worst plant [s]")
-    ax.set_ylabel("certified force bound [N] (unbounded: drawn at 100 x limit)")
+    ax.set_ylabel("force bound certified for the continuous-time loop [N]\n(unbounded: drawn at 100 x limit)")
     ax.set_title(title)
     ax.legend(fontsize=8, loc="best")
     fig.tight_layout()

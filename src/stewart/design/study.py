@@ -44,7 +44,8 @@ __all__ = [
 
 #: Random trials before TPE starts modelling (per study).
 N_STARTUP = 10
-#: Name of the trial constraint (Optuna >= 5): the envelope's violation, <= 0 iff certified.
+#: Name of the trial constraint (Optuna >= 5): the envelope's violation, <= 0 iff the continuous-time loop
+#: (23) is certified (DesignRegion).
 CONSTRAINT_KEY = "envelope_violation"
 
 
@@ -80,7 +81,8 @@ class DesignJob:
 
 
 def build_region(scenario: Scenario, controller: str, box: tuple | None = None):
-    """The gain-independent part of the certified envelope over ``box`` (built once per process)."""
+    """The gain-independent part of the continuous-time loop's certified envelope over ``box`` (built once
+    per process)."""
     from ..certify.design_region import DesignRegion
     lower, upper = (None, None) if box is None else box
     return DesignRegion.build(scenario, controller, lower, upper)

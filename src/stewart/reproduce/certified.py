@@ -1,5 +1,5 @@
-"""The report's third column, `certified`: gains that the certified envelope covers, judged by the
-same rules, with C5 and C6 taken from the certificate.
+"""The report's third column, `certified`: gains designed under the certified envelope, judged by
+the same rules, with C5 and C6 taken from the certificate.
 
 The scenario is ``<scenario dir>/certified.toml`` (:func:`stewart.reproduce.runs.certified_variants`).
 For TCAC and AC, :func:`stewart.certify.envelope.certify_scenario` runs in the run pool beside the
@@ -8,11 +8,18 @@ simulations (:class:`CertifyJob`) and writes ``certificates/<controller>.json`` 
 ``certificates/about.json`` records the proof budget and the provenance of the gains. The report
 reads everything back from there.
 
+Each envelope carries two verdicts (:func:`stewart.reproduce.verdicts.loop_certificates`): one for
+the loop the runs use, the sampled-data loop (the law read every control period, its command held
+by a zero-order hold, over [0, duration]), and one for the continuous-time closed loop (23) alone
+(the law applied at every instant), which the chain proves first. The section shows both, with the
+failing link and its numbers where one fails, and every run against the envelope's force bound and
+radius where either loop has one.
+
 C5 on this column asks what the paper's C5 asks of (39), of the certificate instead: that it is
-proven before running and keeps the forces within the limit, and that no run, calm or kicked, on
-the analytic plant or on MuJoCo, leaves it (commanded force above the certified bound, or an error
-outside the certified radius). The certificate is about the continuous-time closed loop; the runs
-are sampled data (zero-order hold), so they check it rather than repeat it.
+proven before running for the loop that runs and keeps the forces within the limit, and that no run,
+calm or kicked, on the analytic plant or on MuJoCo, leaves it (commanded force above the certified
+bound, or an error outside the certified radius). A certificate of the continuous-time loop alone
+does not meet it: the runs are checked against it by simulation, which is not a proof.
 """
 
 from __future__ import annotations
@@ -198,6 +205,7 @@ def certified_numbers(plan: list[Variant], directory: Path) -> dict:
     return {"present": True, "scenario_file": about.get("scenario_file", f"{CERTIFIED}.toml"),
             "variants": {k: v.title for k, v in column.items()},
             "engines": sorted({v.scenario.engine for v in column.values()}), "control_period": sc.control_period,
+            "duration": sc.duration,
             "maneuver": maneuver(sc, by_key["paper"].scenario), "force_budget": sc.force_limit,
             "provenance": about.get("provenance"), "provenance_file": about.get("provenance_file"),
             "budget": about.get("budget"), "envelopes": envelopes}
@@ -242,10 +250,34 @@ def _maneuver_sentence(m: dict) -> str:
     )
 
 
+def _loop_items(name: str, e: dict, period_ms: str, duration: str) -> list[str]:
+    """The two verdicts of ``name``'s envelope: the loop the runs use, then the continuous-time loop (23)."""
+    sampled, continuous = V.loop_certificates(e)
+    r = ", ".join(f"{x:.6g}" for x in e["radius"]) if continuous or sampled else ""
+    runs = f"{name}, the loop the runs use (sampled data: zero-order hold at {period_ms} ms, t in [0, {duration}] s)"
+    if sampled:
+        first = (f"{runs}: **certified**: |tau_i| <= {e['force_bound']:.6g} N < limit {e['force_limit']:.6g} N and "
+                 f"|q_i(t) - q_d,i| <= r_i, r = [{r}] [m, rad], for t in [0, {duration}] s")
+    else:
+        first = f"{runs}: **not certified**, failing link: {V.failing_link(e)}"
+        period = e.get("largest_period")
+        if period is not None and continuous:
+            first += (f". The largest control period for which this tube's chain closes over [0, {duration}] s: "
+                      f"{period:.3g} s (with the tube's proven constants)")
+    cont = f"{name}, the continuous-time closed loop (23) alone (the law applied at every instant: not the loop the runs use)"
+    if continuous:
+        second = (f"{cont}: certified: |tau_i| <= {e['force_bound']:.6g} N < limit {e['force_limit']:.6g} N and "
+                  f"|q_i(t) - q_d,i| <= r_i, r = [{r}] [m, rad], for every t >= 0")
+    else:
+        second = f"{cont}: not certified either, at the same link"
+    return [first, second]
+
+
 def certified_section(n: dict) -> list[tuple]:
-    """What the `certified` column is, and each certificate against the runs it covers."""
+    """What the `certified` column is, and each certificate, for the loop the runs use and for the
+    continuous-time loop (23), against the runs."""
     cert = n[CERTIFIED]
-    head = [("h2", f"The `{CERTIFIED}` column: gains under a certificate")]
+    head = [("h2", f"The `{CERTIFIED}` column: designed gains and what is proven of them")]
     if not cert["present"]:
         return head + [
             (
@@ -263,37 +295,46 @@ def certified_section(n: dict) -> list[tuple]:
     others = [e for e in cert["engines"] if e != "analytic"]
     sc_runs = ", ".join(f"`{k}`" for k in cert["variants"])
     budget = ", ".join(f"{k} = {v}" for k, v in (cert["budget"] or {}).items())
+    period_ms = f"{cert['control_period'] * 1e3:g}"
+    duration = f"{cert['duration']:g}" if cert.get("duration") is not None else "duration"
     intro = (
         f"This column comes from `{cert['scenario_file']}` in the scenario folder. {_maneuver_sentence(cert['maneuver'])} "
         f"Both TCAC and AC face the same force budget, the actuator limit of {cert['force_budget']:.6g} N per leg, "
-        f"and each is certified against it by `stewart.certify` (certify_scenario; proof budget {budget}). {origin} "
-        "The certificate covers the continuous-time closed loop (the law applied at every instant, q and q' exact, "
-        f"the impulse included); the sampled loop the runs use (a {cert['control_period'] * 1e3:g} ms zero-order "
-        "hold) is not certified, and the runs check the certificate on it by simulation only, on the analytic plant"
+        f"and each is judged against it by `stewart.certify` (certify_scenario; proof budget {budget}). {origin} "
+        "Each certificate gets two verdicts. The first is for the loop the runs use: the sampled-data loop, the law "
+        f"read every {period_ms} ms from exact q and q' and its command held by a zero-order hold, over "
+        f"t in [0, {duration}] s, the impulse included. The second is for the continuous-time closed loop (23) "
+        "alone (the law applied at every instant), which the chain proves first and which is not the loop the runs "
+        "use. The runs, on the analytic plant"
         + (f" and on the {' and '.join(_ENGINE_NAMES.get(e, e) for e in others)} one" if others else "")
-        + f", without and with the impulse: {sc_runs}. "
-        "C1-C4 use the same rules as the other columns; C5 uses the certificate in place of (39) and C6 "
-        "takes Theorem 1's conditions over the certified region."
+        + f", without and with the impulse ({sc_runs}), are compared with the envelope's force bound and radius "
+        "where either loop has one: a check by simulation, not a proof. "
+        "C1-C4 use the same rules as the other columns; C5 uses the certificate of the loop the runs use in place "
+        "of (39) and C6 takes Theorem 1's conditions over the certified region."
     )
     items = []
     for name, e in cert["envelopes"].items():
-        items.append(
-            f"{name}: **{e['verdict']}**"
-            if e["certified"]
-            else f"{name}: **not certified**, failing link: {e['verdict'].removeprefix('not certified: ')}"
-        )
+        items += _loop_items(name, e, period_ms, duration)
     rows = []
     for label, c in ev["certificate_checks"].items():
         e = cert["envelopes"][c["controller"]]
-        if e["certified"]:
+        sampled, continuous = V.loop_certificates(e)
+        inside = None
+        if sampled or continuous:
             ratios = [x / r for x, r in zip(c["max_abs_error"], e["radius"])]
-            inside = c["peak_commanded"] <= e["force_bound"] and all(q <= 1 for q in ratios)
+            # NaN (a run that blew up) compares False: outside
+            inside = bool(c["peak_commanded"] <= e["force_bound"] and all(q <= 1 for q in ratios))
+        if sampled:
+            loop_run = "certified: inside" if inside else "certified: **outside: the run left its certificate**"
+        else:
+            loop_run = "not certified (no bound)"
+        if continuous:
             cells = [
                 number_text(e["force_bound"], ".6g", " N"),
                 f"{c['peak_commanded'] / e['force_bound']:.3g}",
                 number_text(max(e["radius"]), ".4g"),
                 f"{max(ratios):.3g} ({AXES[int(np.argmax(ratios))]})",
-                "yes" if inside else "**no: it left the certificate**",
+                "yes" if inside else "**no: the run left it**",
             ]
         else:
             cells = ["none (not certified)", NOT_APPLICABLE, NOT_APPLICABLE, NOT_APPLICABLE, NOT_APPLICABLE]
@@ -303,10 +344,9 @@ def certified_section(n: dict) -> list[tuple]:
                 c["controller"],
                 c["status"],
                 number_text(c["peak_commanded"], ".4g", " N"),
-                cells[0],
-                cells[1],
                 number_text(max(c["max_abs_error"]), ".3g"),
-                *cells[2:],
+                loop_run,
+                *cells,
             ]
         )
     v5 = ev["verdicts"]["C5"]
@@ -320,12 +360,13 @@ def certified_section(n: dict) -> list[tuple]:
                 "controller",
                 "status",
                 "peak commanded",
-                "certified bound",
-                "peak / bound",
                 "max abs(e_i)",
-                "certified radius (largest)",
+                "loop the runs use (sampled data)",
+                "continuous-time (23) force bound",
+                "peak / bound",
+                "continuous-time (23) radius (largest)",
                 "max_t abs(e_i) / r_i (worst axis)",
-                "inside",
+                "inside the continuous-time envelope (simulation)",
             ],
             rows,
         ),

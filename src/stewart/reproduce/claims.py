@@ -24,8 +24,8 @@ __all__ = [
     "verdict_rows",
 ]
 
-#: The verdict columns: the paper's own numbers, the feasible counterpart, and certified gains
-#: (the last one absent when the scenario folder has no certified.toml).
+#: The verdict columns: the paper's own numbers, the feasible counterpart, and gains designed under the
+#: certified envelope (the last one absent when the scenario folder has no certified.toml).
 COLUMNS = ("paper-literal", "paper", CERTIFIED)
 
 CLAIMS = {

@@ -284,7 +284,8 @@ def _blocks(n: dict, plan: list[Variant], sc: Scenario, animations=()) -> list[t
         (
             "p",
             "Each claim is judged on the paper's own numbers (`paper-literal`), on the feasible counterpart "
-            f"(`paper`) and on gains that the certified envelope covers (`{CERTIFIED}`, next section). The rule "
+            f"(`paper`) and on gains designed under the certified envelope (`{CERTIFIED}`; the next section says "
+            "for which loop each is proven). The rule "
             "behind each verdict is stated under Details.",
         ),
         ("table", ["claim", *COLUMNS], verdict_rows(ev)),

@@ -22,9 +22,9 @@ __all__ = ["Variant", "variants", "certified_variants", "tracking_variants", "re
 #: The shipped scenarios: the package's own folder (``stewart/scenarios``, package data), a real
 #: folder in a checkout and in an installed wheel alike.
 SCENARIO_DIR = shipped_dir("scenario")
-#: The scenario of the report's third column (``<scenario dir>/certified.toml``): gains that the
-#: certified envelope (:func:`stewart.certify.envelope.certify_scenario`) covers. Optional: without
-#: it the column says it is absent.
+#: The scenario of the report's third column (``<scenario dir>/certified.toml``): gains judged by the
+#: certified envelope (:func:`stewart.certify.envelope.certify_scenario`), for the sampled-data loop the
+#: runs use and for the continuous-time loop (23). Optional: without it the column says it is absent.
 CERTIFIED = "certified"
 #: Beside it, the provenance of its gains as ``stewart design`` records it (optional too).
 DESIGN_FILE = "certified.design.json"
@@ -119,8 +119,9 @@ def certified_variants(scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, ..
     """`certified` without and with its impulse, on the analytic plant and on each plant in
     ``engines``; [] if the folder has no ``certified.toml``.
 
-    Unlike `paper`, both runs go to the other plants too: the column checks the certificate (force
-    bound and region), which covers the disturbed motion as well as the calm one, on both plants.
+    Unlike `paper`, both runs go to the other plants too: the column checks the runs against the
+    envelope (force bound and radius), which is about the disturbed motion as well as the calm one, on
+    both plants.
     """
     path = scenario_dir / f"{CERTIFIED}.toml"
     if not path.is_file():

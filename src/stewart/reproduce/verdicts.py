@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 from ..analysis.theorem import SATISFIED, UNDECIDED, VIOLATED
+from ..certify.envelope import SAMPLED_LINK
 
 __all__ = [
     "HOLDS",
@@ -22,6 +23,8 @@ __all__ = [
     "verdict_c4",
     "verdict_c5",
     "verdict_c5_certified",
+    "loop_certificates",
+    "failing_link",
     "verdict_c6",
 ]
 
@@ -146,6 +149,41 @@ def verdict_c5(bound_min_margin: float, bound_at_q0: float, peak_measured: float
     return _v(HOLDS, rule, nums, "(39) is valid and certifies the limit")
 
 
+def loop_certificates(envelope: dict) -> tuple[bool, bool]:
+    """Which loops an envelope (``Envelope.to_dict()`` of :func:`stewart.certify.envelope.certify_scenario`)
+    is proven for.
+
+    Returns
+    -------
+    (sampled, continuous) : (bool, bool)
+        ``sampled``: certified for the sampled-data loop the simulator runs (the chain's sampled-data
+        link was evaluated and every link holds); ``continuous``: every link but the sampled-data one
+        holds, so the continuous-time loop (23) alone is certified. An envelope that does not say
+        (no ``sampled`` or ``continuous_certified`` entry) is not counted as proven for that loop.
+    """
+    sampled = bool(envelope["certified"]) and envelope.get("sampled") is not None
+    return sampled, bool(envelope.get("continuous_certified", False))
+
+
+def failing_link(envelope: dict) -> str:
+    """``name: text`` of the envelope's first link that does not hold (its verdict if it lists no links)."""
+    link = next((lk for lk in envelope.get("links") or () if not lk["holds"]), None)
+    if link is None:
+        return str(envelope["verdict"]).removeprefix("not certified: ")
+    return f"{link['name']}: {link['text']}"
+
+
+def _why_not_sampled(envelope: dict) -> str:
+    """Why the loop the runs use is not certified, in a few words with the numbers: the sampled-data
+    link's proven level against the tube's, or the first failing link in full."""
+    s = envelope.get("sampled")
+    link = next((lk for lk in envelope.get("links") or () if not lk["holds"]), None)
+    if s is not None and not s["holds"] and link is not None and link["name"] == SAMPLED_LINK:
+        return (f"{link['name']} fails: V proven <= {s['level']:.4g} J against the tube's level {s['candidate']:.4g} J "
+                f"({s['periods']} periods of {s['period'] * 1e3:g} ms)")
+    return f"fails at {failing_link(envelope)}"
+
+
 def verdict_c5_certified(envelopes: dict, checks: dict, limit: float) -> dict:
     """C5 judged on the certificate instead of (39): the certified envelope of each controller
     (:func:`stewart.certify.envelope.certify_scenario`) against every run it covers.
@@ -153,39 +191,49 @@ def verdict_c5_certified(envelopes: dict, checks: dict, limit: float) -> dict:
     Parameters
     ----------
     envelopes : dict
-        controller -> ``Envelope.to_dict()`` (``certified``, ``verdict``, ``force_bound`` [N],
-        ``radius`` (6,) [m, rad], ``links``).
+        controller -> ``Envelope.to_dict()`` (``certified``, ``continuous_certified``, ``sampled``,
+        ``verdict``, ``force_bound`` [N], ``radius`` (6,) [m, rad], ``links``).
     checks : dict
         run label -> ``controller``, ``status``, ``peak_commanded`` [N] (max over legs and time of
         the force before the clip) and ``max_abs_error`` (6,) [m, rad] (max over time, per axis).
     limit : float
         The actuator limit [N].
 
-    Rule: holds if every controller's envelope is certified (its proven bound under the limit) and
-    no run goes outside it: peak commanded <= the certified bound and max |e_i| <= the certified
-    radius on every axis. Fails if an envelope is not certified (the limit is not certified a
-    priori; the first failing link is named), or if a run goes outside its certificate (named,
-    with its numbers). Undecided if a run did not complete and none went outside.
+    Rule: C5 asks for a bound proven before running for the loop that runs, the sampled-data loop
+    (zero-order hold at the control period, over [0, duration]). Holds if every controller's
+    envelope is certified for that loop (:func:`loop_certificates`) and no run goes outside it: peak
+    commanded <= the certified bound and max |e_i| <= the certified radius on every axis. Fails if an
+    envelope is not certified for that loop (its failing link is named, with its numbers), or if a
+    run goes outside its certificate (named, with its numbers). Undecided if a run did not complete
+    and none went outside. Where only the continuous-time loop (23) is certified, the runs are
+    checked against that envelope too (by simulation: it is not the loop they run) and the reason
+    says how they compare.
     """
     rule = (
-        "each controller's envelope certified (a proven |tau_i| bound under the limit, a proven region), and every "
-        "run it covers (calm and impulse, analytic and MuJoCo plants) commands at most the certified bound and keeps "
-        "max |e_i| <= the certified radius on every axis -> holds; an envelope not certified, or a run outside its "
-        "certificate -> fails"
+        "each controller's envelope certified for the loop the runs use, the sampled-data loop (zero-order hold "
+        "at the control period, over [0, duration]: a proven |tau_i| bound under the limit and a proven tube), and "
+        "every run it covers (calm and impulse, analytic and MuJoCo plants) commands at most the certified bound and "
+        "keeps max |e_i| <= the certified radius on every axis -> holds; an envelope not certified for that loop, or "
+        "a run outside its certificate -> fails (the continuous-time loop (23)'s envelope, where it alone is "
+        "proven, is checked against the same runs by simulation and reported beside)"
     )
+    proven = {k: loop_certificates(e) for k, e in envelopes.items()}
     env_nums = {
-        k: {"certified": e["certified"], "force_bound": e["force_bound"], "radius": e["radius"]} for k, e in envelopes.items()
+        k: {"certified": proven[k][0], "continuous_certified": proven[k][1], "force_bound": e["force_bound"],
+            "radius": e["radius"], "failing_link": None if proven[k][0] else failing_link(e)}
+        for k, e in envelopes.items()
     }
     run_nums, outside, unfinished = {}, [], []
     for label, c in checks.items():
         e = envelopes[c["controller"]]
         entry = {"status": c["status"], "peak_commanded": c["peak_commanded"], "max_abs_error": c["max_abs_error"]}
-        if e["certified"]:
+        if any(proven[c["controller"]]):  # a bound and a radius to compare with, for one loop or the other
             bound, radius = e["force_bound"], e["radius"]
             entry["force_over_bound"] = c["peak_commanded"] / bound
             entry["error_over_radius"] = max(x / r for x, r in zip(c["max_abs_error"], radius))
             # NaN (a run that blew up) compares False: it counts as outside, as it should
-            if not (c["peak_commanded"] <= bound and all(x <= r for x, r in zip(c["max_abs_error"], radius))):
+            entry["inside"] = bool(c["peak_commanded"] <= bound and all(x <= r for x, r in zip(c["max_abs_error"], radius)))
+            if not entry["inside"]:
                 outside.append(
                     f"{label} (commanded {c['peak_commanded']:.4g} N against {bound:.4g} N, max |e_i| "
                     f"{entry['error_over_radius']:.3g} of the radius)"
@@ -194,22 +242,34 @@ def verdict_c5_certified(envelopes: dict, checks: dict, limit: float) -> dict:
                 unfinished.append(f"{label} ({c['status']})")
         run_nums[label] = entry
     nums = {"envelopes": env_nums, "runs": run_nums, "limit": limit}
-    failed = [f"{k}: {e['verdict']}" for k, e in envelopes.items() if not e["certified"]]
-    if failed:
-        return _v(FAILS, rule, nums, "no certified gains: " + "; ".join(failed))
+    compared = [r for r in run_nums.values() if "inside" in r]
+    worst = (f"at most {max(r['force_over_bound'] for r in compared):.0%} of the force bound and "
+             f"{max(r['error_over_radius'] for r in compared):.0%} of the radius") if compared else ""
+    not_sampled = [k for k, (s, _) in proven.items() if not s]
+    if not_sampled:
+        why = "not certified for the sampled-data loop the runs use: " + "; ".join(
+            f"{k}: {_why_not_sampled(envelopes[k])}" for k in not_sampled)
+        continuous = [k for k in not_sampled if proven[k][1]]
+        if continuous:
+            why += f". The continuous-time loop (23) alone is certified for {' and '.join(continuous)}"
+            if outside:
+                why += "; a run left that envelope: " + "; ".join(outside)
+            elif unfinished:
+                why += "; the runs stayed inside that envelope so far, but a run did not complete: " + ", ".join(unfinished)
+            else:
+                why += ("; every run stayed inside the envelope it has (sampled data against the continuous-time "
+                        f"certificate: a check by simulation, not a proof: {worst})")
+        return _v(FAILS, rule, nums, why)
     if outside:
         return _v(FAILS, rule, nums, "a run left its certificate: " + "; ".join(outside))
     if unfinished:
         return _v(UNDECIDED, rule, nums, "inside so far, but a run did not complete: " + ", ".join(unfinished))
-    worst_f = max(r["force_over_bound"] for r in run_nums.values())
-    worst_e = max(r["error_over_radius"] for r in run_nums.values())
     return _v(
         HOLDS,
         rule,
         nums,
-        f"both envelopes certified for the continuous-time loop (23); every run stayed inside (sampled data, a check "
-        f"by simulation, not a proof: at most {worst_f:.0%} of the certified force bound and {worst_e:.0%} of the "
-        "certified radius)",
+        "every envelope certified for the sampled-data loop the runs use; every run stayed inside (the analytic "
+        f"runs are that loop, its ODE integrated by RK4 substeps; MuJoCo is another plant, a check by simulation: {worst})",
     )
 
 

@@ -10,7 +10,7 @@ package is imported here, so a reference type that registers itself
 import importlib as _importlib
 import pkgutil as _pkgutil
 
-from .base import AXES, Reference, ReferenceParams, Vec6, check_times, six_numbers
+from .base import AXES, MAX_BOUND_ORDER, Reference, ReferenceBounds, ReferenceParams, Vec6, check_times, six_numbers
 from .demo import Demo
 from .ramp import smooth_ramp
 from .registry import REFERENCE_TYPES, reference_from_dict, register_reference
@@ -32,7 +32,9 @@ __all__ = [
     "AXES",
     "REFERENCE_TYPES",
     "Demo",
+    "MAX_BOUND_ORDER",
     "Reference",
+    "ReferenceBounds",
     "ReferenceParams",
     "SetPoint",
     "Sine",
