@@ -36,7 +36,7 @@ from stewart.simulation import build_controller, load_scenario
 PAPER = Path(__file__).resolve().parents[1] / "scenarios" / "paper.toml"
 #: Small sample counts and leaf budgets: the advice and its re-check use the same ones, so the
 #: sampled constants (seeded) are the same on both sides.
-FAST = {"samples": 100, "chi_samples": 50, "mass_leaves": 4, "chi_leaves": 4}
+FAST = {"samples": 100, "chi_samples": 50, "mass_leaves": 4, "chi_leaves": 1}
 
 
 def paper_data() -> dict:

@@ -28,7 +28,7 @@ def scenario():
 
 @pytest.fixture(scope="module")
 def envelopes(scenario):
-    return {name: certify_scenario(scenario, name, theorem=False) for name in ("TCAC", "AC")}
+    return {name: certify_scenario(scenario, name, theorem=False, max_leaves=256) for name in ("TCAC", "AC")}
 
 
 def _extremes(scenario, name):

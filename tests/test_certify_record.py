@@ -380,7 +380,7 @@ def tcac_envelope():
     from stewart.certify.envelope import certify_scenario
     from stewart.simulation import load_scenario
 
-    return certify_scenario(load_scenario(CERTIFIED), "TCAC", max_leaves=128, rel_gap=0.2)  # a smaller budget: the same fields
+    return certify_scenario(load_scenario(CERTIFIED), "TCAC", max_leaves=128, rel_gap=0.2, mass_leaves=20, xi_leaves=20)
 
 
 def _finite(values):
