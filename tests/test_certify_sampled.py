@@ -193,7 +193,7 @@ def test_largest_period_is_proven_and_twice_it_is_not(envelope):
     sc, env = envelope
     g = build_controller(sc.controller("AC")).bound_gains(sc.model)
     p, res = env.largest_period, env.period_resolution
-    assert 0 < p < sc.control_period and 0 < res < 1e-3  # 12 bisections of the logarithm
+    assert 0 < p < sc.control_period and 0 < res < 1e-4  # 16 bisections of the logarithm from a factor 16
     assert sampled_level(g, env.tube, env.V0, p, sc.duration).holds
     assert not sampled_level(g, env.tube, env.V0, p * (1 + res), sc.duration).holds
     assert not sampled_level(g, env.tube, env.V0, 2 * p, sc.duration).holds

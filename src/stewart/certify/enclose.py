@@ -57,9 +57,9 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 from flint import arb, arb_mat
 
-from ..dynamics.model import _gravity_regressor
+from ..dynamics.model import _gravity_regressor, _gravity_regressor_from
 from ..errors import ValidationError
-from ..kinematics.legs import _jacobian
+from ..kinematics.legs import _jacobian, _jacobian_from, leg_geometry
 from ..platform import Platform
 from .arb import box_balls, check_box, lower_bound, midpoints, to_arb_mat, upper_abs, upper_bound
 from .dual import dual_box, gradients, values
@@ -237,14 +237,16 @@ def _leaf_bounds(key: ByContent, lower_bytes: bytes, upper_bytes: bytes) -> Leaf
     platform = key.platform
     lower, upper = np.frombuffer(lower_bytes), np.frombuffer(upper_bytes)
     balls = box_balls(lower, upper)
-    J_duals = _jacobian(platform, dual_box(balls))
+    dual_geometry = leg_geometry(platform, dual_box(balls))  # shared by J and Y: the costliest part of a leaf
+    J_duals = _jacobian_from(dual_geometry)
     centre = 0.5 * (lower + upper)
     r = _half_widths(lower, centre, upper)
     radius = [_centred_ball(float(rk)) for rk in r]
     dJ = [to_arb_mat(D) for D in gradients(J_duals, 6)]
     # [J] is the intersection of the direct enclosure and the mean-value form around the centre
     centre_balls = box_balls(centre, centre)
-    Jc_balls = _jacobian(platform, centre_balls)
+    centre_geometry = leg_geometry(platform, centre_balls)
+    Jc_balls = _jacobian_from(centre_geometry)
     J_mean = to_arb_mat(Jc_balls)
     J_terms = [dJ[k] * radius[k] for k in range(6)]
     for term in J_terms:
@@ -253,9 +255,9 @@ def _leaf_bounds(key: ByContent, lower_bytes: bytes, upper_bytes: bytes) -> Leaf
     Jinv_box = _regular_inverse(J_balls)
     regular = Jinv_box is not None
     if regular:  # [Y] likewise, and d_k Y for A's mean-value form: the regressor on dual numbers
-        Y_duals = _gravity_regressor(platform, dual_box(balls))
+        Y_duals = _gravity_regressor_from(platform, dual_geometry)
         dY = [to_arb_mat(D) for D in gradients(Y_duals, 6)]
-        Yc = to_arb_mat(_gravity_regressor(platform, centre_balls))
+        Yc = to_arb_mat(_gravity_regressor_from(platform, centre_geometry))
         Y_mean = Yc
         for k in range(6):
             Y_mean = Y_mean + dY[k] * radius[k]

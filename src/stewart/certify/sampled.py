@@ -88,8 +88,11 @@ __all__ = [
 
 #: Sub-intervals of the upper Riemann sum of ``||f_s(s)||`` over one period.
 RIEMANN_STEPS = 32
-#: Halvings and doublings of the largest-period search from the scenario's period, and bisection steps.
-PERIOD_STEPS = (40, 10, 12)
+#: The largest-period search from the scenario's period: steps down by a factor 16 (down to 2^-40 of it),
+#: doublings up, and bisections of the logarithm (a relative resolution of about 4e-5 from a factor 16).
+PERIOD_STEPS = (10, 10, 16)
+#: The factor of each step down: a failing period is usually many octaves too long.
+PERIOD_STEP_DOWN = 16.0
 
 
 def jacobian_partials(platform: Platform, lower, upper, per_axis: int = 1) -> tuple[np.ndarray, np.ndarray]:
@@ -366,10 +369,11 @@ def largest_period(
     """The largest control period [s] found for which the tube closes, and the search's relative resolution.
 
     Each period tried is proven or not by :func:`sampled_level` with the tube's constants (which do not
-    depend on the period). From ``period`` the search halves (up to ``steps[0]`` times) until one closes,
-    or doubles (up to ``steps[1]`` times) while they close, then bisects (``steps[2]`` times) on the
-    logarithm between the last that closes and the first that does not. Returns ``(nan, nan)`` when no
-    period tried closes, and ``(p, inf)`` when the doublings never failed (p then is only a lower bound).
+    depend on the period). From ``period`` the search divides by :data:`PERIOD_STEP_DOWN` (up to
+    ``steps[0]`` times) until one closes, or doubles (up to ``steps[1]`` times) while they close, then
+    bisects (``steps[2]`` times) on the logarithm between the last that closes and the first that does
+    not. Returns ``(nan, nan)`` when no period tried closes, and ``(p, inf)`` when the doublings never
+    failed (p then is only a lower bound).
     """
     ok = lambda p: sampled_level(gains, tube, V0, p, duration).holds  # noqa: E731
     lo = hi = float(period)
@@ -383,7 +387,7 @@ def largest_period(
             return lo, math.inf
     else:
         for _ in range(steps[0]):
-            hi, lo = lo, lo / 2
+            hi, lo = lo, lo / PERIOD_STEP_DOWN
             if ok(lo):
                 break
         else:

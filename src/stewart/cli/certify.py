@@ -235,9 +235,9 @@ def _print_envelopes(out, sc, envelopes) -> None:
                 f"(with this tube's proven constants; {step})"
             )
         elif e.sampled is not None:
-            from ..certify.sampled import PERIOD_STEPS
+            from ..certify.sampled import PERIOD_STEP_DOWN, PERIOD_STEPS
 
-            lowest = e.control_period * 2.0 ** -PERIOD_STEPS[0]
+            lowest = e.control_period * PERIOD_STEP_DOWN ** -PERIOD_STEPS[0]
             out.print(f"  largest control period for which the chain closes: none found (down to {lowest:.3g} s)")
         colour = "green" if e.certified else "red"
         out.print(f"  [{colour}]{escape(e.verdict)}[/]")

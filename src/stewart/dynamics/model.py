@@ -36,7 +36,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..kinematics import leg_geometry
+from ..kinematics import LegGeometry, leg_geometry
 from ..kinematics.arguments import finite_array, finite_result, pose_array
 from ..kinematics.rotation import _euler_rate_matrix_dot
 from ..kinematics.vectors import cross
@@ -156,7 +156,11 @@ def _gravity_regressor(platform: Platform, q) -> np.ndarray:
     gradient of ``g l_d u_z`` and ``g (L - l_u) u_z``, summed over legs, with
     ``d u_z / d s = P e_z / L`` and ``d (L u_z) / d s = e_z``.
     """
-    g_ = leg_geometry(platform, q)
+    return _gravity_regressor_from(platform, leg_geometry(platform, q))
+
+
+def _gravity_regressor_from(platform: Platform, g_: LegGeometry) -> np.ndarray:
+    """:func:`_gravity_regressor` from a pose's leg geometry (shared with J where both are needed)."""
     grav = platform.gravity
     Pez = _EZ[None, :] - g_.u * g_.u[:, 2:3]  # P e_z for every leg
     # the top-vertex forces of columns 2 and 3, shape (2, 6, 3), mapped to the task space together
