@@ -32,6 +32,17 @@ def random_states(n, seed, vel=1.0):
     return q, qdot
 
 
+def read_csv_columns(path) -> dict:
+    """A result CSV read back independently of the package's loader (pyarrow): the csv module for
+    the header, numpy's parser for the numbers (every float in its shortest exact form, nan and inf
+    included). Column name -> 1-D array."""
+    import csv
+    with open(path, newline="") as fh:
+        header = next(csv.reader(fh))
+    numbers = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return {h: numbers[:, i] for i, h in enumerate(header)}
+
+
 def rel_err(a, b):
     """max |a - b| / max |b|: the relative error measure used throughout the tests."""
     return float(np.max(np.abs(np.asarray(a) - np.asarray(b))) / np.max(np.abs(b)))

@@ -20,7 +20,9 @@ from scipy.integrate import solve_ivp
 
 from stewart import simulate
 from stewart.analysis.lyapunov import lyapunov_24
-from stewart.certify.envelope import SAMPLED_LINK, certify_scenario
+from stewart.certify.decay import decay_level
+from stewart.certify.decrease import lyapunov_start_upper
+from stewart.certify.envelope import DECAY_LINK, SAMPLED_LINK, certify_scenario, scenario_assumptions
 from stewart.certify.inertia import mass_constants
 from stewart.certify.region import mass_partial_norms
 from stewart.certify.sampled import (
@@ -188,17 +190,36 @@ def test_certified_scenario_at_its_period_fails_the_sampled_link_with_its_number
     assert d["covers"] is None and d["sampled"]["holds"] is False and d["continuous_certified"] is True
 
 
+def _decay_at(sc, env, name, period):
+    """The decay link of ``env``'s last tube at ``period``, recomputed from the envelope's proven numbers (with the
+    hold error bounded in the state too, as the envelope does on a set point)."""
+    pb, _ = scenario_assumptions(sc, name)
+    V0x = float(lyapunov_start_upper(pb.gains, pb.q0 - pb.qd, np.zeros(3)).upper())
+    return decay_level(pb.gains, env.tube, env.m_bar, env.xi_chi, V0x, period, phi_true=sc.plant.phi,
+                       phi_tilde0=pb.phi_tilde0, state_hold=True)
+
+
+def _closes(sc, env, name, period):
+    """Either sampled-data link closes on ``env``'s last tube at ``period``: over [0, duration] or for every t >= 0."""
+    g = build_controller(sc.controller(name)).bound_gains(sc.model)
+    return sampled_level(g, env.tube, env.V0, period, sc.duration).holds or _decay_at(sc, env, name, period).holds
+
+
 @pytest.mark.slow
 def test_largest_period_is_proven_and_twice_it_is_not(envelope):
     sc, env = envelope
-    g = build_controller(sc.controller("AC")).bound_gains(sc.model)
     p, res = env.largest_period, env.period_resolution
     assert 0 < p < sc.control_period and 0 < res < 1e-4  # 16 bisections of the logarithm from a factor 16
-    assert sampled_level(g, env.tube, env.V0, p, sc.duration).holds
-    assert not sampled_level(g, env.tube, env.V0, p * (1 + res), sc.duration).holds
-    assert not sampled_level(g, env.tube, env.V0, 2 * p, sc.duration).holds
+    assert _closes(sc, env, "AC", p)
+    assert not _closes(sc, env, "AC", p * (1 + res)) and not _closes(sc, env, "AC", 2 * p)
+    # the decay link is what closes there: over 8 s the finite-horizon link needs a period 1e4 times shorter
+    assert _decay_at(sc, env, "AC", p).holds and p > 1e-8
+    # at the scenario's period it fails by orders of magnitude, and says so with its numbers
+    d = env.decay
+    assert d is not None and not d.holds and d.level > 100 * d.candidate and d.rate > 0
+    assert "for every t >= 0: V_x <= " in env.failed_link.text
     # the audit's 10 ms hold: far from closing on this tube
-    assert not sampled_level(g, env.tube, env.V0, 0.01, sc.duration).holds
+    assert not _closes(sc, env, "AC", 0.01)
 
 
 #: The certified scenario cut to 10 ms at a 0.2 ms hold, without its impulse (at 4 s): a horizon and a
@@ -234,8 +255,87 @@ def test_runs_at_a_certified_period_stay_inside_the_tube(short, engine):
 @pytest.mark.slow
 def test_a_certified_period_is_below_the_largest_one_found(short):
     sc, env = short
-    g = build_controller(sc.controller("AC")).bound_gains(sc.model)
     p = env.largest_period
     assert sc.control_period <= p < 2 * sc.control_period and 0 < env.period_resolution < 1e-3
-    assert sampled_level(g, env.tube, env.V0, p, sc.duration).holds
-    assert not sampled_level(g, env.tube, env.V0, 2 * p, sc.duration).holds
+    assert _closes(sc, env, "AC", p) and not _closes(sc, env, "AC", 2 * p)
+
+
+#: The certified scenario without its impulse at a 10 us hold: AC's decay link closes (the tube for every t >= 0).
+ALWAYS = ["task.duration=0.01", "task.control_period=0.00001", "disturbance=[]"]
+
+
+@pytest.fixture(scope="module")
+def always():
+    sc = load_with_overrides(CERTIFIED, ALWAYS)
+    return sc, certify_scenario(sc, "AC", theorem=False, max_leaves=128, rel_gap=0.2)
+
+
+@pytest.mark.slow
+def test_a_period_the_decay_link_certifies_keeps_runs_longer_than_the_duration_inside_the_tube(always):
+    """The decay link covers every t >= 0: a run five times the scenario's duration stays in the tube, its
+    force under the bound, and V_x (24 without the estimate's term) under the proven level throughout."""
+    sc, env = always
+    assert env.certified and env.always and env.links[-1].name == DECAY_LINK, env.verdict
+    assert env.verdict.startswith("certified for the sampled-data loop at T_c = 0.01 ms for every t >= 0: |tau_i|")
+    d = env.to_dict()
+    assert d["decay"]["holds"] is True and d["covers"].endswith("(T_c = 0.01 ms, every t >= 0)")
+    res = simulate(replace(sc, duration=5 * sc.duration), "AC")
+    assert res.status == "completed", res.message
+    err, tau = np.abs(res.q - sc.qd), np.abs(res.tau_cmd)
+    assert np.all(err <= env.radius) and tau.max() <= env.force_bound
+    g = build_controller(sc.controller("AC")).bound_gains(sc.model)
+    V_x = lyapunov_24(sc.plant, g, res.q, res.qdot, sc.qd, np.asarray(sc.plant.phi, float), sc.plant.phi)
+    assert V_x[0] <= env.decay.V0 and np.all(V_x <= env.decay.level)
+    assert np.max(err / env.radius) > 0.3  # not vacuous: the run uses a fair share of the tube
+
+
+@pytest.mark.slow
+def test_a_run_with_uniform_noise_at_a_certified_period_stays_in_the_tube(always):
+    """The chain with the noise wired in (the force over the measured box, the law's and the update's errors in
+    both sampled-data links) certifies the loop of ``always`` with uniform sensor noise for every t >= 0; a run
+    with the noise, five times as long as the scenario, stays in the tube under the force bound, and the verdict
+    says what the sensor may do. The exact sensor's certificate is ``always``'s (the same budget)."""
+    _, exact = always
+    sc = load_with_overrides(CERTIFIED, [*ALWAYS, "sensor.noise_q=1e-05", "sensor.noise_qdot=0.0001",
+                                         "sensor.noise_distribution=uniform"])
+    env = certify_scenario(sc, "AC", theorem=False, max_leaves=128, rel_gap=0.2)
+    assert env.certified and env.always and env.links[-1].name == DECAY_LINK, env.verdict
+    assert "with measurements within +-a of the true state (uniform sensor noise, a_q = [1e-05" in env.verdict
+    assert "from measurements of q and q' within +-a of the true state" in env.to_dict()["covers"]
+    assert env.force_bound > exact.force_bound and env.decay.ultimate > exact.decay.ultimate  # the noise is counted
+    res = simulate(replace(sc, duration=5 * sc.duration), "AC")
+    assert res.status == "completed", res.message
+    err, tau = np.abs(res.q - sc.qd), np.abs(res.tau_cmd)
+    assert np.all(err <= env.radius) and tau.max() <= env.force_bound
+    assert np.max(err / env.radius) > 0.3  # not vacuous: the run uses a fair share of the tube
+
+
+@pytest.mark.slow
+def test_a_certificate_over_a_payload_range_says_the_range_it_covers(short):
+    """``short`` with the top's mass anywhere in [1100, 1300] kg (a smaller force-bound search): certified, the
+    verdict and the document name the range, which the exact plant's (``short``) do not; the range's mass bounds
+    hold against M itself at the range's masses (tests/test_payload_range.py)."""
+    _, exact = short
+    sc = load_with_overrides(CERTIFIED, [*SHORT, "plant.m_top_range=[1100.0, 1300.0]"])
+    env = certify_scenario(sc, "AC", theorem=False, max_iterations=2, max_leaves=64)
+    assert env.certified, env.verdict
+    assert "for every top mass m_top in [1100, 1300] kg" in env.verdict
+    doc = env.to_dict()
+    assert doc["m_top_range"] == [1100.0, 1300.0] and "[1100, 1300] kg" in doc["covers"]
+    assert exact.to_dict()["m_top_range"] is None and "m_top" not in exact.verdict
+    assert env.m_bar > exact.m_bar  # the heavier payloads raise lambda_max(M) above the exact plant's
+
+
+@pytest.mark.slow  # about 7 s of CPU: two tubes' proofs at a small budget
+def test_a_raised_tube_that_fails_a_continuous_link_keeps_the_last_tube_whose_chain_held():
+    """Over 50 ms (no impulse) the first tube's sampled-data level is within reach, so the chain raises the tube; the
+    raised tube's force bound is over the limit. The envelope is then the first tube's: its continuous-time
+    chain certified (it used to be lost with the raised tube's failing force link), its sampled-data link
+    failing with the numbers of that tube."""
+    sc = load_with_overrides(CERTIFIED, ["task.duration=0.05", "disturbance=[]"])
+    env = certify_scenario(sc, "AC", theorem=False, max_leaves=64, rel_gap=0.3, mass_leaves=20, xi_leaves=20)
+    assert env.iterations == 2, env.verdict  # the tube was raised once
+    assert env.continuous_certified and not env.certified, env.verdict
+    assert env.failed_link.name == SAMPLED_LINK and env.force_bound < env.force_limit
+    assert env.sampled.candidate == pytest.approx(env.V_bar, rel=1e-12)  # the link was evaluated on this tube
+    assert "the continuous-time closed loop (23) alone is certified" in env.verdict

@@ -38,7 +38,7 @@ FENCE = re.compile(r"^```(?P<lang>[\w-]*)\n(?P<body>.*?)^```[ \t]*$", re.S | re.
 SHELL = ("sh", "bash", "console", "shell")
 
 #: How many Python blocks are marked not run, over all pages. A new marker changes this number.
-NOT_RUN = 5
+NOT_RUN = 6
 
 
 def _rel(page: Path) -> str:

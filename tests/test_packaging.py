@@ -124,8 +124,10 @@ def test_the_installed_package_is_the_one_imported_and_holds_every_shipped_file(
                                "print(s.shipped_dir('campaign'))\n").splitlines()
     assert all(Path(line).resolve().is_relative_to(site) for line in lines), (lines, site)  # not the checkout's
     for folder in ("scenarios", "campaigns"):
-        mine = sorted(p.name for p in (PACKAGE / folder).iterdir())
-        theirs = sorted(p.name for p in (site / "stewart" / folder).iterdir())
+        # every file, those of subfolders too (the platform files beside the scenarios), by its relative path
+        mine = sorted(str(p.relative_to(PACKAGE / folder)) for p in (PACKAGE / folder).rglob("*") if p.is_file())
+        theirs = sorted(str(p.relative_to(site / "stewart" / folder)) for p in (site / "stewart" / folder).rglob("*")
+                        if p.is_file())
         assert theirs == mine and mine, folder
         for name in mine:
             assert (site / "stewart" / folder / name).read_bytes() == (PACKAGE / folder / name).read_bytes()

@@ -5,13 +5,13 @@ The runs are the shipped demo.toml and demo-literal.toml, shortened (the duratio
 only), so that the module stays within its time budget; the full runs are in `stewart reproduce`
 (tests/test_reproduce.py)."""
 
-import csv
 import re
 import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import read_csv_columns
 
 from stewart.errors import ValidationError
 from stewart.reproduce import tracking as T
@@ -56,10 +56,8 @@ def section(tmp_path_factory):
 
 
 def _read(path: Path) -> dict:
-    """An independent reader: the csv module, not the package's loader."""
-    with open(path, newline="") as fh:
-        rows = list(csv.reader(fh))
-    return {h: np.array([float(r[i]) for r in rows[1:]]) for i, h in enumerate(rows[0])}
+    """An independent reader, not the package's loader (conftest.read_csv_columns)."""
+    return read_csv_columns(path)
 
 
 def _rms(t, e, transient):

@@ -94,21 +94,24 @@ def test_controller_keys_follow_the_registry():
 
 
 @pytest.mark.subprocess
-def test_set_point_tools_refuse_a_tracking_scenario(tmp_path):
+def test_check_takes_a_tracking_scenario_and_certify_names_what_it_cannot_take(tmp_path):
+    """`check` runs along a reference (Theorem 1, about a set point, is not evaluated and it says so); `certify`
+    takes a reference too, and refuses the terminal PD by its type, not by the reference."""
     sc = scenario_from_dict(BASE)
     from stewart.certify.envelope import certify_scenario
     from stewart.report.checks import check_scenario
-    for call in (lambda: check_scenario(sc), lambda: certify_scenario(sc, "PD")):
-        with pytest.raises(ValidationError) as err:
-            call()
-        assert err.value.field == "task.reference" and "set point" in str(err.value)
+    rep = check_scenario(sc, samples=50)
+    assert rep["theorem1_scope"]["evaluated"] is False and "set point" in rep["theorem1_scope"]["not_covered"][0]
+    with pytest.raises(ValidationError) as err:
+        certify_scenario(sc, "PD")
+    assert err.value.field == "controller" and "certifiable" in str(err.value)
     path = tmp_path / "sine.toml"
     path.write_text('[plant]\npreset = "mathworks"\n[task]\nduration = 1.0\ncontrol_period = 1e-3\n'
                     '[task.reference]\ntype = "sine"\noffset = [0, 0, 0, 0, 0, 0]\n'
                     'amplitude = [0.1, 0, 0, 0, 0, 0]\nomega = [3, 3, 3, 3, 3, 3]\n'
                     '[[controller]]\nname = "PD"\ntype = "pd"\nKP = 2e5\nKD = 4e4\n')
     res = subprocess.run([sys.executable, "-m", "stewart", "check", str(path)], capture_output=True, text=True)
-    assert res.returncode == 2 and "task.reference" in res.stderr and "Traceback" not in res.stderr
+    assert res.returncode == 0 and "not evaluated along a reference" in res.stdout and "Traceback" not in res.stderr
 
 
 def test_a_table_reference_next_to_the_scenario_runs(tmp_path):

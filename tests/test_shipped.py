@@ -36,6 +36,8 @@ EXPECTED = {
                                   "plant",
     ("scenario", "paper"): "The feasible counterpart of the paper's Section 4",
     ("scenario", "paper-literal"): "Exactly Section 4 and Table 1 of the paper, with errata 5 and 8 applied",
+    ("scenario", "paper-planned"): "`paper`'s plant, start and set point, reached by a planned 4 s move",
+    ("scenario", "simulator"): "A motion simulator of its own tracking a heave and a pitch at 1 kHz under 20 kN",
     ("campaign", "gains"): "Gain sweep on the `paper` scenario",
     ("campaign", "payload"): "Payload robustness, the platform's true mass swept from 900 kg to 1700 kg",
 }
@@ -44,7 +46,7 @@ EXPECTED = {
 def test_the_list_is_every_toml_of_the_package_folders_with_its_description():
     items = shipped()
     assert {(s.kind, s.name): s.description for s in items} == EXPECTED
-    assert [s.kind for s in items] == ["scenario"] * 5 + ["campaign"] * 2  # scenarios first, each kind by name
+    assert [s.kind for s in items] == ["scenario"] * 7 + ["campaign"] * 2  # scenarios first, each kind by name
     for s in items:
         assert s.path == PACKAGE / f"{s.kind}s" / f"{s.name}.toml" and s.path.is_file()
     assert [s.name for s in shipped("campaign")] == ["gains", "payload"]
@@ -100,7 +102,8 @@ def test_anything_else_names_the_argument_the_value_and_the_names(tmp_path, monk
         resolve(value, "scenario", "SCENARIO")
     assert err.value.field == "SCENARIO" and err.value.value == value
     message = str(err.value)
-    assert "certified, demo, demo-literal, paper, paper-literal" in message and "stewart list" in message
+    assert "certified, demo, demo-literal, paper, paper-literal, paper-planned, simulator" in message
+    assert "stewart list" in message
     assert (f"did you mean {hint!r}?" in message) if hint else "did you mean" not in message
     with pytest.raises(ValidationError, match="gains, payload.*did you mean 'payload'"):
         load_campaign("paylod")
@@ -131,18 +134,18 @@ def test_no_output_replaces_the_shipped_folder_given_by_name(tmp_path, monkeypat
     shutil.copytree(PACKAGE / "scenarios", folder)
     real = shipped_mod.shipped_dir
     monkeypatch.setattr(shipped_mod, "shipped_dir", lambda kind: folder if kind == "scenario" else real(kind))
-    before = {p.name: p.read_bytes() for p in folder.iterdir()}
+    before = {p.relative_to(folder): p.read_bytes() for p in folder.rglob("*") if p.is_file()}  # platforms/ too
     for args in (["run", "paper", "--out", str(folder), "--force"],
                  ["design", "certified", "--controller", "TCAC", "--out", str(folder), "--force", "--trials", "1"]):
         res = runner.invoke(app, args)
         assert res.exit_code == 2 and f"holds the input {folder}" in res.output, (args, res.output)
-    assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
+    assert {p.relative_to(folder): p.read_bytes() for p in folder.rglob("*") if p.is_file()} == before
 
 
 def test_stewart_list_prints_every_name_with_its_description():
     res = runner.invoke(app, ["list"], env={"COLUMNS": "200"})
     assert res.exit_code == 0, res.output
-    assert "scenarios (5)" in res.output and "campaigns (2)" in res.output
+    assert "scenarios (7)" in res.output and "campaigns (2)" in res.output
     for (_, name), text in EXPECTED.items():
         assert any(line.split(None, 1) == [name, text] for line in res.output.splitlines()), name
     res = runner.invoke(app, ["list", "--paths"], env={"COLUMNS": "400"})

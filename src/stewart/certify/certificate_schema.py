@@ -32,6 +32,7 @@ __all__ = [
     "EnvelopeCertificate",
     "BoxCertificate",
     "SampledDataLink",
+    "DecayLink",
 ]
 
 #: The schema id every certificate document carries in its ``schema`` field.
@@ -267,6 +268,39 @@ class SampledDataLink(_Record):
     holds: bool = _field("level < candidate: the tube is invariant over [0, duration].")
 
 
+class DecayLink(_Record):
+    """``certificates[].decay``: the decay link's numbers (the sampled-data tube for every t >= 0), on the last tube
+    it was evaluated on.
+
+    With the loop's dissipation kept (a share ``theta`` of the position term), ``W >= rate V_x`` on the tube
+    (``V_x`` = V (24) without the estimate's term), so V_x stays below ``level`` for every t >= 0 while the
+    motion is on the tube, whatever the duration, and ends below ``ultimate``; the tube is invariant for every
+    t >= 0 when ``level < candidate`` (``holds``). Every bound is proven with outward rounding (docs/certify.md).
+    """
+
+    period: float = _field("The control period T the link is proven at: the scenario's.", "s")
+    rate: Number = _field("The proven decay rate lambda of V_x on the tube (0: none proven).", "1/s")
+    theta: Number = _field("The share of eps LP1 Tanh(KP1 dq)^2 kept as position dissipation.", "")
+    beta: Number = _field("Young's weight on the cross term of V_x in the rate's proof.", "")
+    limited_by: str = _field("The term and axis that set the rate (velocity, position (LP1), position (LP2)).")
+    perturbation: Axes = _field(
+        "Per axis, the proven bound of the force the link treats as a perturbation over a period: the hold error, "
+        "the law's error, and the estimate's error for the parameters whose update is not counted on.",
+        "N, N m",
+    )
+    form: str = _field(
+        "Which bound of the perturbation's power gave the level: \"norm\", \"dissipation\" or \"adaptation\" (the "
+        "estimate's update cancels its term up to the sampling)."
+    )
+    cancelled: list[int] = _field("The mass parameters (0, 1, 2) whose update's cancellation the form \"adaptation\" keeps.")
+    V0: Number = _field("Proven upper bound of V_x at t = 0.", "J")
+    ultimate: Number = _field("The proven level V_x ends below after the disturbance windows.", "J")
+    disturbance: Number = _field("The disturbances' share of `level`.", "J")
+    level: Number = _field("The proven level V_u: V_x stays below it for every t >= 0 on the tube; null when not finite.", "J")
+    candidate: Number = _field("The level V_c of the tube the link was evaluated on.", "J")
+    holds: bool = _field("level < candidate: the tube is invariant for every t >= 0.")
+
+
 class LinkRecord(_Record):
     """``certificates[].links[]``: one inequality of the chain, in the chain's order."""
 
@@ -328,6 +362,11 @@ class EnvelopeCertificate(_Record):
     level: Level = _field("The Lyapunov bounds.")
     sampled_data: SampledDataLink | None = _field(
         "The sampled-data link's numbers; null when the chain stopped before it (or in a document without it).",
+        default=None,
+    )
+    decay: DecayLink | None = _field(
+        "The decay link's numbers (the tube for every t >= 0); null when the chain stopped before it (or in a "
+        "document without it).",
         default=None,
     )
     largest_period: Number = _field(

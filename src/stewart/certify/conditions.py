@@ -119,7 +119,8 @@ def _check(platform, gains, mass_leaves, chi_leaves, samples, seed):
 
 def theorem1_certified(platform: Platform, gains: BoundedGains, q0, qd, qdot0=None, phi_true=None,
                        region=None, samples: int = 2000, chi_samples: int = 400, mass_leaves: int = 60,
-                       chi_leaves: int = 60, seed: int = 0, mass_cache: dict | None = None) -> list[dict]:
+                       chi_leaves: int = 60, seed: int = 0, mass_cache: dict | None = None, mass=None,
+                       xi=None) -> list[dict]:
     """Theorem 1's Conditions 1-3 at the initial state, decided rigorously (module docstring).
 
     Parameters
@@ -144,6 +145,12 @@ def theorem1_certified(platform: Platform, gains: BoundedGains, q0, qd, qdot0=No
         Shared between calls on the same platform and region (several controllers of a scenario):
         the proven m_bar and m_low do not depend on the gains, so they are computed once and kept
         here, keyed by the region, the budget, the sample count and the seed.
+    mass : MassConstants, optional
+        Proven m_bar and m_low over ``region`` already at hand (a certificate's chain proves them
+        over the same region): used instead of proving them again. ``mass_leaves`` then does not
+        apply, and ``mass_leaves`` in the numbers is that proof's own count.
+    xi : XiChiBound, optional
+        Likewise, a proven xi_chi over ``region`` for these gains' KP1 and this qd.
 
     Returns
     -------
@@ -184,6 +191,8 @@ def theorem1_certified(platform: Platform, gains: BoundedGains, q0, qd, qdot0=No
                 min(int(samples), 500), int(seed))
 
     def proven_mass():
+        if mass is not None:
+            return mass
         if mass_key not in shared:
             shared[mass_key] = mass_constants(platform, lower, upper, max_leaves=int(mass_leaves),
                                               samples=min(int(samples), 500), seed=int(seed))
@@ -268,7 +277,7 @@ def theorem1_certified(platform: Platform, gains: BoundedGains, q0, qd, qdot0=No
         c3["numbers"]["lhs_sampled"], c3["numbers"]["rhs_sampled"] = c3s["lhs"], c3s["rhs"]
         how_xi = ""
         if problem is None and float(g.epsilon) > 0:
-            xb = cache.get("xi") or xi_chi_bound(platform, g, qd, lower, upper, max_leaves=int(chi_leaves),
+            xb = cache.get("xi") or xi or xi_chi_bound(platform, g, qd, lower, upper, max_leaves=int(chi_leaves),
                                                  samples=min(int(chi_samples), 100), seed=int(seed))
             cache["xi"] = xb
             c3["numbers"].update({"xi_chi_proven": _json(xb.xi_chi), "xi_chi_sampled": xb.xi_chi_sampled,

@@ -84,7 +84,7 @@ class DesignRegion:
         if not (np.all(lo <= pb.q0) and np.all(pb.q0 <= hi) and np.all(lo < pb.qd) and np.all(pb.qd < hi)):
             raise ValidationError("box", (lo.tolist(), hi.tolist()), "a box holding q0 and q_d strictly inside",
                                   _SOURCE)
-        mass = _proven_mass(pb.plant, (lo, hi), int(mass_leaves))
+        mass = _proven_mass(pb.plant, (lo, hi), int(mass_leaves), pb.m_top_range)  # over plant.m_top_range, if any
         enc = enclose_box(pb.model, lo, hi, rel_gap=rel_gap, max_leaves=max_leaves, gains=pb.gains)
         speeds = tuple(_disturbance_speeds(pb, (lo, hi), mass.m_low))
         return cls(pb, (lo, hi), float(mass.m_bar), float(mass.m_low), speeds,

@@ -18,8 +18,11 @@ q0 and holds the set point q_d, the chain of docs/certify.md ("The certified env
    fixed point), up to ``max_iterations`` times;
 6. the sampled-data loop the simulator runs (:mod:`.sampled`): over [0, duration], with the hold's
    error, the estimate's jumps and the disturbance bounded on the tube ``{V <= V_bar}``, V stays below
-   a proven ``V_s``; if ``V_s < V_bar`` the tube is invariant over [0, duration]: certified. If not,
-   the tube's level is raised to ``V_s`` (with its own box, region and constants) and the chain is run
+   a proven ``V_s``; if ``V_s < V_bar`` the tube is invariant over [0, duration]: certified. Beside it the
+   decay link (:mod:`.decay`) keeps the loop's dissipation: a proven rate ``W >= lambda V_x`` bounds V_x for
+   every t >= 0 by a level that does not grow with the duration; where it closes the certificate covers every
+   t >= 0 (:data:`COVERED_LOOP_ALWAYS`), and the better of the two links is kept. If neither closes,
+   the tube's level is raised to the better link's level (with its own box, region and constants) and the chain is run
    again, until it closes, another link fails, ``V_s`` exceeds the level by :data:`SAMPLED_GIVE_UP`, or
    the iterations run out. The largest period for which the last tube closes is searched for too.
 
@@ -31,7 +34,7 @@ and re-evaluates the chain for a new gain set in milliseconds, for the search of
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from flint import arb
@@ -45,6 +48,7 @@ from ..kinematics.legs import jacobian
 from ..simulation import Scenario, build_controller
 from .arb import ball_upper
 from .bound import Certificate, force_bound
+from .decay import DecayLevel, decay_level, decay_rate
 from .decrease import (
     condition1_margin,
     dissipation_margin,
@@ -56,12 +60,15 @@ from .decrease import (
     sublevel_value,
 )
 from .inertia import mass_constants, xi_chi_bound
+from .noise import law_noise_bound, noisy_box, update_noise_bound
 from .region import disturbance_speed, legs_within_stroke, mass_partial_norms
 from .sampled import SampledLevel, TubeConstants, jacobian_partials, largest_period, regressor_partials, sampled_level
+from .structure import payload_mass_constants
 
 __all__ = ["Link", "Envelope", "certify_scenario", "scenario_assumptions", "loop_assumptions", "Uncovered", "sampled_loop_note",
            "sampled_scope_note", "covered_loop", "COVERED_LOOP", "CONTINUOUS_LOOP", "LEVEL_MARGIN", "REGION_GROWTH",
-           "SAMPLED_GIVE_UP", "SAMPLED_LINK"]
+           "SAMPLED_GIVE_UP", "SAMPLED_LINK", "DECAY_LINK", "COVERED_LOOP_ALWAYS", "covered_loop_always",
+           "decay_scope_note"]
 
 _SOURCE = "certify_scenario"
 #: Relative margin on V_bar (makes "V never reaches V_bar" strict).
@@ -78,6 +85,8 @@ CONSTANT_GAP = 0.5
 UNBOUNDED_VIOLATION = 1e6
 #: The name of the sampled-data link (:mod:`.sampled`).
 SAMPLED_LINK = "sampled-data tube over [0, duration]"
+#: The name of the decay link (:mod:`.decay`): the sampled-data loop's tube for every t >= 0.
+DECAY_LINK = "sampled-data tube for every t >= 0"
 #: When the sampled-data level exceeds the tube's level by this factor, the chain stops widening the tube:
 #: every bound it rests on grows with the tube.
 SAMPLED_GIVE_UP = 4.0
@@ -94,9 +103,25 @@ CONTINUOUS_LOOP = ("the continuous-time closed loop (23): the law applied at eve
                    "analytic plant with the scenario's masses, from rest at q0 towards the set point q_d")
 
 
+#: The loop a certificate whose decay link holds is about (:mod:`.decay`): :data:`COVERED_LOOP` for every t >= 0.
+COVERED_LOOP_ALWAYS = COVERED_LOOP.replace("over the scenario's duration", "for every t >= 0")
+
+
 def covered_loop(control_period: float, duration: float) -> str:
     """:data:`COVERED_LOOP` at the scenario's ``control_period`` and ``duration`` [s]."""
     return f"{COVERED_LOOP} (T_c = {control_period * 1e3:g} ms, t in [0, {duration:g}] s)"
+
+
+def covered_loop_always(control_period: float) -> str:
+    """:data:`COVERED_LOOP_ALWAYS` at the scenario's ``control_period`` [s]: the decay link held."""
+    return f"{COVERED_LOOP_ALWAYS} (T_c = {control_period * 1e3:g} ms, every t >= 0)"
+
+
+def decay_scope_note(control_period: float) -> str:
+    """What a certificate of the sampled-data loop at ``control_period`` [s] for every t >= 0 does not claim."""
+    return (f"convergence to q_d is not claimed (a tube for every t >= 0: the motion ends below the ultimate level; "
+            f"with alpha < 1 no sampled loop converges); the RK4 substeps between samples are numerics, the proof "
+            f"(T_c = {control_period * 1e3:g} ms) is about the exact ODE between samples")
 
 
 def sampled_loop_note(control_period: float) -> str:
@@ -122,8 +147,11 @@ class Uncovered:
     reason: str
 
 
-def loop_assumptions(scenario: Scenario) -> list[Uncovered]:
+def loop_assumptions(scenario: Scenario, tracking: bool = False) -> list[Uncovered]:
     """Every way ``scenario``'s closed loop differs from :data:`COVERED_LOOP` ([] if none).
+
+    With ``tracking`` (the tracking chain, :mod:`.tracking`), a moving reference is covered when its
+    derivatives have proven bounds (:func:`.reference.reference_bounds`), and refused with the reason when not.
 
     The sampling is not listed: the chain's sampled-data link covers the zero-order hold at the
     scenario's control period (:mod:`.sampled`). What is listed
@@ -132,11 +160,16 @@ def loop_assumptions(scenario: Scenario) -> list[Uncovered]:
     the chain proves the legs stay inside them (link "legs inside their stroke").
     """
     sc, out = scenario, []
-    if np.any(sc.noise_q > 0) or np.any(sc.noise_qdot > 0) or np.any(sc.bias_q != 0) or np.any(sc.bias_qdot != 0) \
-            or sc.stale_periods > 0 or sc.measure != "pose":
+    noisy = bool(np.any(sc.noise_q > 0) or np.any(sc.noise_qdot > 0))
+    if noisy and sc.noise_distribution != "uniform":
+        out.append(Uncovered("sensor.noise_distribution", sc.noise_distribution,
+                             f"sensor.noise_distribution = {sc.noise_distribution!r} with noise_q, noise_qdot > 0: "
+                             "Gaussian noise has no bound, so no force or tube bound holds for every sample; "
+                             "a bounded noise is covered: noise_distribution = 'uniform' (amplitudes noise_q, noise_qdot)"))
+    if np.any(sc.bias_q != 0) or np.any(sc.bias_qdot != 0) or sc.stale_periods > 0 or sc.measure != "pose":
         out.append(Uncovered("sensor", {"measure": sc.measure, "stale_periods": sc.stale_periods},
-                             "the sensor is not exact (noise, bias, stale samples or leg measurement): the proofs "
-                             "assume q and q' measured exactly"))
+                             "the sensor is not exact apart from bounded noise (a bias, stale samples or leg "
+                             "measurement): the proofs assume q and q' measured exactly up to uniform noise"))
     if sc.actuator_faults:
         out.append(Uncovered("actuator_fault", len(sc.actuator_faults), "the scenario has actuator faults"))
     if sc.actuator_bandwidth is not None:
@@ -156,13 +189,31 @@ def loop_assumptions(scenario: Scenario) -> list[Uncovered]:
         out.append(Uncovered("task.qdot0", np.asarray(sc.qdot0).tolist(),
                              f"task.qdot0 = {np.asarray(sc.qdot0).tolist()}: the chain bounds V(0) for a start at rest "
                              "(q'(0) = 0) only"))
-    if getattr(sc, "reference", None) is not None:
+    if tracking and sc.tracking:
+        unbounded = _reference_unbounded(sc)
+        if unbounded:
+            out.append(Uncovered("task.reference", sc.reference_description.get("type"), unbounded))
+    elif getattr(sc, "reference", None) is not None:
         out.append(Uncovered("task.reference", sc.reference_description.get("type"),
                              "the scenario tracks a reference: the proofs hold a set point (q_d constant)"))
     if not (np.array_equal(sc.model.base_points, sc.plant.base_points)
             and np.array_equal(sc.model.top_points, sc.plant.top_points)):
         out.append(Uncovered("plant", sc.plant.name, "the controller's model and the plant differ in geometry"))
     return out
+
+
+def _reference_unbounded(scenario: Scenario) -> str:
+    """Why the tracking chain cannot take ``scenario``'s reference ("" if it can): a type that declares no proven
+    bounds of its derivatives (``Reference.derivative_bounds``), or whose declared bounds are malformed."""
+    from .reference import reference_bounds
+    try:
+        reference_bounds(scenario.reference, 0.0, float(scenario.duration), order=2)
+    except ValidationError as err:
+        return (f"the reference's derivatives have no proven bounds ({err.allowed}): the tracking chain needs proven "
+                "bounds of q_d, q_d' and q_d'' over [0, duration]")
+    except TypeError as err:
+        return f"the reference's declared derivative bounds are malformed: {err}"
+    return ""
 
 
 @dataclass(frozen=True)
@@ -231,6 +282,9 @@ class Envelope:
         does not close (``inf``: the search's doublings never failed; NaN: no search).
     tube : TubeConstants or None
         The proven constants of the last tube whose continuous links held (the search's input).
+    decay : DecayLevel or None
+        The decay link's numbers (:mod:`.decay`) on the last tube tried: where it holds (``always``) the
+        certificate covers every t >= 0, not only [0, duration]; None where it was not evaluated.
     """
 
     controller: str
@@ -257,6 +311,38 @@ class Envelope:
     largest_period: float = float("nan")
     period_resolution: float = float("nan")
     tube: TubeConstants | None = None
+    m_top_range: tuple | None = None
+    #: Along a reference (:func:`.tracking.certify_tracking`): the path's windows and their proven numbers
+    #: (a :class:`~.tracking.TrackingPath`); None for a set point. ``radius`` then bounds ``|q_i(t) - q_d,i(t)|``.
+    path: object = None
+    decay: DecayLevel | None = None
+    #: The sensor's uniform noise amplitudes ``(a_q (6,) [m, rad], a_v (6,) [m/s, rad/s])`` the certificate covers;
+    #: None for exact measurements.
+    noise: tuple | None = None
+
+    @property
+    def always(self) -> bool:
+        """Certified for every t >= 0: the decay link (:data:`DECAY_LINK`) is the sampled-data link that held."""
+        return self.certified and any(link.name == DECAY_LINK and link.holds for link in self.links)
+
+    @property
+    def noise_clause(self) -> str:
+        """What the certificate covers of the sensor: ``""`` for exact measurements, or measurements within
+        ``+-a`` of the true state (uniform noise of amplitudes ``noise``)."""
+        if self.noise is None:
+            return ""
+        a_q, a_v = (np.asarray(a, float).tolist() for a in self.noise)
+        return (f", with measurements within +-a of the true state (uniform sensor noise, a_q = {a_q} [m, rad], "
+                f"a_v = {a_v} [m/s, rad/s])")
+
+    @property
+    def payload_clause(self) -> str:
+        """What the certificate covers of the payload: ``""`` for the scenario's exact masses, or every top
+        mass of ``plant.m_top_range`` (``m_top_range`` [kg]: Assumption 3 and the constants hold over it)."""
+        if self.m_top_range is None:
+            return ""
+        low, high = self.m_top_range
+        return f", for every top mass m_top in [{low:g}, {high:g}] kg (plant.m_top_range)"
 
     @property
     def force_bound(self) -> float:
@@ -280,26 +366,57 @@ class Envelope:
         (:func:`sampled_loop_note`)."""
         if self.sampled is None:
             return sampled_loop_note(self.control_period)
+        if self.always:
+            return decay_scope_note(self.control_period)
         return sampled_scope_note(self.control_period, self.duration)
 
     @property
     def verdict(self) -> str:
         """One sentence: what is proven, for which loop, and what is not; or the first link that fails."""
         r = np.round(self.radius, 6).tolist()
+        if self.always:
+            return (f"certified for the sampled-data loop at T_c = {self.control_period * 1e3:g} ms for every t >= 0: "
+                    f"|tau_i| <= {self.force_bound:.6g} N < limit {self.force_limit:.6g} N for every motion of that loop "
+                    f"from this initial state{self.payload_clause}{self.noise_clause}, and the pose stays in "
+                    f"R = q_d +- {r} [m, rad]; "
+                    f"{self.sampled_loop}")
         if self.certified and self.sampled is not None:
+            # along a reference (path) the tube is around q_d(t): the tracking error is what stays bounded
+            stays = (f"the tracking error stays in |q_i(t) - q_d,i(t)| <= {r}" if self.path is not None
+                     else f"the pose stays in R = q_d +- {r}")
             return (f"certified for the sampled-data loop at T_c = {self.control_period * 1e3:g} ms over t in "
                     f"[0, {self.duration:g}] s: |tau_i| <= {self.force_bound:.6g} N < limit {self.force_limit:.6g} N "
-                    f"for every motion of that loop from this initial state, and the pose stays in R = q_d +- {r} "
+                    f"for every motion of that loop from this initial state{self.payload_clause}{self.noise_clause}, and {stays} "
                     f"[m, rad]; {self.sampled_loop}")
         if self.certified:
             return (f"certified for the continuous-time closed loop (23): |tau_i| <= {self.force_bound:.6g} N < limit "
-                    f"{self.force_limit:.6g} N for every motion of that loop from this initial state, and the pose "
+                    f"{self.force_limit:.6g} N for every motion of that loop from this initial state{self.payload_clause}, "
+                    "and the pose "
                     f"stays in R = q_d +- {r} [m, rad]; {self.sampled_loop}")
         link = self.failed_link
         text = f"not certified: {link.name}: {link.text}"
-        if self.continuous_certified:
+        if self.continuous_certified and self.path is not None:
+            text += (f" (the continuous-time closed loop (23) alone is certified along the reference over t in "
+                     f"[0, {self.duration:g}] s: |tau_i| <= {self.force_bound:.6g} N, and the tracking error stays in "
+                     f"|q_i(t) - q_d,i(t)| <= {r} [m, rad])")
+        elif self.continuous_certified:
             text += (f" (the continuous-time closed loop (23) alone is certified: |tau_i| <= {self.force_bound:.6g} N, "
                      f"R = q_d +- {r} [m, rad])")
+        return text
+
+    def _covers(self) -> str:
+        """The loop a certified envelope is about, with its period, interval and payload; along a reference
+        (``path``) the law reads q_d(t_k), q_d'(t_k) and the feedforward at each sample instead of a set point."""
+        text = (covered_loop_always(self.control_period) if self.always
+                else covered_loop(self.control_period, self.duration) if self.sampled is not None
+                else CONTINUOUS_LOOP) + self.payload_clause
+        if self.noise is not None:  # the law reads noisy samples: say so where the loop says "exact"
+            a_q, a_v = (np.asarray(a, float).tolist() for a in self.noise)
+            text = text.replace("exact q and q'", f"measurements of q and q' within +-a of the true state (uniform "
+                                f"sensor noise, a_q = {a_q} [m, rad], a_v = {a_v} [m/s, rad/s])")
+        if self.path is not None:
+            text = text.replace("towards the set point q_d", "along the reference q_d(t) (q_d, q_d' and the feedforward "
+                                "read at each sample and held with the command)")
         return text
 
     def to_dict(self) -> dict:
@@ -315,13 +432,15 @@ class Envelope:
                 "seconds": self.seconds,
                 "control_period": self.control_period if np.isfinite(self.control_period) else None,
                 "duration": self.duration if np.isfinite(self.duration) else None,
-                "covers": (covered_loop(self.control_period, self.duration) if self.sampled is not None
-                           else CONTINUOUS_LOOP) if self.certified else None,
+                "covers": self._covers() if self.certified else None,
+                "m_top_range": list(self.m_top_range) if self.m_top_range is not None else None,
                 "not_covered": [self.sampled_loop] + [link.text for link in self.links if link.name == "assumptions"],
                 "continuous_certified": self.continuous_certified,
                 "sampled": self.sampled.to_dict() if self.sampled is not None else None,
+                "decay": self.decay.to_dict() if self.decay is not None else None,
                 "largest_period": self.largest_period if np.isfinite(self.largest_period) else None,
-                "period_resolution": self.period_resolution if np.isfinite(self.period_resolution) else None}
+                "period_resolution": self.period_resolution if np.isfinite(self.period_resolution) else None,
+                "path": self.path.to_dict() if self.path is not None else None}
 
 
 def _link(name: str, violation: float, text: str) -> Link:
@@ -350,15 +469,34 @@ class _Problem:
     stroke: tuple | None = None  #: the end-stops the run enforces [m] (the scenario's stroke)
     control_period: float = float("nan")  #: [s]
     duration: float = float("nan")  #: [s]
+    #: ``plant.m_top_range`` [kg], or None: the plant's masses exact. With a range, ``plant`` is the plant at its
+    #: lightest end: M grows with the top's mass in the Loewner order, so ``f^T M^-1 f`` (the disturbance's
+    #: speed) is largest there, and every other use of ``plant`` (J, Y, dM/dq) does not depend on that mass.
+    m_top_range: tuple | None = None
+    #: The sensor's uniform noise amplitudes on q and q' (6,) each [m, rad], [m/s, rad/s]; zeros: exact.
+    noise_q: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    noise_qdot: np.ndarray = field(default_factory=lambda: np.zeros(6))
+
+    def end_plants(self) -> tuple:
+        """The plants at the two ends of ``m_top_range`` (the lightest first), or ``(plant,)`` without one: a
+        constant that is concave or convex in the top's mass (M's eigenvalues, xi_chi) is bounded by them."""
+        if self.m_top_range is None:
+            return (self.plant,)
+        return tuple(self.plant.with_masses(m_top=m) for m in sorted(set(self.m_top_range)))
 
 
-def scenario_assumptions(scenario: Scenario, name: str) -> tuple[_Problem, list[str]]:
+def scenario_assumptions(scenario: Scenario, name: str, tracking: bool = False) -> tuple[_Problem, list[str]]:
     """The chain's inputs for controller ``name``, and every assumption of the chain the scenario breaks.
 
     The chain assumes exact measurements (Assumption 1), a set point held from rest (Assumption 2),
     true parameters inside the projection bounds (Assumption 3), ideal and healthy actuators, the
     analytic plant, and a model with the plant's geometry (:func:`loop_assumptions`); a non-adapted
     parameter must equal the plant's (its gravity error would be a persistent force).
+
+    With ``plant.m_top_range`` the true parameters are ``phi(m) = [m, m_lower, m_upper]`` for every top
+    mass m of the range: phi is affine in m and the projection box is convex, so Assumption 3 holds over
+    the range iff it holds at both ends, which are checked; the initial estimation error ``phi~(0)``
+    takes, per component, the larger magnitude of the two ends (each term of V(0) is a square).
     """
     if not isinstance(scenario, Scenario):
         raise ValidationError("scenario", type(scenario).__name__, "a Scenario (stewart.load_scenario)", _SOURCE)
@@ -369,22 +507,37 @@ def scenario_assumptions(scenario: Scenario, name: str) -> tuple[_Problem, list[
                               f"{name!r} is of type {spec.type!r}", scenario.source)
     ctrl = build_controller(spec)
     gains = ctrl.bound_gains(scenario.model)
-    phi_true = np.asarray(scenario.plant.phi, float)
-    broken = [u.reason for u in loop_assumptions(scenario)]
+    broken = [u.reason for u in loop_assumptions(scenario, tracking=tracking)]
     adapted = gains.Gamma > 0
-    outside = adapted & ((phi_true < gains.phi_min) | (phi_true > gains.phi_max))
-    if np.any(outside):
-        broken.append(f"the plant's masses {phi_true.tolist()} are outside the projection bounds "
-                      f"[{gains.phi_min.tolist()}, {gains.phi_max.tolist()}] (Assumption 3)")
-    fixed = ~adapted & (gains.phi0 != phi_true)
-    if np.any(fixed):
-        broken.append(f"the non-adapted masses {gains.phi0[fixed].tolist()} differ from the plant's "
-                      f"{phi_true[fixed].tolist()}: their gravity error is a persistent force")
+    payload = scenario.m_top_range
+    ends = (scenario.plant,) if payload is None else tuple(scenario.plant.with_masses(m_top=m) for m in payload)
+    tildes = []
+    for plant in ends:
+        phi_true = np.asarray(plant.phi, float)
+        which = "the plant's masses" if payload is None else \
+            f"at m_top = {plant.top.mass:g} kg (an end of plant.m_top_range {list(payload)}), the plant's masses"
+        outside = adapted & ((phi_true < gains.phi_min) | (phi_true > gains.phi_max))
+        if np.any(outside):
+            broken.append(f"{which} {phi_true.tolist()} are outside the projection bounds "
+                          f"[{gains.phi_min.tolist()}, {gains.phi_max.tolist()}] (Assumption 3)")
+        fixed = ~adapted & (gains.phi0 != phi_true)
+        if np.any(fixed):
+            broken.append(f"the non-adapted masses {gains.phi0[fixed].tolist()} differ from the plant's "
+                          f"{phi_true[fixed].tolist()}" + ("" if payload is None else f" at m_top = {plant.top.mass:g} kg")
+                          + ": their gravity error is a persistent force")
+        tildes.append(np.where(adapted, gains.phi0 - phi_true, 0.0))
     windows = tuple((d.start, d.stop, np.asarray(d.force, float)) for d in scenario.disturbances)
-    phi_tilde0 = np.where(adapted, gains.phi0 - phi_true, 0.0)
+    tildes = np.array(tildes)
+    phi_tilde0 = tildes[np.argmax(np.abs(tildes), axis=0), np.arange(3)]  # per component, the worse end
+    amplitudes = (np.zeros(6), np.zeros(6))
+    if scenario.noise_distribution == "uniform":
+        # bounded: certify_scenario proves the force over the measured box and passes the law's and the update's
+        # errors from the noise (stewart.certify.noise) to the sampled-data links
+        amplitudes = (np.asarray(scenario.noise_q, float), np.asarray(scenario.noise_qdot, float))
+    plant = min(ends, key=lambda p: p.top.mass)
     return _Problem(name, gains, scenario.q0, scenario.qd, phi_tilde0, windows, float(scenario.force_limit),
-                    scenario.model, scenario.plant, scenario.stroke, float(scenario.control_period),
-                    float(scenario.duration)), broken
+                    scenario.model, plant, scenario.stroke, float(scenario.control_period),
+                    float(scenario.duration), payload, *amplitudes), broken
 
 
 def _chain(pb: _Problem, region, m_bar: float, m_low: float, xi: float, speeds, force_fn, legs_fn,
@@ -417,11 +570,15 @@ def _chain(pb: _Problem, region, m_bar: float, m_low: float, xi: float, speeds, 
     r = sublevel_radius(g, m_bar, V_bar)
     v = speed_bound(g, V_bar, m_low, r)
     nums.update(radius=r, speed=v, V0=ball_upper(V0), V_bar=ball_upper(V_bar))
-    inside = float(np.max(r / w) - 1.0) if np.all(w > 0) else float("inf")
+    # with sensor noise the law reads poses up to a_q outside the sublevel box: that measured box must lie in R too,
+    # where the force link's enclosures (and DesignRegion's) are proven
+    noisy = bool(np.any(pb.noise_q > 0) or np.any(pb.noise_qdot > 0))
+    inside = float(np.max((r + pb.noise_q) / w) - 1.0) if np.all(w > 0) else float("inf")
+    measured = f" widened by the sensor noise a_q = {pb.noise_q.tolist()}" if noisy else ""
     links.append(_link("sublevel box inside R", _strict(inside),
                        f"V(0) <= {ball_upper(V0):.6g} J, V stays below {ball_upper(V_bar):.6g} J; "
                        f"the sublevel box q_d +- "
-                       f"{np.round(r, 6).tolist()} must lie strictly inside R = q_d +- {np.round(w, 6).tolist()}"))
+                       f"{np.round(r, 6).tolist()}{measured} must lie strictly inside R = q_d +- {np.round(w, 6).tolist()}"))
     if g.epsilon > 0:
         dm = dissipation_margin(g, xi, v)
         scale = g.epsilon * xi if g.epsilon * xi > 0 else 1.0
@@ -435,7 +592,12 @@ def _chain(pb: _Problem, region, m_bar: float, m_low: float, xi: float, speeds, 
     box = (np.maximum(pb.qd - r, lo), np.minimum(pb.qd + r, hi))
     ok, text = legs_fn(*box)
     links.append(_link("legs inside their stroke", -1.0 if ok else 1.0, text))
-    cert = force_fn(*box, effective_gains(g, r, v))
+    if noisy:
+        # the law reads q + n_q, q' + n_v: its command is bounded over the measured box, each saturated term at
+        # r + a_q and v + a_v (docs/certify.md, "Bounded sensor noise")
+        cert = force_fn(*noisy_box(*box, pb.noise_q), effective_gains(g, r + pb.noise_q, v + pb.noise_qdot))
+    else:
+        cert = force_fn(*box, effective_gains(g, r, v))
     nums["force"] = cert
     top = float(np.max(cert.upper))
     if not np.isfinite(top):
@@ -450,22 +612,23 @@ def _chain(pb: _Problem, region, m_bar: float, m_low: float, xi: float, speeds, 
 
 def _continuous_holds(links) -> bool:
     """Every link of the continuous-time chain holds (the force link is its last)."""
-    cont = [link for link in links if link.name != SAMPLED_LINK]
+    cont = [link for link in links if link.name not in (SAMPLED_LINK, DECAY_LINK)]
     return bool(cont) and all(link.holds for link in cont) and cont[-1].name == "force under the limit"
 
 
 def _envelope(pb, region, links, nums, consts, iterations, seconds, theorem1=None, sampled=None,
-              period=(float("nan"), float("nan")), tube=None) -> Envelope:
+              period=(float("nan"), float("nan")), tube=None, decay=None) -> Envelope:
     continuous = _continuous_holds(links)
     # a path that evaluates the sampled-data link (sampled given) is certified only when it holds too
     certified = continuous and all(link.holds for link in links) and (
-        sampled is None or any(link.name == SAMPLED_LINK for link in links))
+        sampled is None or any(link.name in (SAMPLED_LINK, DECAY_LINK) for link in links))
     return Envelope(pb.name, certified, tuple(links), (np.asarray(region[0], float), np.asarray(region[1], float)),
                     np.asarray(nums["radius"], float), np.asarray(nums["speed"], float), float(nums["V0"]),
                     float(nums["V_bar"]), float(consts[0]), float(consts[1]), float(consts[2]), nums["force"],
                     pb.limit, np.asarray(pb.qd, float), theorem1, int(iterations), float(seconds),
                     float(pb.control_period), float(pb.duration), sampled, continuous, float(period[0]),
-                    float(period[1]), tube)
+                    float(period[1]), tube, pb.m_top_range, decay=decay,
+                    noise=(pb.noise_q, pb.noise_qdot) if np.any(pb.noise_q > 0) or np.any(pb.noise_qdot > 0) else None)
 
 
 def _initial_halfwidth(pb: _Problem) -> np.ndarray:
@@ -511,12 +674,15 @@ def certify_scenario(scenario: Scenario, controller: str, max_iterations: int = 
     ValidationError
         For a controller outside the bounded family or bad budgets.
     """
-    scenario.require_set_point("the certified envelope")
     t0 = time.perf_counter()
     for key, value in (("max_iterations", max_iterations), ("max_leaves", max_leaves), ("mass_leaves", mass_leaves),
                        ("xi_leaves", xi_leaves)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
             raise ValidationError(key, value, "an integer >= 1", _SOURCE)
+    if isinstance(scenario, Scenario) and scenario.tracking:  # along a reference: the tube of :mod:`.tracking`
+        from .tracking import certify_tracking
+        return certify_tracking(scenario, controller, max_iterations=max_iterations, rel_gap=rel_gap,
+                                max_leaves=max_leaves, mass_leaves=mass_leaves, xi_leaves=xi_leaves)
     pb, broken = scenario_assumptions(scenario, controller)
     if broken:
         link = _link("assumptions", UNBOUNDED_VIOLATION, "; ".join(broken))
@@ -528,45 +694,59 @@ def certify_scenario(scenario: Scenario, controller: str, max_iterations: int = 
     legs = lambda lo, hi: legs_within_stroke(pb.plant, lo, hi, stroke=pb.stroke)  # noqa: E731
     bound = lambda lo, hi, g: force_bound(pb.model, lo, hi, g, rel_gap=rel_gap, max_leaves=max_leaves)  # noqa: E731
     level, sampled, closed = None, None, None  # the tube's level; the sampled link; the last tube whose chain held
+    decay, kept = None, None  # the decay link (:mod:`.decay`) on the last tube; that tube's chain
     for it in range(1, int(max_iterations) + 1):
         region = (pb.qd - w, pb.qd + w)
-        mass = _proven_mass(pb.plant, region, int(mass_leaves))
-        xi = (xi_chi_bound(pb.plant, pb.gains, pb.qd, *region, max_leaves=int(xi_leaves), rel_gap=CONSTANT_GAP,
-                           samples=50).xi_chi
-              if pb.gains.epsilon > 0 and mass.m_low > 0 and np.isfinite(mass.m_bar) else np.nan)  # nan: not computed
+        mass = _proven_mass(pb.plant, region, int(mass_leaves), pb.m_top_range)
+        # S of xi_chi is affine in M, hence in the top's mass: rho(sym S) is convex in it, largest at an end
+        xi_proof = (max((xi_chi_bound(p, pb.gains, pb.qd, *region, max_leaves=int(xi_leaves), rel_gap=CONSTANT_GAP,
+                                      samples=50) for p in pb.end_plants()), key=lambda b: b.xi_chi)
+                    if pb.gains.epsilon > 0 and mass.m_low > 0 and np.isfinite(mass.m_bar) else None)
+        xi = xi_proof.xi_chi if xi_proof is not None else np.nan  # nan: not computed
         speeds = _disturbance_speeds(pb, region, mass.m_low)
         links, nums = _chain(pb, region, mass.m_bar, mass.m_low, xi, speeds, bound, legs, level=level)
         if _continuous_holds(links):
             tube = _tube_constants(pb, region, nums, mass.m_low, speeds)
-            sampled = sampled_level(pb.gains, tube, nums["V0"], pb.control_period, pb.duration)
-            closed = (tube, nums["V0"])
-            links.append(_sampled_link(sampled))
-            if sampled.holds or sampled.level > SAMPLED_GIVE_UP * sampled.candidate or it == max_iterations:
+            noise = _noise_errors(pb, tube, region)
+            sampled = sampled_level(pb.gains, tube, nums["V0"], pb.control_period, pb.duration, *noise)
+            decay_of = _decay_fn(pb, tube, mass.m_bar, xi, *noise)
+            decay = decay_of(pb.control_period)
+            closed = (tube, nums["V0"], decay_of, noise)
+            links.append(_sampled_links(sampled, decay))
+            kept = (region, links, nums, mass, xi, xi_proof)  # the last tube whose continuous-time chain held
+            lowest = min(sampled.level, decay.level)  # the better link's level
+            if links[-1].holds or lowest > SAMPLED_GIVE_UP * sampled.candidate or it == max_iterations:
                 break
             # a larger tube: its own constants, and a region that holds its box
-            level = sampled.level * (1 + REGION_GROWTH)
+            level = lowest * (1 + REGION_GROWTH)
             r = sublevel_radius(pb.gains, mass.m_bar, arb(level))
-            w = np.maximum(w, r * (1 + REGION_GROWTH)) if np.all(np.isfinite(r)) else r
+            w = np.maximum(w, (r + pb.noise_q) * (1 + REGION_GROWTH)) if np.all(np.isfinite(r)) else r
             if not np.all(np.isfinite(w)):
                 break
             continue
         inside = next((link for link in links if link.name == "sublevel box inside R"), None)
         if inside is None or inside.holds or it == max_iterations:
             break
-        w = np.maximum(w, nums["radius"]) * (1 + REGION_GROWTH)
+        w = np.maximum(w, nums["radius"] + pb.noise_q) * (1 + REGION_GROWTH)  # the measured box too
         if not np.all(np.isfinite(w)):
             break
+    if kept is not None and not _continuous_holds(links):
+        # a larger tube (raised for the sampled-data links) failed a continuous-time link: the envelope is the
+        # last tube whose continuous-time chain held, with its failing sampled-data link, so that the
+        # continuous-time verdict proven on it is not lost
+        region, links, nums, mass, xi, xi_proof = kept
     period = (np.nan, np.nan)
     if closed is not None:
-        period = largest_period(pb.gains, closed[0], closed[1], pb.duration, pb.control_period)
+        period = largest_period(pb.gains, closed[0], closed[1], pb.duration, pb.control_period,
+                                also=lambda p: closed[2](p).holds, law_error=closed[3][0], update_error=closed[3][1])
     theorem1 = None
     if theorem and mass.m_low > 0:
         from .conditions import theorem1_certified
         theorem1 = theorem1_certified(pb.plant, pb.gains, pb.q0, pb.qd, phi_true=pb.plant.phi, region=region,
                                       samples=500, chi_samples=100, mass_leaves=int(mass_leaves),
-                                      chi_leaves=int(xi_leaves))
+                                      chi_leaves=int(xi_leaves), mass=mass, xi=xi_proof)  # the chain's, over R
     return _envelope(pb, region, links, nums, (mass.m_bar, mass.m_low, xi), it, time.perf_counter() - t0, theorem1,
-                     sampled, period, closed[0] if closed is not None else None)
+                     sampled, period, closed[0] if closed is not None else None, decay)
 
 
 def _tube_constants(pb: _Problem, region, nums: dict, m_low: float, speeds) -> TubeConstants:
@@ -588,6 +768,56 @@ def _tube_constants(pb: _Problem, region, nums: dict, m_low: float, speeds) -> T
                          np.maximum(Jm, Jp), np.maximum(DJm, DJp), np.maximum(Ym, Yp), np.maximum(DYm, DYp), d, D)
 
 
+def _decay_fn(pb: _Problem, tube: TubeConstants, m_bar: float, xi: float, law_error=None, update_error=None):
+    """The decay link's level at a control period on ``tube`` (:func:`.decay.decay_level`): its rate, which does
+    not depend on the period, proven once. ``V_x(0)`` is V(0) without the estimate's term; the true masses are
+    the plant's (none with a payload range: then ``|phi~_c|`` is bounded by the projection box alone).
+    ``law_error`` (6,) [N, N m] and ``update_error`` (3,) bound the applied law's and the update's errors from
+    bounded sensor noise (:func:`_noise_errors`). The hold error is bounded in the state too (a set point's
+    law: :func:`.decay.state_hold_bound`)."""
+    V0x = ball_upper(lyapunov_start_upper(pb.gains, pb.q0 - pb.qd, np.zeros(3)))
+    rates = decay_rate(pb.gains, m_bar, xi if np.isfinite(xi) else 0.0, tube.radius, tube.speed)
+    phi_true = None if pb.m_top_range is not None else np.asarray(pb.plant.phi, float)
+    return lambda period: decay_level(pb.gains, tube, m_bar, xi, V0x, period, law_error=law_error,
+                                      phi_true=phi_true, phi_tilde0=pb.phi_tilde0, rates=rates,
+                                      update_error=update_error, state_hold=True)
+
+
+def _noise_errors(pb: _Problem, tube: TubeConstants, region) -> tuple:
+    """``(law_error (6,) [N, N m], update_error (3,))`` from the sensor's uniform noise over the tube's box
+    (:func:`.noise.law_noise_bound` with the tube's radius, speed and force; :func:`.noise.update_noise_bound`
+    with its zeta), or ``(None, None)`` for exact measurements."""
+    if not (np.any(pb.noise_q > 0) or np.any(pb.noise_qdot > 0)):
+        return None, None
+    lo, hi = region
+    box = (np.maximum(pb.qd - tube.radius, lo), np.minimum(pb.qd + tube.radius, hi))
+    law = law_noise_bound(pb.model, pb.gains, *box, pb.noise_q, pb.noise_qdot, radius=tube.radius, speed=tube.speed,
+                          force=tube.force)
+    update = update_noise_bound(pb.model, pb.gains, *box, pb.noise_q, pb.noise_qdot, float(tube.zeta),
+                                radius=tube.radius)
+    return law, update
+
+
+def _decay_text(d: DecayLevel) -> str:
+    return (f"V_x <= {d.level:.6g} J must stay below {d.candidate:.6g} J: decay rate {d.rate:.4g} /s "
+            f"(theta = {d.theta:g}, set by {d.limited_by}), V_x(0) <= {d.V0:.6g} J, ultimate level {d.ultimate:.6g} J "
+            f"(form {d.form}), perturbation <= {np.round(d.perturbation, 1).tolist()} [N, N m], disturbance "
+            f"{d.disturbance:.3g} J")
+
+
+def _sampled_links(s: SampledLevel, d: DecayLevel) -> Link:
+    """The sampled-data link kept: the decay link (every t >= 0) where it holds, else today's over [0, duration]
+    where it holds, else the latter failing with both sets of numbers (its violation the smaller of the two)."""
+    if d.holds:
+        return _link(DECAY_LINK, _strict(d.level / d.candidate - 1.0), f"at T_c = {s.period * 1e3:g} ms, {_decay_text(d)}")
+    link = _sampled_link(s)
+    if link.holds:
+        return link
+    ratio = d.level / d.candidate - 1.0 if np.isfinite(d.level) else UNBOUNDED_VIOLATION
+    return _link(SAMPLED_LINK, min(link.violation, _strict(ratio)), f"{link.text}; for every t >= 0: "
+                 f"{_decay_text(d)}")
+
+
 def _sampled_link(s: SampledLevel) -> Link:
     """The sampled-data link: ``V_s < V_c`` (:mod:`.sampled`), with its numbers."""
     ratio = s.level / s.candidate - 1.0 if np.isfinite(s.level) else UNBOUNDED_VIOLATION
@@ -599,14 +829,28 @@ def _sampled_link(s: SampledLevel) -> Link:
                  f"({s.hold:.3g} J a period, |q''| <= {s.acceleration:.3g}), adaptation {share} J, disturbance "
                  f"{s.disturbance:.3g} J")
 
-def _proven_mass(plant, region, leaves: int):
+def _proven_mass(plant, region, leaves: int, m_top_range: tuple | None = None):
     """Proven m_bar, m_low over the region: each the better of the leaf search and the bound from M's
     structure (:func:`~.inertia.mass_constants` proves both; ``m_low_by`` and ``m_bar_by`` say which
     won), so a region too wide for the leaf search still gets ``m_low > 0`` if it is clear of gimbal
-    lock. The leaf budget is raised fourfold once if m_low > 0 is not shown with the first."""
-    mass = mass_constants(plant, *region, max_leaves=leaves, rel_gap=CONSTANT_GAP, samples=200)
+    lock. The leaf budget is raised fourfold once if m_low > 0 is not shown with the first.
+
+    With ``m_top_range`` (low, high) [kg] both hold for every top mass of the range
+    (:func:`~.structure.payload_mass_constants`: M is affine in that mass, so its bounds at the two ends
+    bound the range); the result is the lighter end's MassConstants with ``m_bar`` (and its witness)
+    from the end that gave the larger one."""
+    def proven(budget: int):
+        if m_top_range is None:
+            return mass_constants(plant, *region, max_leaves=budget, rel_gap=CONSTANT_GAP, samples=200)
+        ends = payload_mass_constants(plant, *region, m_top_range, max_leaves=budget, rel_gap=CONSTANT_GAP,
+                                      samples=200).ends
+        low, high = min(ends, key=lambda c: c.m_low), max(ends, key=lambda c: c.m_bar)
+        return replace(low, m_bar=high.m_bar, m_bar_sampled=high.m_bar_sampled, q_m_bar_sampled=high.q_m_bar_sampled,
+                       m_bar_by=high.m_bar_by, converged=all(c.converged for c in ends))
+
+    mass = proven(leaves)
     if not mass.m_low > 0:
-        mass = mass_constants(plant, *region, max_leaves=4 * leaves, rel_gap=CONSTANT_GAP, samples=200)
+        mass = proven(4 * leaves)
     return mass
 
 

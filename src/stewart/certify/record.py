@@ -141,7 +141,7 @@ def envelope_certificate(envelope, scenario, *, rel_gap: float = 0.05, max_leave
     summary = e.to_dict()  # the envelope's own account of what it covers, and of the sampled-data link
     links = [link.to_dict() for link in e.links]
     failed = e.failed_link
-    continuous_only = e.certified and e.sampled is None
+    continuous_only = e.certified and (e.sampled is None or e.always)  # the tube holds for every t >= 0
     return {
         "kind": "envelope",
         "controller": e.controller,
@@ -168,6 +168,7 @@ def envelope_certificate(envelope, scenario, *, rel_gap: float = 0.05, max_leave
         "level": {"V0": _number(e.V0), "V_bar": _number(e.V_bar)},
         # the file says sampled_data: the link's numbers are proven, and "sampled" elsewhere names an estimate
         "sampled_data": json_ready(summary["sampled"]),
+        "decay": json_ready(summary.get("decay")),
         "largest_period": summary["largest_period"],
         "period_resolution": summary["period_resolution"],
         "continuous_certified": bool(e.continuous_certified),

@@ -53,6 +53,14 @@ Together, for t in [0, duration] while the motion is in the tube ``{V <= V_c}``:
 held up to it (the jump at a sample uses the state at the previous sample), so V would be ``<= V_s <
 V_c`` there. Nothing is claimed after ``duration``. Every number is a ball (python-flint ``arb``)
 rounded outward; a ``min`` of two proven upper bounds is one.
+
+The level above grows with the number of periods. :mod:`.decay` bounds the same loop on the same tube for
+every t >= 0 instead, from the loop's dissipation (a proven rate ``W >= lambda V_x``); the envelope keeps the
+better of the two links, and :func:`largest_period` takes either (its ``also``).
+
+With bounded sensor noise (:mod:`.noise`) the law's error ``law_error`` (6,) joins the hold error per axis and the
+acceleration's ``|w_k - G|_j``, and the update's ``update_error`` (3,) enters bound A (``G_c + E_c`` in the square,
+``T w_c E_c`` a period): :func:`sampled_level` takes both.
 """
 
 from __future__ import annotations
@@ -65,6 +73,7 @@ from flint import arb
 
 from ..control.gains import BoundedGains
 from ..dynamics.model import _gravity_regressor
+from ..errors import ValidationError
 from ..kinematics.legs import _jacobian
 from ..platform import Platform
 from .arb import ball_upper, box_balls, upper_abs
@@ -81,6 +90,8 @@ __all__ = [
     "acceleration_bound",
     "hold_error_bound",
     "hold_integral",
+    "regressor_rates",
+    "error_bound",
     "adaptation_terms",
     "sampled_level",
     "largest_period",
@@ -142,6 +153,16 @@ class TubeConstants:
     disturbance : float
         ``D = sum_windows (stop - start) s_d`` [sqrt(J)] (:func:`.region.disturbance_speed`): ``sqrt(V)``
         grows by at most ``D / sqrt(2)`` under the disturbances.
+    feedforward : ndarray, shape (6,), optional
+        Along a reference (:mod:`.tracking`): ``>= |ff_j|``, the feedforward wrench the law adds [N, N m]
+        (None: no feedforward).
+    reference_acceleration : float
+        Along a reference: ``>= ||q_d''||_2`` [m/s^2, rad/s^2 mixed], so that the acceleration bound covers the
+        error's ``||e''|| <= ||q''|| + ||q_d''||``, which the damping term and ``z'`` see (0 for a set point).
+    reference_hold : ndarray, shape (2, 6), optional
+        Along a reference: ``|ff_j(t) - ff_j(t_k)| <= reference_hold[0, j] + reference_hold[1, j] (t - t_k)``
+        [N, N/s], the held feedforward's part of the hold error (None: no feedforward). With a reference the
+        ``speed`` is the pose's, ``|q'_m| <= v_m + |q_d'_m|``, which bounds the error's rate too.
     """
 
     level: float
@@ -157,10 +178,33 @@ class TubeConstants:
     DY: np.ndarray
     leg_disturbance: np.ndarray
     disturbance: float
+    feedforward: np.ndarray | None = None
+    reference_acceleration: float = 0.0
+    reference_hold: np.ndarray | None = None
 
 
 def _a(x) -> arb:
     return x if type(x) is arb else arb(float(x))
+
+
+def error_bound(name: str, value, size: int) -> np.ndarray | None:
+    """``value`` as ``size`` finite numbers >= 0 (a bound of an error's magnitude per axis or parameter), or None.
+
+    Raises
+    ------
+    ValidationError
+        Naming ``name`` when the value is not ``size`` finite numbers >= 0.
+    """
+    if value is None:
+        return None
+    allowed = f"{size} finite numbers >= 0 (a bound of the error's magnitude), or None"
+    try:
+        out = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValidationError(name, value, allowed, "stewart.certify.sampled") from None
+    if out.shape != (size,) or not (np.all(np.isfinite(out)) and np.all(out >= 0)):
+        raise ValidationError(name, out.tolist() if out.ndim else float(out), allowed, "stewart.certify.sampled")
+    return out
 
 
 def _up(x) -> arb:
@@ -168,16 +212,20 @@ def _up(x) -> arb:
     return arb(ball_upper(_a(x)))
 
 
-def acceleration_bound(gains: BoundedGains, tube: TubeConstants, period: float) -> float:
+def acceleration_bound(gains: BoundedGains, tube: TubeConstants, period: float, law_error=None) -> float:
     """A float ``a >= ||q''||_2`` on the tube of the sampled loop at ``period`` [s] (module docstring) [m/s^2, rad/s^2].
 
     ``||M q''|| <= ||w_k - G(q)|| + ||(J(q) - J(q_k))^T tau_k|| + ||J^T d|| + ||C q'||`` per axis j:
     ``|w_k - G|_j <= sum_c Ybar_jc w_c + sum_c sum_m DY_mjc v_m T |phi|_c + LP1_j tanh(KP1_j r_j)
     + LP2_j tanh(KP2_j r_j^alpha) + LD_j tanh(KD_j v_j)`` (``w_k = Y(q_k) phi_hat_k - ...``, ``G = Y(q) phi``,
-    phi and phi_hat in the box).
+    phi and phi_hat in the box). Along a reference (the tube's ``feedforward``, ``reference_acceleration``) the
+    law's ``|ff_j|`` joins ``|w_k - G|_j`` and ``||q_d''||`` is added: the result bounds the error's ``||e''||``.
+    ``law_error`` (6,) [N, N m] bounds the applied law's error per axis (bounded sensor noise,
+    :func:`.noise.law_noise_bound`): the command is read from noisy samples, so it joins each axis too.
     """
     g, t = gains, tube
     T = _a(period)
+    fn = np.zeros(6) if law_error is None else np.abs(np.asarray(law_error, float))
     width = [_a(hi) - _a(lo) for lo, hi in zip(g.phi_min, g.phi_max)]
     phi_abs = [_a(max(abs(lo), abs(hi))) for lo, hi in zip(g.phi_min, g.phi_max)]
     v = [_a(x) for x in t.speed]
@@ -194,11 +242,17 @@ def acceleration_bound(gains: BoundedGains, tube: TubeConstants, period: float) 
         x += _a(g.LD[j]) * (_a(g.KD[j]) * v[j]).tanh()
         x += sum((_a(t.DJ[m, i, j]) * v[m] * T * _a(t.force[i]) for i in range(6) for m in range(6)), arb(0))
         x += sum((_a(t.Jbar[i, j]) * _a(t.leg_disturbance[i]) for i in range(6)), arb(0))
+        if t.feedforward is not None:  # along a reference: the law's feedforward wrench is part of w_k
+            x += _a(t.feedforward[j])
+        x += _a(fn[j])  # the noise's error of the command (0 without noise)
         norm2 += x**2
     vnorm = sum((x**2 for x in v), arb(0)).sqrt()
     n = [_a(x) for x in t.mass_partials]
     coriolis = vnorm * sum((nm * vm for nm, vm in zip(n, v)), arb(0)) + vnorm**2 * sum((x**2 for x in n), arb(0)).sqrt() / 2
-    return ball_upper((norm2.sqrt() + coriolis) / _a(t.m_low))
+    a = (norm2.sqrt() + coriolis) / _a(t.m_low)
+    if t.reference_acceleration > 0:  # along a reference: ||e''|| <= ||q''|| + ||q_d''||
+        a += _a(t.reference_acceleration)
+    return ball_upper(a)
 
 
 def hold_error_bound(gains: BoundedGains, tube: TubeConstants, acceleration: float, s: float) -> np.ndarray:
@@ -218,46 +272,70 @@ def hold_error_bound(gains: BoundedGains, tube: TubeConstants, acceleration: flo
             holder = _a(g.KP2[j]) * arb(2) ** (1 - alpha) * (v[j] * S) ** alpha if s > 0 else arb(0)
             x += _a(g.LP2[j]) * _up(min(ball_upper(holder), ball_upper(2 * (_a(g.KP2[j]) * r**alpha).tanh())))
         x += _a(g.LD[j]) * _up(min(ball_upper(_a(g.KD[j]) * a * S), ball_upper(2 * (_a(g.KD[j]) * v[j]).tanh())))
+        if t.reference_hold is not None:  # along a reference: ff(t_k) held while ff(t) moves
+            x += _a(t.reference_hold[0, j]) + _a(t.reference_hold[1, j]) * S
         out[j] = ball_upper(x)
     return out
 
 
 def hold_integral(
-    gains: BoundedGains, tube: TubeConstants, acceleration: float, period: float, steps: int = RIEMANN_STEPS
+    gains: BoundedGains, tube: TubeConstants, acceleration: float, period: float, steps: int = RIEMANN_STEPS,
+    law_error=None,
 ) -> float:
-    """A float ``>= int_0^T z^T f_s ds`` over one period [J]: ``zeta`` times the upper Riemann sum of
-    ``||f_s(s)||_2`` (non-decreasing in s, each term of :func:`hold_error_bound` being so)."""
+    """A float ``>= int_0^T z^T (f_s + f_n) ds`` over one period [J]: ``zeta`` times the upper Riemann sum of
+    ``||(|f_s,j(s)| + |f_n,j|)_j||_2`` (non-decreasing in s, each term of :func:`hold_error_bound` being so);
+    ``law_error`` (6,) [N, N m] bounds ``|f_n|``, the applied law's error from sensor noise (zeros by default)."""
     h = _a(period) / steps
+    fn = np.zeros(6) if law_error is None else np.abs(np.asarray(law_error, float))
     total = arb(0)
     for i in range(1, steps + 1):
         F = hold_error_bound(gains, tube, acceleration, ball_upper(h * i))
-        total += sum((_a(x) ** 2 for x in F), arb(0)).sqrt()
+        total += sum(((_a(x) + _a(f)) ** 2 for x, f in zip(F, fn)), arb(0)).sqrt()
     return ball_upper(_a(tube.zeta) * h * total)
 
 
+def regressor_rates(gains: BoundedGains, tube: TubeConstants, acceleration: float) -> list[tuple[arb, arb]]:
+    """Per parameter c, balls ``(G_c, L_c)`` whose upper ends bound ``|Y_c^T z|`` and ``|d (Y_c^T z) / dt|`` on the
+    tube (``Y_c`` the regressor's column c): ``G_c = ||Ybar_c||_2 zeta``, ``L_c = sum_j Ybar_jc (a + eps KP1_j v_j)
+    + zeta ||(sum_m DY_mjc v_m)_j||_2`` (``|z_j'| <= |q''_j| + eps KP1_j |q'_j|``) [N/(kg s) mixed]."""
+    g, t = gains, tube
+    zeta, a = _a(t.zeta), _a(acceleration)
+    v = [_a(x) for x in t.speed]
+    out = []
+    for c in range(3):
+        G = sum((_a(t.Ybar[j, c]) ** 2 for j in range(6)), arb(0)).sqrt() * zeta
+        L = sum((_a(t.Ybar[j, c]) * (a + _a(g.epsilon) * _a(g.KP1[j]) * v[j]) for j in range(6)), arb(0))
+        L += zeta * sum((sum((_a(t.DY[m, j, c]) * v[m] for m in range(6)), arb(0)) ** 2 for j in range(6)), arb(0)).sqrt()
+        out.append((G, L))
+    return out
+
+
 def adaptation_terms(
-    gains: BoundedGains, tube: TubeConstants, acceleration: float, period: float, periods: int
+    gains: BoundedGains, tube: TubeConstants, acceleration: float, period: float, periods: int, update_error=None
 ) -> tuple[np.ndarray, np.ndarray, tuple]:
     """Per parameter c, floats bounding its share of V's growth: ``per_period`` (3,) per period and ``once``
     (3,) once over the run [J], and which bound gave them (``"A"`` the update cancels, ``"B"`` it does not,
     ``"-"`` not adapted), the one whose total over ``periods`` periods is smaller (module docstring).
 
-    ``G_c = ||Ybar_c||_2 zeta >= |Y_c^T z|``; ``L_c = sum_j Ybar_jc (a + eps KP1_j v_j) + zeta ||(sum_m DY_mjc v_m)_j||_2
-    >= |d (Y_c^T z) / dt|`` (``|z_j'| <= |q''_j| + eps KP1_j |q'_j|``).
+    ``G_c >= |Y_c^T z|`` and ``L_c >= |d (Y_c^T z) / dt|`` from :func:`regressor_rates`. ``update_error`` (3,)
+    bounds ``|e_c|``, the update's error from sensor noise (:func:`.noise.update_noise_bound`): the update reads
+    ``g_c + e_c``, so bound A's jump is ``<= -T phi~_c g_c + T w_c E_c + T^2 Gamma_c (G_c + E_c)^2 / 2`` (a period
+    adds ``T w_c E_c``; ``G_c + E_c`` in the square and in the partial period); bound B does not change (its
+    per-period term is the uncancelled ``z^T Y phi~`` at the true state, its once-term V_phi's range).
     """
-    g, t = gains, tube
-    T, N, zeta, a = _a(period), arb(int(periods)), _a(t.zeta), _a(acceleration)
-    v = [_a(x) for x in t.speed]
+    g = gains
+    T, N = _a(period), arb(int(periods))
+    GL = regressor_rates(gains, tube, acceleration)
+    E = np.zeros(3) if update_error is None else np.abs(np.asarray(update_error, float))
     per, once, how = np.zeros(3), np.zeros(3), []
     for c in range(3):
         if not g.Gamma[c] > 0:
             how.append("-")
             continue
         gam, width = _a(g.Gamma[c]), _a(g.phi_max[c]) - _a(g.phi_min[c])
-        G = sum((_a(t.Ybar[j, c]) ** 2 for j in range(6)), arb(0)).sqrt() * zeta
-        L = sum((_a(t.Ybar[j, c]) * (a + _a(g.epsilon) * _a(g.KP1[j]) * v[j]) for j in range(6)), arb(0))
-        L += zeta * sum((sum((_a(t.DY[m, j, c]) * v[m] for m in range(6)), arb(0)) ** 2 for j in range(6)), arb(0)).sqrt()
-        cancel = (T**2 * (gam * G**2 + width * L) / 2, T * G * width)
+        G, L = GL[c]
+        Gn = G + _a(E[c])  # the update reads g_c + e_c
+        cancel = (T**2 * (gam * Gn**2 + width * L) / 2 + T * width * _a(E[c]), T * Gn * width)
         plain = (T * G * width, width**2 / (2 * gam))
         if ball_upper(N * cancel[0] + cancel[1]) <= ball_upper(N * plain[0] + plain[1]):
             per[c], once[c], choice = ball_upper(cancel[0]), ball_upper(cancel[1]), "A"
@@ -346,15 +424,24 @@ class SampledLevel:
         }
 
 
-def sampled_level(gains: BoundedGains, tube: TubeConstants, V0: float, period: float, duration: float) -> SampledLevel:
+def sampled_level(gains: BoundedGains, tube: TubeConstants, V0: float, period: float, duration: float,
+                  law_error=None, update_error=None) -> SampledLevel:
     """The proven ``V_s`` of the sampled loop at ``period`` [s] over ``[0, duration]`` on ``tube`` (module docstring).
 
     ``V0`` is a proven upper bound of V(0) [J]. The tube is invariant over [0, duration] iff
-    ``V_s < tube.level`` (:attr:`SampledLevel.holds`)."""
+    ``V_s < tube.level`` (:attr:`SampledLevel.holds`). ``law_error`` (6,) [N, N m] and ``update_error`` (3,) bound
+    the applied law's and the update's errors from bounded sensor noise (:mod:`.noise`; none by default).
+
+    Raises
+    ------
+    ValidationError
+        When ``law_error`` or ``update_error`` is not 6 (3) finite numbers >= 0.
+    """
+    law_error, update_error = error_bound("law_error", law_error, 6), error_bound("update_error", update_error, 3)
     N = int(math.floor(duration / period)) + 1
-    a = acceleration_bound(gains, tube, period)
-    H = hold_integral(gains, tube, a, period)
-    per, once, how = adaptation_terms(gains, tube, a, period, N)
+    a = acceleration_bound(gains, tube, period, law_error)
+    H = hold_integral(gains, tube, a, period, law_error=law_error)
+    per, once, how = adaptation_terms(gains, tube, a, period, N, update_error)
     E = _a(V0) + arb(N) * (_a(H) + sum((_a(x) for x in per), arb(0))) + sum((_a(x) for x in once), arb(0))
     total = (E.sqrt() + _a(tube.disturbance) / arb(2).sqrt()) ** 2
     dist = ball_upper(total - E)
@@ -364,7 +451,15 @@ def sampled_level(gains: BoundedGains, tube: TubeConstants, V0: float, period: f
 
 
 def largest_period(
-    gains: BoundedGains, tube: TubeConstants, V0: float, duration: float, period: float, steps: tuple = PERIOD_STEPS
+    gains: BoundedGains,
+    tube: TubeConstants,
+    V0: float,
+    duration: float,
+    period: float,
+    steps: tuple = PERIOD_STEPS,
+    also=None,
+    law_error=None,
+    update_error=None,
 ) -> tuple[float, float]:
     """The largest control period [s] found for which the tube closes, and the search's relative resolution.
 
@@ -373,9 +468,14 @@ def largest_period(
     ``steps[0]`` times) until one closes, or doubles (up to ``steps[1]`` times) while they close, then
     bisects (``steps[2]`` times) on the logarithm between the last that closes and the first that does
     not. Returns ``(nan, nan)`` when no period tried closes, and ``(p, inf)`` when the doublings never
-    failed (p then is only a lower bound).
+    failed (p then is only a lower bound). ``also`` (optional, a function of the period returning a bool) is
+    another proof of the same tube at that period (the decay link of :mod:`.decay`): a period closes when
+    either holds. ``law_error``, ``update_error``: as for :func:`sampled_level`.
     """
-    ok = lambda p: sampled_level(gains, tube, V0, p, duration).holds  # noqa: E731
+    def ok(p: float) -> bool:
+        return (sampled_level(gains, tube, V0, p, duration, law_error, update_error).holds
+                or (also is not None and bool(also(p))))
+
     lo = hi = float(period)
     if ok(lo):
         for _ in range(steps[1]):

@@ -192,9 +192,9 @@ def _print_envelopes(out, sc, envelopes) -> None:
     """The certified envelope of each controller: its links, constants and verdict."""
     import numpy as np
 
-    out.print(
-        f"[bold]{escape(sc.name)}[/]: q_d = {_numbers(sc.qd)}, q0 = {_numbers(sc.q0)} \\[m, rad]; limit {sc.force_limit:.6g} N"
-    )
+    kind = escape(str(sc.reference_description.get("type")))
+    target = f"q_d(t) the {kind} reference" if sc.tracking else f"q_d = {_numbers(sc.qd)}"
+    out.print(f"[bold]{escape(sc.name)}[/]: {target}, q0 = {_numbers(sc.q0)} \\[m, rad]; limit {sc.force_limit:.6g} N")
     for e in envelopes:
         if e.iterations == 0:  # refused by the assumptions link: no region, nothing proven
             out.print(f"[bold]{escape(e.controller)}[/]: nothing proven (the scenario breaks the chain's assumptions)")
@@ -210,8 +210,15 @@ def _print_envelopes(out, sc, envelopes) -> None:
                 if np.isnan(e.xi_chi)
                 else (f"proven xi_chi <= {e.xi_chi:.6g}" if np.isfinite(e.xi_chi) else "xi_chi not proven finite")
             )
+            # along a reference R is the tube's boxes around the path: q_d(t) +- w over each window of time
+            where = (
+                f"R = q_d(t) +- {_numbers(e.path.windows[0].region[1] - e.path.windows[0].bounds.upper[0])} over "
+                f"{len(e.path.windows)} window(s) of [0, {e.duration:g}] s"
+                if e.path is not None
+                else f"R = q_d +- {_numbers(e.region[1] - e.qd)}"
+            )
             out.print(
-                f"[bold]{escape(e.controller)}[/]: region R = q_d +- {_numbers(e.region[1] - e.qd)} after {e.iterations} "
+                f"[bold]{escape(e.controller)}[/]: region {where} after {e.iterations} "
                 f"iteration(s), {e.seconds:.1f} s; {mass}, {xi}"
             )
         for link in e.links:

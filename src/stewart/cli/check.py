@@ -80,12 +80,22 @@ def _print_check(out, rep: dict) -> None:
     import numpy as np
 
     p = rep["path"]
-    out.print(f"[bold]{escape(rep['scenario'])}[/]: straight path q0 -> q_d")
+    ref = rep.get("reference_path")  # along a reference: the approach q0 -> q_d(0), then q_d(t)
+    out.print(f"[bold]{escape(rep['scenario'])}[/]: straight path q0 -> " + ("q_d(0)" if ref else "q_d"))
     if p["crosses_singularity"]:
         for s, q in zip(p["crossings_s"], p["crossings_q"]):
             out.print(f"  [red]crosses a singularity[/] (det J = 0) at s = {s:.4f}, q = {_vector(q)}")
     else:
         out.print(f"  no singular crossing; worst cond_2(J) = {p['worst_cond']:.4g} at s = {p['worst_s']:.3f}")
+    if ref:
+        out.print(f"the reference q_d(t), {ref['samples']} samples over [0, duration]")
+        for t, q in zip(ref["crossings_t"], ref["crossings_q"]):
+            out.print(f"  [red]crosses a singularity[/] (det J = 0) at t = {t:.4g} s, q = {_vector(q)}")
+        if not ref["crosses_singularity"]:
+            out.print(f"  no singular crossing; worst cond_2(J) = {ref['worst_cond']:.4g} at t = {ref['worst_t']:.4g} s")
+        scope = rep.get("theorem1_scope", {})
+        for text in scope.get("not_covered", [])[:1]:  # Theorem 1 is not evaluated: say why, once
+            out.print(f"  [yellow]{escape(text)}[/]", highlight=False)
     # the path lies in the region box: a crossing makes the bounds along it and over the box unbounded
     singular_q = p["crossings_q"][0] if p["crosses_singularity"] else None
     limit = rep["force_limit"]
@@ -111,6 +121,8 @@ def _print_check(out, rep: dict) -> None:
             f"{limit:.4g} N"
         )
         out.print(f"  bound (39) at q0 {b['at_q0_bound39']:.4g} N, row-wise {b['at_q0_rowwise_max']:.4g} N")
+        if b.get("feedforward"):
+            out.print(f"  with the feedforward: {escape(_once(b['feedforward'], seen))}", highlight=False)
         path_text = unbounded(b["path_bound39_max"], b["path_rowwise_max"], at=singular_q)
         out.print(
             "  along the path: (39) and row-wise " + path_text

@@ -50,6 +50,16 @@ def design(
         "--box",
         help="LOWER UPPER, six numbers each [m, rad]: the region the envelope is proven over (default: its own choice).",
     ),
+    transient: float | None = typer.Option(
+        None,
+        "--transient",
+        help="With a [task.reference]: measure the tracking errors over t >= SECONDS (default: task.transient).",
+    ),
+    objective: str | None = typer.Option(
+        None,
+        "--objective",
+        help="With a [task.reference]: the error minimised per unit group, rms (default) or max, after --transient.",
+    ),
     force: bool = typer.Option(False, "--force", help=FORCE_FOLDER_HELP),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show the progress bar."),
     sets: list[str] | None = sets_option(),
@@ -76,6 +86,8 @@ def design(
             box=region,
             force=force,
             sets=tuple(sets or ()),
+            transient=transient,
+            objective=objective,
         )
         with progress_bar(console, progress) as bar:
             res = run_design(scenario, out, opts, progress=bar)

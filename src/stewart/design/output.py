@@ -18,6 +18,7 @@ __all__ = [
     "TRIAL_COLUMNS",
     "designed_toml",
     "pareto_front",
+    "tracking_rows",
     "trial_rows",
     "write_design_json",
     "write_pareto",
@@ -47,6 +48,29 @@ def trial_rows(trials, param_names: list[str]) -> list[dict]:
     return rows
 
 
+def tracking_rows(trials, param_names: list[str]) -> list[dict]:
+    """One dict per trial of a tracking design (every state), ordered by trial number: the searched values,
+    the per-axis errors (``rms_<axis>_<unit>``, ``max_<axis>_<unit>``: worst over the plants, after the
+    transient), the peak commanded force and the certificate's numbers (:data:`.tracking.TRACKING_COLUMNS`);
+    ``axes`` keeps the per-axis record (:meth:`.tracking.TrackingOutcome.attrs`) for ``design.json``."""
+    rows = []
+    for t in sorted(trials, key=lambda t: t.number):
+        a = t.user_attrs
+        viol = a.get("violation")
+        row = {"number": t.number, "state": t.state.name}
+        row.update({k: t.params.get(k) for k in param_names})
+        for axis, rec in a.get("axes", {}).items():
+            row[f"rms_{axis}_{rec['unit']}"] = rec["rms"]
+            row[f"max_{axis}_{rec['unit']}"] = rec["max_abs"]
+        row.update({key: a.get(key) for key in ("peak_force_N", "error_in_tolerances", "settled", "settling_time_s",
+                                                "continuous_certified", "certified", "failed_link", "verdict")})
+        row.update({"force_bound_N": a.get("force_bound"), "violation": viol,
+                    "feasible": None if viol is None else bool(viol <= 0),
+                    "run_statuses": ";".join(a.get("statuses", [])), "axes": a.get("axes")})
+        rows.append(row)
+    return rows
+
+
 def _cell(v) -> str:
     if v is None:
         return ""
@@ -57,9 +81,10 @@ def _cell(v) -> str:
     return str(v)
 
 
-def write_trials(rows: list[dict], param_names: list[str], path: Path) -> None:
-    """``trials.csv``: number, state, the parameters, then :data:`TRIAL_COLUMNS`."""
-    cols = ["number", "state", *param_names, *TRIAL_COLUMNS]
+def write_trials(rows: list[dict], param_names: list[str], path: Path, columns=TRIAL_COLUMNS) -> None:
+    """``trials.csv``: number, state, the parameters, then ``columns`` (:data:`TRIAL_COLUMNS` for a set point,
+    :data:`.tracking.TRACKING_COLUMNS` along a reference)."""
+    cols = ["number", "state", *param_names, *columns]
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(cols)
@@ -79,19 +104,21 @@ def pareto_front(points: np.ndarray) -> np.ndarray:
     return np.array(front, dtype=int)
 
 
-def write_pareto(rows: list[dict], force_limit: float, chosen: int | None, path: Path, title: str) -> None:
-    """``pareto.png``: the continuous-time envelope's certified force bound against settling time,
-    feasible and infeasible trials marked, the feasible Pareto front drawn, the chosen trial starred."""
+def write_pareto(rows: list[dict], force_limit: float, chosen: int | None, path: Path, title: str,
+                 x_key: str = "settling_time_s", x_label: str = "settling time, worst plant [s]") -> None:
+    """``pareto.png``: the continuous-time envelope's certified force bound against ``x_key`` (settling time;
+    along a reference the error in tolerances), feasible and infeasible trials marked, the feasible Pareto
+    front drawn, the chosen trial starred."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    done = [r for r in rows if r["state"] == "COMPLETE" and r["settling_time_s"] is not None]
+    done = [r for r in rows if r["state"] == "COMPLETE" and r.get(x_key) is not None]
     fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
     cap = 100 * force_limit
     styles = ((False, {"marker": "x", "color": "tab:red", "label": "infeasible (continuous-time loop not certified)"}),
               (True, {"marker": "o", "color": "tab:green", "label": "feasible (continuous-time loop (23) certified)"}))
     for feasible, style in styles:
-        pts = [(r["settling_time_s"], min(r["force_bound_N"] if r["force_bound_N"] is not None else cap, cap))
+        pts = [(r[x_key], min(r["force_bound_N"] if r["force_bound_N"] is not None else cap, cap))
                for r in done if bool(r["feasible"]) == feasible]
         if pts:
             p = np.array(pts)
@@ -101,11 +128,11 @@ def write_pareto(rows: list[dict], force_limit: float, chosen: int | None, path:
                 ax.step(p[f, 0], p[f, 1], where="post", color="tab:green", lw=1, label="Pareto front (feasible)")
     if chosen is not None:
         r = next(r for r in rows if r["number"] == chosen)
-        ax.scatter([r["settling_time_s"]], [r["force_bound_N"]], marker="*", s=220, color="gold", edgecolor="k",
+        ax.scatter([r[x_key]], [r["force_bound_N"]], marker="*", s=220, color="gold", edgecolor="k",
                    zorder=5, label=f"chosen (trial {chosen})")
     ax.axhline(force_limit, color="k", ls="--", lw=1, label=f"force limit {force_limit:.3g} N")
     ax.set_yscale("log")
-    ax.set_xlabel("settling time, worst plant [s]")
+    ax.set_xlabel(x_label)
     ax.set_ylabel("force bound certified for the continuous-time loop [N]\n(unbounded: drawn at 100 x limit)")
     ax.set_title(title)
     ax.legend(fontsize=8, loc="best")

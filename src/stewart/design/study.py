@@ -28,9 +28,10 @@ import numpy as np
 
 from .._internal.executor import ProcessPool, raise_if_died
 from ..simulation import Scenario
-from .objective import constraints, evaluate, plant_scenarios, tolerance
+from .objective import TOL_FRACTION, constraints, evaluate, plant_scenarios, tolerance
 from .space import search_space
 from .storage import complete_count, open_storage, open_study, quiet_optuna
+from .tracking import ERROR_PENALTY, evaluate_tracking, reference_scale, tracking_tolerance
 
 __all__ = [
     "N_STARTUP",
@@ -68,6 +69,10 @@ class DesignJob:
         Factor of the search space (:func:`stewart.design.space.search_space`).
     box : (lower, upper) of ndarray, shape (6,), or None
         The region R the envelope's constants are proven over [m, rad]; None: DesignRegion's default.
+    transient : float [s]
+        Along a reference: the errors are measured over ``t >= transient`` (:mod:`.tracking`).
+    objective : str
+        Along a reference: ``"rms"`` or ``"max"`` (:data:`.tracking.TRACKING_OBJECTIVES`).
     """
 
     scenario: Scenario
@@ -78,6 +83,8 @@ class DesignJob:
     draws: np.ndarray
     span: float
     box: tuple | None = None
+    transient: float = 0.0
+    objective: str = "rms"
 
 
 def build_region(scenario: Scenario, controller: str, box: tuple | None = None):
@@ -99,24 +106,40 @@ def _region(job: DesignJob):
 
 
 class _Objective:
-    """Optuna's objective: suggest, measure, record the envelope's numbers as user attributes."""
+    """Optuna's objective: suggest, measure, record the envelope's numbers as user attributes.
+
+    Along a reference (``job.scenario.tracking``) the measure is :func:`.tracking.evaluate_tracking`: the
+    per-axis errors after the transient, the peak commanded force, the tracking certificate as constraint."""
 
     def __init__(self, job: DesignJob, region):
         self.space = search_space(job.scenario, job.controller, job.span)
         self.spec = job.scenario.controller(job.controller)
         self.scenarios = plant_scenarios(job.scenario, job.draws)
-        self.tol = tolerance(job.scenario)  # per axis [m, m, m, rad, rad, rad], as the study records it
+        self.job = job
+        if job.scenario.tracking:
+            self.tol = tracking_tolerance(job.scenario)
+            # a run that ends early scores ERROR_PENALTY times the error of a platform left at q0 (at least
+            # that of the tolerance's own scale, for an axis the path does not move)
+            self.penalty = ERROR_PENALTY * np.maximum(reference_scale(job.scenario), self.tol / TOL_FRACTION)
+        else:
+            self.tol = tolerance(job.scenario)  # per axis [m, m, m, rad, rad, rad], as the study records it
         self.region = region
         self.set_constraint = set_constraint_supported()
 
     def __call__(self, trial):
         values = self.space.suggest(trial)
-        out = evaluate(self.scenarios, self.spec, self.space, values, self.region, axis_tolerance=self.tol)
+        if self.job.scenario.tracking:
+            out = evaluate_tracking(self.scenarios, self.spec, self.space, values, self.tol, self.job.transient,
+                                    self.penalty, self.job.objective)
+            result = out.values(self.job.objective)
+        else:
+            out = evaluate(self.scenarios, self.spec, self.space, values, self.region, axis_tolerance=self.tol)
+            result = out.values
         for key, value in out.attrs().items():
             trial.set_user_attr(key, value)
         if self.set_constraint:
             trial.set_constraint(CONSTRAINT_KEY, out.violation)
-        return out.values
+        return result
 
 
 def set_constraint_supported() -> bool:
@@ -147,7 +170,7 @@ def optimize_chunk(job: DesignJob, n_trials: int, seed: int, callback: Callable 
     quiet_optuna()
     storage = open_storage(job.storage, recheck=False)  # the leading process checked and made it
     study = open_study(storage, job.study_name, make_sampler(seed))
-    objective = _Objective(job, region if region is not None else _region(job))
+    objective = _Objective(job, region if region is not None or job.scenario.tracking else _region(job))
     callbacks = [optuna.study.MaxTrialsCallback(job.total, states=(optuna.trial.TrialState.COMPLETE,))]
     if callback is not None:
         callbacks.append(lambda st, tr: callback(complete_count(st)))
@@ -192,7 +215,8 @@ def run_study(job: DesignJob, done: int, workers: int, seed: int, client=None,
         return done
     # the gain-free proofs are made once, here, and shipped to every worker (pickled): seconds of
     # ball arithmetic per worker saved, and no two workers proving the same region at once
-    region = region if region is not None else _region(job)
+    # (along a reference each trial proves its own certificate: there is no gain-free part)
+    region = region if region is not None or job.scenario.tracking else _region(job)
     if client is not None:
         n = max(1, sum(client.nthreads().values()))
         parts = shares(remaining, n)

@@ -7,6 +7,7 @@ Layout::
     preset = "mathworks"            # or file = "my_plant.toml"
     # overrides of the nominal model (both the controllers' model and the plant):
     # m_top, m_lower, m_upper, home_height
+    m_top_range = [1095.2, 1338.6]  # optional: the payload's range [kg], holding the plant's m_top (certify covers it)
     [plant.actual]                  # optional mismatch: the plant's true masses differ
     m_top = 1416.9
     [task]
@@ -36,8 +37,9 @@ Layout::
     stop_error = 10.0               # optional stop condition on max |q - q_d| [m or rad]
     [sensor]                        # optional, seeded
     measure = "pose"                # or "legs": leg lengths and rates, q by forward kinematics
-    noise_q = 0.0                   # std of additive noise on q [m, rad] (legs: on L [m]), scalar or six
-    noise_qdot = 0.0                # std on q' (legs: on L' [m/s])
+    noise_q = 0.0                   # additive noise on q [m, rad] (legs: on L [m]), scalar or six: std or amplitude
+    noise_qdot = 0.0                # the same on q' (legs: on L' [m/s])
+    noise_distribution = "gaussian" # or "uniform": each sample's noise uniform on [-a, a], a = noise_q, noise_qdot
     bias_q = 0.0                    # constant offsets, same units
     bias_qdot = 0.0
     stale_start = 1.0               # from this time [s] the sensor repeats one sample ...

@@ -80,6 +80,12 @@ class _Plant(_Masses):
         "analytic", description="The simulated plant: the task-space model (analytic) or the MuJoCo multibody model (mujoco)."
     )
     actual: _Masses | None = Field(None, description="The simulated plant's true masses, when they differ.")
+    m_top_range: Annotated[list[float], Field(min_length=2, max_length=2)] | None = Field(
+        None,
+        description="The payload's range [low, high] [kg]: the moving platform's true mass may be anywhere in it "
+        "(0 < low <= high, holding the simulated plant's m_top). A run simulates the plant's m_top; stewart "
+        "certify proves its certificate for every mass of the range. Unset: the plant's masses are exact.",
+    )
 
     @model_validator(mode="after")
     def _one_source(self):
@@ -166,8 +172,19 @@ class _Sensor(_Strict):
     measure: Literal["pose", "legs"] = Field(
         "pose", description="pose: q and q'; legs: leg lengths and rates, q by forward kinematics."
     )
-    noise_q: Gain6 = Field(0.0, description="Standard deviation of additive noise on q [m, rad] (legs: on L [m]), >= 0.")
-    noise_qdot: Gain6 = Field(0.0, description="Standard deviation on q' [m/s, rad/s] (legs: on L' [m/s]), >= 0.")
+    noise_q: Gain6 = Field(
+        0.0,
+        description="Additive noise on q [m, rad] (legs: on L [m]), >= 0: its standard deviation (gaussian) or its "
+        "amplitude a (uniform on [-a, a]).",
+    )
+    noise_qdot: Gain6 = Field(
+        0.0, description="Additive noise on q' [m/s, rad/s] (legs: on L' [m/s]), >= 0: as noise_q, a deviation or an amplitude."
+    )
+    noise_distribution: Literal["gaussian", "uniform"] = Field(
+        "gaussian",
+        description="gaussian: each sample's noise is normal with the deviation noise_q, noise_qdot (unbounded: no "
+        "certificate covers it); uniform: uniform on [-a, a] with a = noise_q, noise_qdot.",
+    )
     bias_q: Gain6 = Field(0.0, description="Constant offset on q (legs: on L), same units.")
     bias_qdot: Gain6 = Field(0.0, description="Constant offset on q' (legs: on L'), same units.")
     stale_start: float | None = Field(

@@ -142,6 +142,7 @@ def scenario_from_dict(
             sen.seed,
             sen.stale_start,
             sen.stale_periods,
+            sen.noise_distribution,
         ),
         source,
     )
@@ -168,6 +169,7 @@ def scenario_from_dict(
         stops=stop_rules,
         source=source,
         input_files=tuple(inputs),
+        m_top_range=None if f.plant.m_top_range is None else tuple(f.plant.m_top_range),
     )
     check_in_run(sc)
     return sc

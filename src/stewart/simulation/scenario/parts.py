@@ -38,7 +38,10 @@ from .values import (
     vector,
 )
 
-__all__ = ["Task", "Sensor", "Actuators", "ActuatorFault", "Disturbance", "Integration", "Stops"]
+__all__ = ["Task", "Sensor", "Actuators", "ActuatorFault", "Disturbance", "Integration", "Stops", "NOISE_DISTRIBUTIONS"]
+
+#: The sensor noise's distributions (``sensor.noise_distribution``); the first is the default.
+NOISE_DISTRIBUTIONS = ("gaussian", "uniform")
 
 
 def _zeros() -> np.ndarray:
@@ -151,7 +154,9 @@ class Sensor(_Value):
     measure : {"pose", "legs"}
         ``"pose"``: q, q' measured; ``"legs"``: L, L' measured, q by forward kinematics.
     noise_q, noise_qdot : ndarray, shape (6,)
-        Standard deviations of the seeded additive noise [m, rad], [m/s, rad/s] (legs: [m], [m/s]).
+        The seeded additive noise [m, rad], [m/s, rad/s] (legs: [m], [m/s]): standard deviations
+        (``noise_distribution = "gaussian"``) or amplitudes a, each sample's noise uniform on [-a, a]
+        (``"uniform"``).
     bias_q, bias_qdot : ndarray, shape (6,)
         Constant offsets, same units.
     seed : int
@@ -160,6 +165,8 @@ class Sensor(_Value):
         From this time the sensor repeats one sample ...
     stale_periods : int
         ... for this many control periods.
+    noise_distribution : {"gaussian", "uniform"}
+        The noise's distribution; Gaussian noise is unbounded, uniform noise stays within its amplitude.
     """
 
     measure: str = "pose"
@@ -170,12 +177,15 @@ class Sensor(_Value):
     seed: int = 0
     stale_start: float | None = None
     stale_periods: int = 0
+    noise_distribution: str = "gaussian"
 
     def __post_init__(self):
         set_ = _setter(self)
         choice("sensor.measure", self.measure, ("pose", "legs"))
+        choice("sensor.noise_distribution", self.noise_distribution, NOISE_DISTRIBUTIONS)
         for key in ("noise_q", "noise_qdot"):
-            set_(key, six(f"sensor.{key}", getattr(self, key), "standard deviations", nonnegative=True))
+            what = "standard deviations" if self.noise_distribution == "gaussian" else "amplitudes"
+            set_(key, six(f"sensor.{key}", getattr(self, key), what, nonnegative=True))
         for key in ("bias_q", "bias_qdot"):
             set_(key, six(f"sensor.{key}", getattr(self, key), "offsets"))
         set_("seed", count("sensor.seed", self.seed, 0, MAX_SEED))
@@ -186,7 +196,8 @@ class Sensor(_Value):
     def for_loop(self, rows: int, control_period: float):
         """The loop's :class:`stewart._jit.loop_types.Sensor` for a run of ``rows`` samples.
 
-        ``noise`` (rows, 12) is the seeded Gaussian noise plus the bias on [q, q'] (legs: [L, L']);
+        ``noise`` (rows, 12) is the seeded noise plus the bias on [q, q'] (legs: [L, L']): Gaussian with
+        the deviations ``noise_q``, ``noise_qdot``, or uniform on ``[-a, a]`` with those amplitudes;
         ``SRC`` (rows,) the sample each row reports (its own, or the stale one).
         """
         from ..._jit.loop_types import Sensor as LoopSensor
@@ -195,6 +206,9 @@ class Sensor(_Value):
         bias = np.concatenate([self.bias_q, self.bias_qdot])
         if not np.any(sigma > 0):
             noise = np.zeros((rows, 12)) + bias
+        elif self.noise_distribution == "uniform":
+            # u in [-1, 1) and a >= 0: the rounded product u a stays in [-a, a] (rounding is monotone, 1 a = a)
+            noise = np.random.default_rng(self.seed).uniform(-1.0, 1.0, (rows, 12)) * sigma + bias
         else:
             noise = np.random.default_rng(self.seed).standard_normal((rows, 12)) * sigma + bias
         src = np.arange(rows, dtype=np.int64)

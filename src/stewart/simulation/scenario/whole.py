@@ -11,14 +11,18 @@ them too: ``replace(sc, duration=0.5)`` builds a new task with that duration (va
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..._internal.names import check_name
 from ...errors import ValidationError
 from ...platform import Platform
+from ...platform.bodies import MAX_MAGNITUDE, MIN_MAGNITUDE
 from .consistency import check_controllers, check_timing
 from .controllers import ControllerSpec
 from .parts import Actuators, Disturbance, Integration, Sensor, Stops, Task
@@ -76,6 +80,10 @@ class Scenario:
         The files this scenario was read from: its TOML file, ``plant.file`` and the reference
         table (as the scenario named them after any ``--set``, made absolute). No output may
         replace them.
+    m_top_range : (float, float) or None
+        ``[plant] m_top_range``: the payload's range [kg], the true top mass anywhere in
+        ``[low, high]`` (it holds ``plant``'s, the one a run simulates); the certificate covers every
+        mass of it. None: the plant's masses are exact.
 
     Every field of a part is also an attribute of the Scenario under its flat name
     (:data:`FLAT_NAMES`), and a keyword of the constructor and of ``dataclasses.replace``: a flat
@@ -95,6 +103,7 @@ class Scenario:
     stops: Stops
     source: str | None
     input_files: tuple[Path, ...]
+    m_top_range: tuple[float, float] | None
 
     # the flat names: task
     q0 = _Forward("task")  #: (6,) [m, rad]
@@ -114,6 +123,7 @@ class Scenario:
     seed = _Forward("sensor")
     stale_start = _Forward("sensor")
     stale_periods = _Forward("sensor")
+    noise_distribution = _Forward("sensor")
     # actuators
     force_limit = _Forward("actuators")  #: [N]
     actuator_bandwidth = _Forward("actuators", "bandwidth")  #: [Hz] or None
@@ -146,6 +156,7 @@ class Scenario:
         stops: Stops | None = None,
         source: str | None = None,
         input_files: tuple[Path, ...] = (),
+        m_top_range: tuple[float, float] | None = None,
         **flat: Any,
     ):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen)
@@ -169,6 +180,7 @@ class Scenario:
             set_("disturbances", tuple(disturbances) if isinstance(disturbances, list) else disturbances)
             set_("source", source)
             set_("input_files", input_files)
+            set_("m_top_range", m_top_range)
             self._check()
         except ValidationError as err:
             if err.source is not None or source is None:
@@ -189,6 +201,8 @@ class Scenario:
         if not (isinstance(files, (tuple, list)) and all(isinstance(f, (str, os.PathLike)) for f in files)):
             raise ValidationError("input_files", files, "a tuple of file paths")
         object.__setattr__(self, "input_files", tuple(dict.fromkeys(Path(os.path.abspath(f)) for f in files)))
+        if self.m_top_range is not None:
+            object.__setattr__(self, "m_top_range", _payload_range(self.m_top_range, self.plant.top.mass))
 
     @property
     def n_steps(self) -> int:
@@ -238,6 +252,30 @@ class Scenario:
 
     def without_disturbances(self) -> "Scenario":
         return replace(self, disturbances=())
+
+
+def _payload_range(value, m_top: float) -> tuple[float, float]:
+    """``plant.m_top_range`` as two floats ``(low, high)`` [kg]: finite masses, ``low <= high``, holding the
+    simulated plant's ``m_top`` [kg] (the range is about the plant a run simulates, so it must hold it)."""
+    allowed = f"a pair [low, high] of finite masses [kg] with {MIN_MAGNITUDE:.4g} <= low <= high <= {MAX_MAGNITUDE:g}"
+    items = list(value) if isinstance(value, (tuple, list, np.ndarray)) else []
+    # booleans and text are not masses (numpy would read (True, 2.0) as (1.0, 2.0))
+    if len(items) != 2 or not all(isinstance(m, (int, float, np.integer, np.floating)) and not isinstance(m, (bool, np.bool_))
+                                  for m in items):
+        raise ValidationError("plant.m_top_range", value, allowed)
+    low, high = float(items[0]), float(items[1])
+    if not (math.isfinite(low) and math.isfinite(high)):
+        raise ValidationError("plant.m_top_range", [low, high], allowed)
+    if not MIN_MAGNITUDE <= low:
+        raise ValidationError("plant.m_top_range", [low, high], f"{allowed} (found low = {low:g} kg)")
+    if not high <= MAX_MAGNITUDE:
+        raise ValidationError("plant.m_top_range", [low, high], f"{allowed} (found high = {high:g} kg)")
+    if not low <= high:
+        raise ValidationError("plant.m_top_range", [low, high], f"{allowed} (found low = {low:g} kg above high = {high:g} kg)")
+    if not low <= m_top <= high:
+        raise ValidationError("plant.m_top_range", [low, high],
+                              f"a range that holds the simulated plant's m_top = {m_top:g} kg (the mass a run uses)")
+    return low, high
 
 
 #: Each flat name of a Scenario -> (the part holding it, its name there).

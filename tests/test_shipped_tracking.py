@@ -1,0 +1,132 @@
+"""The two shipped tracking scenarios, `simulator` and `paper-planned`: they load with the task their opening
+comments state, `stewart list` shows them, a short run of each controller completes, the simulator platform's
+geometry is the one its file states, and its legs stay inside their stroke over the whole reference (checked
+with an independent inverse kinematics, not a run). The list's descriptions: test_shipped.py."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+from typer.testing import CliRunner
+
+from stewart.cli import app
+from stewart.kinematics import leg_lengths
+from stewart.platform.toml_file import platform_to_dict
+from stewart.simulation import load_scenario, simulate
+
+runner = CliRunner()
+
+#: The simulator's stated numbers: joint circles [m], stroke about its mid length [m], the moving mass [kg].
+BASE_RADIUS, TOP_RADIUS, HALF_STROKE, MOVING_MASS = 1.5, 1.0, 0.35, 800.0
+#: The simulator's motion: a 0.5 Hz heave of 0.1 m and a 0.2 Hz pitch (about y, gamma) of 5 deg.
+HEAVE, HEAVE_HZ, PITCH, PITCH_HZ = 0.1, 0.5, np.deg2rad(5.0), 0.2
+#: `paper`'s start and set point [m, rad], and the planned move's length [s].
+PAPER_Q0 = np.array([0.6, 0.4, 1.2, 0.4, 1.0, 0.0])
+PAPER_QD = np.array([0.3, 0.2, 0.6, 0.2, 0.5, 1.0])
+MOVE = 4.0
+
+
+@pytest.fixture(scope="module")
+def simulator():
+    return load_scenario("simulator")
+
+
+@pytest.fixture(scope="module")
+def planned():
+    return load_scenario("paper-planned")
+
+
+def _independent_leg_lengths(platform, q):
+    """|p + R a_i - b_i| per leg, shape (n, 6) [m], for poses q (n, 6): p = (X, Y, h0 + Z) and
+    R = Ry(gamma) Rx(beta) Rz(delta) (docs/model.md) by scipy's intrinsic y-x-z Euler angles."""
+    rot = Rotation.from_euler("YXZ", np.column_stack([q[:, 4], q[:, 3], q[:, 5]])).as_matrix()  # (n, 3, 3)
+    p = q[:, :3] + np.array([0.0, 0.0, platform.home_height])
+    tops = p[:, None, :] + np.einsum("njk,ik->nij", rot, platform.top_points)  # (n, 6, 3)
+    return np.linalg.norm(tops - platform.base_points[None], axis=2)
+
+
+def test_the_simulator_platform_has_its_stated_geometry_masses_and_stroke(simulator):
+    p = simulator.plant
+    np.testing.assert_allclose(np.linalg.norm(p.base_points[:, :2], axis=1), BASE_RADIUS, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(p.top_points[:, :2], axis=1), TOP_RADIUS, rtol=0, atol=1e-9)
+    assert np.all(p.base_points[:, 2] == 0.0) and np.all(p.top_points[:, 2] == 0.0)
+    assert p.top.mass == MOVING_MASS and p.force_limit == simulator.force_limit == 2e4
+    low, high = simulator.stroke
+    home = _independent_leg_lengths(p, np.zeros((1, 6)))[0]
+    assert high - low == pytest.approx(2 * HALF_STROKE, abs=1e-12)
+    assert abs((low + high) / 2 - home.mean()) < 1e-3  # the mid length is the home leg length (1.62538 m)
+    assert 30.0 < p.lower_leg.mass + p.upper_leg.mass < 120.0  # a leg of an actuator's mass, not a massless strut
+    assert simulator.m_top_range == pytest.approx((0.9 * MOVING_MASS, 1.1 * MOVING_MASS), rel=1e-12)
+
+
+def test_the_simulator_reference_is_the_stated_heave_and_pitch_from_rest(simulator):
+    t = np.linspace(0.0, simulator.duration, 2001)
+    qd, qd_dot, _ = simulator.reference.evaluate(t)
+    heave = -HEAVE * np.cos(2 * np.pi * HEAVE_HZ * t)  # starts at rest at the bottom of each sine
+    pitch = -PITCH * np.cos(2 * np.pi * PITCH_HZ * t)
+    expected = np.zeros((t.size, 6))
+    expected[:, 2], expected[:, 4] = heave, pitch
+    np.testing.assert_allclose(qd, expected, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(simulator.q0, qd[0], rtol=0, atol=0)
+    assert np.all(simulator.qdot0 == 0.0) and np.abs(qd_dot[0]).max() < 1e-15
+    assert simulator.control_period == 1e-3
+    assert {c.name: (c.type, c.params["feedforward"]) for c in simulator.controllers} == {
+        "TCAC": ("tcac", "reference"),
+        "AC": ("ac", "reference"),
+    }
+
+
+def test_the_simulator_legs_stay_inside_their_stroke_over_the_whole_reference(simulator):
+    """Every 1 ms over the 10 s (the heave's and the pitch's common period), by inverse kinematics
+    written out here, and the package's leg lengths agree with it."""
+    t = np.arange(0.0, simulator.duration + 1e-9, 1e-3)
+    qd = simulator.reference.evaluate(t)[0]
+    lengths = _independent_leg_lengths(simulator.plant, qd)
+    for k in range(0, t.size, 997):
+        np.testing.assert_allclose(leg_lengths(simulator.plant, qd[k]), lengths[k], rtol=0, atol=1e-12)
+    low, high = simulator.stroke
+    assert low + 0.1 < lengths.min() and lengths.max() < high - 0.1  # 0.15 m of margin at either end
+
+
+def test_paper_planned_is_papers_plant_impulse_and_pose_reached_by_a_smooth_move(planned):
+    paper = load_scenario("paper")
+    assert platform_to_dict(planned.plant) == platform_to_dict(paper.plant) and planned.force_limit == paper.force_limit
+    assert [(d.start, d.stop, list(d.force)) for d in planned.disturbances] == [(5.0, 5.01, [5e4] * 6)]
+    assert [(d.stop - d.start, list(d.force)) for d in paper.disturbances] == [(pytest.approx(0.01), [5e4] * 6)]
+    assert planned.m_top_range == pytest.approx((0.9 * 1216.9, 1.1 * 1216.9), rel=1e-12)
+    np.testing.assert_array_equal(planned.q0, PAPER_Q0)
+    assert np.all(planned.qdot0 == 0.0)
+    t = np.linspace(0.0, planned.duration, 7001)
+    qd, qd_dot, _ = planned.reference.evaluate(t)
+    x = np.clip(t / MOVE, 0.0, 1.0)
+    s = 10 * x**3 - 15 * x**4 + 6 * x**5  # the quintic smoothstep, written out
+    np.testing.assert_allclose(qd, PAPER_Q0 + s[:, None] * (PAPER_QD - PAPER_Q0), rtol=0, atol=1e-6)
+    assert np.abs(qd_dot[0]).max() < 1e-4 and np.abs(qd_dot[t >= MOVE + 0.1]).max() < 1e-4  # at rest, then held
+    assert {c.name: c.params["feedforward"] for c in planned.controllers} == {"TCAC": "reference", "AC": "reference"}
+
+
+# the error a short run may reach [m, rad]: the simulator's estimate starts at the plant's masses; paper-planned's
+# at phi_min (1000 kg for 1216.9 kg), as `paper`'s, so the platform sags a little before the estimate catches up
+@pytest.mark.parametrize("name, error", [("simulator", 1e-4), ("paper-planned", 5e-3)])
+@pytest.mark.parametrize("controller", ["TCAC", "AC"])
+def test_a_short_run_completes_on_the_analytic_plant(name, error, controller):
+    sc = load_scenario(name)
+    short = replace(sc, duration=0.05)
+    res = simulate(short, controller)
+    assert res.status == "completed"
+    n = round(short.duration / short.control_period)
+    assert res.table["t"].size in (n, n + 1) and res.table["t"][-1] == pytest.approx(short.duration, abs=sc.control_period)
+    tau = np.column_stack([res.table[f"tau_cmd_{i}"] for i in range(1, 7)])
+    assert np.abs(tau).max() < sc.force_limit
+    e = np.column_stack([res.table[f"e_{a}"] for a in ("X", "Y", "Z", "beta", "gamma", "delta")])
+    assert np.abs(e).max() < error  # it starts on the reference and stays near it
+
+
+def test_stewart_list_shows_both():
+    res = runner.invoke(app, ["list"], env={"COLUMNS": "200"})
+    assert res.exit_code == 0, res.output
+    names = {line.split(None, 1)[0] for line in res.output.splitlines() if line.strip()}
+    assert {"simulator", "paper-planned"} <= names
