@@ -65,6 +65,7 @@ def _V_x(sc, gains, q, qdot):
 
 
 @pytest.mark.parametrize("name", ["AC", "TCAC"])
+@pytest.mark.slow  # about a second or more: out of the quick subset
 def test_the_proven_rate_is_below_every_central_difference_of_V_x_along_the_loop(name):
     sc = load_with_overrides(CERTIFIED)
     gains = build_controller(sc.controller(name)).bound_gains(sc.model)
@@ -172,6 +173,7 @@ def _measured_tube(motion):
     return s, tube, m_bar, xi
 
 
+@pytest.mark.slow  # about a second or more: out of the quick subset
 def test_V_x_along_the_sampled_loop_obeys_the_links_inequality(motion):
     sc, res, gains, periods = motion
     T = sc.control_period
@@ -227,6 +229,7 @@ def _dissipation_kept(sc, gains, rate, q, qdot):
     return float(np.sum(rate.margin * qdot**2 + rate.theta * g.epsilon * g.LP1 * T**2 + g.epsilon * g.LP2 * T * S))
 
 
+@pytest.mark.slow  # about a second or more: out of the quick subset
 def test_hold_errors_along_the_sampled_loop_stay_under_the_state_bound(moving):
     """The hold error ``J^T(q(t)) tau_k - w(t)`` (w the law at the current state with the held phi_hat_k) along the
     exact motion between samples, against :func:`state_hold_bound` at the same state and the same time s = t - t_k

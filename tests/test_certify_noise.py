@@ -67,6 +67,7 @@ def _draws(qd, gains, seed: int):
 
 
 @pytest.mark.parametrize("name", ["TCAC", "AC"])
+@pytest.mark.slow  # about a second or more: out of the quick subset
 def test_no_noise_draw_beats_the_law_error_bound(setup, name):
     model, gains, qd = setup
     g = gains[name]

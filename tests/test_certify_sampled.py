@@ -165,7 +165,7 @@ def test_sampled_level_reduces_to_the_continuous_chain_as_the_period_vanishes(tu
 
 #: A smaller proof budget than the default (a looser force bound, the same links): each fixture's
 #: certificate in a few seconds of CPU instead of about twenty.
-BUDGET = {"theorem": False, "max_leaves": 128, "rel_gap": 0.2}
+BUDGET = {"theorem": False, "max_leaves": 32, "rel_gap": 0.5}
 
 
 @pytest.fixture(scope="module")

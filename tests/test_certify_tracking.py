@@ -123,6 +123,7 @@ def _poses(lo, hi, n, seed):
     return np.random.default_rng(seed).uniform(lo, hi, size=(n, 6))
 
 
+@pytest.mark.slow  # about a second or more: out of the quick subset
 def test_coriolis_bounds_hold_and_the_identities_they_rest_on(scenario):
     """``||M'(v)|| <= c_M`` and ``||C(q, v) - C(q, v)^T|| <= 2 ||n|| ||v||`` at sampled poses and velocities, and the
     identities of the derivation: ``C(q, a) b = C(q, b) a`` and ``M'(v) = C(q, v) + C(q, v)^T`` (Christoffel C)."""
@@ -201,6 +202,7 @@ def test_V_rate_along_the_loop_is_the_derivations_sum(scenario, name, ff):
 
 
 @pytest.mark.parametrize("ff", [False, True], ids=["none", "reference"])
+@pytest.mark.slow  # about a second or more: out of the quick subset
 def test_the_residual_bound_holds_at_sampled_poses_and_times(scenario, ff):
     """``||ff - M(q) q_d'' - C(q, q_d') q_d'||`` from the NumPy model (``bias_forces`` is the Kane form, not the
     Christoffel one the bound encloses) at poses of the region and times of the window stays under the bound."""
@@ -325,6 +327,7 @@ def test_runs_stay_inside_the_tube_and_under_the_force_bound(certified, control_
     assert np.all(err <= np.asarray(env["radius"])) and tau <= env["force_bound"], (err, tau)
 
 
+@pytest.mark.slow  # about a second or more: out of the quick subset
 def test_a_too_fast_reference_fails_at_a_named_link():
     """The same 5 mm sine at 5 Hz: the reference's share of V's growth swamps the tube; the first failing link is named
     with its numbers, and nothing is claimed for the continuous loop either."""
@@ -350,6 +353,7 @@ def _fast_reference(scenario) -> Sine:
     return Sine(scenario.reference.offset, FAST.amplitude, FAST.omega)
 
 
+@pytest.mark.slow  # about a second or more: out of the quick subset
 def test_the_hold_terms_of_a_reference_hold_at_sampled_times(scenario):
     """What the hold adds along a reference (``reference_hold``), against the NumPy model's feedforward (its Kane bias
     force, not the Christoffel form the bound encloses) at seeded sample times t_k and t_k + s, s in [0, T_c]:
@@ -408,6 +412,7 @@ def tracking_motion():
     return sc, res, gains, periods
 
 
+@pytest.mark.slow  # about a second or more: out of the quick subset
 def test_the_hold_error_along_a_reference_holds_inside_every_period(tracking_motion):
     """The sampled-data link's hold error along a reference, ``|J^T(q(t)) tau_k - w(t)|`` with w(t) the law at the
     current state, time and feedforward (the held phi_hat_k), and the acceleration bound against ``||e''||``, on the
@@ -488,6 +493,7 @@ def test_a_payload_range_whose_end_leaves_the_projection_bounds_is_refused_along
     assert broken == []
 
 
+@pytest.mark.slow  # about a second or more: out of the quick subset
 def test_the_window_constants_hold_at_both_ends_of_a_payload_range(scenario):
     """Over a window of the path and a payload range, m_low, m_bar, xi_chi and the residual bound hold at both ends
     (``numpy.linalg.eigvalsh`` of M and of S at seeded poses and errors, the residual with the end's M), and the
@@ -522,6 +528,7 @@ def test_the_window_constants_hold_at_both_ends_of_a_payload_range(scenario):
 # -- `stewart check` along a reference -------------------------------------------------------------------
 
 
+@pytest.mark.slow  # about a second or more: out of the quick subset
 def test_check_takes_a_reference_and_says_theorem1_is_not_evaluated(tmp_path):
     """`stewart check` on the sine (feedforward on): exit 0; the reference's path is scanned, the force at t = 0 is the
     law's with its feedforward and under the row-wise bound at q0, the bounds along the path add the feedforward,

@@ -244,6 +244,7 @@ def _stand_in_certificate(sampled: bool):
         (True, "designed", 0, "sampled-data, t in [0, duration]"),
     ],
 )
+@pytest.mark.slow  # about a second or more: out of the quick subset
 def test_gains_certified_for_a_loop_are_written_and_the_record_names_that_loop(
     tmp_path, monkeypatch, sampled, status, code, loop
 ):
