@@ -149,8 +149,9 @@ class Tube(_Record):
     units: Units = _field("The unit of each axis of center and radius: m, m, m, rad, rad, rad.")
     t_start: float = _field("The first time the radius holds.", "s")
     t_stop: Number = _field(
-        "The last time the radius holds: the scenario's duration for a certificate of the sampled-data loop, which "
-        "claims nothing after it; null: for every t >= t_start (a certificate of the continuous-time loop (23) alone).",
+        "The last time the radius holds: the scenario's duration for a certificate of the sampled-data loop over "
+        "[0, duration], which claims nothing after it; null: for every t >= t_start (the decay link's certificate of "
+        "the sampled-data loop, or one of the continuous-time loop (23) alone).",
         "s",
     )
 
@@ -299,6 +300,17 @@ class DecayLink(_Record):
     level: Number = _field("The proven level V_u: V_x stays below it for every t >= 0 on the tube; null when not finite.", "J")
     candidate: Number = _field("The level V_c of the tube the link was evaluated on.", "J")
     holds: bool = _field("level < candidate: the tube is invariant for every t >= 0.")
+    hold: str | None = _field(
+        "Which bound of the hold error gave the level: \"tube\" (the tube's worst case) or \"state\" (terms in the "
+        "current state, absorbed into the kept dissipation); null in older documents.",
+        default=None,
+    )
+    absorbed: Number = _field(
+        "With hold \"state\", the proven share nu of the kept dissipation that absorbs the state's terms (the rate is "
+        "then (1 - nu) times `rate`); null otherwise.",
+        "",
+        default=None,
+    )
 
 
 class LinkRecord(_Record):
