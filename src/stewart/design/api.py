@@ -393,15 +393,9 @@ def _finish(scenario_path, data, out, opts, sc, space, rows, url, study_name, to
     else:
         status = "infeasible"
         verdict = ("no trial is certified for the continuous-time loop (23), the search's constraint"
-                   + ("" if closest is None else
-                   f"; the closest, trial {closest['number']} (violation {closest['violation']:.4g}), fails at "
-                   f"{closest['failed_link']}: {closest['verdict']}"))
+                   + _closest_text(closest))
     summary = {
-        "tool": "stewart design", "version": __version__, "scenario": sc.name, "source": str(scenario_path),
-        "overrides": list(opts.sets),
-        "controller": opts.controller, "type": space.type, "status": status, "verdict": verdict,
-        "storage": url, "study_name": study_name, "trials_complete": total, "trials_added": new,
-        "trials_feasible": len(feasible), "trials_total_rows": len(rows),
+        **_record_head(scenario_path, opts, sc, space, status, verdict, url, study_name, total, new, feasible, rows),
         "objectives": list(OBJECTIVE_NAMES), "tolerance": tolerance_record(sc),
         "force_cap_N": FORCE_CAP * sc.force_limit, "force_limit": sc.force_limit,
         "seed": seed, "draws_kg": draws, "space": space.describe(), "box": _box(opts.box, sc),
@@ -468,15 +462,9 @@ def _finish_tracking(scenario_path, data, out, opts, sc, space, rows, url, study
     else:
         status = "infeasible"
         verdict = ("no trial is certified for the continuous-time loop (23) along the reference, the search's constraint"
-                   + ("" if closest is None else
-                      f"; the closest, trial {closest['number']} (violation {closest['violation']:.4g}), fails at "
-                      f"{closest['failed_link']}: {closest['verdict']}"))
+                   + _closest_text(closest))
     summary = {
-        "tool": "stewart design", "version": __version__, "scenario": sc.name, "source": str(scenario_path),
-        "overrides": list(opts.sets),
-        "controller": opts.controller, "type": space.type, "status": status, "verdict": verdict,
-        "storage": url, "study_name": study_name, "trials_complete": total, "trials_added": new,
-        "trials_feasible": len(feasible), "trials_total_rows": len(rows),
+        **_record_head(scenario_path, opts, sc, space, status, verdict, url, study_name, total, new, feasible, rows),
         "reference": sc.reference_description, "transient_s": transient, "objective": kind,
         "objectives": list(TRACKING_OBJECTIVES[kind]),
         "tolerance": {"values": tol.tolist(), "axes": list(AXES), "units": list(AXIS_UNITS),
@@ -496,6 +484,25 @@ def _finish_tracking(scenario_path, data, out, opts, sc, space, rows, url, study
             (tmp / toml_name).write_text(toml_text(written), encoding="utf-8")
     return DesignResult(status, url, study_name, total, new, time.perf_counter() - t0, out, chosen, closest, verdict,
                         files)
+
+
+def _record_head(scenario_path, opts, sc, space, status, verdict, url, study_name, total, new, feasible, rows) -> dict:
+    """The keys that open design.json for a set point and a reference alike (in this order)."""
+    return {
+        "tool": "stewart design", "version": __version__, "scenario": sc.name, "source": str(scenario_path),
+        "overrides": list(opts.sets),
+        "controller": opts.controller, "type": space.type, "status": status, "verdict": verdict,
+        "storage": url, "study_name": study_name, "trials_complete": total, "trials_added": new,
+        "trials_feasible": len(feasible), "trials_total_rows": len(rows),
+    }
+
+
+def _closest_text(closest: dict | None) -> str:
+    """The infeasible verdict's tail: the trial nearest to feasible and its failing link ("" without one)."""
+    if closest is None:
+        return ""
+    return (f"; the closest, trial {closest['number']} (violation {closest['violation']:.4g}), fails at "
+            f"{closest['failed_link']}: {closest['verdict']}")
 
 
 def _or_inf(value) -> float:
