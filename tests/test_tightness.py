@@ -251,3 +251,18 @@ def test_certified_toml_ac_envelope_checked_by_simulation():
     seen = np.max(np.abs(np.column_stack([table[f"tau_cmd_{i}"] for i in range(1, 7)])))
     assert res.plant("analytic").force_ratio == pytest.approx(env.force_bound / seen, rel=1e-15)
     assert res.outside == ()
+
+
+def test_the_figure_never_replaces_a_file_unless_told(tmp_path):
+    """An existing PNG or SVG at the figure's names is refused, naming it, and left as it was; force replaces
+    a regular file, never a folder or a link."""
+    stem = tmp_path / "fig"
+    (tmp_path / "fig.svg").write_bytes(b"mine")
+    with pytest.raises(ValidationError) as err:
+        T.tightness_figure([object()], stem)
+    assert err.value.field == "stem" and "fig.svg" in str(err.value) and "force=True" in str(err.value)
+    assert (tmp_path / "fig.svg").read_bytes() == b"mine" and not (tmp_path / "fig.png").exists()
+    (tmp_path / "fig.png").mkdir()
+    with pytest.raises(ValidationError, match="not a regular file"):
+        T.tightness_figure([object()], stem, force=True)
+    assert (tmp_path / "fig.png").is_dir() and (tmp_path / "fig.svg").read_bytes() == b"mine"

@@ -615,13 +615,14 @@ def measure_tightness(
 _PLANT_COLOR = {"analytic": "C0", "mujoco": "C1"}
 
 
-def tightness_figure(results: Sequence[Tightness], stem) -> list[str]:
+def tightness_figure(results: Sequence[Tightness], stem, force: bool = False) -> list[str]:
     """One figure of a scenario's Monte Carlos: a column per controller; per axis the tube ``r_j`` and the runs'
     errors, and the force bound ``max_i X_i`` and the runs' largest commanded force, over time.
 
     Each panel shades, per plant, the band between the smallest and the largest over the runs of each time
     bucket's largest value, and draws that largest: every run lies under the line. Saved as PNG and SVG
-    (``stem`` with each suffix) with fixed metadata: the same runs give the same bytes.
+    (``stem`` with each suffix) with fixed metadata: the same runs give the same bytes. An existing file at either
+    name is refused (nothing is written) unless ``force``, and never replaced when it is not a regular file.
 
     Returns
     -------
@@ -636,6 +637,13 @@ def tightness_figure(results: Sequence[Tightness], stem) -> list[str]:
     from ..report.plots import AXIS_LABELS
     from ..reproduce.figures import _save
 
+    for suffix in (".png", ".svg"):
+        path = Path(stem).with_suffix(suffix)
+        if path.is_symlink() or (path.exists() and not (force and path.is_file())):
+            what = "a regular file" if path.is_file() and not path.is_symlink() else "something that is not a regular file"
+            raise ValidationError("stem", str(path), f"a new file: {path} is already there ({what}); "
+                                  + ("give force=True to replace it" if path.is_file() and not path.is_symlink()
+                                     else "choose another stem"), "tightness_figure")
     results = list(results)
     if not results or not all(isinstance(r, Tightness) for r in results):
         raise ValidationError("results", results, "a non-empty list of Tightness (measure_tightness)", "tightness_figure")
