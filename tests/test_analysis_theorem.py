@@ -133,3 +133,45 @@ def test_table1_V_M0_matches_its_parts(table1_result, plant):
     np.testing.assert_allclose(n["V_M0"], by_hand, rtol=1e-12)
     np.testing.assert_allclose(c3["rhs"], (1 + np.sqrt(by_hand / (2 * n["m_bar"]))) ** 2, rtol=1e-12)
     np.testing.assert_allclose(c3["lhs"], 4.5e4 / (2 * 500 * n["xi_chi"]), rtol=1e-12)
+
+
+def test_chi_radii_are_the_spectral_radii_of_chi_matrix_pose_by_pose():
+    """The stacked evaluation (all poses' M and complex-step partials at once) against chi_matrix at
+    each pose, on both presets and far from home; a pose where M is not finite gives nan."""
+    from stewart.analysis.theorem import chi_radii
+    gains = table1_gains()
+    rng = np.random.default_rng(7)
+    for platform in (st.presets.mathworks(), st.presets.liu_6_3()):
+        Q = rng.uniform(-0.3, 0.3, (25, 6))
+        radii = chi_radii(platform, gains, Q, PAPER_QD - 0.4)
+        each = [np.abs(np.linalg.eigvalsh(chi_matrix(platform, gains, q, PAPER_QD - 0.4))).max() for q in Q]
+        np.testing.assert_allclose(radii, each, rtol=1e-12)
+    bad = np.zeros((2, 6))
+    bad[1, 2] = np.inf
+    radii = chi_radii(st.presets.mathworks(), gains, bad, PAPER_QD)
+    assert np.isfinite(radii[0]) and np.isnan(radii[1])
+
+
+def test_refine_max_with_a_batch_finds_the_maximum_the_scalar_search_finds():
+    """refine_max's batched value-and-gradient (one call at seven poses) against its scalar form, on a
+    smooth function whose maximum is known: inside the box, and on its face (the step turns back there)."""
+    from stewart.analysis.bounds import refine_max
+    lower, upper = -np.ones(6), np.ones(6)
+    for peak in (np.array([0.3, -0.2, 0.1, 0.5, -0.4, 0.0]), np.array([1.5, -0.2, 0.1, 0.5, -0.4, 0.0])):
+        calls = []
+
+        def f(q, peak=peak):
+            return float(-np.sum((q - peak) ** 2) + 3.0)
+
+        def batch(Q, peak=peak):
+            calls.append(len(Q))
+            return -np.sum((Q - peak) ** 2, axis=1) + 3.0
+
+        start = np.zeros(6)
+        scalar_val, scalar_q = refine_max(f, start, lower, upper)
+        val, q = refine_max(f, start, lower, upper, batch=batch)
+        expected = np.clip(peak, lower, upper)
+        np.testing.assert_allclose(q, expected, atol=1e-6)
+        np.testing.assert_allclose(scalar_q, expected, atol=1e-6)
+        assert val == pytest.approx(f(expected), abs=1e-10) and val >= f(start)
+        assert calls and set(calls) == {7} and np.all(q >= lower) and np.all(q <= upper)

@@ -544,3 +544,21 @@ def test_a_failing_sampled_data_link_is_written_as_the_failing_link_beside_the_c
     assert c["links"][-1]["violation"] == pytest.approx(s["level"] / s["candidate"] - 1.0, rel=1e-9)
     # the search found closing periods far below the scenario's, each proven on the same tube
     assert c["largest_period"] == e.largest_period and 0 < c["largest_period"] < 0.004
+
+
+def test_the_same_certificate_call_gives_the_same_numbers_from_an_empty_leaf_cache():
+    """certify_scenario is reproducible: the same scenario, controller and budget give the same envelope,
+    every number and the verdict, when every leaf is enclosed again (test_reproduce holds the report's
+    column to what the call returned)."""
+    from stewart.certify.enclose import _leaf_bounds
+    from stewart.certify.envelope import certify_scenario
+    from stewart.reproduce.evidence import without_wall_clock
+    from stewart.simulation import load_scenario
+    sc = load_scenario(CERTIFIED)
+    budget = {"max_leaves": 16, "rel_gap": 0.5, "mass_leaves": 8, "xi_leaves": 8}
+    dicts = []
+    for _ in range(2):
+        _leaf_bounds.cache_clear()
+        dicts.append(json.dumps(without_wall_clock(certify_scenario(sc, "AC", **budget).to_dict()), sort_keys=True))
+    assert dicts[0] == dicts[1]
+    assert '"controller": "AC"' in dicts[0] and "force" in dicts[0]

@@ -5,7 +5,6 @@ import re
 import runpy
 from pathlib import Path
 
-import control
 import numpy as np
 import pytest
 from conftest import PAPER_QD, table1_gains
@@ -262,6 +261,7 @@ def test_docs_adaptive_example_prints_what_it_says(tmp_path, capsys):
 def test_docs_example_draws_the_bode_plot(tmp_path, monkeypatch, capsys):
     """The Bode example in docs/linearize.md runs as written, prints what the page says, and
     writes its figure."""
+    import control  # here, not at the top: python-control costs about a second to import
     import matplotlib
     matplotlib.use("Agg")
     example = [b for b in _python_blocks() if "linearize-bode-leg1.png" in b]

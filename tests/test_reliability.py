@@ -214,9 +214,9 @@ def test_forward_kinematics_over_10000_poses(name):
     with a leg-length residual within 1e-11 m after at least one step, or an explicit failure. The
     target, and what we get, is 100 % convergence.
 
-    Slow on purpose: each solve is MINPACK calling back into Python (about 0.9 ms), and the claim is
-    about forward_kinematics itself on 10 000 poses, so no compiled stand-in would prove it; the
-    quick subset solves 200 poses from displaced guesses (tests/test_kinematics.py)."""
+    Slow on purpose: each solve is MINPACK calling back into Python (about 0.3 ms), and the claim is
+    about forward_kinematics itself on 10 000 poses, so no stand-in would prove it; the quick subset
+    solves 200 poses from displaced guesses (tests/test_kinematics.py)."""
     platform = st.presets.by_name(name)
     converged, failed, worst = 0, 0, 0.0
     for q in random_poses(10_000, seed=100):

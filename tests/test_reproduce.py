@@ -2,6 +2,7 @@
 
 import csv
 import json
+import pickle
 import shutil
 from pathlib import Path
 
@@ -13,6 +14,7 @@ from stewart.reproduce import figures as F
 from stewart.reproduce import reproduce
 from stewart.reproduce import verdicts as V
 from stewart.reproduce.certified import CertifyBudget
+from stewart.reproduce.evidence import without_wall_clock
 from stewart.reproduce.html_check import check_html, find_chromium
 from stewart.reproduce.report import build_report
 from stewart.reproduce.runs import SCENARIO_DIR, variants
@@ -30,8 +32,25 @@ TEST_BUDGET = CertifyBudget(max_leaves=128, mass_leaves=30, xi_leaves=30)
 
 @pytest.fixture(scope="module")
 def repro(tmp_path_factory):
-    out = tmp_path_factory.mktemp("repro") / "results"
-    numbers = reproduce(out, theorem_samples=300, sensitivity=SMALL_GRID, certify_budget=TEST_BUDGET)
+    """One reproduction; every certify_scenario call its certificate jobs make (in its forked workers)
+    is recorded in ``calls/`` beside it: the scenario's pickle, the controller, the keywords and what
+    came back (to_dict), so that the column can be held to certify_scenario's own envelopes without a
+    second proof."""
+    from stewart.certify import envelope
+    base = tmp_path_factory.mktemp("repro")
+    out, calls = base / "results", base / "calls"
+    calls.mkdir()
+    real = envelope.certify_scenario
+
+    def recorded(scenario, controller, **kwargs):
+        env = real(scenario, controller, **kwargs)
+        record = {"controller": controller, "kwargs": kwargs, "envelope": env.to_dict()}
+        (calls / f"{controller}.pickle").write_bytes(pickle.dumps((scenario, record)))
+        return env
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(envelope, "certify_scenario", recorded)
+        numbers = reproduce(out, theorem_samples=300, sensitivity=SMALL_GRID, certify_budget=TEST_BUDGET)
     return out, numbers
 
 
@@ -473,18 +492,11 @@ def test_the_longest_runs_are_queued_first_and_each_status_keeps_the_plan_order(
 
 
 # -- the `certified` column ---------------------------------------------------------------------
-def _certify_dict(scenario, name: str, budget: CertifyBudget) -> dict:
-    from stewart.certify.envelope import certify_scenario
-    from stewart.reproduce.evidence import without_wall_clock
-    return without_wall_clock(json.loads(json.dumps(certify_scenario(scenario, name, **budget.kwargs()).to_dict())))
-
-
-@pytest.mark.slow  # 6-14 s: it recomputes the report or the certificates
 @pytest.mark.e2e
 def test_certified_column_has_six_verdicts_and_the_envelopes_of_certify_scenario(repro):
-    """The column judges C1-C6; its envelopes are certify_scenario's own (TCAC's recomputed here with the same
-    budget: AC's comes from the same job, and its verdicts are checked against the report), and the report
-    shows their verdicts."""
+    """The column judges C1-C6; its envelopes are those certify_scenario returned for the kicked certified
+    scenario with the report's budget (recorded by the fixture in the job's worker: that the same call gives
+    the same envelope again is tested in test_certify_record.py), and the report shows their verdicts."""
     from stewart.reproduce.runs import SCENARIO_DIR
     from stewart.simulation import load_scenario
     out, _ = repro
@@ -495,12 +507,16 @@ def test_certified_column_has_six_verdicts_and_the_envelopes_of_certify_scenario
     cert = data["certified"]
     assert cert["present"] is True and cert["scenario_file"] == "certified.toml"
     assert cert["budget"] == {"max_iterations": 6, "rel_gap": 0.05, **TEST_BUDGET.kwargs()}
-    sc = load_scenario(SCENARIO_DIR / "certified.toml")
+    kicked = {v.key: v for v in variants()}["certified-impulse"].scenario
+    assert kicked.disturbances and kicked.name == load_scenario(SCENARIO_DIR / "certified.toml").name
     names = ("TCAC", "AC")
-    fresh = {"TCAC": _certify_dict(sc, "TCAC", TEST_BUDGET)}
-    assert cert["envelopes"]["TCAC"] == fresh["TCAC"]  # every number, the verdict included
-    fresh["AC"] = cert["envelopes"]["AC"]
-    assert fresh["AC"]["controller"] == "AC"
+    fresh = {}
+    for name in names:  # what certify_scenario returned in the job (the fixture records it)
+        scenario, record = pickle.loads((out.parent / "calls" / f"{name}.pickle").read_bytes())
+        assert pickle.dumps(scenario) == pickle.dumps(kicked)  # the kicked certified scenario itself
+        assert record["controller"] == name and record["kwargs"] == {"theorem": True, **TEST_BUDGET.kwargs()}
+        fresh[name] = without_wall_clock(json.loads(json.dumps(record["envelope"])))
+        assert cert["envelopes"][name] == fresh[name]  # every number, the verdict included
     md = (out / "report.md").read_text()
     assert "| claim | paper-literal | paper | certified |" in md
     for name in names:

@@ -203,24 +203,45 @@ def box_corners(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     return np.where(bits == 1, upper, lower)
 
 
-def refine_max(f, q_start: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tuple[float, np.ndarray]:
+def refine_max(f, q_start: np.ndarray, lower: np.ndarray, upper: np.ndarray, batch=None) -> tuple[float, np.ndarray]:
     """Locally maximise a scalar f(q) over the box from ``q_start`` (L-BFGS-B on ``-f``,
-    finite-difference gradient). Returns ``(f_max, q_max)``, never below ``f(q_start)``."""
+    forward-difference gradient). Returns ``(f_max, q_max)``, never below ``f(q_start)``.
+
+    ``batch``, optional: ``batch(Q)`` gives f at each pose of ``Q`` (n, 6), shape (n,). Each value and
+    its gradient then come from one call at seven poses (q and a step along each axis) instead of
+    seven calls of f, which is most of the time where f has a compiled or stacked twin. The step is
+    scipy's two-point one, ``sqrt(eps) max(1, |q_k|)``, taken backwards where it would leave the box.
+    """
     f0 = float(f(q_start))
     if not np.isfinite(f0):
         return f0, q_start
     scale = max(abs(f0), 1e-300)
+    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
 
     def neg(q):
         v = f(q)
         return -v / scale if np.isfinite(v) else -1e6
 
-    res = minimize(neg, q_start, method="L-BFGS-B", bounds=list(zip(lower, upper)),
-                   options={"maxiter": 60})
+    def neg_and_gradient(q):
+        h = _STEP * np.maximum(1.0, np.abs(q))
+        h = np.where(q + h > upper, -h, h)  # stay inside the box, as scipy's bounded two-point step does
+        values = np.asarray(batch(np.vstack([q, q + np.diag(h)])), dtype=float)
+        values = np.where(np.isfinite(values), -values / scale, -1e6)
+        return values[0], (values[1:] - values[0]) / h
+
+    if batch is None:
+        res = minimize(neg, q_start, method="L-BFGS-B", bounds=list(zip(lower, upper)), options={"maxiter": 60})
+    else:
+        res = minimize(neg_and_gradient, q_start, method="L-BFGS-B", jac=True, bounds=list(zip(lower, upper)),
+                       options={"maxiter": 60})
     f1 = float(f(res.x))
     if np.isfinite(f1) and f1 > f0:
         return f1, np.asarray(res.x)
     return f0, q_start
+
+
+#: The forward-difference step's relative size (scipy's for two points: the square root of eps).
+_STEP = float(np.sqrt(np.finfo(float).eps))
 
 
 def force_bound_over_box(platform: Platform, center, half_widths, gains: BoundedGains,
@@ -260,8 +281,10 @@ def force_bound_over_box(platform: Platform, center, half_widths, gains: Bounded
     def frow(q):
         return float(force_bound(platform, q, gains).rowwise.max())
 
-    v39, q39 = refine_max(f39, Q[int(np.argmax(b39))], lower, upper)
-    vrow, qrow = refine_max(frow, Q[int(np.argmax(rowmax))], lower, upper)
+    v39, q39 = refine_max(f39, Q[int(np.argmax(b39))], lower, upper,
+                          batch=lambda P: force_bound_along(platform, P, gains).bound39)
+    vrow, qrow = refine_max(frow, Q[int(np.argmax(rowmax))], lower, upper,
+                            batch=lambda P: force_bound_along(platform, P, gains).rowwise.max(axis=1))
     return {
         "bound39_max": float(v39),
         "q_worst_bound39": np.asarray(q39, dtype=float).tolist(),

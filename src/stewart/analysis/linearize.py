@@ -51,8 +51,8 @@ dynamics.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -65,6 +65,9 @@ from ..kinematics.arguments import finite_array
 from ..kinematics.legs import _jacobian
 from ..kinematics.rotation import EULER_SINGULAR_COS
 from ..platform import Platform
+
+if TYPE_CHECKING:  # python-control costs about a second to import (scipy.signal, pyplot): on use only
+    import control
 
 __all__ = ["ADAPTATION", "FRACTIONAL", "POSE_NAMES", "Linearization", "linearize"]
 
@@ -151,6 +154,8 @@ class Linearization:
             raise ValidationError("control_period", control_period, "a positive number of seconds")
         A_p, B_p = self._plant
         n_p = A_p.shape[0]
+        import control
+
         plant = control.sample_system(control.ss(A_p, B_p, np.eye(n_p), 0), T, method="zoh")
         Phi, Gam = np.asarray(plant.A), np.asarray(plant.B)
         Dc, Cc, Ac, Bc = self._law
@@ -225,6 +230,8 @@ def linearize(platform: Platform, q: ArrayLike, controller: LinearPD | LegPID | 
     B = np.vstack([B_p, np.zeros((n_c, 6))])
     C = np.hstack([np.vstack([np.eye(6), J]), np.zeros((12, 6 + n_c))])
     states = list(POSE_NAMES) + [f"{s}dot" for s in POSE_NAMES] + list(xc_names)
+    import control
+
     sys = control.ss(A, B, C, np.zeros((12, 6)), inputs=list(_FORCES), outputs=list(POSE_NAMES) + list(_LEGS),
                      states=states, name=name or "open_loop")
     poles, shapes, wn, zeta = _modes(A)

@@ -29,10 +29,12 @@ import numpy as np
 from ..control.functions import Tanh, ln_cosh, tanh_sig_integral
 from ..control.gains import BoundedGains
 from ..dynamics import coriolis_matrix, mass_matrix, mass_matrix_partials
+from ..dynamics.christoffel import _COMPLEX_STEP
+from ..dynamics.model import _mass_matrices
 from ..platform import Platform
 from .bounds import _batched, box_corners, refine_max
 
-__all__ = ["default_region", "mass_bounds", "chi", "chi_matrix", "xi_chi_estimate", "V_M",
+__all__ = ["default_region", "mass_bounds", "chi", "chi_matrix", "chi_radii", "xi_chi_estimate", "V_M",
            "theorem1_conditions", "SATISFIED", "VIOLATED", "UNDECIDED"]
 
 #: A condition's status: proven, refuted by a witness, or neither (the method reached no decision).
@@ -72,8 +74,11 @@ def mass_bounds(platform: Platform, lower, upper, samples: int = 2000, seed: int
     eig = np.linalg.eigvalsh(_batched("mass_matrix", platform, Q))  # (N, 6) ascending
     lam_max = lambda q: float(np.linalg.eigvalsh(mass_matrix(platform, q))[-1])  # noqa: E731
     neg_lam_min = lambda q: -float(np.linalg.eigvalsh(mass_matrix(platform, q))[0])  # noqa: E731
-    m_bar, q_bar = refine_max(lam_max, Q[int(np.argmax(eig[:, -1]))], lower, upper)
-    neg_low, q_low = refine_max(neg_lam_min, Q[int(np.argmin(eig[:, 0]))], lower, upper)
+    eigenvalues = lambda P: np.linalg.eigvalsh(_batched("mass_matrix", platform, P))  # noqa: E731
+    m_bar, q_bar = refine_max(lam_max, Q[int(np.argmax(eig[:, -1]))], lower, upper,
+                              batch=lambda P: eigenvalues(P)[:, -1])
+    neg_low, q_low = refine_max(neg_lam_min, Q[int(np.argmin(eig[:, 0]))], lower, upper,
+                                batch=lambda P: -eigenvalues(P)[:, 0])
     mu_M = max(m_bar, float(np.abs(eig).max()))
     return {"m_bar": m_bar, "q_m_bar": np.asarray(q_bar), "m_low": -neg_low, "q_m_low": np.asarray(q_low),
             "mu_M": mu_M, "samples": int(Q.shape[0])}
@@ -102,6 +107,26 @@ def chi_matrix(platform: Platform, gains: BoundedGains, q, qd) -> np.ndarray:
     return 0.5 * (S + S.T)
 
 
+def chi_radii(platform: Platform, gains: BoundedGains, Q, qd) -> np.ndarray:
+    """The spectral radius of S(q) (:func:`chi_matrix`) at every pose of ``Q`` (n, 6) [m, rad]: shape (n,),
+    nan where S is not finite. M and its complex-step partials are evaluated for all poses in one
+    stack (:func:`stewart.dynamics.model._mass_matrices`), the same expressions as chi_matrix's."""
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    n = Q.shape[0]
+    x = gains.KP1 * (Q - np.asarray(qd, dtype=float))
+    steps = (Q.astype(complex)[:, None, :] + 1j * _COMPLEX_STEP * np.eye(6)).reshape(6 * n, 6)
+    with np.errstate(all="ignore"):
+        M = _mass_matrices(platform, Q)
+        dM = (_mass_matrices(platform, steps).imag / _COMPLEX_STEP).reshape(n, 6, 6, 6)
+        S = (gains.KP1 / np.cosh(x) ** 2)[:, :, None] * M + 0.5 * np.einsum("nk,nkij->nij", Tanh(x), dM)
+    S = 0.5 * (S + S.transpose(0, 2, 1))
+    finite = np.all(np.isfinite(S), axis=(1, 2))
+    out = np.full(n, np.nan)
+    if finite.any():
+        out[finite] = np.abs(np.linalg.eigvalsh(S[finite])).max(axis=1)
+    return out
+
+
 def xi_chi_estimate(platform: Platform, gains: BoundedGains, qd, lower, upper,
                     samples: int = 400, seed: int = 0) -> tuple[float, np.ndarray]:
     """``xi_chi`` = max over the box of the spectral radius of S(q): a lower estimate (q sampled,
@@ -109,8 +134,9 @@ def xi_chi_estimate(platform: Platform, gains: BoundedGains, qd, lower, upper,
     lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     rho = lambda q: float(np.abs(np.linalg.eigvalsh(chi_matrix(platform, gains, q, qd))).max())  # noqa: E731
     Q = _samples(lower, upper, samples, seed + 1)
-    vals = np.array([rho(q) for q in Q])
-    return refine_max(rho, Q[int(np.argmax(vals))], lower, upper)
+    vals = chi_radii(platform, gains, Q, qd)
+    start = int(np.argmax(np.where(np.isfinite(vals), vals, -np.inf)))
+    return refine_max(rho, Q[start], lower, upper, batch=lambda P: chi_radii(platform, gains, P, qd))
 
 
 def _active_phi_tilde(gains: BoundedGains, phi_tilde) -> tuple[np.ndarray, np.ndarray]:

@@ -436,12 +436,15 @@ def force_bound(platform: Platform, lower, upper, gains: BoundedGains, rel_gap: 
     def peak_max(q):
         return float(peak_force(platform, q, gains, ff).max())
 
+    def peak_maxima(Q):
+        return peak_force_along(platform, Q, gains, ff).max(axis=1)
+
     start_val, start_q = _sampled_witness(platform, lo, hi, gains, samples, seed, ff)
-    val, q = refine_max(peak_max, start_q, lo, hi) if np.isfinite(start_val) else (start_val, start_q)
+    val, q = refine_max(peak_max, start_q, lo, hi, batch=peak_maxima) if np.isfinite(start_val) else (start_val, start_q)
     enc, best, best_q = _enclose(platform, lo, hi, rel_gap, max_leaves, gains, MIN_SCALED_WIDTH,
                                  best_lower=max(val, 0.0), feedforward=ff)
     if best_q is not None and best > val:  # a leaf centre beat the sampling: search from there too
-        val2, q2 = refine_max(peak_max, best_q, lo, hi)
+        val2, q2 = refine_max(peak_max, best_q, lo, hi, batch=peak_maxima)
         if val2 > val:
             val, q = val2, q2
     peak, row, b39 = _leaf_uppers(enc, gains, ff)

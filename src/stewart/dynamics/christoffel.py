@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 
 from ..kinematics.arguments import finite_array, finite_result, pose_array
 from ..platform import Platform
-from .model import _mass_matrix
+from .model import _mass_matrices
 
 __all__ = ["mass_matrix_partials", "coriolis_matrix"]
 
@@ -38,12 +38,9 @@ def mass_matrix_partials(platform: Platform, q) -> np.ndarray:
 
 
 def _partials(platform: Platform, q: np.ndarray) -> np.ndarray:
-    out = np.empty((6, 6, 6))
-    for j in range(6):
-        qc = q.astype(complex)
-        qc[j] += 1j * _COMPLEX_STEP
-        out[j] = _mass_matrix(platform, qc).imag / _COMPLEX_STEP
-    return out
+    # the six complex steps as one stack of poses: q + i h e_j in row j
+    Q = np.repeat(q.astype(complex)[None, :], 6, axis=0) + 1j * _COMPLEX_STEP * np.eye(6)
+    return _mass_matrices(platform, Q).imag / _COMPLEX_STEP
 
 
 def coriolis_matrix(platform: Platform, q: ArrayLike, qdot: ArrayLike) -> np.ndarray:

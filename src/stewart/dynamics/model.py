@@ -87,6 +87,42 @@ def _mass_matrix(platform: Platform, q) -> np.ndarray:
     return M
 
 
+def _mass_matrices(platform: Platform, Q: np.ndarray) -> np.ndarray:
+    """M at n poses at once, shape (n, 6, 6), for ``Q`` (n, 6) real or complex (unchecked).
+
+    The same expressions as :func:`_mass_matrix` (rotation (A7)-(A15), ``s_i = p + R r_i - b_i``,
+    the legs' and the top's kinetic energy), each NumPy operation over all n poses: the complex-step
+    partials evaluate M at six poses per call, and one stacked evaluation costs about what one pose
+    does. Analytic in ``Q`` (no abs, no norms), so complex poses work.
+    """
+    n = Q.shape[0]
+    beta, gamma, delta = Q[:, 3], Q[:, 4], Q[:, 5]
+    cb, sb, cg, sg, cd, sd = np.cos(beta), np.sin(beta), np.cos(gamma), np.sin(gamma), np.cos(delta), np.sin(delta)
+    R = np.empty((n, 3, 3), dtype=Q.dtype)
+    R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = cg * cd + sg * sb * sd, sg * sb * cd - cg * sd, sg * cb
+    R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = cb * sd, cb * cd, -sb
+    R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = cg * sb * sd - sg * cd, sg * sd + cg * sb * cd, cg * cb
+    E = np.zeros((n, 3, 3), dtype=Q.dtype)
+    E[:, 0, 0], E[:, 0, 2] = cg, sg * cb
+    E[:, 1, 1], E[:, 1, 2] = 1.0, -sb
+    E[:, 2, 0], E[:, 2, 2] = -sg, cg * cb
+    a = np.einsum("ik,njk->nij", platform.top_points, R)  # a_i = R r_i, (n, 6, 3)
+    s = (Q[:, None, :3] + platform.home_position) + a - platform.base_points
+    L = np.sqrt(np.sum(s * s, axis=2))  # (n, 6)
+    u = s / L[:, :, None]
+    uu = u[:, :, :, None] * u[:, :, None, :]
+    k = _leg_inertia_coefficient(platform, L)
+    Ms = platform.upper_leg.mass * uu + (k / L**2)[:, :, None, None] * (np.eye(3) - uu)  # (n, 6, 3, 3)
+    Js = np.zeros((n, 6, 3, 6), dtype=Q.dtype)
+    Js[:, :, :, :3] = np.eye(3)
+    Js[:, :, :, 3:] = -np.cross(a[:, :, :, None], E[:, None, :, :], axis=2)  # -[a_i]x E
+    M = np.einsum("nlai,nlab,nlbj->nij", Js, Ms, Js)
+    M[:, :3, :3] += platform.top.mass * np.eye(3)
+    RE = R.transpose(0, 2, 1) @ E
+    M[:, 3:, 3:] += RE.transpose(0, 2, 1) @ platform.top.inertia @ RE  # E^T R I R^T E
+    return M
+
+
 class LegRates(NamedTuple):
     """Leg velocities and velocity-product accelerations (the part of each acceleration that
     does not depend on q''), shapes for six legs."""

@@ -7,8 +7,12 @@ count, and a clear error when the residual is not reached.
 MINPACK is called through :func:`scipy.optimize.leastsq`, the thin wrapper around ``lmder``
 (``least_squares(method="lm")`` calls the same routine with the same arguments, through layers
 that cost about half of each solve). MINPACK asks for the Jacobian at the pose whose residual it
-has just evaluated, so the leg geometry of that pose is kept and J is built from it rather than
-from a second evaluation.
+has just evaluated, so the leg lengths and J of that pose are computed together, once.
+
+The residual and J come from the compiled pose geometry
+(:func:`stewart._jit.packed_kinematics.pose_geometry`, tested against the NumPy reference
+:func:`stewart.kinematics.legs.leg_geometry`): about 1 us a pose against 75 us in NumPy, which
+made MINPACK's callbacks most of a solve.
 """
 
 from __future__ import annotations
@@ -21,7 +25,6 @@ from numpy.typing import ArrayLike
 from ..errors import ForwardKinematicsError, ValidationError
 from ..platform import Platform
 from .arguments import finite_array, pose_array
-from .legs import LegGeometry, _jacobian_from, leg_geometry
 
 __all__ = ["FKResult", "forward_kinematics"]
 
@@ -100,21 +103,30 @@ def forward_kinematics(platform: Platform, lengths: ArrayLike, q_guess: ArrayLik
 
 def _residual_and_jacobian(platform: Platform, target: np.ndarray):
     """The residual ``L(q) - target`` (6,) [m] and its Jacobian J(q) (6, 6) as two callables for
-    MINPACK, sharing the leg geometry of the last pose evaluated.
+    MINPACK, sharing the geometry of the last pose evaluated.
 
     MINPACK passes a view of its own work array, which it overwrites later: the pose is kept as a
     copy. A Jacobian asked for at any other pose is computed afresh, so the result never depends
-    on the order of the calls.
+    on the order of the calls. Each callable returns a new array (MINPACK keeps them).
     """
-    last: list = [None, None]  # [pose (6,), its LegGeometry]
+    # here, not at the top: importing the kinematics must not load numba (reading a scenario doesn't)
+    from .._jit.packed_kinematics import pose_geometry, workspace_views
+    from .._jit.packed_model import pack
+    model = pack(platform)
+    R, E, _, _, a, u, L, trig, _, _, _, _, J, _, _, _ = workspace_views(np.empty((7, 6, 6)))
+    last = np.full(6, np.nan)  # the pose whose L and J the workspace holds
+
+    def evaluate(q: np.ndarray) -> None:
+        if not np.array_equal(q, last):
+            pose_geometry(model, q, R, E, trig, a, L, u, J)
+            last[:] = q
 
     def residual_of(q: np.ndarray) -> np.ndarray:
-        g = leg_geometry(platform, q)
-        last[0], last[1] = q.copy(), g
-        return g.L - target
+        evaluate(q)
+        return L - target
 
     def jacobian_of(q: np.ndarray) -> np.ndarray:
-        g: LegGeometry = last[1] if np.array_equal(q, last[0]) else leg_geometry(platform, q)
-        return _jacobian_from(g)
+        evaluate(q)
+        return J.copy()
 
     return residual_of, jacobian_of
