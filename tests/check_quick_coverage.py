@@ -24,7 +24,8 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "src" / "stewart"
 COMPILED = {"njit", "jit", "vectorize", "guvectorize", "cfunc", "generated_jit"}  # numba decorators
 #: Modules that only ever run as a program of their own, which the quick subset does not start.
-PROGRAMS = {"src/stewart/__main__.py": "python -m stewart (the subprocess tests run it)"}
+PROGRAMS = {"src/stewart/__main__.py": "python -m stewart (the subprocess tests run it)",
+            "src/stewart/cli/__main__.py": "python -m stewart.cli (the same command)"}
 
 
 def _is_compiled(fn: ast.FunctionDef | ast.AsyncFunctionDef) -> bool:
@@ -46,15 +47,25 @@ def body_lines(source: str) -> set[int]:
     return lines
 
 
+def has_statements(source: str) -> bool:
+    """Whether the module has a statement besides its docstring (one that only documents a package has
+    nothing to run, and coverage.py lists no line of it)."""
+    body = ast.parse(source).body
+    if body and isinstance(body[0], ast.Expr) and isinstance(getattr(body[0], "value", None), ast.Constant):
+        body = body[1:]
+    return bool(body)
+
+
 def unexercised(report: dict) -> list[str]:
     """The modules under src/stewart that the coverage ``report`` (coverage.py's JSON) shows unexercised."""
     executed = {Path(name).resolve(): set(data["executed_lines"]) for name, data in report["files"].items()}
     missing = []
     for path in sorted(PACKAGE.rglob("*.py")):
         ran = executed.get(path.resolve(), set())
-        inside = body_lines(path.read_text(encoding="utf-8"))
+        source = path.read_text(encoding="utf-8")
+        inside = body_lines(source)
         name = path.relative_to(ROOT).as_posix()
-        if name not in PROGRAMS and (not ran or (inside and not ran & inside)):
+        if name not in PROGRAMS and has_statements(source) and (not ran or (inside and not ran & inside)):
             missing.append(name)
     return missing
 

@@ -267,6 +267,7 @@ def condition3_independent(gains, n, eps):
     return lhs - (1 + CONDITION_MARGIN) * (1 + math.sqrt(vm0 / (2 * n["m_bar"]))) ** 2
 
 
+@pytest.mark.slow
 def test_condition_closed_forms_and_root_find_equal_a_bisection(paper_tcac, paper_report):
     _, g = paper_tcac
     c1, _, c3 = paper_report["controllers"]["TCAC"]["theorem1"]
@@ -298,6 +299,7 @@ def test_condition_closed_forms_and_root_find_equal_a_bisection(paper_tcac, pape
 # --- nothing to advise, or nothing that can work ------------------------------------------------
 
 
+@pytest.mark.slow
 def test_a_passing_scenario_gets_no_advice(tmp_path):
     # the L gains scaled under the limit, epsilon small enough for Conditions 1-3
     path = scenario_with(tmp_path, "TCAC", {"LP1": 3.9e3, "LP2": 3.9e3, "LD": 7.8e3, "epsilon": 1e-3})

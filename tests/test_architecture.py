@@ -345,9 +345,12 @@ def test_the_quick_coverage_check_tells_imported_from_exercised(tmp_path, monkey
     (pkg / "imported.py").write_text("X = 1\n\ndef f():\n    return X\n")
     (pkg / "kernels.py").write_text("from numba import njit\n\n@njit\ndef k(x):\n    return x\n")
     (pkg / "absent.py").write_text("X = 1\n")
+    (pkg / "documented.py").write_text('"""A package\'s docstring and nothing else: nothing to run."""\n')
+    (pkg / "absent_documented.py").write_text('"""A docstring, then a statement that never ran."""\nX = 1\n')
     monkeypatch.setattr(qc, "ROOT", tmp_path)
     monkeypatch.setattr(qc, "PACKAGE", pkg)
     report = {"files": {str(pkg / "used.py"): {"executed_lines": [1, 3, 4]},
                         str(pkg / "imported.py"): {"executed_lines": [1, 3]},
                         str(pkg / "kernels.py"): {"executed_lines": [1, 3]}}}
-    assert qc.unexercised(report) == ["src/stewart/absent.py", "src/stewart/imported.py"]
+    assert qc.unexercised(report) == ["src/stewart/absent.py", "src/stewart/absent_documented.py",
+                                      "src/stewart/imported.py"]

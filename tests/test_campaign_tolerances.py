@@ -201,6 +201,7 @@ def _succeeded(out: Path, column: str) -> int:
     return sum(r["status"] == "completed" and r[column] is not None for r in read_runs(out).to_pylist())
 
 
+@pytest.mark.slow
 def test_tol_selects_by_label(set_point):
     from stewart.campaign.summary import summarize
 
@@ -248,6 +249,7 @@ def _old_folder(folder: Path) -> Path:
     return out
 
 
+@pytest.mark.slow
 def test_a_folder_of_the_older_numeric_tolerances_still_summarises(tmp_path):
     from stewart.campaign.summary import summarize
 

@@ -86,6 +86,7 @@ def test_condition1_margin_closed_form():
     assert np.all(c >= GAINS.epsilon ** 2 * m_bar * GAINS.KP1 / GAINS.LP1)
 
 
+@pytest.mark.slow
 def test_potential_lower_and_radius_against_quadrature(mass):
     V_bar = arb(200.0)
     r = sublevel_radius(GAINS, mass.m_bar, V_bar)

@@ -546,6 +546,7 @@ def test_a_failing_sampled_data_link_is_written_as_the_failing_link_beside_the_c
     assert c["largest_period"] == e.largest_period and 0 < c["largest_period"] < 0.004
 
 
+@pytest.mark.slow
 def test_the_same_certificate_call_gives_the_same_numbers_from_an_empty_leaf_cache():
     """certify_scenario is reproducible: the same scenario, controller and budget give the same envelope,
     every number and the verdict, when every leaf is enclosed again (test_reproduce holds the report's

@@ -108,6 +108,7 @@ def tube(motion):
     )
 
 
+@pytest.mark.slow
 def test_acceleration_bound_holds_along_the_exact_motion(motion, tube):
     sc, _, gains, periods = motion
     a = acceleration_bound(gains, tube, sc.control_period)

@@ -41,6 +41,7 @@ def _fresh_poses(n=200, seed=7):
     return lo, hi, np.random.default_rng(seed).uniform(lo, hi, (n, 6))
 
 
+@pytest.mark.slow
 def test_proven_conditions_are_satisfied_and_the_constants_bound_fresh_samples(plant, proven):
     g, (c1, c2, c3) = proven
     json.dumps([c1, c2, c3], allow_nan=False)

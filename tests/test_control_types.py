@@ -241,6 +241,7 @@ def test_a_one_file_type_is_swept_by_worker_processes(plugin, tmp_path):
     assert res.exit_code == 0 and "2 completed" in res.output, res.output
 
 
+@pytest.mark.slow
 def test_the_report_judges_a_one_file_type_as_a_member_of_the_bounded_family(plugin, tmp_path):
     """The reproduction's evidence of a scenario folder: the copy is bounded (its (39) margin is
     computed), not adaptive-judged, and listed among the other controllers with its type."""

@@ -440,6 +440,7 @@ def _sampled_refusal(sc):
                     sc.control_period, sc.duration, level, True)
 
 
+@pytest.mark.slow
 def test_a_recheck_that_fails_at_the_sampled_data_link_names_it_and_both_loops(tmp_path, stand_in):
     """The search's constraint (DesignRegion) is a certificate of the continuous-time loop (23); the recheck
     (certify_scenario) is the verdict on the sampled-data loop the simulator runs. When the recheck refuses
@@ -483,6 +484,7 @@ def test_a_serial_run_is_reproducible(tmp_path, stand_in):
     assert len(params[0]) == 12 and params[0] == params[1]  # past the 10 random startup trials too
 
 
+@pytest.mark.slow
 def test_box_reaches_the_region_and_is_part_of_the_study(tmp_path, stand_in):
     path = short_scenario_file(tmp_path, duration=0.5)
     sc = load_scenario(path)
@@ -513,6 +515,7 @@ def test_a_rerun_resumes_the_study_and_a_changed_one_is_refused(tmp_path, stand_
     assert _complete(tmp_path / "out.optuna.db") == 5
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("given", [None, [2e-5, 3e-5, 4e-5, 5e-4, 6e-4, 7e-4]])
 def test_design_json_and_the_study_record_the_tolerance_per_axis(tmp_path, stand_in, given):
     path = rotation_scenario_file(tmp_path, duration=0.5, tolerance=given)
@@ -528,6 +531,7 @@ def test_design_json_and_the_study_record_the_tolerance_per_axis(tmp_path, stand
     assert study.user_attrs["stewart_design"]["tolerance"] == info["values"]
 
 
+@pytest.mark.slow
 def test_a_study_begun_with_one_tolerance_for_all_axes_is_refused(tmp_path, stand_in):
     path = short_scenario_file(tmp_path, duration=0.5)
     out = tmp_path / "out"
@@ -542,6 +546,7 @@ def test_a_study_begun_with_one_tolerance_for_all_axes_is_refused(tmp_path, stan
     assert _complete(tmp_path / "out.optuna.db") == 1
 
 
+@pytest.mark.slow
 def test_scenario_from_designed_toml_keeps_a_relative_plant_file_working(tmp_path, stand_in):
     from stewart.platform.presets import by_name
     from stewart.platform.toml_file import save_platform
@@ -559,6 +564,7 @@ def test_scenario_from_designed_toml_keeps_a_relative_plant_file_working(tmp_pat
     assert scenario_from_dict(read_toml(designed, "scenario")).controller("AC").type == "ac"
 
 
+@pytest.mark.slow
 def test_set_overrides_reach_the_study_the_summary_and_the_designed_toml(tmp_path, stand_in):
     path = short_scenario_file(tmp_path, duration=0.5)
     stand_in["fraction"] = 10.0  # everything certified

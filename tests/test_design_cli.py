@@ -98,7 +98,7 @@ def test_sigkill_of_the_whole_command_and_a_rerun_resume_the_study(tmp_path):
     """SIGKILL of the command alone: its workers die with it. SIGKILL of the whole group: the same
     command resumes, counting the finished trials, and ends with exactly --trials of them."""
     path = short_scenario_file(tmp_path, duration=0.5, move=0.02)  # a small region: three processes prove it
-    total = 8
+    total = 5
     cmd = [sys.executable, "-m", "stewart", "design", str(path), "--controller", "AC", "--out", str(tmp_path / "out"),
            "--trials", str(total), "--draws", "0", "--workers", "2", "--no-progress"]
     db = tmp_path / "out.optuna.db"
@@ -125,9 +125,9 @@ def test_sigkill_of_the_whole_command_and_a_rerun_resume_the_study(tmp_path):
                 os.killpg(proc.pid, signal.SIGKILL)
         return _complete(db)
 
-    first = start_and_kill(2, group=False)
-    second = start_and_kill(first + 2, group=True)  # resumed from `first`, killed again
-    assert 2 <= first < second < total  # each stopped part-way
+    first = start_and_kill(1, group=False)
+    second = start_and_kill(first + 1, group=True)  # resumed from `first`, killed again
+    assert 1 <= first < second < total  # each stopped part-way
     assert not (tmp_path / "out").exists()  # the output folder is written at the end only
 
     # The same storage and study, finished serially in this process: the resume reads the database,

@@ -44,6 +44,7 @@ def test_builtin_laws_give_the_compiled_numbers(paper, name):
     _same(compiled, python)
 
 
+@pytest.mark.slow
 def test_same_numbers_with_noise_stale_samples_faults_and_leg_sensing(paper):
     sc = replace(paper, noise_q=np.full(6, 1e-5), noise_qdot=np.full(6, 1e-4), seed=3, stale_start=0.1,
                  stale_periods=20, actuator_faults=(ActuatorFault(leg=2, mode="capped", value=1e5, start=0.2,

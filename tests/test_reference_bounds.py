@@ -182,6 +182,7 @@ def test_a_window_across_a_table_row_holds_q_triple_dot_on_both_sides():
             assert np.all(b.lower[n] <= q[n][0] + 1e-13) and np.all(q[n][0] <= b.upper[n] + 1e-13)
 
 
+@pytest.mark.slow
 def test_past_the_end_a_held_reference_is_bounded_for_all_time_and_a_table_refuses():
     demo = REFERENCES["demo"]
     for_ever = reference_bounds(demo, 1.5, math.inf)

@@ -3,6 +3,7 @@
 import csv
 import json
 import pickle
+import re
 import shutil
 from pathlib import Path
 
@@ -386,6 +387,7 @@ def _folder_with_extra_controllers(folder: Path, duration: float = 0.1) -> Path:
     return folder
 
 
+@pytest.mark.slow
 def test_evidence_with_a_pd_controller_judges_tcac_and_ac_only(tmp_path):
     """A pd controller has no estimates and no bound (39): its entries say so, the verdicts are
     computed from TCAC and AC (this used to raise AttributeError, after every run was done)."""
@@ -431,6 +433,36 @@ def test_reproduce_with_a_pd_controller_writes_the_whole_report(tmp_path, monkey
     assert "PD: not applicable (no estimates)" in md
     assert md.count("not applicable (no estimates)") >= 4  # the metrics rows of PD
     assert json.loads((out / "report.json").read_text())["evidence"]["paper"]["bounds"]["PD"]["applicable"] is False
+
+
+def test_a_miniature_reproduction_in_this_process_writes_the_whole_report(tmp_path, monkeypatch):
+    """The whole command in miniature, for the quick subset (the full one is e2e): 20 ms runs, no MuJoCo,
+    no sensitivity grid, no certified column, the figures stood in for, one process. Every variant's
+    runs are written and judged, and the three report files say the same verdicts."""
+    import stewart.reproduce.report as report_module
+    import stewart.reproduce.runs as runs
+    monkeypatch.setattr(runs, "LONG_HORIZON", 0.04)
+    monkeypatch.setattr(report_module, "_FigurePool", _Undrawn)
+    folder = tmp_path / "sc"
+    folder.mkdir()
+    for name in ("paper", "paper-literal"):
+        text = (SCENARIO_DIR / f"{name}.toml").read_text()
+        text = re.sub(r"duration = [0-9.]+", "duration = 0.02", text)
+        text = re.sub(r"start = [0-9.]+\nstop = [0-9.]+", "start = 0.01\nstop = 0.015", text)
+        (folder / f"{name}.toml").write_text(text)
+    out = tmp_path / "results"
+    numbers = reproduce(out, folder, engines=(), theorem_samples=10, sensitivity=None, workers=1)
+    keys = {v.key for v in variants(folder, engines=())}
+    assert set(numbers["statuses"]) == keys and "certified" not in keys
+    for key in keys:
+        for name, status in numbers["statuses"][key].items():
+            assert status in ("completed", "singular", "diverged", "stopped") and (out / "runs" / key / f"{name}.csv").exists()
+    data = json.loads((out / "report.json").read_text())
+    md, html = (out / "report.md").read_text(), (out / "report.html").read_text()
+    for claim, verdict in data["evidence"]["paper"]["verdicts"].items():
+        assert verdict["verdict"] in (V.HOLDS, V.FAILS, V.UNDECIDED)
+        assert claim in md and claim in html
+    assert data["certified"]["present"] is False and "3-D animation of" in html and "Plotly" in html
 
 
 def test_reproduce_refuses_a_folder_without_the_compared_controllers(tmp_path):
