@@ -234,16 +234,18 @@ def _scaled_gershgorin(B: np.ndarray) -> tuple[float, float]:
     np.fill_diagonal(a, 0.0)
     k_hi, k_lo = int(np.argmax(d_hi)), int(np.argmin(d_lo))
     best_hi, best_lo = np.inf, -np.inf
+    # The sums do not depend on eps: each is formed once, in the same order as it would be per eps (the same
+    # balls), for row k's whole radius and for every other row's radius without column k.
+    whole = {k: sum((arb(x) for x in a[k]), arb(0)) for k in (k_hi, k_lo)}
+    rest = {k: [sum((arb(a[i, j]) for j in range(n) if j != k), arb(0)) for i in range(n)] for k in (k_hi, k_lo)}
+    centres = {1: [arb(x) for x in d_hi], -1: [-arb(x) for x in d_lo]}
     for eps in 2.0 ** -np.arange(0, 12):
         e = arb(eps)  # a power of two: exact
         for k, sign in ((k_hi, 1), (k_lo, -1)):
             ends = []
             for i in range(n):
-                d = arb(d_hi[i]) if sign > 0 else -arb(d_lo[i])
-                if i == k:
-                    r = e * sum((arb(x) for x in a[i]), arb(0))
-                else:
-                    r = arb(a[i, k]) / e + sum((arb(a[i, j]) for j in range(n) if j != k), arb(0))
+                d = centres[sign][i]
+                r = e * whole[k] if i == k else arb(a[i, k]) / e + rest[k][i]
                 ends.append(ball_upper(d + r))
             if sign > 0:
                 best_hi = min(best_hi, max(ends))
