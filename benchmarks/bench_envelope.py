@@ -1,5 +1,6 @@
-"""The certified envelope: the cost of `certify_scenario` on `scenarios/certified.toml`, of building a
-`DesignRegion`, and of re-evaluating the chain for a new gain set on it. Prints medians.
+"""The certified envelope: the cost of one leaf enclosure of the force bound, of `certify_scenario` on
+`scenarios/certified.toml`, of building a `DesignRegion`, and of re-evaluating the chain for a new gain
+set on it. Prints medians.
 
 Run: .venv/bin/python benchmarks/bench_envelope.py [repeats]
 """
@@ -14,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 import stewart as st
+from stewart.certify import enclose
 from stewart.certify.design_region import DesignRegion
 from stewart.certify.enclose import _leaf_bounds
 from stewart.certify.envelope import certify_scenario
@@ -23,8 +25,35 @@ from stewart.simulation import build_controller
 SCENARIO = Path(__file__).parents[1] / "scenarios" / "certified.toml"
 
 
+def leaf_times(sc, name: str = "TCAC", limit: int = 512, repeats: int = 1) -> np.ndarray:
+    """CPU seconds of the leaf enclosures (uncached) of the force certificate of controller ``name``:
+    up to ``limit`` of the leaves that certificate encloses, in its order, each ``repeats`` times."""
+    boxes = []
+    cached = enclose._leaf_bounds
+
+    def recording(key, lower_bytes, upper_bytes):
+        boxes.append((key, lower_bytes, upper_bytes))
+        return cached(key, lower_bytes, upper_bytes)
+
+    enclose._leaf_bounds = recording  # leaf_bounds looks it up by name at each call
+    try:
+        certify_scenario(sc, name, theorem=False)
+    finally:
+        enclose._leaf_bounds = cached
+    times = []
+    for _ in range(repeats):
+        for key, lower_bytes, upper_bytes in boxes[:limit]:
+            cpu0 = time.process_time()
+            cached.__wrapped__(key, lower_bytes, upper_bytes)  # the enclosure itself, past the cache
+            times.append(time.process_time() - cpu0)
+    return np.array(times)
+
+
 def main(repeats: int = 3) -> None:
     sc = st.load_scenario(SCENARIO)
+    times = leaf_times(sc, repeats=repeats)
+    print(f"leaf enclosure (the force bound's, TCAC): median {1e3 * np.median(times):.2f} ms CPU over {times.size} leaves "
+          f"(quartiles {1e3 * np.percentile(times, 25):.2f}, {1e3 * np.percentile(times, 75):.2f} ms)")
     for name in ("TCAC", "AC"):
         secs, cpu = [], []
         for _ in range(repeats):

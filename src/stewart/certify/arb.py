@@ -21,7 +21,7 @@ from ..errors import ValidationError
 from ..platform.bodies import MAX_MAGNITUDE
 
 __all__ = ["box_balls", "upper_abs", "lower_bound", "upper_bound", "ball_upper", "ball_lower", "to_arb_mat",
-           "midpoints", "radii",
+           "midpoints", "radii", "mat_upper_abs", "mat_upper_bound", "mat_lower_bound", "mat_bounds", "mat_midpoints",
            "check_box", "WORKING_PREC"]
 
 #: Working precision of the balls [bits]. Doubles carry 53; a few more keep the radii from growing
@@ -54,7 +54,9 @@ def check_box(lower, upper, name: str = "box", source: str | None = None) -> tup
 
 def box_balls(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     """The box [lower, upper] (6,) as a (6,) object array of balls that contain it."""
-    return np.array([arb(0.5 * (lo + hi)).union(arb(lo)).union(arb(hi)) for lo, hi in zip(lower, upper)],
+    # Python floats: the same doubles as NumPy's, at a fraction of the cost per operation
+    return np.array([arb(0.5 * (lo + hi)).union(arb(lo)).union(arb(hi))
+                     for lo, hi in zip(np.asarray(lower, dtype=float).tolist(), np.asarray(upper, dtype=float).tolist())],
                     dtype=object)
 
 
@@ -97,7 +99,8 @@ def ball_lower(x) -> float:
 def upper_abs(balls) -> np.ndarray:
     """Floats >= |x| for every value x of each ball (rounded up), same shape."""
     arr = np.asarray(balls, dtype=object)
-    return _rounded_up([float(abs(_as_ball(x)).upper()) for x in arr.ravel()], arr.shape)
+    # abs_upper is abs(x).upper() in one call: |mid| + rad rounded up at the working precision either way
+    return _rounded_up([float(_as_ball(x).abs_upper()) for x in arr.ravel()], arr.shape)
 
 
 def midpoints(balls) -> np.ndarray:
@@ -116,3 +119,35 @@ def to_arb_mat(balls) -> arb_mat:
     """A 2-D object array of balls as a python-flint ``arb_mat`` (for rigorous linear algebra)."""
     arr = np.asarray(balls, dtype=object)
     return arb_mat([[_as_ball(x) for x in row] for row in arr])
+
+
+# The same bounds for an ``arb_mat``, read entry by entry without the object array in between (the
+# leaf enclosures convert a few dozen matrices per leaf): the same floats as the functions above.
+def mat_upper_abs(m: arb_mat) -> np.ndarray:
+    """:func:`upper_abs` of an ``arb_mat``: floats >= |x| for every value of each entry, shape (nrows, ncols)."""
+    return _rounded_up([float(x.abs_upper()) for x in m.entries()], (m.nrows(), m.ncols()))
+
+
+def mat_upper_bound(m: arb_mat) -> np.ndarray:
+    """:func:`upper_bound` of an ``arb_mat``, shape (nrows, ncols)."""
+    return _rounded_up([float(x.upper()) for x in m.entries()], (m.nrows(), m.ncols()))
+
+
+def mat_lower_bound(m: arb_mat) -> np.ndarray:
+    """:func:`lower_bound` of an ``arb_mat``, shape (nrows, ncols)."""
+    return -mat_upper_bound(-m)
+
+
+def mat_bounds(m: arb_mat) -> tuple[np.ndarray, np.ndarray]:
+    """``(mat_lower_bound(m), mat_upper_bound(m))`` from one pass over the entries: the upper end of
+    -x is minus the lower end of x exactly, and the conversion to a double is symmetric under
+    negation, so the floats are the same."""
+    entries = m.entries()
+    shape = (m.nrows(), m.ncols())
+    return (-_rounded_up([-float(x.lower()) for x in entries], shape),
+            _rounded_up([float(x.upper()) for x in entries], shape))
+
+
+def mat_midpoints(m: arb_mat) -> np.ndarray:
+    """:func:`midpoints` of an ``arb_mat`` (floats, not bounds), shape (nrows, ncols)."""
+    return np.array([float(x) for x in m.entries()]).reshape(m.nrows(), m.ncols())  # float(x) is float(x.mid())

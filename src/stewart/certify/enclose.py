@@ -1,9 +1,11 @@
 """Per-leaf enclosures of ``J^-T``, ``Y`` and the holding-force map ``A = J^-T Y`` over a box of poses,
 and the bisection that makes them.
 
-One leaf is a box ``[lower, upper]`` (6,) [m, rad]. The model's own NumPy functions evaluated on
-its balls give enclosures ``[J]`` (6, 6) and ``[Y]`` (6, 3) of every value over the leaf
-(:mod:`.arb`). ``[Y]`` gives ``|Y|`` at once. ``J^-1`` needs care: plain interval elimination
+One leaf is a box ``[lower, upper]`` (6,) [m, rad]. The model's kinematics and regressor evaluated
+on its balls give enclosures ``[J]`` (6, 6) and ``[Y]`` (6, 3) of every value over the leaf, and on
+dual numbers of its balls enclosures of their gradients (:mod:`.ball_model`: the expressions of the
+model's NumPy code written out on balls, the same balls at a fraction of the cost; :mod:`.arb`).
+``[Y]`` gives ``|Y|`` at once. ``J^-1`` needs care: plain interval elimination
 fails on the wide entries of ``[J]`` (a product of pivots straddles zero), so the inverse is
 bounded through a float preconditioner instead:
 
@@ -39,6 +41,10 @@ The holding-force map ``A = J^-T Y`` (6, 3) is enclosed as the intersection of t
 
 with every bracket a ball enclosure over the leaf (``d_k Y`` from the regressor run on dual
 numbers, :mod:`.dual`); ``[Y]`` itself is intersected with ``Y(c) + sum_k [d_k Y] [q_k - c_k]``.
+The sums over k are formed before the products, ``-(sum_k T_k)^T [Y] + [J^-T] (sum_k [d_k Y] [q_k - c_k])``
+with ``T_k = [J^-1] [d_k J] [J^-1] [q_k - c_k]`` (the terms of J^-1's mean-value form): a re-association
+that holds the same point values (distributivity), in two products instead of twelve, and, ball
+products being subdistributive, no wider up to rounding.
 The product keeps the signs that ``|J^-T| |Y|`` drops (the products in the legs' columns of A
 partly cancel), and the force bound of :mod:`.bound` uses it for the gravity term. The mean-value
 form removes the product's dependency (``J^-T`` and ``Y`` vary together with q).
@@ -57,12 +63,32 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 from flint import arb, arb_mat
 
-from ..dynamics.model import _gravity_regressor, _gravity_regressor_from
+from ..dynamics.model import _gravity_regressor_from
 from ..errors import ValidationError
-from ..kinematics.legs import _jacobian, _jacobian_from, leg_geometry
+from ..kinematics.legs import _jacobian_from, leg_geometry
 from ..platform import Platform
-from .arb import box_balls, check_box, lower_bound, midpoints, to_arb_mat, upper_abs, upper_bound
-from .dual import dual_box, gradients, values
+from .arb import (
+    ball_upper,
+    box_balls,
+    check_box,
+    lower_bound,
+    mat_bounds,
+    mat_midpoints,
+    mat_upper_abs,
+    mat_upper_bound,
+    upper_bound,
+)
+from .ball_model import (
+    DualLeaf,
+    ball_gravity_regressor,
+    ball_jacobian,
+    ball_leg_geometry,
+    ball_point_model,
+    dual_leaf,
+    gradient_matrices,
+    value_matrix,
+)
+from .dual import sparse_dual_box
 
 __all__ = ["LeafBounds", "BoxEnclosure", "leaf_bounds", "axis_scale", "split_leaf", "enclose_feedforward",
            "MIN_SCALED_WIDTH"]
@@ -99,14 +125,10 @@ class LeafBounds:
     split_axis: int | None = None  #: axis with the largest share of the mean-value width, if known
 
 
-def _as_objects(m: arb_mat) -> np.ndarray:
-    return np.array(m.tolist(), dtype=object)
-
-
-def _regular_inverse(J_balls: np.ndarray) -> arb_mat | None:
+def _regular_inverse(J: arb_mat) -> arb_mat | None:
     """A ball matrix containing ``J^-1`` for every J in the ball matrix (6, 6), or None if
     rho(|I - C J|) < 1 is not proven."""
-    Jmid = midpoints(J_balls)
+    Jmid = mat_midpoints(J)
     if not np.all(np.isfinite(Jmid)):
         return None
     try:
@@ -116,23 +138,21 @@ def _regular_inverse(J_balls: np.ndarray) -> arb_mat | None:
     if not np.all(np.isfinite(C)):
         return None
     Cm = arb_mat(C.tolist())  # doubles: exact
-    E = _EYE6 - Cm * to_arb_mat(J_balls)
-    P = upper_abs(_as_objects(E))
+    E = _EYE6 - Cm * J
+    P = mat_upper_abs(E)
     if not np.all(np.isfinite(P)):
         return None
+    P_mat = arb_mat(P.tolist())  # floats: exact
     try:
-        N_balls = (_EYE6 - arb_mat(P.tolist())).inv()
+        N_balls = (_EYE6 - P_mat).inv()
     except ZeroDivisionError:  # "matrix is singular": I - P not proven invertible
         return None
-    N_obj = _as_objects(N_balls)
-    if not all(x.is_finite() and x >= 0 for x in N_obj.ravel()):  # inverse-positive <=> rho(P) < 1
+    if not all(x.is_finite() and x >= 0 for x in N_balls.entries()):  # inverse-positive <=> rho(P) < 1
         return None
     EC = E * Cm
     # J^-1 = C + E C + E A^-1 (E C), |E A^-1 (E C)| <= P N |E C|: a ball of that radius
-    R = upper_bound(_as_objects(arb_mat(P.tolist()) * arb_mat(upper_bound(N_obj).tolist())
-                                * arb_mat(upper_abs(_as_objects(EC)).tolist())))
-    first = _as_objects(Cm + EC)
-    return to_arb_mat(first + np.vectorize(_centred_ball, otypes=[object])(R))
+    R = mat_upper_bound(P_mat * arb_mat(mat_upper_bound(N_balls).tolist()) * arb_mat(mat_upper_abs(EC).tolist()))
+    return (Cm + EC) + arb_mat([[_centred_ball(r) for r in row] for row in R.tolist()])
 
 
 def _centred_ball(r: float) -> arb:
@@ -142,17 +162,17 @@ def _centred_ball(r: float) -> arb:
 
 def _half_widths(lower: np.ndarray, centre: np.ndarray, upper: np.ndarray) -> np.ndarray:
     """Floats >= max(centre - lower, upper - centre) (6,), rounded up."""
-    return np.maximum(upper_bound([arb(h) - arb(c) for c, h in zip(centre, upper)]),
-                      upper_bound([arb(c) - arb(lo) for lo, c in zip(lower, centre)]))
+    # ball_upper is upper_bound of one ball: the same floats, without an array per axis
+    return np.maximum([ball_upper(arb(h) - arb(c)) for c, h in zip(centre.tolist(), upper.tolist())],
+                      [ball_upper(arb(c) - arb(lo)) for lo, c in zip(lower.tolist(), centre.tolist())])
 
 
 def _intersect(a: arb_mat, b: arb_mat) -> arb_mat:
     """Entrywise intersection of two ball matrices that both contain the same value."""
-    rows = [[x.intersection(y) for x, y in zip(ra, rb)] for ra, rb in zip(a.tolist(), b.tolist())]
-    return arb_mat(rows)
+    return arb_mat(a.nrows(), a.ncols(), [x.intersection(y) for x, y in zip(a.entries(), b.entries())])
 
 
-def _mean_value_inverse(Jc_balls: np.ndarray, Jinv_box: arb_mat, dJ: list, r: np.ndarray,
+def _mean_value_inverse(Jc: arb_mat, Jinv_box: arb_mat, dJ: list, r: np.ndarray, radius: list,
                         sweeps: int = 2) -> tuple[arb_mat, np.ndarray, arb_mat, list] | None:
     """Mean-value enclosure of J^-1 over the leaf, each axis's share of its width, the ball of
     J^-1 at the centre, and the last sweep's terms (``[d_k J^-1] [-r_k, r_k]``, None where r_k = 0).
@@ -163,14 +183,15 @@ def _mean_value_inverse(Jc_balls: np.ndarray, Jinv_box: arb_mat, dJ: list, r: np
     replace ``Jinv_box`` in the derivative: ``sweeps`` passes. The width share (6,) of each axis
     is the sum of the upper bounds of ``|d_k J^-1| r_k``. The terms, ``[J^-1] (d_k J) [J^-1]`` times
     ``[-r_k, r_k]``, hold ``-(d_k J^-1)(xi) (q_k - c_k)`` for every q and xi of the leaf: the
-    mean-value form of ``A = J^-T Y`` reuses them.
+    mean-value form of ``A = J^-T Y`` reuses them. ``Jc`` (6, 6) is the ball of J at the centre,
+    ``radius`` the balls ``[-r_k, r_k]`` (6,).
     """
     try:
         # J at the centre is a point up to rounding: arb's own elimination proves its inverse (a
         # ball that contains it, or ZeroDivisionError) in a twentieth of the preconditioned route's time
-        Jinv_c = to_arb_mat(Jc_balls).inv()
+        Jinv_c = Jc.inv()
     except ZeroDivisionError:
-        Jinv_c = _regular_inverse(Jc_balls)
+        Jinv_c = _regular_inverse(Jc)
     if Jinv_c is None:
         return None
     box = Jinv_box
@@ -181,9 +202,9 @@ def _mean_value_inverse(Jc_balls: np.ndarray, Jinv_box: arb_mat, dJ: list, r: np
         for k in range(6):
             if r[k] == 0:
                 continue
-            term = terms[k] = (box * dJ[k] * box) * _centred_ball(float(r[k]))
+            term = terms[k] = (box * dJ[k] * box) * radius[k]
             if sweep == sweeps - 1:  # the last sweep's shares steer the split; earlier ones are overwritten
-                share[k] = float(np.sum(upper_abs(_as_objects(term))))
+                share[k] = float(np.sum(mat_upper_abs(term)))
             out = out - term
         box = _intersect(out, Jinv_box)
     return box, share, Jinv_c, terms
@@ -237,44 +258,48 @@ def _leaf_bounds(key: ByContent, lower_bytes: bytes, upper_bytes: bytes) -> Leaf
     platform = key.platform
     lower, upper = np.frombuffer(lower_bytes), np.frombuffer(upper_bytes)
     balls = box_balls(lower, upper)
-    dual_geometry = leg_geometry(platform, dual_box(balls))  # shared by J and Y: the costliest part of a leaf
-    J_duals = _jacobian_from(dual_geometry)
+    # J and Y with their gradients over the leaf, forward mode on dual numbers of its balls
+    # (:func:`.ball_model.dual_leaf`; the general route where its shortcut does not apply)
+    duals = dual_leaf(platform, balls)
+    if duals is None:
+        dual_geometry = ball_leg_geometry(platform, sparse_dual_box(list(balls)))
+        J_duals = ball_jacobian(dual_geometry)
+        Y_duals = ball_gravity_regressor(platform, dual_geometry)
+        duals = DualLeaf(value_matrix(J_duals), gradient_matrices(J_duals), value_matrix(Y_duals),
+                         gradient_matrices(Y_duals))
     centre = 0.5 * (lower + upper)
     r = _half_widths(lower, centre, upper)
     radius = [_centred_ball(float(rk)) for rk in r]
-    dJ = [to_arb_mat(D) for D in gradients(J_duals, 6)]
+    dJ = duals.dJ
     # [J] is the intersection of the direct enclosure and the mean-value form around the centre
-    centre_balls = box_balls(centre, centre)
-    centre_geometry = leg_geometry(platform, centre_balls)
-    Jc_balls = _jacobian_from(centre_geometry)
-    J_mean = to_arb_mat(Jc_balls)
+    Jc, Yc = ball_point_model(platform, box_balls(centre, centre))  # J and Y on the centre's balls
+    J_mean = Jc
     J_terms = [dJ[k] * radius[k] for k in range(6)]
     for term in J_terms:
         J_mean = J_mean + term
-    J_balls = _as_objects(_intersect(to_arb_mat(values(J_duals)), J_mean))
-    Jinv_box = _regular_inverse(J_balls)
+    J_mat = _intersect(duals.J, J_mean)
+    Jinv_box = _regular_inverse(J_mat)
     regular = Jinv_box is not None
     if regular:  # [Y] likewise, and d_k Y for A's mean-value form: the regressor on dual numbers
-        Y_duals = _gravity_regressor_from(platform, dual_geometry)
-        dY = [to_arb_mat(D) for D in gradients(Y_duals, 6)]
-        Yc = to_arb_mat(_gravity_regressor_from(platform, centre_geometry))
+        dY = duals.dY
         Y_mean = Yc
-        for k in range(6):
-            Y_mean = Y_mean + dY[k] * radius[k]
-        Y_mat = _intersect(to_arb_mat(values(Y_duals)), Y_mean)
-    else:  # every bound of the leaf is inf but |Y|'s: the direct enclosure suffices, at a seventh of the cost
-        Y_mat = to_arb_mat(_gravity_regressor(platform, balls))
-    Y_abs = upper_abs(_as_objects(Y_mat))
-    mean = _mean_value_inverse(Jc_balls, Jinv_box, dJ, r) if regular else None
+        Y_terms = [dY[k] * radius[k] for k in range(6)]  # A's mean-value form takes them again
+        for term in Y_terms:
+            Y_mean = Y_mean + term
+        Y_mat = _intersect(duals.Y, Y_mean)
+    else:  # every bound of the leaf is inf but |Y|'s: the direct enclosure on the leaf's balls suffices
+        Y_mat = ball_point_model(platform, balls)[1]
+    Y_abs = mat_upper_abs(Y_mat)
+    mean = _mean_value_inverse(Jc, Jinv_box, dJ, r, radius) if regular else None
     if mean is not None:
         split_hint = int(np.argmax(mean[1]))  # the axis J^-1 varies most along
     else:  # where J varies most (only needed here: computed here)
-        split_hint = int(np.argmax([np.sum(upper_abs(_as_objects(term))) for term in J_terms]))
+        split_hint = int(np.argmax([np.sum(mat_upper_abs(term)) for term in J_terms]))
     if regular:
-        Jinv = upper_abs(_as_objects(Jinv_box))
+        Jinv = mat_upper_abs(Jinv_box)
         Jinv_mat = Jinv_box
         if mean is not None:
-            Jinv = np.minimum(Jinv, upper_abs(_as_objects(mean[0])))
+            Jinv = np.minimum(Jinv, mat_upper_abs(mean[0]))
             Jinv_mat = mean[0]  # already intersected with Jinv_box
         JinvT = Jinv.T.copy()
         JinvT_mat = Jinv_mat.transpose()
@@ -283,24 +308,28 @@ def _leaf_bounds(key: ByContent, lower_bytes: bytes, upper_bytes: bytes) -> Leaf
         if mean is not None:
             _, _, Jinv_c, terms = mean
             A_mean = Jinv_c.transpose() * Yc
-            for k in range(6):
-                if terms[k] is not None:  # terms[k] holds -(d_k J^-1)(xi) (q_k - c_k); the sign is kept
-                    A_mean = A_mean - terms[k].transpose() * Y_mat + JinvT_mat * (dY[k] * radius[k])
+            present = [k for k in range(6) if terms[k] is not None]  # terms[k] holds -(d_k J^-1)(xi) (q_k - c_k)
+            if present:  # the sums over k first: one product each (module docstring)
+                T_sum, DY_sum = terms[present[0]], Y_terms[present[0]]
+                for k in present[1:]:
+                    T_sum, DY_sum = T_sum + terms[k], DY_sum + Y_terms[k]
+                A_mean = A_mean - T_sum.transpose() * Y_mat + JinvT_mat * DY_sum
             A_mat = _intersect(A_mat, A_mean)
-        JinvT_obj, A_obj = _as_objects(JinvT_mat), _as_objects(A_mat)
-        JinvT_lo, JinvT_hi = lower_bound(JinvT_obj), upper_bound(JinvT_obj)
-        A_lo, A_hi = lower_bound(A_obj), upper_bound(A_obj)
+        JinvT_lo, JinvT_hi = mat_bounds(JinvT_mat)
+        A_lo, A_hi = mat_bounds(A_mat)
     else:
         JinvT = np.full((6, 6), np.inf)
         JinvT_lo, JinvT_hi = np.full((6, 6), -np.inf), np.full((6, 6), np.inf)
         A_lo, A_hi = np.full((6, 3), -np.inf), np.full((6, 3), np.inf)
-    Jc = _jacobian(platform, centre)
+    # the centre's values in floats, from one float geometry (what _jacobian and _gravity_regressor compute)
+    centre_float_geometry = leg_geometry(platform, centre)
+    Jc = _jacobian_from(centre_float_geometry)
     sigma = float(np.linalg.svd(Jc, compute_uv=False)[-1])
     try:
         centre_JinvT_signed = np.linalg.inv(Jc.T) if sigma > 0 else np.full((6, 6), np.inf)
     except np.linalg.LinAlgError:
         centre_JinvT_signed = np.full((6, 6), np.inf)
-    centre_Y_signed = _gravity_regressor(platform, centre)
+    centre_Y_signed = _gravity_regressor_from(platform, centre_float_geometry)
     with np.errstate(invalid="ignore"):
         centre_A = centre_JinvT_signed @ centre_Y_signed
     arrays = dict(lower=np.array(lower, float), upper=np.array(upper, float), JinvT_abs=JinvT, Y_abs=Y_abs,
