@@ -100,7 +100,7 @@ def test_potential_lower_and_radius_against_quadrature(mass):
 def test_lyapunov_lower_bound_on_sampled_states(plant, mass):
     """V >= m_low ||z||^2 / 2 + sum_i p_i(dq_i) + phi~ term (the bound every later link rests on)."""
     Q, Qdot, PHI = _states(300, 1, W, 0.5, (GAINS.phi_min, GAINS.phi_max))
-    V = np.array([lyapunov_24(plant, GAINS, q, qd_, QD, ph, plant.phi)[0] for q, qd_, ph in zip(Q, Qdot, PHI)])
+    V = lyapunov_24(plant, GAINS, Q, Qdot, QD, PHI, plant.phi)  # (300,): the states in one batched call
     DQ = Q - QD
     Z = Qdot + GAINS.epsilon * Tanh(GAINS.KP1 * DQ)
     lower = 0.5 * mass.m_low * (Z ** 2).sum(axis=1)
@@ -155,14 +155,11 @@ def test_dissipation_link_implies_v_dot_nonpositive(plant, mass):
     assert np.all(dissipation_margin(GAINS, xi, v) >= 0)
     Q, Qdot, PHI = _states(150, 3, W, v, (GAINS.phi_min + 1, GAINS.phi_max - 1))
     h = 1e-6
-    worst = -np.inf
-    for q, qd_, ph in zip(Q, Qdot, PHI):
-        dq, dqd, dph = _closed_loop_rate(plant, GAINS, q, qd_, ph)
-        Vp = lyapunov_24(plant, GAINS, q + h * dq, qd_ + h * dqd, QD, ph + h * dph, plant.phi)[0]
-        Vm = lyapunov_24(plant, GAINS, q - h * dq, qd_ - h * dqd, QD, ph - h * dph, plant.phi)[0]
-        scale = 1.0 + abs(float((qd_ * (GAINS.LD * Tanh(GAINS.KD * qd_))).sum()))
-        worst = max(worst, (Vp - Vm) / (2 * h) / scale)
-    assert worst <= 1e-6
+    D, Ddot, DPH = map(np.array, zip(*(_closed_loop_rate(plant, GAINS, q, qd_, ph) for q, qd_, ph in zip(Q, Qdot, PHI))))
+    Vp = lyapunov_24(plant, GAINS, Q + h * D, Qdot + h * Ddot, QD, PHI + h * DPH, plant.phi)
+    Vm = lyapunov_24(plant, GAINS, Q - h * D, Qdot - h * Ddot, QD, PHI - h * DPH, plant.phi)
+    scale = 1.0 + np.abs((Qdot * (GAINS.LD * Tanh(GAINS.KD * Qdot))).sum(axis=1))
+    assert np.max((Vp - Vm) / (2 * h) / scale) <= 1e-6
 
 
 def test_dissipation_link_fails_for_a_large_epsilon():
