@@ -221,3 +221,47 @@ def test_a_thinned_line_keeps_every_buckets_extremes(case):
     assert np.array_equal(tt, t[idx]) and np.array_equal(yy, y[idx], equal_nan=True)
     short = y[: 2 * buckets]  # a line this short is drawn whole
     assert F._thin(t[: 2 * buckets], short, buckets)[1] is short
+
+
+def _texts(fig):
+    """(what, window extent, its axes) of every visible text the figure shows: suptitle, titles, axis labels,
+    offset texts, tick labels, legends and annotations (laid out: all_drawn's figures are drawn)."""
+    renderer = fig.canvas.get_renderer()
+    items = [("suptitle", fig._suptitle.get_window_extent(renderer), None)] if fig._suptitle is not None else []
+    for ax in fig.axes:
+        if not (ax.get_visible() and ax.axison):
+            continue
+        for title in (ax.title, ax._left_title, ax._right_title):
+            if title.get_text():
+                items.append((f"title {title.get_text()!r}", title.get_window_extent(renderer), ax))
+        for axis in (ax.xaxis, ax.yaxis):
+            texts = [axis.label, axis.offsetText] + [lab for tick in axis._update_ticks() for lab in (tick.label1, tick.label2)]
+            items += [(f"{axis.axis_name} text {t.get_text()!r} of {ax.get_title()!r}", t.get_window_extent(renderer), ax)
+                      for t in texts if t.get_visible() and t.get_text()]
+        if ax.get_legend() is not None:
+            items.append((f"legend of {ax.get_title()!r}", ax.get_legend().get_window_extent(renderer), ax))
+        items += [(f"text {t.get_text()[:20]!r}", matplotlib.text.Text.get_window_extent(t, renderer), ax) for t in ax.texts]
+    return items
+
+
+@pytest.mark.slow
+def test_every_text_of_every_figure_is_inside_it_and_overlaps_no_other(all_drawn):
+    """The figures are laid out with fixed margins (not matplotlib's constrained layout, which measured every text
+    on every draw): on these runs no title, label, tick label, offset text, legend or note is cut by the figure's
+    edge, lies on another text (a legend over its own axes' lines is fine) or on a panel it does not belong to."""
+    def overlap(p, q):
+        return min(p.x1, q.x1) - max(p.x0, q.x0) > 1.0 and min(p.y1, q.y1) - max(p.y0, q.y0) > 1.0
+
+    problems = []
+    for fig in all_drawn:
+        name, (W, H) = fig._suptitle.get_text(), (fig.bbox.width, fig.bbox.height)
+        items = _texts(fig)
+        problems += [f"{name}: {what} cut by the edge" for what, bb, _ in items
+                     if bb.x0 < -0.5 or bb.y0 < -0.5 or bb.x1 > W + 0.5 or bb.y1 > H + 0.5]
+        problems += [f"{name}: {a} on {b}" for i, (a, pa, axa) in enumerate(items) for b, pb, axb in items[i + 1:]
+                     if overlap(pa, pb) and not ("legend" in a + b and axa is axb)]
+        panels = [ax for ax in fig.axes if ax.get_visible() and ax.axison]
+        problems += [f"{name}: {what} on the panel {p.get_title()!r}" for what, bb, ax in items for p in panels
+                     if ax is not None and p is not ax and p not in ax.child_axes and ax not in p.child_axes
+                     and overlap(bb, p.get_window_extent())]
+    assert not problems, problems

@@ -224,6 +224,50 @@ def certified_force_map(platform: Platform, gains, controller: str, z: float = 0
     return CertifiedMap(xe, ye, upper, controller, limit)
 
 
+#: The maps' fixed layout [in]: margins (the left one also holds the overhang of a first map's
+#: title, wider than its map), the gap between rows (tick labels and label of X, the next row's
+#: titles), a colour bar's distance from its map, the least gap between columns (a colour bar's
+#: labels, the next map's of Y) and the room right of a last map with (without) a colour bar.
+_WS_LEFT, _WS_BOTTOM, _WS_TOP, _WS_HGAP = 0.75, 0.48, 0.49, 0.71
+_WS_BAR_PAD, _WS_MIN_GAP, _WS_RIGHT_BAR, _WS_RIGHT = 0.25, 1.3, 0.7, 0.39
+#: The suptitle's top below the figure's top [in].
+_WS_SUPTITLE = 0.06
+
+
+def _map_layout(fig, rows: int, bars: tuple[bool, ...]):
+    """Square map axes, ``rows`` x ``len(bars)``, in a fixed layout (no layout engine: one that
+    measures every text costs more than the drawing); ``bars[c]``: column ``c`` has a colour bar,
+    whose axes (1/20 of the map wide, as tall) is returned beside it, else None.
+
+    Returns
+    -------
+    axes : ndarray of Axes, shape (rows, len(bars))
+    bar_axes : list of list of Axes or None, ``rows`` x ``len(bars)``
+    """
+    width, height = fig.get_size_inches()
+    cols, n_bars = len(bars), sum(bars)
+    right = _WS_RIGHT_BAR if bars[-1] else _WS_RIGHT
+    band = (height - _WS_BOTTOM - _WS_TOP - (rows - 1) * _WS_HGAP) / rows  # a row's height for its map
+    # the largest square that fits its row and leaves the columns their least gap (a bar is 1/20 of a map wide)
+    side = min(band, (width - _WS_LEFT - right - n_bars * _WS_BAR_PAD - (cols - 1) * _WS_MIN_GAP) / (cols + n_bars / 20))
+    bar = side / 20
+    gap = (width - _WS_LEFT - right - cols * side - n_bars * (_WS_BAR_PAD + bar)) / max(cols - 1, 1)
+    axes = np.empty((rows, cols), dtype=object)
+    bar_axes = [[None] * cols for _ in range(rows)]
+    for r in range(rows):
+        y = height - _WS_TOP - (r + 1) * band - r * _WS_HGAP + (band - side) / 2  # the square centred in its row
+        x = _WS_LEFT
+        for c in range(cols):
+            axes[r, c] = fig.add_subplot(rows, cols, r * cols + c + 1)
+            axes[r, c].set_position([x / width, y / height, side / width, side / height])
+            x += side
+            if bars[c]:
+                bar_axes[r][c] = fig.add_axes([(x + _WS_BAR_PAD) / width, y / height, bar / width, side / height])
+                x += _WS_BAR_PAD + bar
+            x += gap
+    return axes, bar_axes
+
+
 def workspace_figure(slices: list[WorkspaceSlice], path, title: str = "", fmt: str | None = None,
                      certified: list[CertifiedMap] | None = None):
     """Draw each slice as a row of three maps (cond_2(J), the holding force against the limit, the
@@ -237,36 +281,37 @@ def workspace_figure(slices: list[WorkspaceSlice], path, title: str = "", fmt: s
 
     rows = len(slices)
     extra = certified is not None
-    fig, axes = plt.subplots(rows, 4 if extra else 3, figsize=(20.5 if extra else 15.5, 4.2 * rows), squeeze=False,
-                             layout="constrained")
-    fig.get_layout_engine().set(w_pad=0.12, wspace=0.06)  # room between a colour bar's label and the next panel
+    fig = plt.figure(figsize=(20.5 if extra else 15.5, 4.2 * rows))
+    axes, bars = _map_layout(fig, rows, (True, True, False, True) if extra else (True, True, False))
+    # the titles at a fixed height over their maps (an automatic one measures every map's tick labels at each draw)
+    above = {"y": 1.0, "fontsize": 9}
     for r, sl in enumerate(slices):
         ext = (sl.x[0], sl.x[-1], sl.y[0], sl.y[-1])
         cond = np.where(np.isfinite(sl.cond), sl.cond, np.nan)
         im = axes[r, 0].imshow(cond, origin="lower", extent=ext, norm=LogNorm(vmin=1.0, vmax=max(10.0, np.nanmax(cond))),
                                cmap="viridis", aspect="equal")
-        fig.colorbar(im, ax=axes[r, 0], label="cond_2(J) [1]")
+        fig.colorbar(im, cax=bars[r][0], label="cond_2(J) [1]")
         force = np.where(np.isfinite(sl.holding), sl.holding / 1e3, np.nan)  # kN: its own scale, the limit as a line
         wide = np.nanmax(force) > 100 * np.nanmin(force)  # near a singularity: a log scale shows both ends
         im = axes[r, 1].imshow(force, origin="lower", extent=ext, cmap="magma", aspect="equal",
                                norm=LogNorm() if wide else None)
-        fig.colorbar(im, ax=axes[r, 1], label="max |holding force J^-T G| [kN]")
+        fig.colorbar(im, cax=bars[r][1], label="max |holding force J^-T G| [kN]")
         over = np.nanmin(force) < sl.force_limit / 1e3 < np.nanmax(force)
         if over:
             axes[r, 1].contour(sl.x, sl.y, force, levels=[sl.force_limit / 1e3], colors="cyan", linewidths=1.5)
         axes[r, 1].set_title(f"holding force; limit {sl.force_limit:.3g} N "
                              + ("(cyan line)" if over else f"({np.nanmax(force) * 1e3 / sl.force_limit:.1%} of it at most)"),
-                             fontsize=9)
+                             **above)
         axes[r, 2].imshow(sl.reachable.astype(float), origin="lower", extent=ext, cmap="Greens", vmin=0, vmax=1.3,
                           aspect="equal")
         axes[r, 2].set_title(f"reachable: {sl.reachable_fraction:.0%} of the slice"
                              + (f" (stroke {sl.stroke[0]:g}-{sl.stroke[1]:g} m)" if sl.stroke else " (no stroke given)"),
-                             fontsize=9)
+                             **above)
         if extra:
             cm = certified[r]
             shown = np.where(np.isfinite(cm.upper), cm.upper / 1e3, np.nan)
             im = axes[r, 3].pcolormesh(cm.x_edges, cm.y_edges, shown, cmap="cividis", shading="flat")
-            fig.colorbar(im, ax=axes[r, 3], label="proven bound of max |tau_i| over the cell [kN]")
+            fig.colorbar(im, cax=bars[r][3], label="proven bound of max |tau_i| over the cell [kN]")
             if np.any(~np.isfinite(cm.upper)):  # a cell that may hold a singular pose: no bound
                 axes[r, 3].pcolormesh(cm.x_edges, cm.y_edges, np.where(np.isfinite(cm.upper), np.nan, 1.0),
                                       cmap="Greys", vmin=0, vmax=2, shading="flat")
@@ -276,17 +321,17 @@ def workspace_figure(slices: list[WorkspaceSlice], path, title: str = "", fmt: s
                                       vmax=1.5, shading="flat", alpha=0.5)
             axes[r, 3].set_aspect("equal")
             axes[r, 3].set_title(f"{cm.controller}: certified under {cm.force_limit:.3g} N in "
-                                 f"{cm.certified_fraction:.0%} of the cells (red: over, grey: unbounded)", fontsize=9)
+                                 f"{cm.certified_fraction:.0%} of the cells (red: over, grey: unbounded)", **above)
         tilt = ", ".join(f"{v:g}" for v in sl.tilt)
         axes[r, 0].set_title(f"Z = {sl.z:g} m, (beta, gamma, delta) = ({tilt}) rad, payload {sl.payload:g} kg",
-                             fontsize=9)
+                             **above)
         for ax in axes[r]:
             if np.any(sl.det_sign > 0) and np.any(sl.det_sign < 0):
                 ax.contour(sl.x, sl.y, sl.det_sign, levels=[0.0], colors="red", linewidths=1.5)
             ax.set_xlabel("X [m]")
             ax.set_ylabel("Y [m]")
     if title:
-        fig.suptitle(title + "  (red: the singular locus, det J = 0)")
+        fig.suptitle(title + "  (red: the singular locus, det J = 0)", y=1.0 - _WS_SUPTITLE / fig.get_figheight(), va="top")
     metadata = {"Software": None} if (fmt or str(path)[-3:]) == "png" else {"Date": None}  # the same bytes each time
     fig.savefig(path, dpi=110, format=fmt, metadata=metadata)
     plt.close(fig)

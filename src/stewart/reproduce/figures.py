@@ -6,10 +6,16 @@ feedforward variant ``<name>-ff`` its base's colour dash-dotted; the limits as
 :data:`stewart._internal.styles.LIMIT_STYLE`. Forces are drawn on linear axes with the limit, with an inset
 when they stay far below it; the largest error is drawn per unit (m, rad), never mixed. The
 estimate figures show the adaptive controllers only (the others have no estimates).
+
+Each figure has a fixed layout (:func:`_subplots`): margins and gaps in inches, chosen per figure
+for its labels, and the titles at a fixed height over their panels. Matplotlib's constrained
+layout would measure every text of the figure first (about 40 % of a figure's CPU) to arrive at
+much the same place.
 """
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import matplotlib
@@ -17,6 +23,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import LogLocator, NullFormatter  # noqa: E402
 
 from .._internal.styles import LIMIT_STYLE, controller_style  # noqa: E402
 from ..report.plots import AXIS_LABELS  # noqa: E402
@@ -34,6 +41,71 @@ INSET_BELOW = 0.2
 _GROUPS = ((AXES[:3], "m"), (AXES[3:], "rad"))
 #: Floor of the log panels [m or rad]: a run that starts on its reference has |e(0)| = 0.
 _LOG_FLOOR = 1e-9
+#: A log axis spanning more decades than this has its minor ticks at the decades only (those its
+#: labels skip): 2 x 10^k ... 9 x 10^k would be a band of marks a pixel or two apart, and each tick
+#: costs as much to draw as a labelled one (some 40 % of such a figure's CPU).
+_MINOR_DECADES = 5
+
+
+#: Margins of a figure [in]: room for the tick labels and the label of the x axis below the panels,
+#: for the suptitle and a panel title above them, and for the last x tick label's overhang on the right.
+_BOTTOM, _TOP, _RIGHT = 0.47, 0.53, 0.12
+#: The suptitle's top, below the figure's top edge [in].
+_SUPTITLE_FROM_TOP = 0.06
+#: Title pad [pt] that puts a panel title above the offset text of its y axis (the "1e5" of a
+#: scientific axis, which sits just above the panel's top left corner).
+_ABOVE_OFFSET = 17.0
+#: The linear error panels label ticks all below 10^-2 (m or rad) as multiples of a power of ten
+#: shown above the panel ("1e-3", matplotlib's default is below 10^-4): their labels then have at
+#: most 7 characters ("-0.0125"), which the fixed margins hold.
+_ERROR_SCILIMITS = (-3, 6)
+
+
+def _subplots(nrows: int, ncols: int, figsize: tuple[float, float], *, left: float, gaps, hgap: float = 0.0,
+              bottom: float = _BOTTOM, top: float = _TOP, right: float = _RIGHT, squeeze: bool = True, **kw):
+    """:func:`matplotlib.pyplot.subplots` with a fixed layout: panels of one size, ``left``,
+    ``bottom``, ``top`` and ``right`` [in] from the figure's edges, ``gaps`` [in] between the
+    columns (one number, or one per gap: each holds the next column's y tick labels and label),
+    ``hgap`` [in] between the rows. ``kw`` goes to :func:`~matplotlib.pyplot.subplots`
+    (``sharex``...); the figure has no layout engine. Returns (figure, axes) as it does."""
+    fig, axes = plt.subplots(nrows, ncols, figsize=figsize, squeeze=False, **kw)
+    width, height = figsize
+    gaps = np.broadcast_to(np.asarray(gaps, dtype=float), (ncols - 1,))
+    panel_w = (width - left - right - gaps.sum()) / ncols
+    panel_h = (height - bottom - top - (nrows - 1) * hgap) / nrows
+    for r in range(nrows):
+        for c in range(ncols):
+            x = left + c * panel_w + gaps[:c].sum()
+            y = height - top - (r + 1) * panel_h - r * hgap
+            axes[r, c].set_position([x / width, y / height, panel_w / width, panel_h / height])
+    if squeeze:
+        axes = axes.squeeze()
+        axes = axes.item() if axes.ndim == 0 else axes
+    return fig, axes
+
+
+def _suptitle(fig, title: str) -> None:
+    """The figure's title, centred, its top :data:`_SUPTITLE_FROM_TOP` below the figure's top."""
+    fig.suptitle(title, y=1.0 - _SUPTITLE_FROM_TOP / fig.get_figheight(), va="top")
+
+
+def _fixed_titles(draw):
+    """Draw ``draw``'s figure with the panel titles at a fixed height, :rc:`axes.titlepad` above
+    their panel (an automatic one measures the tick labels of every panel at each draw, to lift a
+    title over labels that are not there: the x tick labels are below the panels)."""
+    @functools.wraps(draw)
+    def drawn(*args, **kwargs):
+        with matplotlib.rc_context({"axes.titley": 1.0}):
+            return draw(*args, **kwargs)
+    return drawn
+
+
+def _inset_title(inset, text: str) -> None:
+    """An inset's small title, flush right, clear of the inset's y offset text ("1e4") at its top
+    left; placed at each draw, so that a title too wide for that is lifted above the offset text
+    (measuring one inset's y axis costs little)."""
+    with matplotlib.rc_context({"axes.titley": None}):
+        inset.set_title(text, fontsize=7, pad=2, loc="right")
 
 
 def _names(tables: dict) -> list[str]:
@@ -78,19 +150,29 @@ def _line(ax, t, y, *, log: bool = False, **kw):
 _METADATA = {"png": {}, "svg": {"Date": None}}
 
 
+def _decade_minor_ticks(fig) -> None:
+    """Minor ticks at the decades only, unlabelled as before, on every log y axis of ``fig``
+    spanning more than :data:`_MINOR_DECADES` decades (its limits as drawn)."""
+    for ax in fig.axes:
+        if ax.get_yscale() != "log":
+            continue
+        low, high = ax.get_ylim()
+        if low > 0 and np.log10(high / low) > _MINOR_DECADES:
+            ax.yaxis.set_minor_locator(LogLocator(base=10.0, subs=(1.0,), numticks=100))
+            ax.yaxis.set_minor_formatter(NullFormatter())
+
+
 def _save(fig, stem: Path) -> list[str]:
+    _decade_minor_ticks(fig)
     names = []
     for ext in ("png", "svg"):
         path = stem.with_suffix(f".{ext}")
         # the SVG's ids (clip paths, markers) are hashes salted with a random number unless the
         # salt is fixed; it is, for this save only
         with matplotlib.rc_context({"svg.hashsalt": stem.name}):
+            # no layout engine (the layout is fixed): savefig then draws each file once, with no
+            # layout-only draw first
             fig.savefig(path, dpi=90, metadata=_METADATA[ext])
-        # Lay out once, then drop the engine: the PNG's draw has run the constrained layout (text
-        # extents at the saved dpi), and the SVG reuses its positions. None, not "none": with any
-        # engine set, even the placeholder "none" leaves, savefig makes a layout-only draw first
-        # (about 8 % of the report's figure CPU, for the same bytes).
-        fig.set_layout_engine(None)
         names.append(path.name)
     plt.close(fig)
     return names
@@ -113,10 +195,11 @@ def _error_panels(axes, tables: dict, floor: float = 1e-12, lw: float = 1.1) -> 
         ax.set_ylabel(f"max |e| [{unit}] (log)")
 
 
+@_fixed_titles
 def fig_errors(tables: dict, stem: Path, title: str, mark: float | None = None) -> list[str]:
     """Fig. 2 / Fig. 5: the six tracking errors, and the largest |e| in m and in rad on log scales
     (the terminal phase)."""
-    fig, axes = plt.subplots(2, 4, figsize=(15, 6.5), constrained_layout=True)
+    fig, axes = _subplots(2, 4, (15, 6.5), left=0.92, gaps=0.92, hgap=0.78)
     for name in _names(tables):
         t = tables[name]
         for j, a in enumerate(AXES):
@@ -125,6 +208,7 @@ def fig_errors(tables: dict, stem: Path, title: str, mark: float | None = None) 
     for j, label in enumerate(AXIS_LABELS):
         axes.flat[j].set_title(f"error {label}")
         axes.flat[j].set_ylabel(f"e {label}")
+        axes.flat[j].ticklabel_format(axis="y", style="sci", scilimits=_ERROR_SCILIMITS)
     for ax in axes.flat[6:8]:
         for tol in (1e-2, 1e-3, 1e-4):
             ax.axhline(tol, color="0.6", lw=0.6, ls=":")
@@ -134,7 +218,7 @@ def fig_errors(tables: dict, stem: Path, title: str, mark: float | None = None) 
         if mark is not None:
             ax.axvline(mark, color="0.4", lw=0.8, ls="-.")
     axes.flat[0].legend()
-    fig.suptitle(title)
+    _suptitle(fig, title)
     return _save(fig, stem)
 
 
@@ -145,11 +229,12 @@ def _finite_peak(tables: dict, columns) -> float:
     return max((float(v.max()) for v in vals if v.size), default=0.0)
 
 
+@_fixed_titles
 def fig_forces(tables: dict, limit: float, stem: Path, title: str) -> list[str]:
     """Fig. 3 / Fig. 6: the six applied leg forces on linear axes with the actuator limit drawn
     (:data:`~stewart._internal.styles.LIMIT_STYLE`); a leg whose forces stay below :data:`INSET_BELOW` of the
     limit gets an inset on its own scale (on the limit's they are a flat band)."""
-    fig, axes = plt.subplots(2, 3, figsize=(14, 6.5), constrained_layout=True, sharex=True)
+    fig, axes = _subplots(2, 3, (14, 6.5), left=0.75, gaps=0.78, hgap=0.38, sharex=True)
     span = 1.08 * max(limit, _finite_peak(tables, [f"tau_{i}" for i in range(1, 7)]))
     for i, ax in enumerate(axes.flat):
         peak = _finite_peak(tables, [f"tau_{i + 1}"])
@@ -168,8 +253,7 @@ def fig_forces(tables: dict, limit: float, stem: Path, title: str) -> list[str]:
         ax.ticklabel_format(axis="y", style="sci", scilimits=(0, 0))
         if inset is not None:
             inset.set_ylim(-1.1 * peak, 1.1 * peak)
-            inset.set_title(f"detail, +-{1.1 * peak:.3g} N ({peak / limit:.1%} of the limit at most)", fontsize=7,
-                            pad=2)
+            _inset_title(inset, f"detail, +-{1.1 * peak:.3g} N ({peak / limit:.1%} of the limit at most)")
             inset.tick_params(labelsize=6, pad=1)
             inset.ticklabel_format(axis="y", style="sci", scilimits=(0, 0))
             inset.yaxis.get_offset_text().set_fontsize(6)
@@ -178,13 +262,14 @@ def fig_forces(tables: dict, limit: float, stem: Path, title: str) -> list[str]:
     for ax in axes[1]:
         ax.set_xlabel("t [s]")
     axes.flat[0].legend(loc="upper right", fontsize=8, ncols=3)
-    fig.suptitle(title)
+    _suptitle(fig, title)
     return _save(fig, stem)
 
 
+@_fixed_titles
 def fig_estimates(tables: dict, phi_min, phi_max, phi_true, stem: Path, title: str) -> list[str]:
     """Fig. 4: the gravity-parameter estimates with their bounds and the true masses."""
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4), constrained_layout=True)
+    fig, axes = _subplots(1, 3, (14, 4), left=0.75, gaps=0.75)
     names = ("m_top (platform)", "m_lower (leg lower body)", "m_upper (leg upper body)")
     for name in _names(tables):
         t = tables[name]
@@ -199,7 +284,7 @@ def fig_estimates(tables: dict, phi_min, phi_max, phi_true, stem: Path, title: s
         ax.grid(True, alpha=0.3)
         ax.set_xlabel("t [s]")
     axes[0].legend()
-    fig.suptitle(title)
+    _suptitle(fig, title)
     return _save(fig, stem)
 
 
@@ -212,10 +297,12 @@ def _stop_label(ax, text: str, xy: tuple[float, float], color: str, row: int) ->
                 bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": color, "lw": 0.6, "alpha": 0.9})
 
 
+@_fixed_titles
 def fig_literal(tables: dict, statuses: dict, crossing_delta: float | None, stem: Path, title: str) -> list[str]:
     """What happens on `paper-literal`: twist angle with the straight path's singular crossing,
     cond_F(J) at the samples, and the largest |e| in m and in rad, with each run's stop marked."""
-    fig, axes = plt.subplots(1, 4, figsize=(18, 4.2), constrained_layout=True)
+    # the last gap is wider: a log axis spanning less than a decade labels its minor ticks ("6x10^-1")
+    fig, axes = _subplots(1, 4, (18, 4.2), left=0.7, gaps=(0.72, 0.78, 1.02))
     for name in _names(tables):
         t = tables[name]
         _line(axes[0], t["t"], t["q_delta"], lw=1.1, label=name, **_style(name))
@@ -246,16 +333,17 @@ def fig_literal(tables: dict, statuses: dict, crossing_delta: float | None, stem
         ax.grid(True, alpha=0.3)
         ax.set_xlabel("t [s]")
     axes[0].legend(fontsize=8)
-    fig.suptitle(title)
+    _suptitle(fig, title)
     return _save(fig, stem)
 
 
+@_fixed_titles
 def fig_long(tables: dict, phi_true, stem: Path, title: str, estimates: tuple[str, ...] | None = None) -> list[str]:
     """The long horizon: where the terminal error (in m and in rad) and the estimates go.
 
     ``estimates``: the controllers whose estimates are drawn (the adaptive ones); all by default.
     """
-    fig, axes = plt.subplots(1, 5, figsize=(20, 4), constrained_layout=True)
+    fig, axes = _subplots(1, 5, (20, 4), left=0.72, gaps=0.8)
     _error_panels(axes[:2], tables, lw=1.0)
     for name in _names(tables):
         if estimates is not None and name not in estimates:
@@ -271,7 +359,7 @@ def fig_long(tables: dict, phi_true, stem: Path, title: str, estimates: tuple[st
         ax.grid(True, alpha=0.3)
         ax.set_xlabel("t [s]")
     axes[0].legend()
-    fig.suptitle(title)
+    _suptitle(fig, title)
     return _save(fig, stem)
 
 
@@ -283,6 +371,7 @@ def _settle_text(x) -> str:
     return "never" if x is None else f"{x:.2f}"
 
 
+@_fixed_titles
 def fig_sensitivity(numbers: dict, stem: Path, title: str) -> list[str]:
     """C1 over the gain grid: one panel per LP scale, Gamma across and epsilon up, each cell
     coloured by the verdict and annotated with TCAC's and AC's overall settling times [s] at each
@@ -296,8 +385,9 @@ def fig_sensitivity(numbers: dict, stem: Path, title: str) -> list[str]:
     gammas, epsilons, scales = ax_["Gamma"], ax_["epsilon"], ax_["lp_scale"]
     cell = {(r["lp_scale"], r["Gamma"], r["epsilon"]): r for r in numbers["points"]}
     width = max(4.0, 1.9 * len(gammas))
-    fig, axes = plt.subplots(1, len(scales), figsize=(width * len(scales), 1.3 * len(epsilons) + 1.6),
-                             constrained_layout=True, squeeze=False)
+    # the bottom margin holds the x axis and, below it, the figure's legend
+    fig, axes = _subplots(1, len(scales), (width * len(scales), 1.3 * len(epsilons) + 1.6), left=0.66, gaps=0.74,
+                          bottom=0.8, squeeze=False)
     for ax, s in zip(axes[0], scales):
         rgb = np.array([[to_rgb(_VERDICT_COLOURS[cell[s, g, e]["verdict"]]) for g in gammas] for e in epsilons])
         ax.imshow(rgb, origin="lower", aspect="auto")
@@ -318,8 +408,8 @@ def fig_sensitivity(numbers: dict, stem: Path, title: str) -> list[str]:
     handles = [Patch(fc=c, ec="0.4", label=v) for v, c in _VERDICT_COLOURS.items()]
     if numbers["own_point"] is not None:
         handles.append(Patch(fc="none", ec="k", lw=2.5, label="the scenario's own gains"))
-    fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), fontsize=8)
-    fig.suptitle(title)
+    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.0), ncols=len(handles), fontsize=8)
+    _suptitle(fig, title)
     return _save(fig, stem)
 
 
@@ -329,10 +419,11 @@ def _mark_transient(ax, transient: float) -> None:
         ax.axvspan(0.0, transient, color="0.85", alpha=0.5, lw=0, zorder=0)
 
 
+@_fixed_titles
 def fig_tracking_errors(tables: dict, transient: float, stem: Path, title: str) -> list[str]:
     """The six tracking errors over time, translation (m) above and rotation (rad) below, each row
     ending with the group's largest |e| on a log scale; the transient shaded."""
-    fig, axes = plt.subplots(2, 4, figsize=(16, 6.5), constrained_layout=True, sharex=True)
+    fig, axes = _subplots(2, 4, (16, 6.5), left=0.95, gaps=0.95, hgap=0.4, sharex=True)
     for name in _names(tables):
         t, style = tables[name], _style(name)
         for row, (group, _) in enumerate(_GROUPS):
@@ -344,6 +435,7 @@ def fig_tracking_errors(tables: dict, transient: float, stem: Path, title: str) 
         for col, a in enumerate(group):
             axes[row, col].set_title(f"error {a}")
             axes[row, col].set_ylabel(f"e_{a} [{unit}]")
+            axes[row, col].ticklabel_format(axis="y", style="sci", scilimits=_ERROR_SCILIMITS)
         axes[row, 3].set_title(f"max |e| over {', '.join(group)}")
         axes[row, 3].set_ylabel(f"max |e| [{unit}] (log)")
     for ax in axes.flat:
@@ -352,14 +444,16 @@ def fig_tracking_errors(tables: dict, transient: float, stem: Path, title: str) 
     for ax in axes[1]:
         ax.set_xlabel("t [s]")
     axes[0, 0].legend(fontsize=8)
-    fig.suptitle(title)
+    _suptitle(fig, title)
     return _save(fig, stem)
 
 
+@_fixed_titles
 def fig_tracking_forces(tables: dict, limit: float, stem: Path, title: str) -> list[str]:
     """The applied leg forces on linear axes: each leg's own panel scaled to its forces, and the
     largest |tau_i| of each controller against the limit, drawn at ``limit`` [N]."""
-    fig, axes = plt.subplots(2, 4, figsize=(17, 6.5), constrained_layout=True, sharex=True)
+    # the top row's last panel has its own time axis, the others' titles may rise above their offset text
+    fig, axes = _subplots(2, 4, (17, 6.5), left=0.78, gaps=0.85, hgap=0.9, top=0.66, sharex=True)
     legs = [axes[r, c] for r in range(2) for c in range(3)]
     for name in _names(tables):
         t, style = tables[name], _style(name)
@@ -374,7 +468,9 @@ def fig_tracking_forces(tables: dict, limit: float, stem: Path, title: str) -> l
             ax.axhline(limit, **LIMIT_STYLE)
             ax.axhline(-limit, **LIMIT_STYLE)
             ax.set_ylim(-1.1 * limit, 1.1 * limit)
-        ax.set_title(f"leg {i + 1}" + ("" if near else f" (the limit +-{limit:.0e} N is off this scale)"))
+        # a title as wide as its panel goes above the y axis's offset text
+        ax.set_title(f"leg {i + 1}" + ("" if near else f" (the limit +-{limit:.0e} N is off this scale)"),
+                     pad=None if near else _ABOVE_OFFSET)
         ax.set_ylabel(f"tau_{i + 1} [N]")
     ax = axes[0, 3]
     ax.axhline(limit, **LIMIT_STYLE, label=f"limit {limit:.0e} N")
@@ -384,7 +480,7 @@ def fig_tracking_forces(tables: dict, limit: float, stem: Path, title: str) -> l
         for line in ax.get_lines()[:-1]:  # the controllers' lines, not the limit
             inset.plot(line.get_xdata(), line.get_ydata(), lw=0.8, color=line.get_color(), ls=line.get_linestyle())
         inset.set_ylim(0.0, 1.1 * reach)
-        inset.set_title(f"detail, 0-{1.1 * reach:.3g} N ({reach / limit:.1%} of the limit at most)", fontsize=7, pad=2)
+        _inset_title(inset, f"detail, 0-{1.1 * reach:.3g} N ({reach / limit:.1%} of the limit at most)")
         inset.tick_params(labelsize=6, pad=1)
         inset.ticklabel_format(axis="y", style="sci", scilimits=(0, 0))
         inset.yaxis.get_offset_text().set_fontsize(6)
@@ -401,16 +497,17 @@ def fig_tracking_forces(tables: dict, limit: float, stem: Path, title: str) -> l
         a.set_xlabel("t [s]")
     axes[0, 3].set_xlabel("t [s]")
     axes[0, 3].xaxis.set_tick_params(labelbottom=True)
-    fig.suptitle(title)
+    _suptitle(fig, title)
     return _save(fig, stem)
 
 
+@_fixed_titles
 def fig_kick(tables: dict, reference_limit: float | None, reference_label: str, transient: float, stem: Path,
              title: str) -> list[str]:
     """A run that starts off its reference: the largest |e| of each unit group and the largest leg
     force over time, log scales; ``reference_limit`` [N] drawn for comparison, labelled
     ``reference_label`` (None: not drawn); the transient shaded."""
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2), constrained_layout=True, sharex=True)
+    fig, axes = _subplots(1, 3, (15, 4.2), left=0.72, gaps=0.78, sharex=True)
     for name in _names(tables):
         t, style = tables[name], _style(name)
         for k, (group, _) in enumerate(_GROUPS):
@@ -429,5 +526,5 @@ def fig_kick(tables: dict, reference_limit: float | None, reference_label: str, 
         ax.set_xlabel("t [s]")
         _mark_transient(ax, transient)
     axes[2].legend(fontsize=8)
-    fig.suptitle(title)
+    _suptitle(fig, title)
     return _save(fig, stem)

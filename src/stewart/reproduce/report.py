@@ -10,7 +10,9 @@ details, findings), :mod:`~stewart.reproduce.certified`, :mod:`~stewart.reproduc
 
 from __future__ import annotations
 
+import gc
 import json
+import os
 from pathlib import Path
 
 from .. import __version__
@@ -230,6 +232,23 @@ def _draw(job):
     return job[0](*job[1:])
 
 
+#: The process the figure pool was started from: its forked workers freeze their inherited objects.
+_PARENT = os.getpid()
+_frozen = False
+
+
+def _draw_in_worker(job):
+    """:func:`_draw` in a forked pool worker, whose first call moves every object it inherited (matplotlib,
+    the run tables) to the collector's permanent generation: none of it becomes garbage while the worker
+    draws, and each collection then scans only the figures' own objects (about 2 s of CPU over a report's
+    figures). Not in the command's own process, whose later garbage the freeze would keep."""
+    global _frozen
+    if not _frozen and os.getpid() != _PARENT:
+        gc.freeze()
+        _frozen = True
+    return _draw(job)
+
+
 class _FigurePool:
     """Draw the figures on every core (matplotlib is single-threaded; drawing dominates the report),
     in the executor's pool (forked: the workers start with matplotlib imported, and die with the
@@ -246,14 +265,14 @@ class _FigurePool:
 
         workers = min(len(self.jobs), self.workers or os.cpu_count() or 1)
         self.pool = ProcessPool(workers, start="fork").__enter__() if workers >= 2 else None
-        self.futures = {k: self.pool.submit(_draw, j) for k, j in self.jobs.items()} if self.pool else {}
+        self.futures = {k: self.pool.submit(_draw_in_worker, j) for k, j in self.jobs.items()} if self.pool else {}
         return self
 
     def submit(self, key: str, job: tuple) -> None:
         """One more figure, for numbers known only after the pool started."""
         self.jobs = {**self.jobs, key: job}
         if self.pool is not None:
-            self.futures[key] = self.pool.submit(_draw, job)
+            self.futures[key] = self.pool.submit(_draw_in_worker, job)
 
     def result(self) -> dict:
         if self.pool is None:
