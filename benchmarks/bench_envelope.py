@@ -1,6 +1,6 @@
-"""The certified envelope: the cost of one leaf enclosure of the force bound, of `certify_scenario` on
-`scenarios/certified.toml`, of building a `DesignRegion`, and of re-evaluating the chain for a new gain
-set on it. Prints medians.
+"""The certified envelope: the cost of one leaf enclosure of the force bound and of one enclosure of M
+(with the model's NumPy route beside it), of `certify_scenario` on `scenarios/certified.toml`, of
+building a `DesignRegion`, and of re-evaluating the chain for a new gain set on it. Prints medians.
 
 Run: .venv/bin/python benchmarks/bench_envelope.py [repeats]
 """
@@ -13,13 +13,17 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from flint import arb
 
 import stewart as st
-from stewart.certify import enclose
+from stewart.certify import enclose, inertia
+from stewart.certify.arb import box_balls
 from stewart.certify.design_region import DesignRegion
+from stewart.certify.dual import dual_box, gradients, values
 from stewart.certify.enclose import _leaf_bounds
 from stewart.certify.envelope import certify_scenario
 from stewart.certify.inertia import _mass_enclosure
+from stewart.dynamics.model import _mass_matrix
 from stewart.simulation import build_controller
 
 SCENARIO = Path(__file__).parents[1] / "scenarios" / "certified.toml"
@@ -49,11 +53,64 @@ def leaf_times(sc, name: str = "TCAC", limit: int = 512, repeats: int = 1) -> np
     return np.array(times)
 
 
+def _numpy_mass_enclosure(key, lower_bytes, upper_bytes):
+    """The enclosure of M as ``mass_enclosure`` formed it before its twin on sparse dual numbers: the
+    model's ``_mass_matrix`` on dense dual numbers over the box and on the centre's balls (the same balls
+    as the twin's), then the same mean-value form and intersections, for comparison."""
+    platform = key.platform
+    lo, hi = np.frombuffer(lower_bytes), np.frombuffer(upper_bytes)
+    balls = box_balls(lo, hi)
+    centre = 0.5 * (lo + hi)
+    dq = np.array([b - arb(c) for b, c in zip(balls, centre)], dtype=object)
+    M_dual = _mass_matrix(platform, dual_box(balls))
+    M_direct, D = values(M_dual), gradients(M_dual, 6)
+    M_centre = _mass_matrix(platform, box_balls(centre, centre))
+    M_mv = M_centre + sum(D[j] * dq[j] for j in range(6))
+    M_box = np.array([[inertia._meet(x, y) for x, y in zip(rx, ry)] for rx, ry in zip(M_direct, M_mv)], dtype=object)
+    return inertia._symmetric_enclosure(M_box), M_centre, D, dq
+
+
+def mass_times(sc, name: str = "TCAC", limit: int = 256, repeats: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """CPU seconds per enclosure of M (uncached) over the leaves the certificate of controller ``name``
+    encloses M on (up to ``limit``, each ``repeats`` times): ``mass_enclosure`` itself, and the model's
+    NumPy route to the same enclosure (:func:`_numpy_mass_enclosure`), interleaved."""
+    boxes = []
+    cached = inertia._mass_enclosure
+
+    def recording(key, lower_bytes, upper_bytes):
+        boxes.append((key, lower_bytes, upper_bytes))
+        return cached(key, lower_bytes, upper_bytes)
+
+    inertia._mass_enclosure = recording  # mass_enclosure looks it up by name at each call
+    try:
+        _leaf_bounds.cache_clear()
+        cached.cache_clear()
+        certify_scenario(sc, name, theorem=False)
+    finally:
+        inertia._mass_enclosure = cached
+    boxes = list(dict.fromkeys(boxes))[:limit]  # each leaf once, in the certificate's order
+    now, numpy_route = [], []
+    for _ in range(repeats):
+        for box in boxes:
+            cpu0 = time.process_time()
+            cached.__wrapped__(*box)  # the enclosure itself, past the cache
+            cpu1 = time.process_time()
+            _numpy_mass_enclosure(*box)
+            numpy_route.append(time.process_time() - cpu1)
+            now.append(cpu1 - cpu0)
+    return np.array(now), np.array(numpy_route)
+
+
 def main(repeats: int = 3) -> None:
     sc = st.load_scenario(SCENARIO)
     times = leaf_times(sc, repeats=repeats)
     print(f"leaf enclosure (the force bound's, TCAC): median {1e3 * np.median(times):.2f} ms CPU over {times.size} leaves "
           f"(quartiles {1e3 * np.percentile(times, 25):.2f}, {1e3 * np.percentile(times, 75):.2f} ms)")
+    now, numpy_route = mass_times(sc, repeats=repeats)
+    print(f"enclosure of M (mass_enclosure, TCAC's region): median {1e3 * np.median(now):.2f} ms CPU over {now.size} "
+          f"(quartiles {1e3 * np.percentile(now, 25):.2f}, {1e3 * np.percentile(now, 75):.2f} ms); the model's "
+          f"NumPy route on dense duals to the same enclosure: median {1e3 * np.median(numpy_route):.2f} ms "
+          f"({np.median(numpy_route) / np.median(now):.2f}x)")
     for name in ("TCAC", "AC"):
         secs, cpu = [], []
         for _ in range(repeats):

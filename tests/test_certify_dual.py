@@ -8,7 +8,7 @@ from flint import arb
 import stewart as st
 from stewart.certify.arb import box_balls
 from stewart.certify.dual import Dual, SparseDual, dual_box, gradients, sparse_dual_box, values
-from stewart.dynamics.model import _gravity_regressor
+from stewart.dynamics.model import _gravity_regressor, _mass_matrix
 from stewart.kinematics.legs import _jacobian
 
 
@@ -50,8 +50,17 @@ def test_each_operation_gives_the_dense_balls(zeros_x, zeros_y):
                lambda a, b: -a, lambda a, b: a.sqrt(), lambda a, b: a.sin(), lambda a, b: a.cos(),
                lambda a, b: 2.5 * a, lambda a, b: a * 0, lambda a, b: a * 1, lambda a, b: a + 0.0,
                lambda a, b: a + 1, lambda a, b: 1.5 - a, lambda a, b: a - 0.25, lambda a, b: 3.0 / a,
-               lambda a, b: a / 4.0, lambda a, b: arb(0.3, 1e-6) * a):
+               lambda a, b: a / 4.0, lambda a, b: arb(0.3, 1e-6) * a, lambda a, b: a**2, lambda a, b: a**3,
+               lambda a, b: a**1, lambda a, b: a**0, lambda a, b: (a - 1.25) ** np.int64(2)):
         _assert_same(op(dx, dy), op(sx, sy))
+
+
+def test_powers_are_non_negative_integers_only():
+    _, s = _random_pair(())
+    for k in (-1, 0.5, 2.0):
+        with pytest.raises(TypeError):
+            s**k
+    assert all(d is None for d in (s**0).der) and (s**0).val == 1
 
 
 def test_cos_sin_is_cos_and_sin():
@@ -68,7 +77,7 @@ def test_a_structural_zero_stays_none():
     assert x.gradient()[1] == 0 and x.gradient()[1].is_exact()
 
 
-@pytest.mark.parametrize("model", [_jacobian, _gravity_regressor])
+@pytest.mark.parametrize("model", [_jacobian, _gravity_regressor, _mass_matrix])
 def test_the_model_on_sparse_duals_gives_the_dense_balls(model):
     """The model's own NumPy code on object arrays of each kind: the same balls, entry by entry."""
     platform = st.presets.mathworks()

@@ -1,6 +1,7 @@
 """`stewart reproduce`: the report's numbers come from the CSVs, and each verdict follows its rule."""
 
 import csv
+import functools
 import json
 import pickle
 import re
@@ -43,6 +44,7 @@ def repro(tmp_path_factory):
     calls.mkdir()
     real = envelope.certify_scenario
 
+    @functools.wraps(real)  # its signature too: the report's budget reads certify_scenario's defaults from it
     def recorded(scenario, controller, **kwargs):
         env = real(scenario, controller, **kwargs)
         record = {"controller": controller, "kwargs": kwargs, "envelope": env.to_dict()}
@@ -545,7 +547,14 @@ def test_certified_column_has_six_verdicts_and_the_envelopes_of_certify_scenario
     fresh = {}
     for name in names:  # what certify_scenario returned in the job (the fixture records it)
         scenario, record = pickle.loads((out.parent / "calls" / f"{name}.pickle").read_bytes())
-        assert pickle.dumps(scenario) == pickle.dumps(kicked)  # the kicked certified scenario itself
+        # the kicked certified scenario itself: its task, its impulse and its gains
+        task = lambda sc: (sc.name, sc.duration, sc.control_period)  # noqa: E731
+        assert task(scenario) == task(kicked)
+        assert np.array_equal(scenario.q0, kicked.q0) and np.array_equal(scenario.qd, kicked.qd)
+        assert [(d.start, d.stop, list(d.force)) for d in scenario.disturbances] == \
+            [(d.start, d.stop, list(d.force)) for d in kicked.disturbances]
+        gains = lambda sc: [(c.name, c.type, c.params) for c in sc.controllers]  # noqa: E731
+        assert gains(scenario) == gains(kicked)
         assert record["controller"] == name and record["kwargs"] == {"theorem": True, **TEST_BUDGET.kwargs()}
         fresh[name] = without_wall_clock(json.loads(json.dumps(record["envelope"])))
         assert cert["envelopes"][name] == fresh[name]  # every number, the verdict included

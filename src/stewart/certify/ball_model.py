@@ -1,8 +1,8 @@
-"""The leg geometry, J and the gravity regressor Y on balls, entry by entry: a faster twin of the model's
-NumPy code for the leaf enclosures of :mod:`.enclose`.
+"""The leg geometry, J, the gravity regressor Y and the inertia matrix M on balls, entry by entry: a
+faster twin of the model's NumPy code for the leaf enclosures of :mod:`.enclose` and :mod:`.inertia`.
 
-:func:`stewart.kinematics.legs.leg_geometry`, ``_jacobian_from`` and
-:func:`stewart.dynamics.model._gravity_regressor_from` run unchanged on object arrays of balls or of
+:func:`stewart.kinematics.legs.leg_geometry`, ``_jacobian_from``,
+:func:`stewart.dynamics.model._gravity_regressor_from` and ``_mass_matrix`` run unchanged on object arrays of balls or of
 dual numbers, but each element costs a NumPy dispatch and each :class:`~.dual.Dual` product six
 gradient products, zeros included. The functions here spell out the same expressions on plain
 Python lists, one scalar operation for each element operation NumPy performs, with the same
@@ -18,6 +18,8 @@ structural constants (the int 0 and the float ``g`` of Y's first column) left as
 What a leaf calls: :func:`dual_leaf` (J, Y and their gradients over the leaf, the forward mode
 written out in two passes; J's balls are the ones above, Y's sums are re-associated) and
 :func:`ball_point_model` (J and Y on the centre's balls, the balls above written out per leg).
+:mod:`.inertia`'s enclosure of M calls :func:`ball_mass_matrix` on the leaf's sparse duals and on its
+centre's balls (``_mass_matrix``'s einsum and products written out; the same balls as the model's code).
 """
 
 from __future__ import annotations
@@ -27,9 +29,9 @@ from typing import NamedTuple
 from flint import arb, arb_mat
 
 from ..platform import Platform
-from .dual import SparseDual, sparse_dual_box
+from .dual import SparseDual, _sparse, sparse_dual_box
 
-__all__ = ["BallGeometry", "ball_leg_geometry", "ball_jacobian", "ball_gravity_regressor", "value_matrix",
+__all__ = ["BallGeometry", "ball_leg_geometry", "ball_jacobian", "ball_gravity_regressor", "ball_mass_matrix", "value_matrix",
            "gradient_matrices", "DualLeaf", "dual_leaf", "ball_point_model"]
 
 
@@ -130,6 +132,227 @@ def ball_gravity_regressor(platform: Platform, g: BallGeometry) -> list:
         for m in range(3):
             Y[3 + m][col] = E[0][m] * moment[0] + E[1][m] * moment[1] + E[2][m] * moment[2]  # E^T @ moment
     return Y
+
+
+_PLAIN = (int, float)
+
+
+def _product(x, y):
+    """``x * y`` for the model's element products, a structural constant as :class:`~.dual.Dual` has it.
+
+    The constants are plain numbers: the ints 0 and 1 of E, the floats of ``np.eye(3)`` and of the
+    platform's inertia. A zero factor gives None: Dual's ``x * 0`` is the int 0 and ``s + 0`` is s,
+    so the sums below skip it (on balls, ``x * 0`` is an exact zero and ``s + 0 = s`` bit for bit,
+    for finite x). A factor 1 gives the other operand where that is a sparse dual (Dual's ``x * 1`` is
+    x); a ball is multiplied, as NumPy multiplies it (arb's ``1.0 * x`` may round x's radius up).
+    """
+    if type(x) in _PLAIN:
+        if x == 0:
+            return None
+        if x == 1 and type(y) is SparseDual:
+            return y
+    elif type(y) in _PLAIN:
+        if y == 0:
+            return None
+        if y == 1 and type(x) is SparseDual:
+            return x
+    return x * y
+
+
+def _difference(x, y):
+    """``x - y`` with the int 0 a product by E's zeros leaves: ``x - 0`` is x and ``0 - y`` is -y, the
+    very balls of Dual's ``val - arb(0)`` and ``arb(0) - val``."""
+    if type(y) is int and y == 0:
+        return x
+    if type(x) is int and x == 0:
+        return -y
+    return x - y
+
+
+def _factor(x, e):
+    """``x * e`` for a factor e of E: the int 0 for Dual's ``x * 0`` (:func:`_product`), else the product."""
+    t = _product(x, e)
+    return 0 if t is None else t
+
+
+def _matmul(A: list, B: list) -> list:
+    """``A @ B`` for matrices as rows, as NumPy's object matmul: each sum from its first product on,
+    exact zeros (:func:`_product`) skipped, the int 0 where every product is zero."""
+    columns = list(zip(*B))
+    rows = []
+    for row in A:
+        out = []
+        for column in columns:
+            total = None
+            for x, y in zip(row, column):
+                t = _product(x, y)
+                if t is not None:
+                    total = t if total is None else total + t
+            out.append(0 if total is None else total)
+        rows.append(out)
+    return rows
+
+
+def _add_leg(M: list, columns: list, Ms: list) -> None:
+    """Add one leg's einsum terms ``(J_s[a, i] M_s[a, b]) J_s[b, j]`` to the sums M (6, 6), in the order a, b."""
+    for i, column_i in enumerate(columns):
+        firsts = [(r, [_product(x, m) for m in Ms[r]]) for r, x in column_i]  # J_s[a, i] M_s[a, b], b = 0..2
+        Mi = M[i]
+        for j, column_j in enumerate(columns):
+            total = Mi[j]
+            for r, row in firsts:
+                for b, y in column_j:
+                    t = _product(row[b], y)
+                    if t is not None:
+                        total = t if total is None else total + t
+            Mi[j] = total
+
+
+def _add_leg_balls(M: list, columns: list, Ms: list) -> None:
+    """:func:`_add_leg` for balls (every entry of ``columns`` a ball but I_3's 1.0, none zero), without
+    :func:`_product`'s tests: the products by 1.0 are formed, as :func:`_product` forms them for balls."""
+    for i, column_i in enumerate(columns):
+        firsts = [[x * m for m in Ms[r]] for r, x in column_i]  # J_s[a, i] M_s[a, b], b = 0..2
+        Mi = M[i]
+        for j, column_j in enumerate(columns):
+            total = Mi[j]
+            for row in firsts:
+                for b, y in column_j:
+                    t = row[b] * y
+                    total = t if total is None else total + t
+            Mi[j] = total
+
+
+def _times(u, du: list, v, dv: list) -> tuple:
+    """SparseDual's product of ``(u, du)`` and ``(v, dv)``: ``(u v, u dv + v du)``, exact zeros (None) skipped.
+    Written out where ``du`` is dense and ``dv`` has exact zeros in the positions only (J_s's angle part)."""
+    a0, a1, a2, a3, a4, a5 = du
+    b0, b1, b2, b3, b4, b5 = dv
+    if (b0 is None and b1 is None and b2 is None and a0 is not None and a1 is not None and a2 is not None
+            and a3 is not None and a4 is not None and a5 is not None and b3 is not None and b4 is not None
+            and b5 is not None):
+        return u * v, [v * a0, v * a1, v * a2, u * b3 + v * a3, u * b4 + v * a4, u * b5 + v * a5]
+    return u * v, [(None if b is None else u * b) if a is None else (v * a if b is None else u * b + v * a)
+                   for a, b in zip(du, dv)]
+
+
+def _plus(total: tuple, term: tuple) -> tuple:
+    """SparseDual's sum of two ``(value, gradient)`` pairs, written out where both gradients are dense."""
+    tv, (a0, a1, a2, a3, a4, a5) = total
+    u, (b0, b1, b2, b3, b4, b5) = term
+    if not (a0 is None or a1 is None or a2 is None or a3 is None or a4 is None or a5 is None or b0 is None
+            or b1 is None or b2 is None or b3 is None or b4 is None or b5 is None):
+        return tv + u, [a0 + b0, a1 + b1, a2 + b2, a3 + b3, a4 + b4, a5 + b5]
+    return tv + u, [b if a is None else (a if b is None else a + b) for a, b in zip(total[1], term[1])]
+
+
+def _add_leg_sparse(M: list, columns: list, Ms: list) -> None:
+    """:func:`_add_leg` on sparse dual numbers, written out on ``(value, gradient)`` pairs: the ball
+    operations of :class:`~.dual.SparseDual`'s product and sum in their order (the same balls),
+    without an object per term. The sums M hold such pairs (or None before their first term)."""
+    Ms = [[(m.val, m.der) for m in row] for row in Ms]
+    # the entries as (row, None) for I_3's 1.0 (Dual's x * 1.0 is x) or (row, (value, gradient))
+    columns = [[(r, None if type(x) is float else (x.val, x.der)) for r, x in column] for column in columns]
+    for i, column_i in enumerate(columns):
+        # J_s[a, i] M_s[a, b] for b = 0..2, the J_s entry the left operand
+        firsts = [Ms[r] if x is None else [_times_left(x, m) for m in Ms[r]] for r, x in column_i]
+        Mi = M[i]
+        for j, column_j in enumerate(columns):
+            total = Mi[j]
+            for row in firsts:
+                for b, y in column_j:
+                    term = row[b] if y is None else _times(*row[b], *y)  # (J_s M_s) * J_s[b, j]
+                    total = term if total is None else _plus(total, term)
+            Mi[j] = total
+
+
+def _times_left(x: tuple, m: tuple) -> tuple:
+    """SparseDual's ``x * m`` for a J_s entry x (exact zeros in the positions) and a dense M_s entry m."""
+    u, du = x
+    v, dv = m
+    a0, a1, a2, a3, a4, a5 = du
+    b0, b1, b2, b3, b4, b5 = dv
+    if (a0 is None and a1 is None and a2 is None and a3 is not None and a4 is not None and a5 is not None
+            and b0 is not None and b1 is not None and b2 is not None and b3 is not None and b4 is not None
+            and b5 is not None):
+        return u * v, [u * b0, u * b1, u * b2, u * b3 + v * a3, u * b4 + v * a4, u * b5 + v * a5]
+    return u * v, [(None if b is None else u * b) if a is None else (v * a if b is None else u * b + v * a)
+                   for a, b in zip(du, dv)]
+
+
+def ball_mass_matrix(platform: Platform, g: BallGeometry) -> list:
+    """``_mass_matrix(platform, q)`` from q's :func:`ball_leg_geometry`: M (6, 6) [kg, kg m, kg m^2] as rows.
+
+    The model's expressions element by element, with its operands in its order: per leg the
+    coefficient ``k_i``, ``k_i / L_i**2``, ``u_i u_i^T``, ``P_i = I_3 - u_i u_i^T`` and
+    ``M_s,i = m_u u_i u_i^T + (k_i / L_i**2) P_i``; ``J_s,i = [I_3, -[a_i]x E]`` (np.cross's
+    ``a1 b2 - a2 b1``, ...); the einsum's sums ``sum_{n, a, b} (J_s[n, a, i] M_s[n, a, b]) J_s[n, b, j]``,
+    accumulated over n, then a, then b (NumPy's object einsum, from the int 0); then ``m_top I_3`` and
+    ``(E^T @ (R I R^T)) @ E`` added. The products by the structural zeros (the floats 0.0 of I_3, the
+    ints 0 of E and of ``[a_i]x E``'s middle column, an inertia's zeros) are skipped, and on sparse duals
+    those by 1 are the other operand (:func:`_product`): on :class:`~.dual.SparseDual` numbers these are
+    the very shortcuts of :class:`~.dual.Dual`, on balls exact. The product ``J_s[n, a, i] M_s[n, a, b]``
+    is the same ball for every j and is formed once. So the balls are NumPy's on balls, and
+    :class:`~.dual.Dual`'s on sparse (or dense) dual numbers: the tests compare them, ball for ball.
+    On sparse duals the sums run on ``(value, gradient)`` pairs (:func:`_add_leg_sparse`, the same ball
+    operations without an object per term): over twice as fast as the NumPy code on Dual numbers.
+
+    Parameters
+    ----------
+    platform : Platform
+    g : BallGeometry
+        :func:`ball_leg_geometry` of six balls, sparse duals or :class:`~.dual.Dual` numbers [m, rad].
+
+    Returns
+    -------
+    list
+        M (6, 6) as rows of scalars of the same kind.
+    """
+    lower, upper = platform.lower_leg, platform.upper_leg
+    m_u, l_u = upper.mass, upper.com_distance
+    k_lower = lower.mass * lower.com_distance**2  # _leg_inertia_coefficient's first term, a float
+    E = g.E
+    E_columns = [list(column) for column in zip(*E)]
+    legs = []  # per leg, M_s (3, 3) and J_s's columns as their non-zero entries (row, entry)
+    for ai, ui, Li in zip(g.a, g.u, g.L):
+        k = k_lower + m_u * (Li - l_u) ** 2 + lower.inertia_transverse + upper.inertia_transverse
+        scale = k / Li**2
+        uu = [[x * y for y in ui] for x in ui]
+        Ms = [[m_u * uu[r][c] + scale * ((1.0 if r == c else 0.0) - uu[r][c]) for c in range(3)] for r in range(3)]
+        # J_s's columns 3 to 5: -([a_i]x E)[:, j] = -(a_i x E[:, j]), with E's ints as Dual has them
+        skew = []
+        for e0, e1, e2 in E_columns:
+            c0 = _difference(_factor(ai[1], e2), _factor(ai[2], e1))
+            c1 = _difference(_factor(ai[2], e0), _factor(ai[0], e2))
+            c2 = _difference(_factor(ai[0], e1), _factor(ai[1], e0))
+            skew.append([-c0, -c1, -c2])
+        columns = [[(i, 1.0)] for i in range(3)]  # I_3's 1.0, then the skew part without its int zeros
+        columns += [[(r, x) for r, x in enumerate(column) if not (type(x) is int and x == 0)] for column in skew]
+        legs.append((Ms, columns))
+    # the einsum's sums, leg after leg: written out for sparse duals or for balls, else general
+    kinds = {type(x) for Ms, columns in legs for row in Ms for x in row}
+    kinds.update(type(x) for _, columns in legs for column in columns[3:] for _, x in column)
+    add_leg = {frozenset({SparseDual}): _add_leg_sparse, frozenset({arb}): _add_leg_balls}.get(frozenset(kinds), _add_leg)
+    M = [[None] * 6 for _ in range(6)]
+    for Ms, columns in legs:
+        add_leg(M, columns, Ms)
+    # the (value, gradient) pairs back to sparse dual numbers; an entry without a term is the einsum's int 0
+    pairs = add_leg is _add_leg_sparse
+    M = [[0 if x is None else (_sparse(*x) if pairs else x) for x in row] for row in M]
+    top = platform.top
+    for r in range(3):
+        c = top.mass * 1.0  # top.mass * np.eye(3); its off-diagonal zeros add nothing
+        if c != 0:
+            M[r][r] = M[r][r] + c
+    R_T = [list(column) for column in zip(*g.R)]
+    E_T = [list(column) for column in zip(*E)]
+    rotational = _matmul(_matmul(E_T, _matmul(_matmul(g.R, top.inertia.tolist()), R_T)), E)
+    for r in range(3):
+        for c in range(3):
+            x = rotational[r][c]
+            if not (type(x) is int and x == 0):
+                M[3 + r][3 + c] = M[3 + r][3 + c] + x
+    return M
 
 
 def _ball(x) -> arb:

@@ -12,7 +12,8 @@ Only the operations the kinematics and mass matrix use are provided (+, -, *, /,
 sqrt, sin, cos); anything else raises ``TypeError`` rather than silently dropping the derivative.
 
 :class:`SparseDual` is the same arithmetic with the structural zeros of the gradient left out (the
-same balls, fewer operations): the leaf enclosures of :mod:`.enclose` run on it (:mod:`.ball_model`).
+same balls, fewer operations): the leaf enclosures of :mod:`.enclose` and of M in :mod:`.inertia`
+run on it (:mod:`.ball_model`).
 """
 
 from __future__ import annotations
@@ -277,6 +278,15 @@ class SparseDual:
         inv = self.reciprocal()
         quot = c * inv
         return _sparse(quot, [None if a is None else -(quot * a) * inv for a in self.der])
+
+    def __pow__(self, k):
+        if not isinstance(k, (int, np.integer)) or k < 0:
+            raise TypeError("SparseDual supports non-negative integer powers only")
+        k = int(k)
+        if k == 0:  # Dual's constant 1 with a zero gradient
+            return _sparse(arb(1), [None] * len(self.der))
+        scale = k * self.val ** (k - 1)  # Dual's k x^(k-1) dx, the same balls
+        return _sparse(self.val ** k, [None if a is None else scale * a for a in self.der])
 
     def sqrt(self):
         root = self.val.sqrt()

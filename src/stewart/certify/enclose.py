@@ -469,8 +469,9 @@ def enclose_feedforward(platform: Platform, qd_lower, qd_upper, qd_dot_lower, qd
         h_k(q, v) = sum_i (d_i M_ki - d_k M_ii / 2) v_i^2 + sum_(i<j) (d_i M_kj + d_j M_ki - d_k M_ij) v_i v_j,
 
     a quadratic form in v whose coefficients come from M's partial derivatives ``d_i M`` over the pose
-    box. Both M and its partials are the leaf enclosures of :mod:`.inertia` (the model's own
-    ``_mass_matrix`` on dual numbers of balls, intersected with its mean-value form), and ``v_i^2``
+    box. Both M and its partials are the leaf enclosures of :mod:`.inertia` (the model's
+    ``_mass_matrix`` written out on sparse dual numbers of balls, :func:`.ball_model.ball_mass_matrix`,
+    intersected with its mean-value form), and ``v_i^2``
     is a ball square (never below zero). Evaluating the Kane form of the bias force on balls instead
     loses every digit to cancellation (about 40 times the true range at 0.1 m/s). The box holds ff
     for every combination of a pose, a velocity and an acceleration in the three boxes; its excess

@@ -11,11 +11,13 @@ sub-boxes ("leaves"), every step with outward rounding.
 
 Per leaf ``[lo, hi]`` (6,) [m, rad], with centre ``c = (lo + hi) / 2`` (floats):
 
-1. **Direct enclosure of M.** The model's own ``_mass_matrix`` runs on the (6,) array of ``arb``
-   balls that contains the leaf (:mod:`.arb`); every operation of ball arithmetic rounds outward,
-   so the result ``[M]_d`` (6, 6) satisfies ``M(q) in [M]_d`` entrywise for every q of the leaf.
-   It is run on the dual numbers of :mod:`.dual` (value and gradient balls), which gives in the same
-   pass ``[D_j] >= dM/dq_j(q)`` for every q of the leaf (the chain rule in ball arithmetic).
+1. **Direct enclosure of M.** The model's ``_mass_matrix`` runs on the ``arb`` balls that contain
+   the leaf (:mod:`.arb`), as its twin :func:`~.ball_model.ball_mass_matrix` (the same ball operations
+   in the same order, written out on lists: the very balls of ``_mass_matrix``); every operation of
+   ball arithmetic rounds outward, so the result ``[M]_d`` (6, 6) satisfies ``M(q) in [M]_d``
+   entrywise for every q of the leaf. It is run on the sparse dual numbers of :mod:`.dual` (value and
+   gradient balls), which gives in the same pass ``[D_j] >= dM/dq_j(q)`` for every q of the leaf (the
+   chain rule in ball arithmetic).
 2. **Mean-value enclosure.** For q in the leaf, ``M(q) = M(c) + sum_j dM/dq_j(xi) (q_j - c_j)`` for
    some xi on the segment [c, q], which lies in the leaf (mean-value theorem, entrywise), so
    ``M(q) in [M]_mv = [M(c)] + sum_j [D_j] [q_j - c_j]`` with ``[M(c)]`` the model on the point
@@ -100,7 +102,8 @@ from ..dynamics.model import _mass_matrix
 from ..errors import ValidationError
 from ..platform import Platform
 from .arb import ball_lower, ball_upper, box_balls, check_box, lower_bound, midpoints, radii, to_arb_mat, upper_abs, upper_bound
-from .dual import dual_box, gradients, values
+from .ball_model import ball_leg_geometry, ball_mass_matrix
+from .dual import SparseDual, sparse_dual_box
 from .enclose import ByContent
 
 __all__ = ["MassConstants", "mass_constants", "XiChiBound", "xi_chi_bound", "leaf_xi_chi_bound",
@@ -314,9 +317,16 @@ def _mass_enclosure(key: ByContent, lo_bytes: bytes, hi_bytes: bytes):
     balls = box_balls(lo, hi)
     centre = 0.5 * (lo + hi)
     dq = np.array([b - arb(c) for b, c in zip(balls, centre)], dtype=object)
-    M_dual = _mass_matrix(platform, dual_box(balls))
-    M_direct, D = values(M_dual), gradients(M_dual, 6)
-    M_centre = _mass_matrix(platform, box_balls(centre, centre))
+    # the model's _mass_matrix element by element on sparse dual numbers and on the centre's balls
+    # (ball_model: the very balls of _mass_matrix on Dual numbers and on balls, at a fraction of the cost)
+    M_dual = ball_mass_matrix(platform, ball_leg_geometry(platform, sparse_dual_box(list(balls))))
+    M_direct = np.array([[x.val if type(x) is SparseDual else arb(x) for x in row] for row in M_dual], dtype=object)
+    zero = [arb(0)] * 6  # the gradient of a constant entry
+    grads = [[x.gradient() if type(x) is SparseDual else zero for x in row] for row in M_dual]
+    D = np.array([[[g[k] for g in row] for row in grads] for k in range(6)], dtype=object)  # (6, 6, 6): D[k] = dM/dq_k
+    M_centre = np.array([[x if type(x) is arb else arb(x) for x in row]
+                         for row in ball_mass_matrix(platform, ball_leg_geometry(platform, list(box_balls(centre, centre))))],
+                        dtype=object)
     M_mv = M_centre + sum(D[j] * dq[j] for j in range(6))
     M_box = np.array([[_meet(x, y) for x, y in zip(rx, ry)] for rx, ry in zip(M_direct, M_mv)], dtype=object)
     out = (_symmetric_enclosure(M_box), M_centre, D, dq)
@@ -451,9 +461,9 @@ def mass_constants(platform: Platform, lower, upper, max_leaves: int = 2000, rel
 
     Notes
     -----
-    A leaf costs about 30 ms (the model on dual numbers of balls, in Python). On half-width 0.05
-    boxes of the presets, 50 leaves (about 1.5 s) give ``m_bar`` within 6-11 % and ``m_low``
-    within 26-52 % of the sampled values, 400 leaves (about 12 s) within 3-5 % and 10-20 %.
+    A leaf costs about 5 ms of CPU (the model written out on sparse dual numbers of balls). On half-width
+    0.05 boxes of the presets, 50 leaves give ``m_bar`` within 6-11 % and ``m_low`` within 26-52 % of the
+    sampled values, 400 leaves within 3-5 % and 10-20 %.
 
     Returns
     -------
