@@ -96,13 +96,12 @@ def table1_gains(**overrides):
 #: instead of one waiting for the other's last long file. Measured with ``--durations=0``; the order
 #: only changes how the files are shared, never what runs.
 HEAVY_FIRST = (  # by their measured time (make test, --durations=0), longest first
-    "test_reproduce.py", "test_kill_matrix.py", "test_certify_sampled.py", "test_analysis_advice.py", "test_packaging.py",
-    "test_signals_more.py", "test_certify_envelope.py", "test_reliability.py", "test_design_cli.py",
-    "test_certify_tracking.py", "test_certify_theorem.py", "test_certify_bound.py", "test_campaign_reliability.py",
-    "test_design_tracking.py", "test_campaign.py", "test_animate.py", "test_certify_lyapunov.py", "test_design.py",
-    "test_reproduce_figures.py", "test_dask_cluster.py", "test_control_types.py", "test_hostile_environment.py",
-    "test_certify_record.py", "test_cli_conveniences.py", "test_plugin_entry_point.py", "test_tightness.py",
-    "test_reproduce_tracking.py", "test_reproduce_sensitivity.py",
+    "test_reproduce.py", "test_kill_matrix.py", "test_signals_more.py", "test_packaging.py", "test_design_cli.py",
+    "test_certify_envelope.py", "test_certify_sampled.py", "test_campaign.py", "test_campaign_reliability.py",
+    "test_animate.py", "test_reliability.py", "test_certify_bound.py", "test_dask_cluster.py", "test_design.py",
+    "test_plugin_entry_point.py", "test_certify_tracking.py", "test_hostile_environment.py", "test_analysis_advice.py",
+    "test_certify_record.py", "test_reproduce_sensitivity.py", "test_design_tracking.py", "test_certify_theorem.py",
+    "test_tracking.py", "test_reproduce_tracking.py", "test_tightness.py", "test_control_types.py",
 )
 #: Run after everything else (none today: the wheel test, which copies the numba cache, runs early
 #: enough to balance the workers; the package's warm-up has filled the cache by then).
