@@ -223,6 +223,7 @@ def paper_tcac():
     return sc, ctrl.bound_gains(sc.model)
 
 
+@pytest.mark.slow
 def test_bound_closed_forms_equal_a_bisection_on_the_gain(paper_tcac):
     sc, g = paper_tcac
     target = (1 - BOUND_MARGIN) * sc.force_limit

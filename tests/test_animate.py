@@ -120,6 +120,7 @@ def figure(folder):
                             duration=folder.duration)
 
 
+@pytest.mark.slow
 def test_frames_count_and_leg_endpoints_follow_the_table(folder, figure):
     assert len(figure.frames) == 4 * 25 + 1
     plat = folder.platform

@@ -321,6 +321,7 @@ CONFINED = {"mujoco": ("mujoco_plant",), "flint": ("certify",), "optuna": ("desi
             "control": ("analysis.linearize",)}
 
 
+@pytest.mark.slow
 def test_heavy_libraries_stay_in_their_package():
     strays = []
     for path in sorted((SRC / "stewart").rglob("*.py")):

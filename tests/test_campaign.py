@@ -212,6 +212,7 @@ def test_dask_local_cluster_gives_the_same_rows_as_a_serial_run(tmp_path):
     assert len(list((tmp_path / "serial" / "runs").glob("part-*.parquet"))) == 10  # batches of 4
 
 
+@pytest.mark.slow
 def test_same_seed_gives_identical_rows_and_another_seed_other_draws(tmp_path):
     body = """
 seed = {seed}

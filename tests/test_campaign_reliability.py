@@ -108,6 +108,7 @@ def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_tls_options_make_a_security_and_need_tls(tmp_path):
     from distributed.security import Security
 
@@ -230,6 +231,7 @@ def test_marker_is_written_and_a_read_only_or_full_disk_is_a_clean_error(tmp_pat
 # --- 7. corrupt part files and --repair -----------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_corrupt_part_is_named_and_repair_sets_it_aside(tmp_path):
     camp, out = _campaign(tmp_path, TWO), tmp_path / "out"
     run_campaign(camp, out, scheduler="serial", progress=False)

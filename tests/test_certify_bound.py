@@ -189,6 +189,7 @@ def test_certify_gains_refuses_bad_arguments():
     assert err.value.field == "enclosure"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("preset,half", [("mathworks", 0.01), ("liu-6-3", 0.002)])
 def test_leaf_enclosures_contain_sampled_values(preset, half):
     """Entrywise: |J^-T| and |Y| at 2000 seeded poses of one leaf never exceed its bounds."""

@@ -22,6 +22,7 @@ def planned():
     return replace(load_scenario("paper-planned"), duration=DURATION, m_top_range=None)
 
 
+@pytest.mark.slow
 def test_the_feedforward_hull_holds_the_wrench_at_every_sampled_time(planned):
     """The wrench M(q_d) q_d'' + C(q_d, q_d') q_d' from the NumPy model at 500 times of [0, T] and at both
     ends lies in the hull, which is no more than its sampled range plus a tenth of the largest |ff_k|

@@ -79,6 +79,7 @@ def _law_forces(platform, Q, gains, phis, ff=None):
     "platform, centre, half",
     [(SIMULATOR, TILTED, 0.01), (st.presets.mathworks(), np.array([0.1, 0.0, 0.05, 0.02, -0.03, 0.1]), 0.01)],
 )
+@pytest.mark.slow
 def test_bound_holds_every_force_the_law_commands(platform, centre, half):
     """2000 seeded poses and the corners, the estimate at the box's 8 vertices and 2 points inside, the
     saturated terms at their extremes: no |tau_i| exceeds the proven bound, which is within 25 % of the

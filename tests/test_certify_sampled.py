@@ -116,6 +116,7 @@ def test_acceleration_bound_holds_along_the_exact_motion(motion, tube):
     assert 0 < seen <= a
 
 
+@pytest.mark.slow
 def test_hold_error_bound_holds_inside_every_period(motion, tube):
     """|J^T(q(t)) tau_k - w(t)|, w(t) the law (17) at the current state with the held phi_hat_k, at
     POINTS instants of every period, against the proven bound at the same s = t - t_k."""

@@ -269,6 +269,7 @@ def test_atomic_output_dir_leaves_the_old_output_when_the_body_fails(tmp_path):
             pass
 
 
+@pytest.mark.slow
 def test_concurrent_writers_to_one_out_all_succeed_and_leave_a_whole_folder(tmp_path):
     """Writers that finish at the same moment: each swap waits for the other's (a lock on the
     parent folder), so none fails with "Directory not empty" and the folder is always whole."""

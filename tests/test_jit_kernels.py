@@ -291,6 +291,7 @@ def test_facade_raises_on_non_positive_definite_mass_matrix():
         fast.forward_dynamics(p, Q, np.zeros((3, 6)), np.zeros((3, 6)))
 
 
+@pytest.mark.slow
 def test_packed_model_is_cached_per_platform_and_released():
     a, b = presets.mathworks(), presets.mathworks()
     ma = fast.packed(a)

@@ -220,6 +220,7 @@ def test_exact_constrained_acceleration_is_our_model_plus_leg_spin(plant):
         assert np.abs(a_exact - a_model).max() > 1e-3 * np.abs(a_exact - a_spin).max()  # spin is visible
 
 
+@pytest.mark.slow
 def test_dynamic_acceleration_within_derived_bound(plant):
     """At 50 random (q, q', tau): MuJoCo's platform acceleration, as q'', is within the bound of
     docs/mujoco.md (soft constraints + neglected spin) of our forward dynamics, and that bound is

@@ -266,6 +266,7 @@ def test_render_run_refuses_bad_input_before_rendering(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["theirs.mp4"] and theirs.read_bytes() == b"x"
 
 
+@pytest.mark.slow
 def test_render_run_says_plainly_why_it_cannot(tmp_path, monkeypatch):
     """A backend that cannot render: a RenderError naming MUJOCO_GL, the backend tried and its
     error, and nothing written (the child process fails, not this one)."""

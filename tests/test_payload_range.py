@@ -130,6 +130,7 @@ def test_the_tracking_chain_takes_a_range_inside_the_projection_bounds(certified
     assert broken == [], broken
 
 
+@pytest.mark.slow
 def test_the_mass_constants_hold_for_every_payload_of_the_range(certified):
     region = (certified.qd - 0.03, certified.qd + 0.03)
     proven = _proven_mass(certified.plant, region, 8, INSIDE)

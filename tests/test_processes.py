@@ -134,6 +134,7 @@ def test_a_worker_leaves_sigint_to_its_parent_and_dies_on_sigterm():
     assert (sigint, sigterm, parent) == (signal.SIG_IGN, signal.SIG_DFL, os.getpid())
 
 
+@pytest.mark.slow
 def test_terminate_pool_ends_running_jobs_at_once():
     pool = _fork_pool(2)
     jobs = [pool.submit(_sleep, 60) for _ in range(4)]
