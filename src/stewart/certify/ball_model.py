@@ -223,6 +223,12 @@ def _add_leg_balls(M: list, columns: list, Ms: list) -> None:
             Mi[j] = total
 
 
+def _times_general(u, du: list, v, dv: list) -> tuple:
+    """SparseDual's product of ``(u, du)`` and ``(v, dv)`` for any pattern of exact zeros (None)."""
+    return u * v, [(None if b is None else u * b) if a is None else (v * a if b is None else u * b + v * a)
+                   for a, b in zip(du, dv)]
+
+
 def _times(u, du: list, v, dv: list) -> tuple:
     """SparseDual's product of ``(u, du)`` and ``(v, dv)``: ``(u v, u dv + v du)``, exact zeros (None) skipped.
     Written out where ``du`` is dense and ``dv`` has exact zeros in the positions only (J_s's angle part)."""
@@ -232,8 +238,7 @@ def _times(u, du: list, v, dv: list) -> tuple:
             and a3 is not None and a4 is not None and a5 is not None and b3 is not None and b4 is not None
             and b5 is not None):
         return u * v, [v * a0, v * a1, v * a2, u * b3 + v * a3, u * b4 + v * a4, u * b5 + v * a5]
-    return u * v, [(None if b is None else u * b) if a is None else (v * a if b is None else u * b + v * a)
-                   for a, b in zip(du, dv)]
+    return _times_general(u, du, v, dv)
 
 
 def _plus(total: tuple, term: tuple) -> tuple:
@@ -276,8 +281,7 @@ def _times_left(x: tuple, m: tuple) -> tuple:
             and b0 is not None and b1 is not None and b2 is not None and b3 is not None and b4 is not None
             and b5 is not None):
         return u * v, [u * b0, u * b1, u * b2, u * b3 + v * a3, u * b4 + v * a4, u * b5 + v * a5]
-    return u * v, [(None if b is None else u * b) if a is None else (v * a if b is None else u * b + v * a)
-                   for a, b in zip(du, dv)]
+    return _times_general(u, du, v, dv)
 
 
 def ball_mass_matrix(platform: Platform, g: BallGeometry) -> list:
