@@ -95,8 +95,9 @@ def _group_alive(pgid: int) -> list[int]:
 @pytest.mark.subprocess
 @pytest.mark.e2e
 def test_sigkill_of_the_whole_command_and_a_rerun_resume_the_study(tmp_path):
-    """SIGKILL of the command alone: its workers die with it. SIGKILL of the whole group: the same
-    command resumes, counting the finished trials, and ends with exactly --trials of them."""
+    """SIGKILL of the command alone: its workers die with it. SIGKILL of the whole group (the command run
+    with one worker, in its own process): the same study resumes, counting the finished trials, and ends with
+    exactly --trials of them."""
     path = short_scenario_file(tmp_path, duration=0.5, move=0.02)  # a small region: three processes prove it
     total = 5
     cmd = [sys.executable, "-m", "stewart", "design", str(path), "--controller", "AC", "--out", str(tmp_path / "out"),
@@ -104,7 +105,9 @@ def test_sigkill_of_the_whole_command_and_a_rerun_resume_the_study(tmp_path):
     db = tmp_path / "out.optuna.db"
 
     def start_and_kill(k: int, group: bool) -> int:
-        proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        # the whole group's kill needs no pool to prove the resume: one process (no workers to spawn)
+        command = [*cmd[:-2], "1", cmd[-1]] if group else cmd
+        proc = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         deadline = time.monotonic() + 240
         try:
             while _complete(db) < k:

@@ -316,7 +316,7 @@ def test_report_html_renders_in_headless_chromium(repro, tmp_path, monkeypatch):
         return real_run(cmd, *args, **kwargs)
 
     monkeypatch.setattr(html_check.subprocess, "run", counted)
-    res = check_html(out / "report.html", tmp_path / "shot.png")
+    res = check_html(out / "report.html", tmp_path / "shot.png", height=2000)  # every image loads; a shorter page renders sooner
     assert len(launches) == 1, launches
     assert res["images_total"] == len(numbers["figures"]) > 0
     assert res["images_loaded"] == res["images_total"]
