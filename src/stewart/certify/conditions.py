@@ -139,7 +139,7 @@ def theorem1_certified(platform: Platform, gains: BoundedGains, q0, qd, qdot0=No
         Sample counts of the witness side (as in :func:`~stewart.analysis.theorem.theorem1_conditions`).
     mass_leaves, chi_leaves : int
         Leaf budgets of the branch and bound for the proven ``m_bar``, ``m_low`` and ``xi_chi``
-        (about 30 ms a leaf; the bounds hold whatever the budget, only their tightness depends on it).
+        (5-10 ms of CPU a leaf; the bounds hold whatever the budget, only their tightness depends on it).
     seed : int
     mass_cache : dict, optional
         Shared between calls on the same platform and region (several controllers of a scenario):
