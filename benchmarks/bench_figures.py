@@ -126,8 +126,11 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--duration", type=float, default=4.0, help="of the runs simulated here [s]")
     ap.add_argument("--only", default="", help="comma-separated figure keys (default: all)")
-    ap.add_argument("--keep", type=Path, help="write the figures into this folder (default: a temporary one)")
+    ap.add_argument("--keep", type=Path, help="write the figures into this new or empty folder (default: a temporary one)")
     args = ap.parse_args()
+    if args.keep is not None and args.keep.exists() and (not args.keep.is_dir() or any(args.keep.iterdir())):
+        # the figures' names would replace files there: only a new or empty folder is written into
+        ap.error(f"--keep {args.keep}: a new or empty folder (this one exists and is not empty, or is not a folder)")
     tables, statuses, sens = _read_folder(args.runs) if args.runs else (*_simulated(args.duration), None)
     with tempfile.TemporaryDirectory(prefix="stewart-bench-figures-") as tmp:
         fig_dir = args.keep or Path(tmp)
