@@ -22,10 +22,12 @@ import pytest
 import tomli_w
 from conftest import CachedCliRunner
 from rich.console import Console
+from tracking_loop import closed_loop_flow, reference_at
 
 from stewart.analysis.bounds import force_bound_along
 from stewart.analysis.lyapunov import lyapunov_24
 from stewart.analysis.theorem import chi_matrix
+from stewart.certify.decay import state_hold_bound
 from stewart.certify.envelope import SAMPLED_LINK, certify_scenario, loop_assumptions, scenario_assumptions
 from stewart.certify.inertia import mass_constants
 from stewart.certify.reference import reference_bounds
@@ -45,9 +47,9 @@ from stewart.cli import app
 from stewart.cli.certify import _print_envelopes
 from stewart.cli.check import _print_check
 from stewart.control.functions import Tanh, sig
-from stewart.control.laws import adaptive_rate, bounded_wrench
+from stewart.control.laws import bounded_wrench
 from stewart.control.tracking import feedforward
-from stewart.dynamics import bias_forces, gravity, gravity_regressor, mass_matrix
+from stewart.dynamics import bias_forces, gravity_regressor, mass_matrix
 from stewart.dynamics.christoffel import coriolis_matrix, mass_matrix_partials
 from stewart.kinematics.legs import jacobian
 from stewart.simulation import AXES, build_controller, scenario_from_dict
@@ -155,16 +157,9 @@ def test_V_rate_along_the_loop_is_the_derivations_sum(scenario, name, ff):
     rng = np.random.default_rng(7)
 
     def at(t):
-        q_d, q_d1, q_d2 = ref.evaluate(np.array([t]))
-        return q_d[0], q_d1[0], q_d2[0]
+        return reference_at(ref, t)
 
-    def flow(q, qdot, phi_hat, t):
-        q_d, q_d1, q_d2 = at(t)
-        e, e_dot = q - q_d, qdot - q_d1
-        Y = gravity_regressor(plant, q)
-        w = bounded_wrench(Y, phi_hat, e, e_dot, gains) + (feedforward(plant, q_d, q_d1, q_d2) if ff else 0.0)
-        qddot = np.linalg.solve(mass_matrix(plant, q), w - bias_forces(plant, q, qdot) - gravity(plant, q))
-        return qdot, qddot, adaptive_rate(Y, e, e_dot, gains)
+    flow = closed_loop_flow(plant, plant, gains, ref, ff)
 
     def V(q, qdot, phi_hat, t):
         q_d, q_d1, _ = at(t)
@@ -412,12 +407,9 @@ def tracking_motion():
     return sc, res, gains, periods
 
 
-@pytest.mark.slow  # about a second or more: out of the quick subset
-def test_the_hold_error_along_a_reference_holds_inside_every_period(tracking_motion):
-    """The sampled-data link's hold error along a reference, ``|J^T(q(t)) tau_k - w(t)|`` with w(t) the law at the
-    current state, time and feedforward (the held phi_hat_k), and the acceleration bound against ``||e''||``, on the
-    exact motion between samples, under the bounds of a tube measured from that motion (widened by 20 %) with the
-    reference's terms (``reference_hold``) in it; the set point's bound on the same tube, without them, is beaten."""
+def _motion_tube(tracking_motion):
+    """A tube measured from the motion (its errors, speeds and commands widened by 20 %) over the motion's box widened
+    by 1 cm, with the reference's hold terms: the tube, the box and the reference's bounds over the run."""
     sc, res, gains, periods = tracking_motion
     ref, T = sc.reference, sc.control_period
     Q = np.concatenate([p[1] for p in periods])
@@ -426,7 +418,8 @@ def test_the_hold_error_along_a_reference_holds_inside_every_period(tracking_mot
     Qd = np.concatenate([p[2] for p in periods])
     Jbar, DJ = jacobian_partials(sc.plant, lo, hi)
     Ybar, DY = regressor_partials(sc.plant, lo, hi)
-    hold = reference_hold(sc.model, [reference_bounds(ref, 0.0, sc.duration, order=3)], T, True)
+    rb = reference_bounds(ref, 0.0, sc.duration, order=3)
+    hold = reference_hold(sc.model, [rb], T, True)
     m_low = mass_constants(sc.plant, lo, hi, max_leaves=8, rel_gap=0.5, samples=20).m_low
     assert m_low > 0
     tube = TubeConstants(
@@ -434,6 +427,18 @@ def test_the_hold_error_along_a_reference_holds_inside_every_period(tracking_mot
         m_low, mass_partial_norms(sc.plant, lo, hi, 1), Jbar, DJ, Ybar, DY, np.zeros(6), 0.0,
         feedforward=hold.feedforward, reference_acceleration=hold.acceleration, reference_hold=hold.hold,
     )
+    return tube, (lo, hi), rb
+
+
+@pytest.mark.slow  # about a second or more: out of the quick subset
+def test_the_hold_error_along_a_reference_holds_inside_every_period(tracking_motion):
+    """The sampled-data link's hold error along a reference, ``|J^T(q(t)) tau_k - w(t)|`` with w(t) the law at the
+    current state, time and feedforward (the held phi_hat_k), and the acceleration bound against ``||e''||``, on the
+    exact motion between samples, under the bounds of a tube measured from that motion (widened by 20 %) with the
+    reference's terms (``reference_hold``) in it; the set point's bound on the same tube, without them, is beaten."""
+    sc, res, gains, periods = tracking_motion
+    ref, T = sc.reference, sc.control_period
+    tube, _, _ = _motion_tube(tracking_motion)
     a = acceleration_bound(gains, tube, T)
     s = np.linspace(0.0, T, 8)
     bounds = np.array([hold_error_bound(gains, tube, a, x) for x in s])
@@ -452,6 +457,42 @@ def test_the_hold_error_along_a_reference_holds_inside_every_period(tracking_mot
             beaten += int(np.any(err > bounds_plain[i]))
         e_acc = max(e_acc, float(np.linalg.norm(acc - q_d2, axis=1).max()))
     assert 0 < e_acc <= a and worst > 0.1 and beaten > 0, (worst, beaten)
+
+
+@pytest.mark.slow  # about a second or more: out of the quick subset
+def test_the_state_hold_bound_along_a_reference_holds_inside_every_period(tracking_motion):
+    """The hold error's bound in the state along a reference (step R of stewart.certify.decay's docstring),
+    ``state_hold_bound(gains, tube, T_c).bound(e', Tanh(KP1 e))`` at the current error and its rate, against the same
+    ``|J^T(q(t)) tau_k - w(t)|`` on the exact motion between samples as the test above, on its tube with the
+    reference's rate (``reference_hold``'s) and residual ``||ff - M(q) q_d'' - C(q, q_d') q_d'||`` (proven by
+    ``residual_norm`` over the motion's box and the run's reference bounds). It can fail: the bound on the same tube
+    without the reference's terms (``reference_rate``, ``reference_residual``, ``reference_hold``) is beaten at some
+    instant. Its constant part alone is not beaten on this motion."""
+    sc, res, gains, periods = tracking_motion
+    ref, T = sc.reference, sc.control_period
+    tube, (lo, hi), rb = _motion_tube(tracking_motion)
+    residual = residual_norm(sc.model, sc.plant, (lo, hi), rb, True)
+    assert np.isfinite(residual)
+    hold = reference_hold(sc.model, [rb], T, True)
+    tube = replace(tube, reference_rate=np.asarray(hold.rate, float), reference_residual=float(residual))
+    state = state_hold_bound(gains, tube, T)
+    plain = state_hold_bound(gains, replace(tube, reference_rate=None, reference_residual=0.0, reference_hold=None), T)
+    worst, beaten, instants = 0.0, 0, 0  # beaten: instants where some axis exceeds the bound without the reference
+    for k, (t, Qk, Qdk, _) in enumerate(periods):
+        q_d, q_d1, q_d2 = ref.evaluate(t)
+        for i in range(len(t)):  # s = 0 too: the sample itself
+            e, e_dot = Qk[i] - q_d[i], Qdk[i] - q_d1[i]
+            w = bounded_wrench(gravity_regressor(sc.model, Qk[i]), res.phi_hat[k], e, e_dot, gains)
+            w = w + feedforward(sc.model, q_d[i], q_d1[i], q_d2[i])
+            err = np.abs(jacobian(sc.plant, Qk[i]).T @ res.tau[k] - w)
+            T_vec = Tanh(gains.KP1 * e)
+            bound = state.bound(e_dot, T_vec)
+            assert np.all(err <= bound), (k, i, err, bound)
+            worst = max(worst, float(np.max(err / bound)))
+            beaten += int(np.any(err > plain.bound(e_dot, T_vec)))
+            instants += 1
+    # the bound is used (a quarter of it on this motion), and the reference's terms are needed: without them it is beaten
+    assert worst > 0.1 and beaten > 0, (worst, beaten, instants)
 
 
 @pytest.mark.slow

@@ -88,6 +88,21 @@ Nothing here uses V_phi, so the level does not grow with the duration. Every num
   ``T Gamma_c g_c(t_k)^2 / 2`` are bounded in the state too (a share ``mu_1`` of W~ by Young, and
   ``(1 + eta) ||Ybar_c||^2 max kappa W~``), or tube-wide, whichever gives the smaller level.
 
+**Along a reference** (step R; the tube's ``reference_rate`` and ``reference_residual`` set, :mod:`.tracking`). The
+state is ``xi = (|e'|, |T|)`` with ``e = q - q_d(t)``, and the steps change in three places:
+
+* H1: the pose moves at ``|q'_m| <= |e'_m| + |q_d'_m|``, so the J and Y terms add ``s sum_m B^JY_jm |q_d'_m|`` to the
+  constant (``B^JY`` the J and Y parts of ``B``); the LP1 term reads the error, ``|e_j(t) - e_j(t_k)| <= s |e'_j(t)| +
+  a s^2 / 2``; the held feedforward adds its ``o_j + rho_j s`` (:func:`.tracking.reference_hold`);
+* H2: ``M e'' = M q'' - M q_d''`` and ``ff - M q_d'' - C(q, q') q' = delta - C(q, q' + q_d') e'`` (``C(q, a) b =
+  C(q, b) a``), so ``||M e''|| <= P_0 + ||delta|| + ||LP1 T|| + ||LD KD e'|| + c_C ||e'||`` with ``c_C >= ||C(q, w)||``,
+  ``w = q' + q_d'``: ``||C(q, w) x|| <= (sum_m n_m |w_m| / 2 + ||n|| ||w||) ||x||`` from ``C(q, w) x = (M'(w) x +
+  M'(x) w - [w^T (dM/dq_k) x]_k) / 2``, at ``|w_m| <= u_m + |q_d'_m|``;
+* H3, H4: as written, with ``e'`` for ``q'`` (the damping term reads ``Tanh(KD e')``) and ``a >= ||e''||``.
+
+H5 and H6 read only ``xi``, ``W~`` (of ``e``, ``e'``) and the constants, and stand as they are. A persistent force
+``||f|| <= F`` acting on z (the reference's residual and skew term) joins ``delta`` as ``sqrt(max_i kappa_i) F``.
+
 **Sensor noise** (:mod:`.noise`): the law's error ``law_error`` (N1) joins ``u`` and the acceleration; the
 update reads ``g_c + e_c``, ``|e_c| <= update_error_c`` (N2), so ``G_c + E_c`` bounds what it reads (in ``Phi``,
 ``J_a``, the drift) and the mismatch grows by ``e_c E_c``.
@@ -292,8 +307,8 @@ class StateHold:
 
 def state_hold_bound(gains: BoundedGains, tube: TubeConstants, period: float, phi_true=None,
                      law_error=None) -> StateHold:
-    """The hold error's bound in the state at ``period`` [s] on a set point's ``tube`` (module docstring, steps
-    H1-H4).
+    """The hold error's bound in the state at ``period`` [s] on ``tube`` (module docstring, steps H1-H4; along a
+    reference, step R: the tube's ``reference_rate`` and ``reference_residual``).
 
     ``phi_true`` (3,) [kg, kg m], the plant's parameters, tightens ``|phi~_c|`` in the acceleration (the projection
     box's width without it); ``law_error`` (6,) [N, N m], the applied law's error (sensor noise), enters the
@@ -305,33 +320,48 @@ def state_hold_bound(gains: BoundedGains, tube: TubeConstants, period: float, ph
     a = _a(a_max)
     F = hold_error_bound(g, t, a_max, period)  # the tube-wide bound, used inside the acceleration only
     v, r = [_a(x) for x in t.speed], [_a(x) for x in t.radius]
+    ve = [_a(x) for x in t.error_rate]  # the error's rate: what T, S and D read (the pose's speed for a set point)
     n = [_a(x) for x in t.mass_partials]
     phi_abs = [_a(max(abs(lo), abs(hi))) for lo, hi in zip(g.phi_min, g.phi_max)]
     e = _error_widths(g, phi_true)
     alpha, m_low = _a(g.alpha), _a(t.m_low)
     ldkd = [_a(g.LD[j]) * _a(g.KD[j]) for j in range(6)]
     norm = lambda xs: sum((x**2 for x in xs), arb(0)).sqrt()  # noqa: E731
+    # along a reference (step R of the module docstring) the pose moves at |q'_m| <= |e'_m| + |q_d'_m|
+    qd_rate = [arb(0)] * 6 if t.reference_rate is None else [_a(abs(x)) for x in t.reference_rate]
     # H1: |q_m(t) - q_m(t_k)| <= s |q'_m(t)| + a s^2 / 2; the J, Y and LP1 terms are Lipschitz in q
-    B = [[sum((_a(t.DJ[m, i, j]) * _a(t.force[i]) for i in range(6)), arb(0))
-          + sum((_a(t.DY[m, j, c]) * phi_abs[c] for c in range(3)), arb(0))
-          + (_a(g.LP1[j]) * _a(g.KP1[j]) if m == j else arb(0)) for m in range(6)] for j in range(6)]
-    # H2: ||M q''(tau)|| <= P0 + ||LP1 T(tau)|| + ||LD KD q'(tau)|| + cC ||q'(tau)||
-    cC = sum((nm * vm for nm, vm in zip(n, v)), arb(0)) + norm(v) * norm(n) / 2
+    BJY = [[sum((_a(t.DJ[m, i, j]) * _a(t.force[i]) for i in range(6)), arb(0))
+            + sum((_a(t.DY[m, j, c]) * phi_abs[c] for c in range(3)), arb(0)) for m in range(6)] for j in range(6)]
+    B = [[BJY[j][m] + (_a(g.LP1[j]) * _a(g.KP1[j]) if m == j else arb(0)) for m in range(6)] for j in range(6)]
+    # H2: ||M e''(tau)|| <= P0 + ||LP1 T(tau)|| + ||LD KD e'(tau)|| + cC ||e'(tau)||; for a set point e = dq, and
+    # cC >= ||C(q, q')||; along a reference M e'' holds -C(q, q' + q_d') e' and the residual delta (step R)
+    if t.reference_rate is None:
+        cC = sum((nm * vm for nm, vm in zip(n, v)), arb(0)) + norm(v) * norm(n) / 2
+    else:
+        w = [vm + qm for vm, qm in zip(v, qd_rate)]  # |q' + q_d'| <= u + |q_d'|
+        cC = sum((nm * wm for nm, wm in zip(n, w)), arb(0)) / 2 + norm(w) * norm(n)
     lp2_cap = [(_a(g.LP2[j]) * (_a(g.KP2[j]) * r[j] ** alpha).tanh()) if g.LP2[j] > 0 else arb(0) for j in range(6)]
     p0 = [sum((_a(t.Ybar[j, c]) * e[c] for c in range(3)), arb(0)) + _a(F[j])
           + sum((_a(t.Jbar[i, j]) * _a(t.leg_disturbance[i]) for i in range(6)), arb(0)) + lp2_cap[j] + _a(fn[j])
           for j in range(6)]
+    P0 = norm(p0) + _a(t.reference_residual)
     # H3: the state at tau from the state at t: |T_j(tau)| <= |T_j(t)| + KP1_j v_j (t - tau), |q'(tau) - q'(t)| <= a (t - tau)
-    R = norm([_a(g.LP1[j]) * _a(g.KP1[j]) * v[j] for j in range(6)]) + (arb(max(ball_upper(x) for x in ldkd)) + cC) * a
-    drift = (T * norm(p0) + T**2 * R / 2) / m_low  # the part of |q'_j(t) - q'_j(t_k)| that does not scale with xi(t)
+    R = norm([_a(g.LP1[j]) * _a(g.KP1[j]) * ve[j] for j in range(6)]) + (arb(max(ball_upper(x) for x in ldkd)) + cC) * a
+    drift = (T * P0 + T**2 * R / 2) / m_low  # the part of |q'_j(t) - q'_j(t_k)| that does not scale with xi(t)
     constant, coupling = np.empty(6), np.zeros((6, 12))
     for j in range(6):
         holder = arb(0)
         if g.LP2[j] > 0:  # the fractional term: only Hoelder, kept at the tube's speed
-            slope = _a(g.KP2[j]) * arb(2) ** (1 - alpha) * (v[j] * T) ** alpha
+            slope = _a(g.KP2[j]) * arb(2) ** (1 - alpha) * (ve[j] * T) ** alpha
             holder = _a(g.LP2[j]) * _up(min(ball_upper(slope), ball_upper(2 * (_a(g.KP2[j]) * r[j] ** alpha).tanh())))
+        # the reference's share: the pose's motion at |q_d'| under J and Y, and the held feedforward
+        moving = T * sum((BJY[j][m] * qd_rate[m] for m in range(6)), arb(0))
+        if t.reference_hold is not None:
+            moving += _a(t.reference_hold[0, j]) + _a(t.reference_hold[1, j]) * T
         # H4: the damping term, |D_j(t) - D_j(t_k)| <= KD_j |q'_j(t) - q'_j(t_k)|
-        constant[j] = ball_upper(a * T**2 / 2 * sum(B[j], arb(0)) + holder + ldkd[j] * drift)
+        # the pose's own acceleration, ||q''|| <= ||e''|| + ||q_d''||, moves J and Y
+        pose = _a(t.reference_acceleration) * T**2 / 2 * sum(BJY[j], arb(0))
+        constant[j] = ball_upper(a * T**2 / 2 * sum(B[j], arb(0)) + pose + holder + ldkd[j] * drift + moving)
         coupling[j, :6] = [ball_upper(T * x) for x in B[j]]  # H1 scales with |q'| alone
     damping = np.array([ball_upper(x * T / m_low) for x in ldkd])
     feedback = np.array([ball_upper(x) for x in ldkd] + [ball_upper(_a(x)) for x in g.LP1])
@@ -489,6 +519,7 @@ def decay_level(
     rates: list[DecayRate] | None = None,
     update_error=None,
     state_hold: bool = False,
+    persistent: float = 0.0,
 ) -> DecayLevel:
     """The proven ``V_u`` of the sampled loop at ``period`` [s] for every t >= 0 on ``tube`` (module docstring).
 
@@ -513,8 +544,12 @@ def decay_level(
     update_error : array_like, shape (3,), optional
         ``|e_c| <=`` the error of the update's ``Y_c^T z`` from sensor noise (:func:`.noise.update_noise_bound`).
     state_hold : bool
-        Also bound the hold error in the state (:func:`state_hold_bound`, steps H1-H6 of the module docstring):
-        a set point's law only (the derivation reads ``q' = e'``); ignored on a tube along a reference.
+        Also bound the hold error in the state (:func:`state_hold_bound`, steps H1-H6 of the module docstring): a set
+        point's tube, or one along a reference that carries ``reference_rate`` (step R); ignored on other tubes.
+    persistent : float
+        ``F >= ||f||`` [N, N m mixed] of a force ``f`` that acts on z at every time (along a reference, its
+        residual and skew term: :mod:`.tracking`). It joins ``u`` by Minkowski's inequality: ``||u^max|| + F`` in the
+        form "norm", ``delta + sqrt(max_i kappa_i) F`` in the others (``sum_i kappa_i f_i^2 <= max_i kappa_i F^2``).
 
     Every theta is tried with every form (and, for ``"adaptation"``, every non-empty set of adapted parameters
     whose cancellation is kept, and the weights :data:`MUS`), with the tube's hold error bound and, with
@@ -523,16 +558,17 @@ def decay_level(
     Raises
     ------
     ValidationError
-        When ``law_error`` or ``update_error`` is not 6 (3) finite numbers >= 0.
+        When ``law_error`` or ``update_error`` is not 6 (3) finite numbers >= 0, or ``persistent`` not one.
     """
     g = gains
     law_error, update_error = error_bound("law_error", law_error, 6), error_bound("update_error", update_error, 3)
-    rates = decay_rate(g, m_bar, xi_chi, tube.radius, tube.speed) if rates is None else rates
+    rates = decay_rate(g, m_bar, xi_chi, tube.radius, tube.error_rate) if rates is None else rates
     T = _a(period)
     e = _error_widths(g, phi_true)
     adapted = [c for c in range(3) if g.Gamma[c] > 0]
     pt0 = None if phi_tilde0 is None else np.asarray(phi_tilde0, float)
     y0, V0b = _a(V0).sqrt(), _a(V0)
+    F = _a(float(error_bound("persistent", [persistent], 1)[0]))
     D = _a(tube.disturbance)
     dist_sqrt = D / arb(2).sqrt()  # the windows add at most D / sqrt(2) to the square root of each form's bound
     # the update reads g_c + e_c with |e_c| <= E_c (sensor noise): G_c + E_c bounds what it reads, and the
@@ -543,7 +579,8 @@ def decay_level(
     us = {C: perturbation_bound(g, tube, period, law_error, phi_true, cancelled=C) for C in [(), *sets]}
     # the state's hold bound is of a set point's law: along a reference (a tube with a feedforward) it is not used
     set_point = tube.feedforward is None and tube.reference_hold is None and not tube.reference_acceleration > 0
-    use_state = state_hold and set_point and g.epsilon > 0
+    # along a reference the state's bound needs the reference's rate and residual (step R of the module docstring)
+    use_state = state_hold and (set_point or tube.reference_rate is not None) and g.epsilon > 0
     state = state_hold_bound(g, tube, period, phi_true, law_error) if use_state else None
     us_state = {} if state is None else {
         C: perturbation_bound(g, tube, period, law_error, phi_true, cancelled=C, hold=state) for C in [(), *sets]}
@@ -558,10 +595,13 @@ def decay_level(
         """Every form's level with the rate ``d`` and the perturbations ``u_of`` (per cancelled set)."""
         lam = _a(d.rate)
         U = [_a(x) for x in u_of[()]]
-        plain = [("norm", 2 * sum((x**2 for x in U), arb(0)).sqrt() / ((2 * _a(tube.m_low)).sqrt() * lam))]
+        plain = [("norm", 2 * (sum((x**2 for x in U), arb(0)).sqrt() + F) / ((2 * _a(tube.m_low)).sqrt() * lam))]
         finite = bool(np.all(np.isfinite(d.kappa)))
+        # the persistent force's share of delta: sqrt(max_i kappa_i) F (Minkowski)
+        Fk = _a(float(np.max(d.kappa))).sqrt() * F if finite else arb(0)
         if finite:
-            plain.append(("dissipation", (sum((_a(k) * x**2 for k, x in zip(d.kappa, U)), arb(0)) / lam).sqrt()))
+            delta = sum((_a(k) * x**2 for k, x in zip(d.kappa, U)), arb(0)).sqrt() + Fk
+            plain.append(("dissipation", delta / lam.sqrt()))
         for name, yu in plain:
             top = arb(max(ball_upper(y0), ball_upper(yu)))
             level = ball_upper((top + dist_sqrt) ** 2)
@@ -569,7 +609,7 @@ def decay_level(
         if not (finite and adaptation):
             return
         for C in sets:
-            delta2 = sum((_a(k) * _a(x) ** 2 for k, x in zip(d.kappa, u_of[C])), arb(0))
+            delta2 = (sum((_a(k) * _a(x) ** 2 for k, x in zip(d.kappa, u_of[C])), arb(0)).sqrt() + Fk) ** 2
             gam = {c: _a(g.Gamma[c]) for c in C}
             drift = sum((T * e[c] * GL[c][0] for c in C), arb(0))  # |V_phi^virt - V_phi(t_k)| <= T sum e_c G_c
             Phi = sum((e[c] ** 2 / (2 * gam[c]) for c in C), arb(0)) + drift
@@ -601,8 +641,9 @@ def decay_level(
             return
         lam, eps, a = _a(d.rate), _a(g.epsilon), _a(state.acceleration)
         omega, kmax, lag = _feedback_weight(state, root), _a(max(d.kappa)), T / _a(tube.m_low)
+        Fk = _a(float(np.max(d.kappa))).sqrt() * F  # the persistent force's share of delta (Minkowski)
         for C in sets:
-            delta2 = sum((_a(k) * _a(x) ** 2 for k, x in zip(d.kappa, us_state[C])), arb(0))
+            delta2 = (sum((_a(k) * _a(x) ** 2 for k, x in zip(d.kappa, us_state[C])), arb(0)).sqrt() + Fk) ** 2
             gam = {c: _a(g.Gamma[c]) for c in C}
             drift = sum((T * e[c] * GL[c][0] for c in C), arb(0))
             Phi = sum((e[c] ** 2 / (2 * gam[c]) for c in C), arb(0)) + drift

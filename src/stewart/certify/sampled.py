@@ -163,6 +163,15 @@ class TubeConstants:
         Along a reference: ``|ff_j(t) - ff_j(t_k)| <= reference_hold[0, j] + reference_hold[1, j] (t - t_k)``
         [N, N/s], the held feedforward's part of the hold error (None: no feedforward). With a reference the
         ``speed`` is the pose's, ``|q'_m| <= v_m + |q_d'_m|``, which bounds the error's rate too.
+    reference_rate : ndarray, shape (6,), optional
+        Along a reference: ``>= |q_d'_m|`` over the run [m/s, rad/s] (None for a set point); the state's hold bound
+        (:func:`.decay.state_hold_bound`) splits the pose's motion into the error's and the reference's.
+    reference_residual : float
+        Along a reference: ``>= ||ff - M(q) q_d'' - C(q, q_d') q_d'||_2`` over the tube [N, N m mixed] (0 for a set
+        point), the part of ``M e''`` the law does not cancel.
+    error_speed : ndarray, shape (6,), optional
+        Along a reference: ``>= |e'_i|`` [m/s, rad/s], the error's rate, which the law's LP1, LP2 and LD terms read
+        (None: ``speed``, as for a set point, where the two are one).
     """
 
     level: float
@@ -181,6 +190,14 @@ class TubeConstants:
     feedforward: np.ndarray | None = None
     reference_acceleration: float = 0.0
     reference_hold: np.ndarray | None = None
+    reference_rate: np.ndarray | None = None
+    reference_residual: float = 0.0
+    error_speed: np.ndarray | None = None
+
+    @property
+    def error_rate(self) -> np.ndarray:
+        """``>= |e'_i|`` (6,) [m/s, rad/s]: what the laws' error terms read (``error_speed``, else ``speed``)."""
+        return self.speed if self.error_speed is None else self.error_speed
 
 
 def _a(x) -> arb:
@@ -212,6 +229,33 @@ def _up(x) -> arb:
     return arb(ball_upper(_a(x)))
 
 
+def _command_rows(g: BoundedGains, t: TubeConstants, period: float, law_error=None) -> list[arb]:
+    """Per axis j, balls bounding what the held command adds to ``M q''`` beside the feedforward and the bias force
+    (:func:`acceleration_bound`'s terms): ``sum_c Ybar_jc w_c + sum_c sum_m DY_mjc u_m T |phi|_c + LP1_j tanh(KP1_j r_j)
+    + LP2_j tanh(KP2_j r_j^alpha) + LD_j tanh(KD_j v_j) + sum_im DJ_mij u_m T X_i + sum_i Jbar_ij |d_i| + |f_n,j|``
+    (u the pose's speed, v the error's)."""
+    T = _a(period)
+    fn = np.zeros(6) if law_error is None else np.abs(np.asarray(law_error, float))
+    width = [_a(hi) - _a(lo) for lo, hi in zip(g.phi_min, g.phi_max)]
+    phi_abs = [_a(max(abs(lo), abs(hi))) for lo, hi in zip(g.phi_min, g.phi_max)]
+    v, ve = [_a(x) for x in t.speed], [_a(x) for x in t.error_rate]
+    alpha = _a(g.alpha)
+    rows = []
+    for j in range(6):
+        x = arb(0)
+        for c in range(3):
+            x += _a(t.Ybar[j, c]) * width[c]
+            x += sum((_a(t.DY[m, j, c]) * v[m] for m in range(6)), arb(0)) * T * phi_abs[c]
+        x += _a(g.LP1[j]) * (_a(g.KP1[j]) * _a(t.radius[j])).tanh()
+        if g.LP2[j] > 0:
+            x += _a(g.LP2[j]) * (_a(g.KP2[j]) * _a(t.radius[j]) ** alpha).tanh()
+        x += _a(g.LD[j]) * (_a(g.KD[j]) * ve[j]).tanh()
+        x += sum((_a(t.DJ[m, i, j]) * v[m] * T * _a(t.force[i]) for i in range(6) for m in range(6)), arb(0))
+        x += sum((_a(t.Jbar[i, j]) * _a(t.leg_disturbance[i]) for i in range(6)), arb(0))
+        rows.append(x + _a(fn[j]))  # the noise's error of the command (0 without noise)
+    return rows
+
+
 def acceleration_bound(gains: BoundedGains, tube: TubeConstants, period: float, law_error=None) -> float:
     """A float ``a >= ||q''||_2`` on the tube of the sampled loop at ``period`` [s] (module docstring) [m/s^2, rad/s^2].
 
@@ -224,27 +268,11 @@ def acceleration_bound(gains: BoundedGains, tube: TubeConstants, period: float, 
     :func:`.noise.law_noise_bound`): the command is read from noisy samples, so it joins each axis too.
     """
     g, t = gains, tube
-    T = _a(period)
-    fn = np.zeros(6) if law_error is None else np.abs(np.asarray(law_error, float))
-    width = [_a(hi) - _a(lo) for lo, hi in zip(g.phi_min, g.phi_max)]
-    phi_abs = [_a(max(abs(lo), abs(hi))) for lo, hi in zip(g.phi_min, g.phi_max)]
     v = [_a(x) for x in t.speed]
-    alpha = _a(g.alpha)
     norm2 = arb(0)
-    for j in range(6):
-        x = arb(0)
-        for c in range(3):
-            x += _a(t.Ybar[j, c]) * width[c]
-            x += sum((_a(t.DY[m, j, c]) * v[m] for m in range(6)), arb(0)) * T * phi_abs[c]
-        x += _a(g.LP1[j]) * (_a(g.KP1[j]) * _a(t.radius[j])).tanh()
-        if g.LP2[j] > 0:
-            x += _a(g.LP2[j]) * (_a(g.KP2[j]) * _a(t.radius[j]) ** alpha).tanh()
-        x += _a(g.LD[j]) * (_a(g.KD[j]) * v[j]).tanh()
-        x += sum((_a(t.DJ[m, i, j]) * v[m] * T * _a(t.force[i]) for i in range(6) for m in range(6)), arb(0))
-        x += sum((_a(t.Jbar[i, j]) * _a(t.leg_disturbance[i]) for i in range(6)), arb(0))
+    for j, x in enumerate(_command_rows(g, t, period, law_error)):
         if t.feedforward is not None:  # along a reference: the law's feedforward wrench is part of w_k
             x += _a(t.feedforward[j])
-        x += _a(fn[j])  # the noise's error of the command (0 without noise)
         norm2 += x**2
     vnorm = sum((x**2 for x in v), arb(0)).sqrt()
     n = [_a(x) for x in t.mass_partials]
@@ -252,14 +280,38 @@ def acceleration_bound(gains: BoundedGains, tube: TubeConstants, period: float, 
     a = (norm2.sqrt() + coriolis) / _a(t.m_low)
     if t.reference_acceleration > 0:  # along a reference: ||e''|| <= ||q''|| + ||q_d''||
         a += _a(t.reference_acceleration)
+    if t.reference_rate is not None:  # the error's own dynamics, often tighter (error_acceleration_bound)
+        a = arb(min(ball_upper(a), error_acceleration_bound(gains, tube, period, law_error)))
     return ball_upper(a)
+
+
+def error_acceleration_bound(gains: BoundedGains, tube: TubeConstants, period: float, law_error=None) -> float:
+    """A float ``>= ||e''||_2`` on a tube along a reference (``reference_rate`` and ``reference_residual`` set)
+    [m/s^2, rad/s^2], from the error's dynamics rather than the pose's.
+
+    With the held ``w_k`` (its ``ff_k = ff(t_k)``), ``M e'' = M q'' - M q_d''`` and ``ff_k - M q_d'' - C(q, q') q' =
+    delta - C(q, q' + q_d') e' + (ff_k - ff(t))`` (``C(q, a) b = C(q, b) a``; ``delta`` the residual at t), so per
+    axis ``|M e''|_j`` is at most :func:`acceleration_bound`'s terms without ``|ff_j|``, plus the held feedforward's
+    ``o_j + rho_j T`` (``reference_hold``), and then ``||delta|| + c ||e'||`` with ``||C(q, w) x|| <= (sum_m n_m |w_m|
+    / 2 + ||n|| ||w||) ||x||``, ``|w_m| <= u_m + |q_d'_m|``. The reference's ``||q_d''||`` does not enter."""
+    g, t = gains, tube
+    T = _a(period)
+    v, ve = [_a(x) for x in t.speed], [_a(x) for x in t.error_rate]
+    norm = lambda xs: sum((x**2 for x in xs), arb(0)).sqrt()  # noqa: E731
+    rows = _command_rows(g, t, period, law_error)
+    if t.reference_hold is not None:  # ff_k - ff(t): the held feedforward
+        rows = [x + _a(t.reference_hold[0, j]) + _a(t.reference_hold[1, j]) * T for j, x in enumerate(rows)]
+    n = [_a(x) for x in t.mass_partials]
+    w = [vm + _a(abs(qm)) for vm, qm in zip(v, t.reference_rate)]
+    c = sum((nm * wm for nm, wm in zip(n, w)), arb(0)) / 2 + norm(w) * norm(n)
+    return ball_upper((norm(rows) + _a(t.reference_residual) + c * norm(ve)) / _a(t.m_low))
 
 
 def hold_error_bound(gains: BoundedGains, tube: TubeConstants, acceleration: float, s: float) -> np.ndarray:
     """Floats (6,) ``>= |J^T(q(t)) tau_k - w(t)|_j`` at ``s = t - t_k`` [s] into a period (module docstring) [N, N m]."""
     g, t = gains, tube
     S, a = _a(s), _a(acceleration)
-    v = [_a(x) for x in t.speed]
+    v, ve = [_a(x) for x in t.speed], [_a(x) for x in t.error_rate]
     phi_abs = [_a(max(abs(lo), abs(hi))) for lo, hi in zip(g.phi_min, g.phi_max)]
     alpha = _a(g.alpha)
     out = np.empty(6)
@@ -267,11 +319,11 @@ def hold_error_bound(gains: BoundedGains, tube: TubeConstants, acceleration: flo
         x = sum((_a(t.DJ[m, i, j]) * v[m] * _a(t.force[i]) for i in range(6) for m in range(6)), arb(0)) * S
         x += sum((_a(t.DY[m, j, c]) * v[m] * phi_abs[c] for c in range(3) for m in range(6)), arb(0)) * S
         r = _a(t.radius[j])
-        x += _a(g.LP1[j]) * _up(min(ball_upper(_a(g.KP1[j]) * v[j] * S), ball_upper(2 * (_a(g.KP1[j]) * r).tanh())))
+        x += _a(g.LP1[j]) * _up(min(ball_upper(_a(g.KP1[j]) * ve[j] * S), ball_upper(2 * (_a(g.KP1[j]) * r).tanh())))
         if g.LP2[j] > 0:
-            holder = _a(g.KP2[j]) * arb(2) ** (1 - alpha) * (v[j] * S) ** alpha if s > 0 else arb(0)
+            holder = _a(g.KP2[j]) * arb(2) ** (1 - alpha) * (ve[j] * S) ** alpha if s > 0 else arb(0)
             x += _a(g.LP2[j]) * _up(min(ball_upper(holder), ball_upper(2 * (_a(g.KP2[j]) * r**alpha).tanh())))
-        x += _a(g.LD[j]) * _up(min(ball_upper(_a(g.KD[j]) * a * S), ball_upper(2 * (_a(g.KD[j]) * v[j]).tanh())))
+        x += _a(g.LD[j]) * _up(min(ball_upper(_a(g.KD[j]) * a * S), ball_upper(2 * (_a(g.KD[j]) * ve[j]).tanh())))
         if t.reference_hold is not None:  # along a reference: ff(t_k) held while ff(t) moves
             x += _a(t.reference_hold[0, j]) + _a(t.reference_hold[1, j]) * S
         out[j] = ball_upper(x)
@@ -300,11 +352,11 @@ def regressor_rates(gains: BoundedGains, tube: TubeConstants, acceleration: floa
     + zeta ||(sum_m DY_mjc v_m)_j||_2`` (``|z_j'| <= |q''_j| + eps KP1_j |q'_j|``) [N/(kg s) mixed]."""
     g, t = gains, tube
     zeta, a = _a(t.zeta), _a(acceleration)
-    v = [_a(x) for x in t.speed]
+    v, ve = [_a(x) for x in t.speed], [_a(x) for x in t.error_rate]
     out = []
     for c in range(3):
         G = sum((_a(t.Ybar[j, c]) ** 2 for j in range(6)), arb(0)).sqrt() * zeta
-        L = sum((_a(t.Ybar[j, c]) * (a + _a(g.epsilon) * _a(g.KP1[j]) * v[j]) for j in range(6)), arb(0))
+        L = sum((_a(t.Ybar[j, c]) * (a + _a(g.epsilon) * _a(g.KP1[j]) * ve[j]) for j in range(6)), arb(0))
         L += zeta * sum((sum((_a(t.DY[m, j, c]) * v[m] for m in range(6)), arb(0)) ** 2 for j in range(6)), arb(0)).sqrt()
         out.append((G, L))
     return out

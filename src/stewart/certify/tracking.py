@@ -55,6 +55,7 @@ from flint import arb
 from ..analysis.theorem import chi_matrix
 from ..control import lookup
 from ..control.gains import BoundedGains
+from ..dynamics.model import _bias_forces
 from ..simulation import Scenario, build_controller
 from ..trajectory import Reference, ReferenceBounds
 from .arb import ball_lower, ball_upper, box_balls, upper_abs
@@ -69,6 +70,7 @@ from .decrease import (
     speed_bound,
     sublevel_radius,
 )
+from .dual import dual_box
 from .enclose import enclose_feedforward
 from .envelope import (
     FIRST_GROWTH,
@@ -94,6 +96,7 @@ from .reference import reference_bounds
 from .region import GRID_PER_AXIS, disturbance_speed, grid_leaves, legs_within_stroke, mass_partial_norms
 from .sampled import SampledLevel, TubeConstants, jacobian_partials, largest_period, regressor_partials, sampled_level
 from .structure import structure_mass_bounds
+from .ultimate import continuous_level
 
 __all__ = [
     "MAX_WINDOWS",
@@ -338,12 +341,16 @@ def reference_hold(model, bounds: list[ReferenceBounds], control_period: float, 
     * ``h(q, v) - h(q, u) = C(q, v + u) (v - u)`` (C's symmetry ``C(q, a) b = C(q, b) a``), and
       ``C(q, w) x = (M'(w) x + M'(x) w - [w^T (dM/dq_k) x]_k) / 2`` gives ``||C(q, w)|| <= 3 ||n|| ||w|| / 2``: at most
       ``3 ||n|| ||q_d'|| ||q_d''|| s``;
-    * ``h(q_d(t), u) - h(q_d(t_k), u)``: both lie in the box of h over the q_d and q_d' of this window and of the
-      windows a period before it (:func:`~.enclose.enclose_feedforward` with zero acceleration), so the difference
-      is at most its width per axis, which does not shrink with the period (it is quadratic in q_d').
+    * ``h(q_d(t), u) - h(q_d(t_k), u)``, by the mean-value theorem along q_d's path: at most
+      ``s sum_k sup |dh_j/dq_k| |q_d'_k|``, the partials enclosed over the box of q_d and q_d' of this window and of
+      the windows a period before it (Kane's bias force of the model on dual numbers of balls, :mod:`.dual`, the
+      velocity a ball). Where that enclosure is not finite, both values lie in the box of h over those boxes
+      (:func:`~.enclose.enclose_feedforward` with zero acceleration), and the difference is at most its width per
+      axis, which does not shrink with the period.
 
     A component of a vector is at most its 2-norm, so ``hold[1, j]`` is the sum of the first two slopes on every
-    axis, and ``hold[0]`` the widths. Every number is rounded outward (balls, or proven floats)."""
+    axis plus the third's, and ``hold[0]`` the widths (zero where the third slope is finite). Every number is rounded
+    outward (balls, or proven floats)."""
     rate = np.max([_abs_max(b.lower[1], b.upper[1]) for b in bounds], axis=0)
     acc = np.max([_abs_max(b.lower[2], b.upper[2]) for b in bounds], axis=0)
     acceleration = ball_upper(_norm_upper(acc))
@@ -359,15 +366,35 @@ def reference_hold(model, bounds: list[ReferenceBounds], control_period: float, 
     c_M = sum((arb(float(a)) * arb(float(v)) for a, v in zip(n, rate)), arb(0))
     qd1, qd2, qd3, nn = (_norm_upper(x) for x in (rate, acc, jerk, n))
     slope = ball_upper(arb(float(m_bar)) * qd3 + c_M * qd2 + 3 * nn * qd1 * qd2)
-    widths = np.zeros(6)
+    widths, slopes = np.zeros(6), np.zeros(6)
     for b in bounds:
         # t_k may lie in a window up to a period before t's
         near = [c for c in bounds if c.t1 >= b.t0 - control_period and c.t0 <= b.t1]
         lo_q, hi_q = np.min([c.lower[0] for c in near], axis=0), np.max([c.upper[0] for c in near], axis=0)
         lo_v, hi_v = np.min([c.lower[1] for c in near], axis=0), np.max([c.upper[1] for c in near], axis=0)
+        moving = _bias_slope(model, lo_q, hi_q, lo_v, hi_v, _abs_max(lo_v, hi_v))
+        if moving is not None:
+            slopes = np.maximum(slopes, moving)
+            continue
         bias = enclose_feedforward(model, lo_q, hi_q, lo_v, hi_v, np.zeros(6), np.zeros(6))
         widths = np.maximum(widths, [ball_upper(arb(float(hi)) - arb(float(lo))) for lo, hi in zip(*bias)])
-    return ReferenceHold(rate, acceleration, wrench, np.array([widths, np.full(6, slope)]))
+    rows = [ball_upper(arb(slope) + arb(float(x))) for x in slopes]
+    return ReferenceHold(rate, acceleration, wrench, np.array([widths, rows]))
+
+
+def _bias_slope(model, lo_q, hi_q, lo_v, hi_v, rate) -> np.ndarray | None:
+    """Floats (6,) ``>= sum_k |dh_j/dq_k| rate_k`` for every q in [lo_q, hi_q] and velocity u in [lo_v, hi_v]
+    (``h(q, u)`` Kane's bias force of ``model``, :func:`~stewart.dynamics.model.bias_forces`) [N/s, N m/s], or None
+    when an enclosure is not finite: the partials on dual numbers of balls in q, u a ball constant."""
+    u = box_balls(lo_v, hi_v)
+    h = _bias_forces(model, dual_box(box_balls(lo_q, hi_q)), u)
+    out = np.empty(6)
+    for j in range(6):
+        x = sum((abs(g) * arb(float(r)) for g, r in zip(h[j].der, rate)), arb(0))
+        if not x.is_finite():
+            return None
+        out[j] = ball_upper(x)
+    return out
 
 
 def _path_partials(pb, windows) -> tuple:
@@ -397,6 +424,7 @@ def _tracking_tube(pb, nums: dict, m_low: float, speeds, hold: ReferenceHold, pa
     speed = np.array([ball_upper(arb(float(v)) + arb(float(q))) for v, q in zip(nums["speed"], hold.rate)])
     d = np.max([np.abs(f) for _, _, f in pb.windows], axis=0) if pb.windows else np.zeros(6)
     D = sum(((arb(float(b)) - arb(float(a))) * arb(float(s)) for (a, b, _), s in zip(pb.windows, speeds)), arb(0))
+    nums["window_growth"] = ball_upper(D)
     D += arb(float(nums["ref_speed"])) * arb(float(pb.duration))
     Jbar, DJ, Ybar, DY, n = partials
     return TubeConstants(
@@ -416,6 +444,9 @@ def _tracking_tube(pb, nums: dict, m_low: float, speeds, hold: ReferenceHold, pa
         feedforward=hold.feedforward,
         reference_acceleration=hold.acceleration,
         reference_hold=hold.hold,
+        reference_rate=np.asarray(hold.rate, float),
+        reference_residual=float(nums["ref_residual"]),
+        error_speed=np.asarray(nums["speed"], float),
     )
 
 
@@ -424,15 +455,19 @@ def _tracking_decay(pb, tube: TubeConstants, nums: dict, m_bar: float, xi: float
 
     Its rate is proven with the error's speed bound, and with the reference's ``-e'^T C_d e' <= c_M ||e'||^2 / 2``
     taken from the velocity dissipation as the link "V' <= 0" takes it: ``eps xi_chi`` becomes ``eps xi_chi +
-    c_M / 2``. The reference's force is in the tube's ``D`` (:func:`_tracking_tube`), a growth over [0, duration]:
-    the level holds over [0, duration], not after (the reference's bounds are proven there only)."""
+    c_M / 2``. The reference's force ``||f|| <= F`` acts at every time and joins the perturbation (``persistent``), so
+    the dissipation absorbs it and the level does not grow with the duration; ``D`` keeps the disturbance windows'
+    growth only. The level still holds over [0, duration], not after (the reference's bounds are proven there)."""
     g = pb.gains
     xi_eff = ball_upper(arb(float(xi)) + arb(float(c_M)) / (2 * arb(float(g.epsilon)))) if g.epsilon > 0 else 0.0
     rates = decay_rate(g, m_bar, xi_eff, tube.radius, nums["speed"])  # eps = 0: no rate, the link cannot close
     V0x = ball_upper(tracking_start_upper(g, m_bar, pb.q0, start, np.zeros(3)))
     phi_true = None if pb.m_top_range is not None else np.asarray(pb.plant.phi, float)
-    return lambda period: decay_level(g, tube, m_bar, xi, V0x, period, phi_true=phi_true, phi_tilde0=pb.phi_tilde0,
-                                      rates=rates)
+    # the reference's force acts at every time: the dissipation absorbs it (decay_level's `persistent`), so the
+    # tube's D keeps the disturbance windows' growth only
+    windows = replace(tube, disturbance=nums["window_growth"])
+    return lambda period: decay_level(g, windows, m_bar, xi, V0x, period, phi_true=phi_true, phi_tilde0=pb.phi_tilde0,
+                                      rates=rates, persistent=nums["ref_force"], state_hold=True)
 
 
 def _tracking_sampled_link(s: SampledLevel, d: DecayLevel) -> Link:
@@ -614,29 +649,41 @@ def _tracking_chain(pb, gains, windows: list[PathWindow], w, start, speeds, forc
     c_M = max(win.mdot for win in windows)
     # ||f|| <= ||delta|| + eps ||C_d - C_d^T|| ||T|| (module docstring)
     f = max(ball_upper(arb(win.residual) + eps * arb(win.skew) * tanh2.sqrt()) for win in windows)
+    nums["ref_residual"] = max(win.residual for win in windows)
     ref_speed = arb(float(f)) / arb(float(m_low)).sqrt()
     V0 = tracking_start_upper(gains, m_bar, pb.q0, start, pb.phi_tilde0)
     T = arb(float(pb.duration))
     growth = disturbance_growth([(a, b, s) for (a, b, _), s in zip(pb.windows, speeds)])
     V_bar = (V0.sqrt() + ref_speed * T / arb(2).sqrt() + growth) ** 2 * (1 + arb(LEVEL_MARGIN))
+    xi = max(win.xi_chi for win in windows) if gains.epsilon > 0 else 0.0
+    # the dissipation's level (:mod:`.ultimate`): it does not grow with the duration; the smaller one is kept
+    phi_true = None if pb.m_top_range is not None else np.asarray(pb.plant.phi, float)
+    xi_eff = ball_upper(arb(float(xi)) + arb(float(c_M)) / (2 * eps)) if gains.epsilon > 0 else 0.0
+    dec = continuous_level(gains, m_bar, m_low, xi_eff, V0, f, growth, w, phi_true)
+    how = (f"along the reference sqrt(V) grows at most by s / sqrt(2) a second, s = {ball_upper(ref_speed):.3g} "
+           f"sqrt(J)/s (||ff - M q_d'' - C q_d' + eps (C - C^T) T|| <= {f:.3g})")
+    if dec is not None and dec.level * (1 + LEVEL_MARGIN) < ball_upper(V_bar):
+        V_bar = arb(dec.level) * (1 + arb(LEVEL_MARGIN))
+        how = (f"the loop's dissipation (rate {dec.rate.rate:.4g} /s on the tube V <= {dec.tube:.6g} J, limited by "
+               f"{dec.rate.limited_by}) absorbs the reference's force ||ff - M q_d'' - C q_d' + eps (C - C^T) T|| <= "
+               f"{f:.3g} ({dec.form} form, ultimate level {dec.ultimate:.6g} J, the estimate's share {dec.estimate:.4g} J)")
+    nums["continuous_decay"] = dec
     if level is not None and level > ball_upper(V_bar):
         V_bar = arb(float(level))
     r = sublevel_radius(gains, m_bar, V_bar)
     v = speed_bound(gains, V_bar, m_low, r)
-    nums.update(radius=r, speed=v, V0=ball_upper(V0), V_bar=ball_upper(V_bar), ref_speed=ball_upper(ref_speed))
+    nums.update(radius=r, speed=v, V0=ball_upper(V0), V_bar=ball_upper(V_bar), ref_speed=ball_upper(ref_speed),
+                ref_force=float(f))
     inside = float(np.max(r / w) - 1.0) if np.all(w > 0) else math.inf
     links.append(
         _link(
             "sublevel box inside R",
             _strict(inside),
-            f"V(0) <= {ball_upper(V0):.6g} J (e'(0) = -q_d'(0)); along the reference sqrt(V) grows at most by "
-            f"s / sqrt(2) a second, s = {ball_upper(ref_speed):.3g} sqrt(J)/s (||ff - M q_d'' - C q_d' + "
-            f"eps (C - C^T) T|| <= {f:.3g}), so V stays below "
+            f"V(0) <= {ball_upper(V0):.6g} J (e'(0) = -q_d'(0)); {how}, so V stays below "
             f"{ball_upper(V_bar):.6g} J over [0, {pb.duration:g}] s; the tube |e_i| <= "
             f"{np.round(r, 6).tolist()} must lie strictly inside |e_i| < {np.round(w, 6).tolist()}",
         )
     )
-    xi = max(win.xi_chi for win in windows) if gains.epsilon > 0 else 0.0
     dm = dissipation_margin(gains, xi, v)
     need = float(np.nextafter(0.5 * c_M, math.inf))  # c_M / 2 rounded up: the reference's share of the damping
     margin = np.nextafter(dm - need, -math.inf)
