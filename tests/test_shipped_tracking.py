@@ -130,3 +130,35 @@ def test_stewart_list_shows_both():
     assert res.exit_code == 0, res.output
     names = {line.split(None, 1)[0] for line in res.output.splitlines() if line.strip()}
     assert {"simulator", "paper-planned"} <= names
+
+
+@pytest.fixture(scope="module")
+def simulator_certificate(simulator):
+    """AC's tracking certificate on `simulator` at a smaller leaf budget than the CLI's (a looser bound, the same
+    links; about 20 s of CPU)."""
+    from stewart.certify import certify_scenario
+
+    return certify_scenario(simulator, "AC", max_leaves=64, mass_leaves=16, xi_leaves=16)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("m_top", [720.0, 880.0], ids=["light", "heavy"])  # the range's ends
+def test_simulator_continuous_loop_is_certified_and_a_near_continuous_run_stays_in_its_tube(
+    simulator, simulator_certificate, m_top
+):
+    """The continuous-time loop (23) is certified along the whole 10 s path for the payload range; the 1 ms
+    sampled-data loop is not (the verdict names the sampled-data link). Runs at a 20 us hold (near the continuous
+    loop, an estimate, not a proof) over the first 3 s at both ends of the payload range stay inside the tube
+    |e_i| <= r_i and under the force bound; the bound is not vacuous (the run's force is over a third of it)."""
+    env = simulator_certificate
+    assert env.continuous_certified and not env.certified
+    assert env.failed_link.name == "sampled-data tube over [0, duration]"
+    assert np.all(np.isfinite(env.radius)) and env.force_bound < simulator.force_limit
+    plant = simulator.plant.with_masses(m_top=m_top)
+    run = simulate(replace(simulator, plant=plant, duration=3.0, control_period=2e-5), "AC")
+    assert run.status == "completed", run.message
+    e = np.column_stack([run.table[f"e_{a}"] for a in ("X", "Y", "Z", "beta", "gamma", "delta")])
+    tau = np.column_stack([run.table[f"tau_cmd_{i}"] for i in range(1, 7)])
+    assert np.all(np.abs(e).max(axis=0) <= env.radius)
+    assert np.abs(tau).max() <= env.force_bound
+    assert np.abs(tau).max() > env.force_bound / 3

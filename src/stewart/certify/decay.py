@@ -495,6 +495,11 @@ class DecayLevel:
         }
 
 
+def _with_persistent(delta2: arb, share: arb) -> arb:
+    """``(sqrt(delta2) + share)^2``, and ``delta2`` itself when the share is an exact zero (the same ball)."""
+    return delta2 if share == 0 else (delta2.sqrt() + share) ** 2
+
+
 #: Young's weights mu of the form "adaptation": ``sqrt(W~) delta <= mu W~ + delta^2 / (4 mu)``.
 MUS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
 #: How many of the best rates (of :func:`decay_rate`'s thetas) the state's hold bound is tried with: it costs
@@ -595,13 +600,14 @@ def decay_level(
         """Every form's level with the rate ``d`` and the perturbations ``u_of`` (per cancelled set)."""
         lam = _a(d.rate)
         U = [_a(x) for x in u_of[()]]
+        # ||u^max|| + F (adding an exact zero leaves the ball as it was)
         plain = [("norm", 2 * (sum((x**2 for x in U), arb(0)).sqrt() + F) / ((2 * _a(tube.m_low)).sqrt() * lam))]
         finite = bool(np.all(np.isfinite(d.kappa)))
         # the persistent force's share of delta: sqrt(max_i kappa_i) F (Minkowski)
         Fk = _a(float(np.max(d.kappa))).sqrt() * F if finite else arb(0)
         if finite:
-            delta = sum((_a(k) * x**2 for k, x in zip(d.kappa, U)), arb(0)).sqrt() + Fk
-            plain.append(("dissipation", delta / lam.sqrt()))
+            delta2 = _with_persistent(sum((_a(k) * x**2 for k, x in zip(d.kappa, U)), arb(0)), Fk)
+            plain.append(("dissipation", (delta2 / lam).sqrt()))
         for name, yu in plain:
             top = arb(max(ball_upper(y0), ball_upper(yu)))
             level = ball_upper((top + dist_sqrt) ** 2)
@@ -609,7 +615,7 @@ def decay_level(
         if not (finite and adaptation):
             return
         for C in sets:
-            delta2 = (sum((_a(k) * _a(x) ** 2 for k, x in zip(d.kappa, u_of[C])), arb(0)).sqrt() + Fk) ** 2
+            delta2 = _with_persistent(sum((_a(k) * _a(x) ** 2 for k, x in zip(d.kappa, u_of[C])), arb(0)), Fk)
             gam = {c: _a(g.Gamma[c]) for c in C}
             drift = sum((T * e[c] * GL[c][0] for c in C), arb(0))  # |V_phi^virt - V_phi(t_k)| <= T sum e_c G_c
             Phi = sum((e[c] ** 2 / (2 * gam[c]) for c in C), arb(0)) + drift
@@ -643,7 +649,7 @@ def decay_level(
         omega, kmax, lag = _feedback_weight(state, root), _a(max(d.kappa)), T / _a(tube.m_low)
         Fk = _a(float(np.max(d.kappa))).sqrt() * F  # the persistent force's share of delta (Minkowski)
         for C in sets:
-            delta2 = (sum((_a(k) * _a(x) ** 2 for k, x in zip(d.kappa, us_state[C])), arb(0)).sqrt() + Fk) ** 2
+            delta2 = _with_persistent(sum((_a(k) * _a(x) ** 2 for k, x in zip(d.kappa, us_state[C])), arb(0)), Fk)
             gam = {c: _a(g.Gamma[c]) for c in C}
             drift = sum((T * e[c] * GL[c][0] for c in C), arb(0))
             Phi = sum((e[c] ** 2 / (2 * gam[c]) for c in C), arb(0)) + drift

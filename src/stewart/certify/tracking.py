@@ -93,13 +93,14 @@ from .envelope import (
 )
 from .inertia import _bisect, _finite, _split_scores, mass_enclosure, symmetric_ball_spectrum
 from .reference import reference_bounds
-from .region import GRID_PER_AXIS, disturbance_speed, grid_leaves, legs_within_stroke, mass_partial_norms
+from .region import disturbance_speed, grid_leaves, legs_within_stroke, mass_partial_norms
 from .sampled import SampledLevel, TubeConstants, jacobian_partials, largest_period, regressor_partials, sampled_level
 from .structure import structure_mass_bounds
 from .ultimate import continuous_level
 
 __all__ = [
     "MAX_WINDOWS",
+    "WINDOW_GRID",
     "PATH_FRACTION",
     "PathWindow",
     "ReferenceHold",
@@ -115,6 +116,11 @@ __all__ = [
 
 #: Most windows of time the path is cut into.
 MAX_WINDOWS = 64
+#: Leaves per axis of the grid each window's region is cut into for its residual and ``||dM/dq_k||`` (the set point's
+#: chain cuts R in 2 per axis). A window's region is its box of q_d widened by the tube: thin, so one leaf loses
+#: little. On `simulator` (TCAC, 64 windows) 1 per axis gave a tube of 4.9 mm and |tau_i| <= 6910 N in 29 s of CPU;
+#: 2 per axis, 4.1 mm and 6208 N in 379 s.
+WINDOW_GRID = 1
 #: A window is halved while its box of q_d is wider than this fraction of the tube's first half-width on some axis.
 PATH_FRACTION = 0.25
 
@@ -260,7 +266,7 @@ def residual_norm(model, plant, region, bounds: ReferenceBounds, feedforward: bo
     ff = enclose_feedforward(model, bounds.lower[0], bounds.upper[0], *vel, *acc) if feedforward else np.zeros((2, 6))
     # the region is cut into the grid the mass partials use (their leaf enclosures are shared): one leaf
     # over the whole region loses most of M's signs
-    leaves = list(grid_leaves(*region, GRID_PER_AXIS))
+    leaves = list(grid_leaves(*region, WINDOW_GRID))
     same = feedforward and pickle.dumps(model) == pickle.dumps(plant)
     if same:
         still = (np.zeros(6), np.zeros(6))
@@ -567,7 +573,7 @@ def _window_constants(
         if gains.epsilon > 0 and ok
         else math.nan
     )  # nan: not computed
-    n = mass_partial_norms(pb.plant, *region, GRID_PER_AXIS)  # dM/dq does not depend on the top's mass
+    n = mass_partial_norms(pb.plant, *region, WINDOW_GRID)  # dM/dq does not depend on the top's mass
     mdot, skew = coriolis_norm(n, _abs_max(bounds.lower[1], bounds.upper[1]))
     residual = _payload_residual(pb, region, bounds, feedforward)
     return PathWindow(bounds, region, float(mass.m_low), float(mass.m_bar), float(xi), skew, mdot, residual)
@@ -691,7 +697,8 @@ def _tracking_chain(pb, gains, windows: list[PathWindow], w, start, speeds, forc
     links.append(
         _link(
             "V' <= 0 on the sublevel set",
-            float(np.max(-margin / scale)),
+            # an unbounded constant (xi_chi, c_M or a speed) leaves no margin to scale: the link fails as unbounded
+            float(np.max(-margin / scale)) if np.isfinite(scale) and np.all(np.isfinite(margin)) else UNBOUNDED_VIOLATION,
             f"min_i [min(h_i(KD_i), h_i(g_i)) - eps xi_chi - c_M / 2] = {margin.min():.6g} (must be >= 0; "
             f"xi_chi = {xi:.6g}, c_M = {c_M:.6g} >= ||M'(q_d')||, error rates <= {np.round(v, 6).tolist()})",
         )
