@@ -100,7 +100,8 @@ HEAVY_FIRST = (  # by their measured time (make test, --durations=0), longest fi
     "test_certify_envelope.py", "test_certify_sampled.py", "test_campaign.py", "test_campaign_reliability.py",
     "test_animate.py", "test_reliability.py", "test_certify_bound.py", "test_dask_cluster.py", "test_design.py",
     "test_plugin_entry_point.py", "test_certify_tracking.py", "test_hostile_environment.py", "test_analysis_advice.py",
-    "test_certify_record.py", "test_reproduce_sensitivity.py", "test_design_tracking.py", "test_certify_theorem.py",
+    "test_certify_record.py", "test_shipped_tracking.py", "test_reproduce_sensitivity.py", "test_design_tracking.py",
+    "test_certify_theorem.py",
     "test_tracking.py", "test_reproduce_tracking.py", "test_tightness.py", "test_control_types.py",
 )
 #: Run after everything else (none today: the wheel test, which copies the numba cache, runs early

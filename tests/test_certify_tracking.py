@@ -279,10 +279,34 @@ def test_a_plug_in_reference_without_bounds_is_refused_at_the_assumptions_link(s
     assert [u.field for u in refused] == ["task.reference"]
 
 
-def test_sensor_noise_is_refused_along_a_reference(scenario):
-    """The tracking chain assumes exact measurements: a noisy sensor is refused with the reason, not ignored."""
+def test_gaussian_sensor_noise_is_refused_along_a_reference(scenario):
+    """Gaussian noise has no bound: the tracking chain refuses it with the reason, not ignored."""
     env = certify_scenario(replace(scenario, noise_q=np.full(6, 1e-4)), "AC")
-    assert env.iterations == 0 and env.failed_link.name == "assumptions" and "measured exactly" in env.verdict
+    assert env.iterations == 0 and env.failed_link.name == "assumptions" and "Gaussian noise has no bound" in env.verdict
+
+
+@pytest.mark.slow
+def test_bounded_noise_along_a_reference_is_covered_and_noisy_runs_stay_inside():
+    """Uniform sensor noise on the 10 ms slow sine at a 0.2 ms hold (AC with the feedforward): the chain takes it in
+    (the verdict names it), the force is proven over the measured box with the gains at the measured errors' bounds,
+    so its bound is at least the exact sensor's, the sampled-data level grows with the law's and the update's errors,
+    and seeded runs with that noise stay inside the tube and under the force bound (an estimate, not a proof)."""
+    import stewart as st
+
+    data = _sine_data(duration=0.01, feedforward_="reference")
+    data["task"]["control_period"] = 2e-4
+    exact = scenario_from_dict(data, source="test_certify_tracking")
+    data["sensor"] = {"noise_q": 1e-6, "noise_qdot": 1e-5, "noise_distribution": "uniform"}
+    noisy = scenario_from_dict(data, source="test_certify_tracking")
+    e0, env = (certify_scenario(sc, "AC", max_leaves=128) for sc in (exact, noisy))
+    assert e0.certified and env.certified, env.verdict
+    assert "uniform sensor noise" in env.verdict and "uniform sensor noise" not in e0.verdict
+    assert env.force_bound >= e0.force_bound and env.sampled.level > e0.sampled.level
+    for seed in (1, 2):
+        res = st.simulate(replace(noisy, seed=seed), "AC")
+        assert res.status == "completed", res.message
+        err = np.abs(res.q - res.qd).max(axis=0)
+        assert np.all(err <= env.radius) and np.abs(res.tau_cmd).max() <= env.force_bound, (seed, err)
 
 
 # -- the certificate, and runs against it ------------------------------------------------------------

@@ -92,6 +92,7 @@ from .envelope import (
     scenario_assumptions,
 )
 from .inertia import _bisect, _finite, _split_scores, mass_enclosure, symmetric_ball_spectrum
+from .noise import law_noise_bound, noisy_box, update_noise_bound
 from .reference import reference_bounds
 from .region import disturbance_speed, grid_leaves, legs_within_stroke, mass_partial_norms
 from .sampled import SampledLevel, TubeConstants, jacobian_partials, largest_period, regressor_partials, sampled_level
@@ -100,6 +101,7 @@ from .ultimate import continuous_level
 
 __all__ = [
     "MAX_WINDOWS",
+    "WIDEN",
     "WINDOW_GRID",
     "PATH_FRACTION",
     "PathWindow",
@@ -121,6 +123,11 @@ MAX_WINDOWS = 64
 #: little. On `simulator` (TCAC, 64 windows) 1 per axis gave a tube of 4.9 mm and |tau_i| <= 6910 N in 29 s of CPU;
 #: 2 per axis, 4.1 mm and 6208 N in 379 s.
 WINDOW_GRID = 1
+#: How much wider than the tube (plus the noise) the regions are made when the tube did not fit them. Each round
+#: proves every window's constants again; a region a quarter wider than the tube that overflowed it often holds the
+#: next one. On `simulator`, against 5 %: AC two rounds instead of three (17 s of CPU instead of 31 s, its tube 4.8 mm
+#: either way); TCAC three either way (29 s; its tube 5.3 mm instead of 4.9 mm, over the wider regions).
+WIDEN = 0.25
 #: A window is halved while its box of q_d is wider than this fraction of the tube's first half-width on some axis.
 PATH_FRACTION = 0.25
 
@@ -456,7 +463,8 @@ def _tracking_tube(pb, nums: dict, m_low: float, speeds, hold: ReferenceHold, pa
     )
 
 
-def _tracking_decay(pb, tube: TubeConstants, nums: dict, m_bar: float, xi: float, c_M: float, start):
+def _tracking_decay(pb, tube: TubeConstants, nums: dict, m_bar: float, xi: float, c_M: float, start, law_error=None,
+                    update_error=None):
     """The decay link's level as a function of the control period on the tracking tube (:func:`.decay.decay_level`).
 
     Its rate is proven with the error's speed bound, and with the reference's ``-e'^T C_d e' <= c_M ||e'||^2 / 2``
@@ -473,7 +481,26 @@ def _tracking_decay(pb, tube: TubeConstants, nums: dict, m_bar: float, xi: float
     # tube's D keeps the disturbance windows' growth only
     windows = replace(tube, disturbance=nums["window_growth"])
     return lambda period: decay_level(g, windows, m_bar, xi, V0x, period, phi_true=phi_true, phi_tilde0=pb.phi_tilde0,
-                                      rates=rates, persistent=nums["ref_force"], state_hold=True)
+                                      rates=rates, persistent=nums["ref_force"], state_hold=True, law_error=law_error,
+                                      update_error=update_error)
+
+
+def _tracking_noise(pb, tube: TubeConstants, nums: dict, windows) -> tuple:
+    """``(law_error (6,) [N, N m], update_error (3,))`` from the sensor's uniform noise over the tube around the path
+    (:func:`.noise.law_noise_bound`, :func:`.noise.update_noise_bound` over the hull of the windows' boxes of poses,
+    with the error's radius and speed: the laws' terms read e = q - q_d(t) and e' = q' - q_d'(t), which the noise
+    moves as it moves q and q'), or ``(None, None)`` for exact measurements. The feedforward reads the reference
+    only, not the sensor."""
+    if not (np.any(pb.noise_q > 0) or np.any(pb.noise_qdot > 0)):
+        return None, None
+    r = np.asarray(nums["radius"], float)
+    boxes = [(np.maximum(win.bounds.lower[0] - r, win.region[0]), np.minimum(win.bounds.upper[0] + r, win.region[1]))
+             for win in windows]
+    lo, hi = np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
+    law = law_noise_bound(pb.model, pb.gains, lo, hi, pb.noise_q, pb.noise_qdot, radius=r, speed=tube.error_rate,
+                          force=tube.force)
+    update = update_noise_bound(pb.model, pb.gains, lo, hi, pb.noise_q, pb.noise_qdot, float(tube.zeta), radius=r)
+    return law, update
 
 
 def _tracking_sampled_link(s: SampledLevel, d: DecayLevel) -> Link:
@@ -680,14 +707,17 @@ def _tracking_chain(pb, gains, windows: list[PathWindow], w, start, speeds, forc
     v = speed_bound(gains, V_bar, m_low, r)
     nums.update(radius=r, speed=v, V0=ball_upper(V0), V_bar=ball_upper(V_bar), ref_speed=ball_upper(ref_speed),
                 ref_force=float(f))
-    inside = float(np.max(r / w) - 1.0) if np.all(w > 0) else math.inf
+    # with sensor noise the law reads poses up to a_q outside the tube: that measured box must lie in the regions too
+    inside = float(np.max((r + pb.noise_q) / w) - 1.0) if np.all(w > 0) else math.inf
+    noisy = bool(np.any(pb.noise_q > 0) or np.any(pb.noise_qdot > 0))
+    measured = f" widened by the sensor noise a_q = {pb.noise_q.tolist()}" if noisy else ""
     links.append(
         _link(
             "sublevel box inside R",
             _strict(inside),
             f"V(0) <= {ball_upper(V0):.6g} J (e'(0) = -q_d'(0)); {how}, so V stays below "
             f"{ball_upper(V_bar):.6g} J over [0, {pb.duration:g}] s; the tube |e_i| <= "
-            f"{np.round(r, 6).tolist()} must lie strictly inside |e_i| < {np.round(w, 6).tolist()}",
+            f"{np.round(r, 6).tolist()}{measured} must lie strictly inside |e_i| < {np.round(w, 6).tolist()}",
         )
     )
     dm = dissipation_margin(gains, xi, v)
@@ -705,7 +735,8 @@ def _tracking_chain(pb, gains, windows: list[PathWindow], w, start, speeds, forc
     )
     if not all(link.holds for link in links):
         return links, nums, windows
-    gains_eff = effective_gains(gains, r, v)
+    # the law reads e + n_q and e' + n_v: its terms at r + a_q and v + a_v, over the measured box
+    gains_eff = effective_gains(gains, r + pb.noise_q, v + pb.noise_qdot)
     legs_ok, legs_text, certs, out = True, "", [], []
     for win in windows:
         lo, hi = win.region
@@ -713,7 +744,7 @@ def _tracking_chain(pb, gains, windows: list[PathWindow], w, start, speeds, forc
         ok, text = legs_fn(*box)
         if not ok and legs_ok:
             legs_ok, legs_text = False, f"window [{win.bounds.t0:g}, {win.bounds.t1:g}] s: {text}"
-        cert = force_fn(*box, gains_eff, win.bounds)
+        cert = force_fn(*noisy_box(*box, pb.noise_q), gains_eff, win.bounds)
         certs.append(cert)
         out.append(replace(win, force=cert))
     links.append(
@@ -779,8 +810,6 @@ def certify_tracking(
     feedforward = build_controller(scenario.controller(controller)).feedforward
     reference = scenario.reference
     broken = list(broken)
-    if np.any(np.asarray(scenario.noise_q) > 0) or np.any(np.asarray(scenario.noise_qdot) > 0):
-        broken.append("sensor noise_q, noise_qdot > 0: the tracking chain assumes q and q' measured exactly")
     spec = scenario.controller(controller)
     if not lookup(spec.type).tracking:
         broken.append(f"controller {controller!r} of type {spec.type!r} follows set points only (its type's `tracking` is False)")
@@ -836,10 +865,11 @@ def certify_tracking(
             m_bar = max(win.m_bar for win in windows)
             xi = max(win.xi_chi for win in windows) if gains.epsilon > 0 else 0.0
             tube = _tracking_tube(pb, nums, m_low, speeds, hold, _path_partials(pb, windows))
-            sampled = sampled_level(gains, tube, nums["V0"], pb.control_period, pb.duration)
-            decay_of = _tracking_decay(pb, tube, nums, m_bar, xi, max(win.mdot for win in windows), start)
+            noise = _tracking_noise(pb, tube, nums, windows)
+            sampled = sampled_level(gains, tube, nums["V0"], pb.control_period, pb.duration, *noise)
+            decay_of = _tracking_decay(pb, tube, nums, m_bar, xi, max(win.mdot for win in windows), start, *noise)
             decay = decay_of(pb.control_period)
-            closed = (tube, nums["V0"], decay_of)
+            closed = (tube, nums["V0"], decay_of, noise)
             links.append(_tracking_sampled_link(sampled, decay))
             lowest = min(sampled.level, decay.level)
             if links[-1].holds or lowest > SAMPLED_GIVE_UP * sampled.candidate or it == max_iterations:
@@ -847,20 +877,20 @@ def certify_tracking(
             # a larger tube: its own constants, and regions that hold its box
             level = lowest * (1 + REGION_GROWTH)
             r = sublevel_radius(gains, m_bar, arb(level))
-            w = np.maximum(w, r * (1 + REGION_GROWTH)) if np.all(np.isfinite(r)) else r
+            w = np.maximum(w, (r + pb.noise_q) * (1 + REGION_GROWTH)) if np.all(np.isfinite(r)) else r
             if not np.all(np.isfinite(w)):
                 break
             continue
         inside = next((link for link in links if link.name == "sublevel box inside R"), None)
         if inside is None or inside.holds or it == max_iterations:
             break
-        w = np.maximum(w, nums["radius"]) * (1 + REGION_GROWTH)
+        w = np.maximum(w, nums["radius"] + pb.noise_q) * (1 + WIDEN)  # the measured box too
         if not np.all(np.isfinite(w)):
             break
     period = (math.nan, math.nan)
     if closed is not None:
         period = largest_period(gains, closed[0], closed[1], pb.duration, pb.control_period,
-                                also=lambda p: closed[2](p).holds)
+                                also=lambda p: closed[2](p).holds, law_error=closed[3][0], update_error=closed[3][1])
     region = _hull(windows, lambda win: win.region)
     consts = (
         max(win.m_bar for win in windows),
