@@ -1,4 +1,5 @@
-"""How tight the certificates of scenarios/certified.toml are: a seeded Monte Carlo over their own assumptions.
+"""How tight the certificates of a scenario are (scenarios/certified.toml unless `--scenario`): a seeded Monte Carlo
+over their own assumptions.
 
 For TCAC and AC, the envelope (`certify_scenario`, the budget of `stewart certify`), then `--runs` draws (payload
 across `plant.m_top_range` where set, a fresh uniform-noise seed, the impulse shifted across the run; seed
@@ -12,8 +13,8 @@ it writes the figure of the scenario (`tightness.png`, `.svg`) and each controll
 At full size (200 runs a plant) it takes some minutes on 2 cores (a MuJoCo run of 8 s costs about 1.6 s of CPU);
 `--runs 8` shows it working in about half a minute.
 
-    .venv/bin/python benchmarks/bench_certify_tracking.py [--runs 200] [--seed 0] [--workers N] [--repeats 1]
-        [--out FOLDER] [--force]
+    .venv/bin/python benchmarks/bench_certify_tracking.py [--scenario NAME] [--runs 200] [--seed 0] [--workers N]
+        [--repeats 1] [--out FOLDER] [--force]
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ def _cpu() -> float:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", default=str(SCENARIO), help="a scenario file or shipped name (default: certified.toml)")
     ap.add_argument("--runs", type=int, default=200, help="draws per controller, each on both plants (default 200)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=None, help="worker processes (default: every core)")
@@ -54,8 +56,13 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.repeats < 1:
         ap.error(f"--repeats = {args.repeats}: an integer >= 1 is needed")
-    scenario = load_scenario(SCENARIO)
     try:  # refused before any proof or run: bad input costs nothing
+        try:
+            scenario = load_scenario(args.scenario)
+        except ValidationError as err:  # a missing file is the option's fault; a bad field inside it keeps its name
+            if err.field != "path":
+                raise
+            raise ValidationError("--scenario", args.scenario, err.allowed) from None
         draw_runs(scenario, args.runs, args.seed)
         if args.workers is not None and args.workers < 1:
             raise ValidationError("--workers", args.workers, "an integer >= 1 (default: every core)")

@@ -33,7 +33,9 @@ HERE = Path(__file__).resolve().parent
 #: Benchmarks `make bench` leaves out: a whole design study takes about ten minutes.
 BY_HAND = ("bench_design.py",)
 #: Options a script runs with here: the fresh clone's `.ci/run` is the suite's figure (8 minutes or so).
-ARGS = {"bench_suite.py": ["--fresh"]}
+ARGS = {"bench_suite.py": ["--fresh"],
+        # the shipped scenario whose tracking certificate closes (its continuous-time loop): 200 draws a plant
+        "bench_certify_tracking.py": ["--scenario", "simulator", "--runs", "200"]}
 
 _NUM = r"([0-9][0-9.e+-]*)"
 #: Per script: (what, unit, regex whose first group is the figure) for the headline table.
