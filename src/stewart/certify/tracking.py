@@ -692,7 +692,7 @@ def _tracking_chain(pb, gains, windows: list[PathWindow], w, start, speeds, forc
     # the dissipation's level (:mod:`.ultimate`): it does not grow with the duration; the smaller one is kept
     phi_true = None if pb.m_top_range is not None else np.asarray(pb.plant.phi, float)
     xi_eff = ball_upper(arb(float(xi)) + arb(float(c_M)) / (2 * eps)) if gains.epsilon > 0 else 0.0
-    dec = continuous_level(gains, m_bar, m_low, xi_eff, V0, f, growth, w, phi_true)
+    dec = continuous_level(gains, m_bar, m_low, xi_eff, V0, f, growth, w, phi_true, margin=LEVEL_MARGIN)
     how = (f"along the reference sqrt(V) grows at most by s / sqrt(2) a second, s = {ball_upper(ref_speed):.3g} "
            f"sqrt(J)/s (||ff - M q_d'' - C q_d' + eps (C - C^T) T|| <= {f:.3g})")
     if dec is not None and dec.level * (1 + LEVEL_MARGIN) < ball_upper(V_bar):

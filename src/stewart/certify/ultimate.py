@@ -25,8 +25,8 @@ last time before t with ``sqrt(V) <= max(sqrt(V(0)), y_u)``; on ``(t_1, t]`` the
     V(t) <= L_u = (max(sqrt(V(0)), y_u) + growth)^2,    growth = int s_d / sqrt(2),
 
 for every t while the motion stays in the tube and the regions. The rate rests on the tube ``{V <= L}`` it was
-proven on; the bound is a proof where ``L_u <= L`` (then ``{V <= L_u}`` lies in that tube: the first time V reached
-``L_u (1 + margin)`` every bound held up to it, so V was at most ``L_u`` there). :func:`continuous_level` looks for
+proven on; the bound is a proof where ``L_u (1 + margin) <= L`` (then ``{V <= L_u (1 + margin)}`` lies in that tube:
+the first time V reached ``L_u (1 + margin)`` every bound held up to it, so V was at most ``L_u`` there). :func:`continuous_level` looks for
 such an L by a fixed point: it starts from the largest level whose box fits the regions' half-width and takes
 each proven level as the next tube.
 
@@ -43,7 +43,7 @@ import numpy as np
 from flint import arb
 
 from ..control.gains import BoundedGains
-from .arb import ball_upper
+from .arb import ball_lower, ball_upper
 from .decay import DecayRate, _error_widths, decay_rate
 from .decrease import potential_lower, speed_bound, sublevel_radius
 
@@ -129,6 +129,7 @@ def continuous_level(
     halfwidth,
     phi_true=None,
     rounds: int = ROUNDS,
+    margin: float = 1e-6,
 ) -> ContinuousLevel | None:
     """The smallest level the fixed point of the module docstring proves, or None.
 
@@ -149,6 +150,9 @@ def continuous_level(
         The regions' half-width about the path [m, rad]: the first tube is the largest level whose box fits it.
     phi_true : array_like, shape (3,), optional
         The plant's parameters; None over a payload range (every estimate error the box allows).
+    margin : float
+        The chain's strict level is ``L_u (1 + margin)`` (``LEVEL_MARGIN``): a level is kept only where that lies in
+        the tube its rate was proven on.
     """
     g = gains
     if not (g.epsilon > 0 and m_low > 0 and np.isfinite(m_bar) and np.isfinite(force)):
@@ -168,12 +172,13 @@ def continuous_level(
         if out is None:
             break
         level, form, ult = out
-        if ball_upper(level) <= ball_upper(L) * (1 - 1e-12):  # proven on the tube {V <= L}
+        # proven on the tube {V <= L}, the strict level the chain uses, L_u (1 + margin), inside it
+        if ball_upper(level * (1 + arb(float(margin)))) <= ball_lower(L):
             if best is None or ball_upper(level) < best.level:
                 best = ContinuousLevel(ball_upper(level), ball_upper(L), rate, form, ball_upper(ult), ball_upper(Phi))
             if ball_upper(level) > 0.99 * ball_upper(L):
                 break
-            L = arb(ball_upper(level))
+            L = arb(ball_upper(level * (1 + 2 * arb(float(margin)))))
         else:
             L = arb(ball_upper(level) * 1.05)  # a wider tube, whose rate may be smaller: proven again
     return best
