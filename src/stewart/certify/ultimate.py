@@ -26,9 +26,9 @@ last time before t with ``sqrt(V) <= max(sqrt(V(0)), y_u)``; on ``(t_1, t]`` the
 
 for every t while the motion stays in the tube and the regions. The rate rests on the tube ``{V <= L}`` it was
 proven on; the bound is a proof where ``L_u (1 + margin) <= L`` (then ``{V <= L_u (1 + margin)}`` lies in that tube:
-the first time V reached ``L_u (1 + margin)`` every bound held up to it, so V was at most ``L_u`` there). :func:`continuous_level` looks for
-such an L by a fixed point: it starts from the largest level whose box fits the regions' half-width and takes
-each proven level as the next tube.
+the first time V reached ``L_u (1 + margin)`` every bound held up to it, so V was at most ``L_u`` there).
+:func:`continuous_level` looks for such an L by a fixed point: it starts from the largest level whose box fits the
+regions' half-width and takes each proven level as the next tube.
 
 The level does not grow with the duration; along a reference it is still claimed over [0, duration] only, since
 the reference's bounds (F, c_M, the regions) are proven there. Every number is a python-flint ``arb`` ball
