@@ -5,7 +5,7 @@ For TCAC and AC, the envelope (`certify_scenario`, the budget of `stewart certif
 across `plant.m_top_range` where set, a fresh uniform-noise seed, the impulse shifted across the run; seed
 `--seed`), each run on the analytic plant and on MuJoCo (`stewart.campaign.tightness.measure_tightness`, on
 `--workers` processes). Prints, per controller and plant, the ratios certified force bound / largest commanded
-force and tube radius / largest error per axis (the issue's goal: at most 2 and 3), every run that left its
+force and tube radius / largest error per axis (the goal: at most 2 and 3), every run that left its
 certificate (loudly), which loop the envelope covers, and the wall and CPU time of the proof and of the runs
 (the median over `--repeats` when repeated). With `--out FOLDER` (a new folder, or one this script wrote before)
 it writes the figure of the scenario (`tightness.png`, `.svg`) and each controller's result as JSON.

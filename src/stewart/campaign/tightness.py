@@ -22,7 +22,7 @@ the recorded samples; per plant, the ratios
     force ratio = max_i X_i / max over runs and legs of |tau_cmd,i|,
     tube ratio_j = r_j / max over runs of |e_j|,
 
-(1 means the bound is reached; the issue's goal is at most 2 for the force and 3 for the tube), and every run that
+(1 means the bound is reached; the goal is at most 2 for the force and 3 for the tube), and every run that
 left its certificate: a commanded force above its leg's bound, an error above its axis's radius, or a run that did
 not complete. Such a run is never folded into a ratio silently: :attr:`Tightness.outside` lists it and
 :meth:`Tightness.report` says so first.
@@ -73,7 +73,7 @@ __all__ = [
 _SOURCE = "measure_tightness"
 #: The plants every draw runs on, in this order.
 ENGINES = ("analytic", "mujoco")
-#: The issue's goals: the certified force at most this times the largest commanded force seen ...
+#: The goals: the certified force at most this times the largest commanded force seen ...
 FORCE_GOAL = 2.0
 #: ... and the certified tube at most this times the largest error seen, per axis.
 TUBE_GOAL = 3.0
