@@ -43,7 +43,7 @@ PYTEST := $(PY) -m pytest
 test: $(STAMP)
 	$(PYTEST) -q -n 2 --dist loadfile --no-loadscope-reorder
 
-# The quick subset: no test marked slow, subprocess or e2e (CONTRIBUTING.md); about 35-40 s on 2
+# The quick subset: no test marked slow, subprocess or e2e (CONTRIBUTING.md); 35-50 s on 2
 # cores once the numba cache is warm. `make quick-coverage` checks that it still exercises every module.
 QUICK := not slow and not subprocess and not e2e
 
