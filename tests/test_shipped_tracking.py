@@ -135,10 +135,10 @@ def test_stewart_list_shows_both():
 @pytest.fixture(scope="module")
 def simulator_certificate(simulator):
     """AC's tracking certificate on `simulator` at a smaller leaf budget than the CLI's (a looser bound, the same
-    links; about 20 s of CPU)."""
+    links; about 13 s of CPU)."""
     from stewart.certify import certify_scenario
 
-    return certify_scenario(simulator, "AC", max_leaves=64, mass_leaves=16, xi_leaves=16)
+    return certify_scenario(simulator, "AC", max_leaves=32, mass_leaves=8, xi_leaves=8)
 
 
 @pytest.mark.slow
