@@ -57,8 +57,10 @@ quick-coverage: $(STAMP)
 typecheck: $(STAMP)
 	$(VENV)/bin/mypy
 
+# The whole job: every run, the certificates, and the tightness section's Monte Carlo (200 draws a controller on
+# both plants, some minutes; `stewart reproduce` alone leaves it out).
 reproduce: $(STAMP)
-	$(VENV)/bin/stewart reproduce --out results
+	$(VENV)/bin/stewart reproduce --out results --tightness-runs 200
 
 # Runs every benchmarks/bench_*.py (all but bench_design.py, a ten-minute study), echoing their output,
 # and writes the figures to docs/timings.md (benchmarks/timings_table.py). It includes the cold start,

@@ -71,7 +71,7 @@ def _settle(t, maxabs, tol):
 
 @pytest.mark.e2e
 def test_outputs_exist(repro):
-    out, _ = repro
+    out, numbers = repro
     for name in ("report.md", "report.html", "report.json"):
         assert (out / name).stat().st_size > 1000
     for stem in ("fig2_errors", "fig3_forces", "fig4_estimates", "fig5_errors_impulse", "fig6_forces_impulse",
@@ -81,6 +81,9 @@ def test_outputs_exist(repro):
     md, html = (out / "report.md").read_text(), (out / "report.html").read_text()
     # the workspace maps are in the report (report.html inlines its images)
     assert "\n## Workspace\n" in md and "](fig_workspace.png)" in md and "<h2>Workspace</h2>" in html
+    # the Monte Carlo runs only when asked (tightness_runs): the section says how, and nothing of it is written
+    assert "Not run in this reproduction" in md.split("## Tightness of the tracking certificates")[1]
+    assert numbers["tightness"] == {"runs": 0, "scenarios": {}} and not (out / "tightness").exists()
     for key in ("paper-literal", "paper-literal-impulse", "paper", "paper-impulse", "paper-long"):
         for name in ("TCAC", "AC"):
             assert (out / "runs" / key / f"{name}.csv").exists()

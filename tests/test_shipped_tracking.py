@@ -162,3 +162,42 @@ def test_simulator_continuous_loop_is_certified_and_a_near_continuous_run_stays_
     assert np.all(np.abs(e).max(axis=0) <= env.radius)
     assert np.abs(tau).max() <= env.force_bound
     assert np.abs(tau).max() > env.force_bound / 3
+
+
+@pytest.mark.slow
+def test_the_reports_tightness_section_gives_the_monte_carlos_own_numbers(simulator, simulator_certificate, tmp_path,
+                                                                          monkeypatch):
+    """The report's Monte Carlo (stewart.reproduce.tightness) on `simulator`'s AC certificate (the fixture's, in place
+    of a second proof), 2 draws on the analytic plant (MuJoCo's runs go through the same code): the row holds the
+    numbers measure_tightness wrote, the largest commanded force is that of the two draws simulated again here, and
+    the figure is there."""
+    import json
+
+    import stewart.certify.envelope as envelope
+    from stewart.reproduce.certified import CertifyBudget
+    from stewart.reproduce.document import to_markdown
+    from stewart.reproduce.tightness import run_tightness, tightness_numbers, tightness_section
+
+    monkeypatch.setattr(envelope, "certify_scenario", lambda sc, name, **kw: simulator_certificate)
+    only_ac = replace(simulator, controllers=tuple(c for c in simulator.controllers if c.name == "AC"))
+    run_tightness({"simulator": only_ac}, tmp_path, 2, CertifyBudget(), workers=1, engines=("analytic",))
+    assert (tmp_path / "fig_tightness_simulator.png").is_file()
+    written = json.loads((tmp_path / "tightness" / "simulator" / "AC.json").read_text())
+    n = tightness_numbers(tmp_path, 2)
+    text = to_markdown(tightness_section(n))
+    X = float(simulator_certificate.force_bound)
+    assert written["loop"] == "continuous-time" and "continuous-time closed loop (23) alone" in text
+    from stewart.campaign.tightness import draw_runs, drawn_scenario
+
+    again = [simulate(drawn_scenario(only_ac, d), "AC") for d in draw_runs(only_ac, 2, 0)]
+    peak = max(float(np.max([np.abs(r.table[f"tau_cmd_{i}"]).max() for i in range(1, 7)])) for r in again)
+    assert [p["engine"] for p in written["plants"]] == ["analytic"]
+    for plant in written["plants"]:
+        seen = plant["force_seen"]
+        assert seen == pytest.approx(peak, rel=1e-12)
+        assert plant["force_ratio"] == pytest.approx(X / seen, rel=1e-12)
+        z = written["radius"][2] / plant["error_seen"][2]
+        row = f"| AC | {plant['engine']} | 2/2 | 0 | {X:.6g} | {seen:.6g} | {X / seen:.3g} | Z: "
+        assert row in text and f"= {z:.3g} |" in text
+    assert "No run left its certificate." in text
+    assert "Not run in this reproduction" in to_markdown(tightness_section(tightness_numbers(tmp_path / "none", 0)))

@@ -8,10 +8,13 @@ from pathlib import Path
 import typer
 
 from .._internal.console import fail, wide_console
-from ..errors import StewartError
+from ..errors import StewartError, ValidationError
 from .common import OUT_FOLDER_HELP, WORKERS_HELP
 
 __all__ = ["reproduce"]
+
+#: ``stewart.campaign.tightness.MAX_RUNS``, not imported here: that module costs a second to import.
+MAX_TIGHTNESS_RUNS = 100_000
 
 
 def reproduce(
@@ -33,12 +36,21 @@ def reproduce(
     scheduler: str | None = typer.Option(
         None, "--scheduler", help="processes[:N] (default) or serial: the runs write their tables on this machine."
     ),
+    tightness_runs: int = typer.Option(
+        0,
+        "--tightness-runs",
+        metavar="N",
+        help="Also prove simulator.toml's TCAC and AC certificates and run N seeded draws of their assumptions a "
+        "controller on both plants (the report's tightness section; 200 takes some minutes). 0: not run.",
+    ),
 ) -> None:
     """Reproduce the paper: all runs, Figs. 2-6 analogues, report.md and report.html with verdicts."""
     from .._internal.executor import LOCAL_KINDS, parse_scheduler
 
     try:  # before the heavy imports below, so that a mistyped option answers at once
         pool = parse_scheduler(scheduler, workers, allowed=LOCAL_KINDS)
+        if not 0 <= tightness_runs <= MAX_TIGHTNESS_RUNS:
+            raise ValidationError("--tightness-runs", tightness_runs, f"an integer in [0, {MAX_TIGHTNESS_RUNS}] (0: none)")
     except StewartError as err:
         fail(err)
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -62,7 +74,8 @@ def reproduce(
                     bar.update(task, total=total)
                 bar.update(task, advance=advance, description=desc)
 
-            numbers = run_reproduction(out, folder, ("mujoco",) if mujoco else (), progress, force=force, workers=pool.workers)
+            numbers = run_reproduction(out, folder, ("mujoco",) if mujoco else (), progress, force=force, workers=pool.workers,
+                                       tightness_runs=tightness_runs)
     except StewartError as err:
         fail(err)
     from rich.table import Table

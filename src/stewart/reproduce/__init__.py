@@ -5,11 +5,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..errors import ValidationError
 from ..io import atomic_output_dir
 from . import certified as C
+from . import tightness as TG
 from .pool import RunJob, run_jobs
 from .report import build_report
-from .runs import CERTIFIED, SCENARIO_DIR, read_provenance, reproduction_inputs, variants
+from .runs import CERTIFIED, SCENARIO_DIR, read_provenance, reproduction_inputs, tightness_scenarios, variants
 from .sensitivity import DEFAULT_GRID, Grid, grid_jobs, grid_points
 
 __all__ = ["reproduce"]
@@ -18,7 +20,7 @@ __all__ = ["reproduce"]
 def reproduce(out: Path, scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, ...] = ("mujoco",),
               progress=None, theorem_samples: int = 1000, force: bool = False,
               sensitivity: Grid | None = DEFAULT_GRID, certify_budget: C.CertifyBudget = C.DEFAULT_BUDGET,
-              workers: int | None = None) -> dict:
+              workers: int | None = None, tightness_runs: int = 0) -> dict:
     """Run the plan, write CSVs, figures and the report into ``out`` (atomically). Returns the
     numbers of ``report.json``.
 
@@ -37,10 +39,17 @@ def reproduce(out: Path, scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, 
         (:mod:`stewart.reproduce.certified`); by default that of ``stewart certify``.
     workers : int, optional
         Worker processes for the runs and certificates (default: every core; 1: in this process).
+    tightness_runs : int
+        Seeded draws per controller of the tightness section's Monte Carlo (:mod:`stewart.reproduce.tightness`),
+        each run on the analytic plant and on MuJoCo; 0 (the default): not run, and the section says how to run it.
     """
+    from ..campaign.tightness import MAX_RUNS
     from ..simulation.warmup import warm_in_parallel
+    if isinstance(tightness_runs, bool) or not isinstance(tightness_runs, int) or not 0 <= tightness_runs <= MAX_RUNS:
+        raise ValidationError("tightness_runs", tightness_runs, f"an integer in [0, {MAX_RUNS}] (0: no Monte Carlo)")
     plan = variants(Path(scenario_dir), engines)  # bad scenario files fail here, before any compiling
     provenance = read_provenance(Path(scenario_dir))  # and a broken design record, too
+    measured = tightness_scenarios(Path(scenario_dir)) if tightness_runs else {}
     by_key = {v.key: v for v in plan}
     jobs = [RunJob(v.key, v.scenario, spec.name) for v in plan for spec in v.scenario.controllers]
     certificates = C.certificate_jobs(plan, certify_budget)
@@ -64,7 +73,9 @@ def reproduce(out: Path, scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, 
         run_jobs(jobs, tmp / "runs", done, certificates, tmp / C.FOLDER, workers=workers)
         if certificates:
             C.write_about(tmp / C.FOLDER, certify_budget, provenance)
-        numbers = build_report(tmp, plan, theorem_samples=theorem_samples, sensitivity=sensitivity, workers=workers)
+        TG.run_tightness(measured, tmp, tightness_runs, certify_budget, workers, progress)
+        numbers = build_report(tmp, plan, theorem_samples=theorem_samples, sensitivity=sensitivity, workers=workers,
+                               tightness_runs=tightness_runs)
         if progress:
             progress("report written", 1, total)
     return numbers

@@ -23,6 +23,7 @@ from . import certified as Cert
 from . import comparisons as K
 from . import figures as F
 from . import sensitivity as S
+from . import tightness as TG
 from . import tracking as T
 from . import workspace_section as W
 from .animation import DEMO_CONTROLLERS, animation_block
@@ -63,12 +64,15 @@ def build_report(
     theorem_samples: int = 2000,
     sensitivity: S.Grid | None = S.DEFAULT_GRID,
     workers: int | None = None,
+    tightness_runs: int = 0,
 ) -> dict:
     """Compute the evidence, draw the figures, write report.json / .md / .html into ``out``.
 
     ``sensitivity``: the gain grid whose runs are in ``out/runs/sensitivity``
     (:mod:`stewart.reproduce.sensitivity`); None: the report has no sensitivity section.
-    ``workers``: processes drawing the figures (default: one per core; 1 draws them here)."""
+    ``workers``: processes drawing the figures (default: one per core; 1 draws them here).
+    ``tightness_runs``: the draws of the Monte Carlo whose results are in ``out/tightness``
+    (:mod:`stewart.reproduce.tightness`); 0: none was run."""
     tables, statuses = load_runs(out, plan)
     by_key = {v.key: v for v in plan}
     fig_dir = out
@@ -206,6 +210,7 @@ def build_report(
         CERTIFIED: certified,
         "tracking": tracking,
         "workspace": W.workspace_numbers(slices),
+        "tightness": TG.tightness_numbers(out, tightness_runs),
     }
     if sens is not None:
         numbers["sensitivity"] = sens
@@ -393,6 +398,7 @@ def _blocks(n: dict, plan: list[Variant], sc: Scenario, animations=()) -> list[t
     b += K.plant_section(n)
     b += W.workspace_section(n["workspace"], n["figures"]["workspace"][0])
     b += T.tracking_section(n["tracking"], n["figures"])
+    b += TG.tightness_section(n["tightness"])
     b += findings(n, pap, lit)
     b += [("h2", "Errata of the paper (implemented corrected)"), ("ul", [f"{i + 1}. {e}" for i, e in enumerate(ERRATA)])]
     return b

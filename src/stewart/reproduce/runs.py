@@ -17,7 +17,7 @@ from ..errors import ValidationError
 from ..simulation import Scenario, load_scenario
 
 __all__ = ["Variant", "variants", "certified_variants", "tracking_variants", "read_csv_table", "SCENARIO_DIR",
-           "LONG_HORIZON", "CERTIFIED", "DESIGN_FILE", "TRACKING", "read_provenance"]
+           "LONG_HORIZON", "CERTIFIED", "DESIGN_FILE", "TRACKING", "TIGHTNESS", "read_provenance", "tightness_scenarios"]
 
 #: The shipped scenarios: the package's own folder (``stewart/scenarios``, package data), a real
 #: folder in a checkout and in an installed wheel alike.
@@ -38,6 +38,9 @@ LONG_HORIZON = 20.0
 #: The scenarios of the tracking section (``<scenario dir>/<name>.toml``, each optional): the
 #: MathWorks demo's motion centred on home under the limit, and the demo as its files define it.
 TRACKING = ("demo", "demo-literal")
+#: The scenarios whose certificates the tightness section measures (:mod:`stewart.reproduce.tightness`), each
+#: optional: the motion simulator of its own platform, tracking at 1 kHz over a payload range.
+TIGHTNESS = ("simulator",)
 
 
 @dataclass(frozen=True)
@@ -217,9 +220,16 @@ def read_csv_table(path: Path) -> dict[str, np.ndarray]:
     return {c: tab.column(c).to_numpy().astype(float) for c in tab.column_names}
 
 
+def tightness_scenarios(scenario_dir: Path = SCENARIO_DIR) -> dict[str, Scenario]:
+    """The :data:`TIGHTNESS` scenarios the folder has, by name, loaded (a bad file is refused here, before any
+    work)."""
+    folder = Path(scenario_dir)
+    return {n: load_scenario(folder / f"{n}.toml") for n in TIGHTNESS if (folder / f"{n}.toml").exists()}
+
+
 def reproduction_inputs(scenario_dir: Path = SCENARIO_DIR) -> list[Path]:
     """The files a reproduction reads: ``paper.toml``, ``paper-literal.toml``, and
-    ``certified.toml`` with its design record and the :data:`TRACKING` scenarios where they exist,
+    ``certified.toml`` with its design record and the :data:`TRACKING` and :data:`TIGHTNESS` scenarios where they exist,
     with every file each of them names (:attr:`Scenario.input_files`: a platform file, a reference
     table, wherever they are). No output may replace them.
 
@@ -233,7 +243,7 @@ def reproduction_inputs(scenario_dir: Path = SCENARIO_DIR) -> list[Path]:
         from ..io.safe import path_kind
         raise ValidationError("--scenarios", str(folder), f"there is {path_kind(folder)} at {folder}; a folder holding "
                               "paper.toml and paper-literal.toml is needed")
-    names = ["paper", "paper-literal", CERTIFIED, *TRACKING]
+    names = ["paper", "paper-literal", CERTIFIED, *TRACKING, *TIGHTNESS]
     files = [folder / f"{n}.toml" for n in names if n in ("paper", "paper-literal") or (folder / f"{n}.toml").exists()]
     out = [*files, *([folder / DESIGN_FILE] if (folder / DESIGN_FILE).exists() else [])]
     for path in files:
