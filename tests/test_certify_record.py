@@ -295,7 +295,7 @@ def test_a_record_with_a_non_finite_number_is_never_written(refused_document, tm
 
 
 #: The envelope fields the sampled-data link added within stewart.certificate/1.
-ADDED = ("duration", "sampled_data", "largest_period", "period_resolution", "continuous_certified")
+ADDED = ("duration", "sampled_data", "largest_period", "period_resolution", "continuous_certified", "assumptions")
 
 
 def test_a_refused_envelope_records_its_interval_and_no_sampled_data_numbers(refused_document):
@@ -330,6 +330,38 @@ def test_a_document_without_the_fields_added_within_the_id_reads_with_them_null(
     back = record.read_certificate(path)
     assert back.schema_id == "stewart.certificate/1"
     assert {key: getattr(back.certificates[0], key) for key in ADDED} == dict.fromkeys(ADDED)
+
+
+def test_the_assumptions_are_the_scenario_files_own_numbers(tmp_path):
+    """`assumptions` records what the proof is about as numbers, read here from the TOML files themselves: the
+    payload range, the uniform noise, the impulse, the reference and the feedforward (a refused certificate, cheap:
+    the numbers do not depend on the proof)."""
+    import tomllib
+
+    from stewart.certify.envelope import certify_scenario
+    from stewart.report.overrides import load_with_overrides
+
+    sets = ["plant.m_top_range=[720.0,880.0]", "sensor.noise_distribution='uniform'", "sensor.noise_q=1e-5",
+            "actuator.rate_limit=1e5"]
+    sc = load_with_overrides(ROOT / "scenarios" / "simulator.toml", sets)
+    doc = record.certificate_record(sc, [record.envelope_certificate(certify_scenario(sc, "AC"), sc)], overrides=sets)
+    a = doc["certificates"][0]["assumptions"]
+    raw = tomllib.loads((ROOT / "scenarios" / "simulator.toml").read_text())
+    assert a["payload"] == [720.0, 880.0] and a["feedforward"] == raw["controller"][1]["feedforward"] == "reference"
+    assert a["reference"]["type"] == raw["task"]["reference"]["type"] == "sine"
+    assert a["reference"]["amplitude"] == raw["task"]["reference"]["amplitude"]
+    assert a["q0"] == raw["task"]["q0"] and a["qdot0"] == [0.0] * 6 and a["disturbances"] == []
+    assert a["noise"] == {"distribution": "uniform", "measure": "pose", "q": [1e-5] * 6, "qdot": [0.0] * 6}
+    path = tmp_path / "cert.json"
+    path.write_text(json.dumps(doc))
+    back = record.read_certificate(path).certificates[0].assumptions
+    assert back.noise.distribution == "uniform" and back.payload == [720.0, 880.0]
+    # a set point: no reference; its impulse, as paper.toml gives it; exact measurements
+    paper = load_with_overrides(CERTIFIED, ["actuator.rate_limit=1e5"])
+    b = record.envelope_certificate(certify_scenario(paper, "TCAC"), paper)["assumptions"]
+    given = tomllib.loads(Path(CERTIFIED).read_text())["disturbance"]
+    assert b["reference"] is None and b["noise"] is None and b["payload"] is None
+    assert b["disturbances"] == [{"start": d["start"], "stop": d["stop"], "force": d["force"]} for d in given]
 
 
 # -- the docs --------------------------------------------------------------------------------------

@@ -127,6 +127,46 @@ class Covers(_Record):
     )
 
 
+class Noise(_Record):
+    """``certificates[].assumptions.noise``: the sensor noise of the scenario."""
+
+    distribution: Literal["gaussian", "uniform"] = _field(
+        "uniform: each sample's noise on [-a, a] (bounded: a certificate can cover it); gaussian: normal with that "
+        "deviation (unbounded: no certificate covers it, the assumptions link refuses it)."
+    )
+    measure: Literal["pose", "legs"] = _field("What the sensor measures: pose (q and q') or legs (leg lengths and rates).")
+    q: Axes = _field("The amplitude (uniform) or deviation (gaussian) on each measured coordinate.", "m, rad (legs: m)")
+    qdot: Axes = _field("The same on the rates.", "m/s, rad/s (legs: m/s)")
+
+
+class DisturbanceWindow(_Record):
+    """``certificates[].assumptions.disturbances[]``: a leg-force disturbance the chain bounds over its window."""
+
+    start: float = _field("Its first time.", "s")
+    stop: float = _field("Its last time.", "s")
+    force: Axes = _field("The force added on each leg over the window.", "N")
+
+
+class Assumptions(_Record):
+    """``certificates[].assumptions``: the scenario's terms the proof is about, as numbers (``covers.loop`` says
+    the same in words, and ``covers.not_covered`` what is refused)."""
+
+    reference: dict[str, Any] | None = _field(
+        "The reference q_d(t) as the scenario gives it (its `[task.reference]` table, as loaded); null: a set point "
+        "(`tube.center`)."
+    )
+    feedforward: str = _field("The controller's feedforward: \"none\", or \"reference\" (the model's M q_d'' + C q_d').")
+    q0: Axes = _field("The initial pose.", "m, rad")
+    qdot0: Axes = _field("The initial velocity.", "m/s, rad/s")
+    payload: list[float] | None = _field(
+        "plant.m_top_range: the proof holds for every mass of the moving body in [low, high] (its centre of mass and "
+        "inertia as the platform's); null: the scenario's own masses only.",
+        "kg",
+    )
+    noise: Noise | None = _field("The sensor noise; null: exact measurements.")
+    disturbances: list[DisturbanceWindow] = _field("Every disturbance window of the scenario, in its order.")
+
+
 class Box(_Record):
     """A box of poses ``[lower, upper]``."""
 
@@ -364,6 +404,11 @@ class EnvelopeCertificate(_Record):
     duration: Number = _field(
         "The scenario's duration: the certificate is about t in [0, duration] (`tube.t_stop`); null in a document without it.",
         "s",
+        default=None,
+    )
+    assumptions: Assumptions | None = _field(
+        "The scenario's terms the proof is about, as numbers: reference, feedforward, initial state, payload range, "
+        "noise, disturbances; null in a document without them.",
         default=None,
     )
     region: Box = _field("The region R over which the constants are proven; nulls when refused before any proof.")

@@ -116,6 +116,29 @@ def _controller_type(scenario, name: str) -> str:
     return scenario.controller(name).type
 
 
+def _assumptions(scenario, name: str) -> dict:
+    """The scenario's terms an envelope of ``name`` is proven for, as numbers (:class:`Assumptions`)."""
+    from ..io.output import json_ready
+
+    exact = not (np.any(np.asarray(scenario.noise_q) > 0) or np.any(np.asarray(scenario.noise_qdot) > 0))
+    noise = None if exact else {
+        "distribution": scenario.noise_distribution,
+        "measure": scenario.measure,
+        "q": _numbers(scenario.noise_q),
+        "qdot": _numbers(scenario.noise_qdot),
+    }
+    return {
+        "reference": json_ready(scenario.reference_description) if scenario.tracking else None,
+        "feedforward": str(scenario.controller(name).params.get("feedforward", "none")),
+        "q0": _numbers(scenario.q0),
+        "qdot0": _numbers(scenario.qdot0),
+        "payload": None if scenario.m_top_range is None else [float(x) for x in scenario.m_top_range],
+        "noise": noise,
+        "disturbances": [{"start": float(d.start), "stop": float(d.stop), "force": _numbers(d.force)}
+                         for d in scenario.disturbances],
+    }
+
+
 def envelope_certificate(envelope, scenario, *, rel_gap: float = 0.05, max_leaves: int = 512, mass_leaves: int = 60) -> dict:
     """The ``kind = "envelope"`` certificate of one :class:`~stewart.certify.envelope.Envelope`.
 
@@ -154,6 +177,7 @@ def envelope_certificate(envelope, scenario, *, rel_gap: float = 0.05, max_leave
         "covers": {"loop": summary.get("covers"), "not_covered": list(summary.get("not_covered", []))},
         "control_period": _number(e.control_period),
         "duration": _number(e.duration),
+        "assumptions": _assumptions(scenario, e.controller),
         "region": _box(*e.region),
         "tube": {
             "center": None if getattr(scenario, "tracking", False) else _numbers(e.qd),
