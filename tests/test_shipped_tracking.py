@@ -176,11 +176,15 @@ def test_the_reports_tightness_section_gives_the_monte_carlos_own_numbers(simula
     import stewart.certify.envelope as envelope
     from stewart.reproduce.certified import CertifyBudget
     from stewart.reproduce.document import to_markdown
-    from stewart.reproduce.tightness import run_tightness, tightness_numbers, tightness_section
+    from stewart.reproduce.tightness import run_tightness, steps, tightness_numbers, tightness_section
 
     monkeypatch.setattr(envelope, "certify_scenario", lambda sc, name, **kw: simulator_certificate)
     only_ac = replace(simulator, controllers=tuple(c for c in simulator.controllers if c.name == "AC"))
-    run_tightness({"simulator": only_ac}, tmp_path, 2, CertifyBudget(), workers=1, engines=("analytic",))
+    said = []
+    run_tightness({"simulator": only_ac}, tmp_path, 2, CertifyBudget(), workers=1, engines=("analytic",),
+                  progress=lambda text, advance: said.append((text, advance)))
+    assert [a for _, a in said] == [0, 1, 1] and sum(a for _, a in said) == steps({"simulator": only_ac}) == 2
+    assert "proving AC's certificate" in said[0][0] and "2 draws on 1 plant(s)" in said[1][0]
     assert (tmp_path / "fig_tightness_simulator.png").is_file()
     written = json.loads((tmp_path / "tightness" / "simulator" / "AC.json").read_text())
     n = tightness_numbers(tmp_path, 2)

@@ -61,7 +61,7 @@ def reproduce(out: Path, scenario_dir: Path = SCENARIO_DIR, engines: tuple[str, 
     if progress:
         progress("compiling kernels (cached after the first run)", 0, None)
     warm_in_parallel()
-    total = len(jobs) + len(certificates) + 1
+    total = len(jobs) + len(certificates) + TG.steps(measured) + 1
     if progress:
         progress(f"{total - 1} runs to do", 0, total)
     inputs = reproduction_inputs(scenario_dir)

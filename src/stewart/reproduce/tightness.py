@@ -23,7 +23,7 @@ import numpy as np
 from ..io import write_summary
 from ..simulation import AXES, Scenario
 
-__all__ = ["FOLDER", "CONTROLLERS", "run_tightness", "tightness_numbers", "tightness_section"]
+__all__ = ["FOLDER", "CONTROLLERS", "run_tightness", "steps", "tightness_numbers", "tightness_section"]
 
 #: Where the results go, in the output folder.
 FOLDER = "tightness"
@@ -47,7 +47,8 @@ def run_tightness(scenarios: dict[str, Scenario], out: Path, runs: int, budget, 
     budget : CertifyBudget
         The proof budget (:class:`stewart.reproduce.certified.CertifyBudget`).
     progress : callable, optional
-        ``progress(description, advance)``.
+        ``progress(description, advance)``: before each proof and each Monte Carlo, and an advance of 1 after
+        each (:func:`steps` of them in all).
     seed : int
         The draws' seed.
     engines : tuple of str, optional
@@ -60,15 +61,25 @@ def run_tightness(scenarios: dict[str, Scenario], out: Path, runs: int, budget, 
         folder = out / FOLDER / name
         folder.mkdir(parents=True)
         results = []
+        plants = engines or ENGINES
         for ctrl in (c.name for c in sc.controllers if c.name in CONTROLLERS):
+            if progress:  # each step is long (tens of seconds to minutes): say what runs now, then count it done
+                progress(f"tightness of {name}: proving {ctrl}'s certificate", 0)
             env = certify_scenario(sc, ctrl, **budget.kwargs())
-            res = measure_tightness(sc, ctrl, env, runs=runs, seed=seed, engines=engines or ENGINES, workers=workers)
+            if progress:
+                progress(f"tightness of {name}: {ctrl}, {runs} draws on {len(plants)} plant(s)", 1)
+            res = measure_tightness(sc, ctrl, env, runs=runs, seed=seed, engines=plants, workers=workers)
             write_summary(res.to_dict(), folder / f"{ctrl}.json")
             results.append(res)
             if progress:
-                progress(f"tightness of {name}: {ctrl}, {runs} runs a plant", 0)
+                progress(f"tightness of {name}: {ctrl} done", 1)
         if results:
             tightness_figure(results, out / f"fig_tightness_{name}")
+
+
+def steps(scenarios: dict[str, Scenario]) -> int:
+    """The progress steps :func:`run_tightness` counts: a proof and a Monte Carlo per measured controller."""
+    return sum(2 for sc in scenarios.values() for c in sc.controllers if c.name in CONTROLLERS)
 
 
 def tightness_numbers(out: Path, runs: int) -> dict:
