@@ -301,6 +301,7 @@ def test_bounded_noise_along_a_reference_is_covered_and_noisy_runs_stay_inside()
     e0, env = (certify_scenario(sc, "AC", max_leaves=128) for sc in (exact, noisy))
     assert e0.certified and env.certified, env.verdict
     assert "uniform sensor noise" in env.verdict and "uniform sensor noise" not in e0.verdict
+    assert env.to_dict()["noise"] == {"q": [1e-6] * 6, "qdot": [1e-5] * 6} and e0.to_dict()["noise"] is None
     assert env.force_bound >= e0.force_bound and env.sampled.level > e0.sampled.level
     for seed in (1, 2):
         res = st.simulate(replace(noisy, seed=seed), "AC")

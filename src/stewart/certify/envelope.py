@@ -434,6 +434,8 @@ class Envelope:
                 "duration": self.duration if np.isfinite(self.duration) else None,
                 "covers": self._covers() if self.certified else None,
                 "m_top_range": list(self.m_top_range) if self.m_top_range is not None else None,
+                # the uniform sensor noise the proofs take in (None: exact measurements)
+                "noise": None if self.noise is None else {"q": fin(self.noise[0]), "qdot": fin(self.noise[1])},
                 "not_covered": [self.sampled_loop] + [link.text for link in self.links if link.name == "assumptions"],
                 "continuous_certified": self.continuous_certified,
                 "sampled": self.sampled.to_dict() if self.sampled is not None else None,
