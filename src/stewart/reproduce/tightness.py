@@ -149,7 +149,8 @@ def tightness_section(n: dict) -> list[tuple]:
             ("h3", f"`{name}`"),
             (
                 "p",
-                f"{c0['runs_per_plant']} seeded draw{'' if c0['runs_per_plant'] == 1 else 's'} (seed {c0['seed']}) per controller of the certificate's own "
+                f"{c0['runs_per_plant']} seeded {'draw' if c0['runs_per_plant'] == 1 else 'draws'} (seed {c0['seed']})"
+                " per controller of the certificate's own "
                 "assumptions: the payload across its range, the noise within its bound and the impulse timings "
                 f"across the {c0['duration']:g} s run, each run on every plant below. The ratios are estimates (the runs are "
                 "samples); the goals are at most 2 for the force and at most 3 for the tube on every axis, and an axis "
