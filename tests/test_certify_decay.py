@@ -221,6 +221,28 @@ def test_the_level_does_not_grow_with_the_duration_and_starts_at_V_x0(motion):
     assert worse.ultimate > 100.0 and worse.level == pytest.approx(worse.ultimate, rel=1e-9) and not worse.holds
 
 
+def test_the_overshoot_share_is_its_closed_form_and_scales_with_the_period_and_gamma(motion):
+    """DecayLevel.overshoot is T_c sum_c Gamma_c ||Ybar_c||^2 / (m_low lambda) over the adapted parameters, lambda the
+    largest proven rate: the update's overshoot bounded over the tube (T Gamma_c G_c^2 / 2 a second, G_c = ||Ybar_c||
+    sqrt(2 V_c / m_low)) over the kept dissipation lambda V_c, whatever V_c; twice the period or twice Gamma doubles it,
+    and nothing adapted leaves it undefined (NaN)."""
+    sc, res, gains, _ = motion
+    s, tube, m_bar, xi = _measured_tube(motion)
+    rates = decay_rate(gains, m_bar, xi, tube.radius, tube.speed)
+    lam = max(d.rate for d in rates if d.rate > 0)
+    T = sc.control_period
+    d = decay_level(gains, tube, m_bar, xi, 1.0, T, rates=rates)
+    V_c, G = tube.level, np.linalg.norm(tube.Ybar, axis=0) * np.sqrt(2 * tube.level / tube.m_low)
+    per_second = sum(T * gains.Gamma[c] * G[c] ** 2 / 2 for c in range(3) if gains.Gamma[c] > 0)
+    assert d.overshoot == pytest.approx(per_second / (lam * V_c), rel=1e-12) and d.overshoot > 0
+    assert decay_level(gains, tube, m_bar, xi, 1.0, 2 * T, rates=rates).overshoot == pytest.approx(2 * d.overshoot)
+    twice = replace(gains, Gamma=2 * np.asarray(gains.Gamma, float))
+    assert decay_level(twice, tube, m_bar, xi, 1.0, T, rates=rates).overshoot == pytest.approx(2 * d.overshoot)
+    still = replace(gains, Gamma=np.zeros(3), phi0=np.asarray(sc.plant.phi, float))
+    assert np.isnan(decay_level(still, tube, m_bar, xi, 1.0, T, rates=rates).overshoot)
+    assert d.to_dict()["overshoot"] == d.overshoot
+
+
 def _dissipation_kept(sc, gains, rate, q, qdot):
     """``W~`` (the dissipation the decay link keeps) at one state, with ``rate``'s theta and margins c_i [W]."""
     g = gains

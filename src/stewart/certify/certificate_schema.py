@@ -351,6 +351,13 @@ class DecayLink(_Record):
         "",
         default=None,
     )
+    overshoot: Number = _field(
+        "A diagnostic, not a bound: T_c sum_c Gamma_c ||Y_c||^2 / (m_low lambda), the share of the kept dissipation the "
+        "update's overshoot takes when bounded over the tube (at 1 or more that bound cannot close on any tube); null "
+        "with nothing adapted, or in older documents.",
+        "",
+        default=None,
+    )
 
 
 class LinkRecord(_Record):

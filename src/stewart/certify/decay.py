@@ -120,7 +120,7 @@ from .arb import ball_lower, ball_upper
 from .sampled import TubeConstants, _up, acceleration_bound, error_bound, hold_error_bound, regressor_rates
 
 __all__ = ["THETAS", "BETAS", "MUS", "DecayRate", "StateHold", "DecayLevel", "decay_rate", "perturbation_bound",
-           "state_hold_bound", "absorbed_share", "decay_level"]
+           "state_hold_bound", "absorbed_share", "decay_level", "overshoot_share"]
 
 #: Candidates of the share theta of ``eps LP1 T^2`` kept as position dissipation.
 THETAS = tuple(k / 20 for k in range(1, 20))
@@ -450,6 +450,12 @@ class DecayLevel:
     absorbed : float
         With ``"state"``, the share ``nu`` of ``W~`` that absorbed it (:func:`absorbed_share`); ``rate`` is then
         ``(1 - nu) lambda``. NaN with ``"tube"``.
+    overshoot : float
+        A diagnostic, not a bound: ``T_c sum_c Gamma_c ||Ybar_c||^2 / (m_low lambda)`` over the adapted parameters,
+        ``lambda`` the largest rate proven on the tube. The update's overshoot ``T_c Gamma_c g_c^2 / 2`` a second,
+        bounded over the tube (``|g_c| <= ||Ybar_c|| sqrt(2 V_c / m_low)``), is this share of the kept dissipation
+        ``lambda V_c``, whatever ``V_c``: at 1 or more the form ``"adaptation"`` with that bound cannot close on
+        any tube with these constants. NaN with nothing adapted or no rate.
     """
 
     period: float
@@ -467,6 +473,7 @@ class DecayLevel:
     candidate: float
     hold: str = "tube"
     absorbed: float = float("nan")
+    overshoot: float = float("nan")
 
     @property
     def holds(self) -> bool:
@@ -492,6 +499,7 @@ class DecayLevel:
             "holds": self.holds,
             "hold": self.hold,
             "absorbed": fin(self.absorbed),
+            "overshoot": fin(self.overshoot),
         }
 
 
@@ -729,5 +737,16 @@ def decay_level(
     level, d, name, C, ultimate, share, u, hold, nu = best
     return DecayLevel(
         float(period), d.rate, d.theta, d.beta, d.limited_by, u, name, C, float(V0), ultimate, share, level,
-        float(tube.level), hold, nu
+        float(tube.level), hold, nu, overshoot_share(g, tube, period, rates)
     )
+
+
+def overshoot_share(gains: BoundedGains, tube: TubeConstants, period: float, rates: list[DecayRate]) -> float:
+    """``T_c sum_c Gamma_c ||Ybar_c||^2 / (m_low lambda)`` (:attr:`DecayLevel.overshoot`; a diagnostic in floats, not a
+    bound), ``lambda`` the largest of ``rates``; NaN with nothing adapted or no positive rate."""
+    lam = max((d.rate for d in rates if d.rate > 0), default=0.0)
+    adapted = [c for c in range(3) if gains.Gamma[c] > 0]
+    if not (adapted and lam > 0 and tube.m_low > 0):
+        return float("nan")
+    pull = sum(float(gains.Gamma[c]) * float(np.sum(np.asarray(tube.Ybar, float)[:, c] ** 2)) for c in adapted)
+    return float(period) * pull / (float(tube.m_low) * lam)

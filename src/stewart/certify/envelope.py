@@ -801,10 +801,16 @@ def _noise_errors(pb: _Problem, tube: TubeConstants, region) -> tuple:
 
 
 def _decay_text(d: DecayLevel) -> str:
-    return (f"V_x <= {d.level:.6g} J must stay below {d.candidate:.6g} J: decay rate {d.rate:.4g} /s "
+    text = (f"V_x <= {d.level:.6g} J must stay below {d.candidate:.6g} J: decay rate {d.rate:.4g} /s "
             f"(theta = {d.theta:g}, set by {d.limited_by}), V_x(0) <= {d.V0:.6g} J, ultimate level {d.ultimate:.6g} J "
             f"(form {d.form}), perturbation <= {np.round(d.perturbation, 1).tolist()} [N, N m], disturbance "
             f"{d.disturbance:.3g} J")
+    if not d.holds and np.isfinite(d.overshoot):  # why it fails, where the estimate's update is the cause
+        text += (f"; the update's overshoot T_c Gamma_c g_c^2 / 2, bounded over the tube, is {d.overshoot:.3g} times "
+                 "the kept dissipation (T_c sum_c Gamma_c ||Y_c||^2 / (m_low lambda))"
+                 + (": at this Gamma and period no tube-wide bound of it closes, whatever the tube" if d.overshoot >= 1
+                    else ""))
+    return text
 
 
 def _sampled_links(s: SampledLevel, d: DecayLevel) -> Link:
