@@ -208,7 +208,7 @@ def test_sigterm_turned_into_another_error_by_a_library_still_exits_143(monkeypa
         except _proc.Terminated:
             raise RuntimeError("no compiled object yet") from None
 
-    monkeypatch.setattr(_proc, "terminate_as_interrupt", lambda: None)  # keep pytest's own handlers
+    monkeypatch.setattr(_proc, "terminate_as_interrupt", lambda **kw: None)  # keep pytest's own handlers
     monkeypatch.setattr(cli, "app", app)
     monkeypatch.setattr(_proc, "_TERMINATION_SEEN", [])
     with pytest.raises(SystemExit) as exc:
@@ -222,3 +222,40 @@ def test_sigterm_turned_into_another_error_by_a_library_still_exits_143(monkeypa
     monkeypatch.setattr(_proc, "_TERMINATION_SEEN", [])
     with pytest.raises(RuntimeError, match="a plain bug"):  # without SIGTERM, an error stays an error
         cli.main()
+
+
+_HUNG_UNWINDING = """
+import sys, threading, time
+from stewart._internal import processes as p
+p.terminate_as_interrupt(grace={grace})
+try:
+    print("ready", flush=True)
+    time.sleep(60)
+finally:  # a hung unwinding: a join on a thread that waits for a lock the interrupted code left taken
+    threading.Event().wait(60)
+"""
+
+
+@pytest.mark.subprocess
+def test_a_hung_unwinding_after_sigterm_still_ends_with_143_within_the_grace():
+    """With a grace (the command's entry point sets one), SIGTERM ends the process with 143 even when its unwinding
+    never returns; without one (a library's, a test's process), it would wait: the limit is what ends it."""
+    import subprocess
+
+    def started(grace):
+        proc = subprocess.Popen([sys.executable, "-c", _HUNG_UNWINDING.format(grace=grace)], stdout=subprocess.PIPE,
+                                text=True)
+        assert proc.stdout.readline().strip() == "ready"
+        proc.send_signal(signal.SIGTERM)
+        return proc
+
+    proc, t0 = started(0.5), time.monotonic()
+    assert proc.wait(timeout=30) == _proc.EXIT_SIGTERM and time.monotonic() - t0 < 10
+    proc = started(None)
+    try:
+        with pytest.raises(subprocess.TimeoutExpired):
+            proc.wait(timeout=2.0)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert 0 < _proc.TERMINATION_GRACE_S < 60  # under the kill matrix's 60 s for a command to end

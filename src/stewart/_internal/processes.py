@@ -23,8 +23,8 @@ import sys
 import threading
 import time
 
-__all__ = ["Terminated", "termination_seen", "die_with_parent", "terminate_as_interrupt", "init_worker", "terminate_pool",
-           "signals_deferred", "EXIT_SIGTERM", "EXIT_SIGINT", "pid_alive"]
+__all__ = ["Terminated", "termination_seen", "die_with_parent", "terminate_as_interrupt", "TERMINATION_GRACE_S",
+           "init_worker", "terminate_pool", "signals_deferred", "EXIT_SIGTERM", "EXIT_SIGINT", "pid_alive"]
 
 #: The signals a command turns into exceptions (KeyboardInterrupt, :class:`Terminated`).
 _INTERRUPTS = (signal.SIGINT, signal.SIGTERM)
@@ -51,7 +51,26 @@ def termination_seen() -> bool:
     return bool(_TERMINATION_SEEN)
 
 
+#: Seconds a command has, once SIGTERM arrived, to unwind (temporary outputs removed, the study's trial marked)
+#: before it exits 143 regardless: a library thread the unwinding joins may wait on a lock the interrupted main
+#: thread left taken (seen once: Optuna's heartbeat thread joined after SIGTERM in a trial, more than 60 s).
+TERMINATION_GRACE_S = 20.0
+_grace: list = [None]  #: the limit in force: set by terminate_as_interrupt (the command's entry point sets it)
+
+
+def _exit_after_grace(seconds: float) -> None:
+    """A daemon thread that ends the process with 143 after ``seconds`` (started once, at the first SIGTERM).
+    What the unwinding had not removed by then, the next run of the command cleans up."""
+    def stop():
+        time.sleep(seconds)
+        os._exit(EXIT_SIGTERM)
+
+    threading.Thread(target=stop, daemon=True, name="stewart-termination-grace").start()
+
+
 def _raise_terminated(signum, frame):  # noqa: ARG001 (signal handler signature)
+    if not _TERMINATION_SEEN and _grace[0] is not None:
+        _exit_after_grace(_grace[0])
     _TERMINATION_SEEN.append(signum)
     raise Terminated(f"terminated by signal {signum}")
 
@@ -81,11 +100,14 @@ def _redeliver_dropped_interrupt(unraisable) -> None:
 _previous_unraisablehook = sys.unraisablehook
 
 
-def terminate_as_interrupt() -> None:
+def terminate_as_interrupt(grace: float | None = None) -> None:
     """Install a SIGTERM handler that raises :class:`Terminated` in the main thread, and make an
     interrupt (SIGTERM or SIGINT) that Python had to drop inside a callback from C arrive again
-    (:func:`_redeliver_dropped_interrupt`)."""
+    (:func:`_redeliver_dropped_interrupt`). ``grace`` [s]: after the first SIGTERM the process exits 143 within
+    that time even if its unwinding hangs (the command passes :data:`TERMINATION_GRACE_S`); None (the default, for
+    a library or a test process): no such limit."""
     global _previous_unraisablehook
+    _grace[0] = grace
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, _raise_terminated)
         if sys.unraisablehook is not _redeliver_dropped_interrupt:

@@ -134,9 +134,9 @@ def main() -> None:
     """Entry point. SIGTERM unwinds like Ctrl-C (temporary outputs are removed) and exits 143."""
     import sys
 
-    from .._internal.processes import EXIT_SIGTERM, Terminated, terminate_as_interrupt, termination_seen
+    from .._internal.processes import EXIT_SIGTERM, TERMINATION_GRACE_S, Terminated, terminate_as_interrupt, termination_seen
 
-    terminate_as_interrupt()
+    terminate_as_interrupt(grace=TERMINATION_GRACE_S)  # a hung unwinding still ends the command
     try:
         _check_environment()
     except typer.Exit as stop:  # refused: the one error line is printed
