@@ -53,7 +53,8 @@ def termination_seen() -> bool:
 
 #: Seconds a command has, once SIGTERM arrived, to unwind (temporary outputs removed, the study's trial marked)
 #: before it exits 143 regardless: a library thread the unwinding joins may wait on a lock the interrupted main
-#: thread left taken (seen once: Optuna's heartbeat thread joined after SIGTERM in a trial, more than 60 s).
+#: thread left taken (seen once: `stewart design` still running 60 s after SIGTERM in a trial, most likely Optuna's
+#: heartbeat thread, which the trial joins, waiting on the study's SQLite file).
 TERMINATION_GRACE_S = 20.0
 _grace: list = [None]  #: the limit in force: set by terminate_as_interrupt (the command's entry point sets it)
 
