@@ -24,7 +24,14 @@ from stewart.analysis.lyapunov import lyapunov_24
 from stewart.certify.decay import absorbed_share, decay_level, decay_rate, perturbation_bound, state_hold_bound
 from stewart.certify.inertia import mass_constants, xi_chi_bound
 from stewart.certify.region import mass_partial_norms
-from stewart.certify.sampled import TubeConstants, acceleration_bound, hold_error_bound, jacobian_partials, regressor_partials
+from stewart.certify.sampled import (
+    TubeConstants,
+    acceleration_bound,
+    hold_error_bound,
+    jacobian_partials,
+    regressor_partials,
+    regressor_rates,
+)
 from stewart.control.functions import Tanh
 from stewart.control.laws import bounded_wrench
 from stewart.dynamics import forward_dynamics, gravity_regressor
@@ -222,19 +229,18 @@ def test_the_level_does_not_grow_with_the_duration_and_starts_at_V_x0(motion):
 
 
 def test_the_overshoot_share_is_its_closed_form_and_scales_with_the_period_and_gamma(motion):
-    """DecayLevel.overshoot is T_c sum_c Gamma_c ||Ybar_c||^2 / (m_low lambda) over the adapted parameters, lambda the
-    largest proven rate: the update's overshoot bounded over the tube (T Gamma_c G_c^2 / 2 a second, G_c = ||Ybar_c||
-    sqrt(2 V_c / m_low)) over the kept dissipation lambda V_c, whatever V_c; twice the period or twice Gamma doubles it,
-    and nothing adapted leaves it undefined (NaN)."""
+    """DecayLevel.overshoot is the update's overshoot bounded over the tube, T Gamma_c G_c^2 / 2 a second with the
+    chain's own G_c >= |Y_c^T z| (regressor_rates), over the kept dissipation lambda V_c, lambda the largest proven
+    rate; twice the period or twice Gamma doubles it, and nothing adapted leaves it undefined (NaN)."""
     sc, res, gains, _ = motion
     s, tube, m_bar, xi = _measured_tube(motion)
     rates = decay_rate(gains, m_bar, xi, tube.radius, tube.speed)
     lam = max(d.rate for d in rates if d.rate > 0)
     T = sc.control_period
     d = decay_level(gains, tube, m_bar, xi, 1.0, T, rates=rates)
-    V_c, G = tube.level, np.linalg.norm(tube.Ybar, axis=0) * np.sqrt(2 * tube.level / tube.m_low)
+    G = [float(g.mid()) for g, _ in regressor_rates(gains, tube, acceleration_bound(gains, tube, T))]
     per_second = sum(T * gains.Gamma[c] * G[c] ** 2 / 2 for c in range(3) if gains.Gamma[c] > 0)
-    assert d.overshoot == pytest.approx(per_second / (lam * V_c), rel=1e-12) and d.overshoot > 0
+    assert d.overshoot == pytest.approx(per_second / (lam * tube.level), rel=1e-9) and d.overshoot > 0
     assert decay_level(gains, tube, m_bar, xi, 1.0, 2 * T, rates=rates).overshoot == pytest.approx(2 * d.overshoot)
     twice = replace(gains, Gamma=2 * np.asarray(gains.Gamma, float))
     assert decay_level(twice, tube, m_bar, xi, 1.0, T, rates=rates).overshoot == pytest.approx(2 * d.overshoot)

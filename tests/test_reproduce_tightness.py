@@ -42,3 +42,19 @@ def test_the_shipped_folder_has_the_measured_scenario_and_it_is_an_input():
     inputs = {p.resolve() for p in reproduction_inputs(SCENARIO_DIR)}
     assert (SCENARIO_DIR / "simulator.toml").resolve() in inputs
     assert all(p.resolve() in inputs for p in found["simulator"].input_files)  # its platform file too
+
+
+def test_a_measured_scenario_without_tcac_or_ac_writes_nothing_and_the_section_says_so(tmp_path):
+    from dataclasses import replace
+
+    from stewart.reproduce.certified import CertifyBudget
+    from stewart.reproduce.document import to_markdown
+    from stewart.reproduce.tightness import run_tightness, steps, tightness_numbers, tightness_section
+
+    sc = tightness_scenarios(SCENARIO_DIR)["simulator"]
+    other = replace(sc, controllers=tuple(replace(c, name=f"my-{c.name}") for c in sc.controllers))
+    assert steps({"simulator": other}) == 0
+    run_tightness({"simulator": other}, tmp_path, 5, CertifyBudget())
+    assert list(tmp_path.iterdir()) == []
+    text = to_markdown(tightness_section(tightness_numbers(tmp_path, 5)))
+    assert "5 draws a controller were asked for" in text and "with a TCAC or AC controller" in text

@@ -154,7 +154,7 @@ def test_simulator_continuous_loop_is_certified_and_a_near_continuous_run_stays_
     assert env.continuous_certified and not env.certified
     assert env.failed_link.name == "sampled-data tube over [0, duration]"
     # why: the update's overshoot alone takes more than the kept dissipation at Gamma = 2e4 and 1 ms
-    assert env.decay.overshoot >= 1 and "no tube-wide bound of it closes, whatever the tube" in env.failed_link.text
+    assert env.decay.overshoot >= 1 and "that bound alone exceeds the dissipation on any tube" in env.failed_link.text
     assert np.all(np.isfinite(env.radius)) and env.force_bound < simulator.force_limit
     plant = simulator.plant.with_masses(m_top=m_top)
     run = simulate(replace(simulator, plant=plant, duration=3.0, control_period=2e-5), "AC")

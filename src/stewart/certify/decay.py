@@ -453,9 +453,9 @@ class DecayLevel:
     overshoot : float
         A diagnostic, not a bound: ``T_c sum_c Gamma_c ||Ybar_c||^2 / (m_low lambda)`` over the adapted parameters,
         ``lambda`` the largest rate proven on the tube. The update's overshoot ``T_c Gamma_c g_c^2 / 2`` a second,
-        bounded over the tube (``|g_c| <= ||Ybar_c|| sqrt(2 V_c / m_low)``), is this share of the kept dissipation
-        ``lambda V_c``, whatever ``V_c``: at 1 or more the form ``"adaptation"`` with that bound cannot close on
-        any tube with these constants. NaN with nothing adapted or no rate.
+        bounded over the tube (``|g_c| <= ||Ybar_c|| zeta``, ``zeta = sqrt(2 V_c / m_low)`` on the chains' tubes), is
+        this share of the kept dissipation ``lambda V_c``, whatever ``V_c``: at 1 or more the form ``"adaptation"``
+        with that bound cannot close on any tube with these constants. NaN with nothing adapted or no rate.
     """
 
     period: float
@@ -742,11 +742,14 @@ def decay_level(
 
 
 def overshoot_share(gains: BoundedGains, tube: TubeConstants, period: float, rates: list[DecayRate]) -> float:
-    """``T_c sum_c Gamma_c ||Ybar_c||^2 / (m_low lambda)`` (:attr:`DecayLevel.overshoot`; a diagnostic in floats, not a
-    bound), ``lambda`` the largest of ``rates``; NaN with nothing adapted or no positive rate."""
+    """The tube-wide overshoot ``T_c sum_c Gamma_c G_c^2 / 2`` a second, ``G_c = ||Ybar_c|| zeta`` as in
+    :func:`.sampled.regressor_rates`, over ``lambda V_c``, ``lambda`` the largest of ``rates``: ``T_c sum_c Gamma_c
+    ||Ybar_c||^2 / (m_low lambda)`` where ``zeta^2 = 2 V_c / m_low`` (:attr:`DecayLevel.overshoot`; a diagnostic in
+    floats, not a bound); NaN with nothing adapted or no positive rate."""
     lam = max((d.rate for d in rates if d.rate > 0), default=0.0)
     adapted = [c for c in range(3) if gains.Gamma[c] > 0]
-    if not (adapted and lam > 0 and tube.m_low > 0):
+    if not (adapted and lam > 0 and tube.level > 0):
         return float("nan")
-    pull = sum(float(gains.Gamma[c]) * float(np.sum(np.asarray(tube.Ybar, float)[:, c] ** 2)) for c in adapted)
-    return float(period) * pull / (float(tube.m_low) * lam)
+    ysq = np.sum(np.asarray(tube.Ybar, float) ** 2, axis=0)
+    per_second = sum(float(period) * float(gains.Gamma[c]) * float(ysq[c]) * float(tube.zeta) ** 2 / 2 for c in adapted)
+    return per_second / (lam * float(tube.level))

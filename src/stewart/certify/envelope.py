@@ -808,8 +808,8 @@ def _decay_text(d: DecayLevel) -> str:
     if not d.holds and np.isfinite(d.overshoot):  # why it fails, where the estimate's update is the cause
         text += (f"; the update's overshoot T_c Gamma_c g_c^2 / 2, bounded over the tube, is {d.overshoot:.3g} times "
                  "the kept dissipation (T_c sum_c Gamma_c ||Y_c||^2 / (m_low lambda))"
-                 + (": at this Gamma and period no tube-wide bound of it closes, whatever the tube" if d.overshoot >= 1
-                    else ""))
+                 + (": at this Gamma and period that bound alone exceeds the dissipation on any tube with these "
+                    "constants" if d.overshoot >= 1 else ""))
     return text
 
 

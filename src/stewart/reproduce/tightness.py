@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis.metrics import AXIS_UNITS
 from ..io import write_summary
 from ..simulation import AXES, Scenario
 
@@ -29,7 +30,7 @@ __all__ = ["FOLDER", "CONTROLLERS", "run_tightness", "steps", "tightness_numbers
 FOLDER = "tightness"
 #: The controllers whose certificates are measured, where the scenario has them.
 CONTROLLERS = ("TCAC", "AC")
-_UNIT = dict(zip(AXES, ("m", "m", "m", "rad", "rad", "rad")))
+_UNIT = dict(zip(AXES, AXIS_UNITS))
 
 
 def run_tightness(scenarios: dict[str, Scenario], out: Path, runs: int, budget, workers: int | None = None,
@@ -57,12 +58,15 @@ def run_tightness(scenarios: dict[str, Scenario], out: Path, runs: int, budget, 
     from ..campaign.tightness import ENGINES, measure_tightness, tightness_figure
     from ..certify.envelope import certify_scenario
 
+    plants = engines or ENGINES
     for name, sc in scenarios.items():
+        measured = [c.name for c in sc.controllers if c.name in CONTROLLERS]
+        if not measured:  # nothing to measure: no folder, and the section says so
+            continue
         folder = out / FOLDER / name
         folder.mkdir(parents=True)
         results = []
-        plants = engines or ENGINES
-        for ctrl in (c.name for c in sc.controllers if c.name in CONTROLLERS):
+        for ctrl in measured:
             if progress:  # each step is long (tens of seconds to minutes): say what runs now, then count it done
                 progress(f"tightness of {name}: proving {ctrl}'s certificate", 0)
             env = certify_scenario(sc, ctrl, **budget.kwargs())
@@ -119,7 +123,7 @@ def tightness_section(n: dict) -> list[tuple]:
     head = [("h2", "Tightness of the tracking certificates (Monte Carlo)")]
     if not n["scenarios"] and n["runs"] > 0:
         return head + [("p", f"{n['runs']} draws a controller were asked for, but the scenario folder has no "
-                        "simulator.toml to measure.")]
+                        "simulator.toml with a TCAC or AC controller to measure.")]
     if not n["scenarios"]:
         return head + [(
             "p",
