@@ -131,11 +131,17 @@ def test_a_pure_rotation_gives_translation_the_floor_in_metres(tmp_path):
     np.testing.assert_array_equal(got, floor)
 
 
-def test_a_tracking_run_measures_its_maneuver_along_the_qd_rows(tmp_path):
+def _hand_rms(t: np.ndarray, E: np.ndarray) -> np.ndarray:
+    """The time-average RMS per axis by the trapezoid rule, written out: sum of (e_k^2 + e_k+1^2) / 2 dt."""
+    dt = np.diff(t)[:, None]
+    return np.sqrt(((E[:-1] ** 2 + E[1:] ** 2) / 2 * dt).sum(axis=0) / (t[-1] - t[0]))
+
+
+def test_a_tracking_run_is_judged_by_its_error_after_the_transient_along_the_qd_rows(tmp_path):
     amp = [0.02, 0.01, 0.01, 0.004, 0.002, 0.01]
-    # it starts 5 mm and 3 mrad off the reference, so that the error has a transient to settle from
+    # it starts 5 mm and 3 mrad off the reference: the error's transient lies before the 0.3 s window
     base = _write(tmp_path, '[plant]\npreset = "mathworks"\n[task]\nduration = 1.0\ncontrol_period = 1e-3\n'
-                  'q0 = [0.005, 0.0, 0.0, 0.0, 0.003, 0.0]\n'
+                  'transient = 0.3\nq0 = [0.005, 0.0, 0.0, 0.0, 0.003, 0.0]\n'
                   f'[task.reference]\ntype = "sine"\noffset = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\namplitude = {amp}\n'
                   'omega = [3.0, 3.0, 3.0, 3.0, 3.0, 3.0]\n'
                   '[[controller]]\nname = "PD"\ntype = "pd"\nKP = 2e5\nKD = 4e4\n', "sine.toml")
@@ -145,13 +151,66 @@ def test_a_tracking_run_measures_its_maneuver_along_the_qd_rows(tmp_path):
     got = _kept(tmp_path / "out")
     assert len(got) == 2
     for row, t, E, table in got:
+        assert row["on_reference"] is True
+        # a moving reference has no end pose to settle to: no settling column is filled
+        assert row["settling_12pct"] is None and row["settling_scenario"] is None
         q = np.column_stack([table[f"q_{a}"] for a in AXES])
         qd = np.column_stack([table[f"qd_{a}"] for a in AXES])
         move = np.abs(qd - q[0]).max(axis=0)  # from q(0) to every sampled q_d(t_k)
         assert move[0] > 0.01  # to q_d(t) = 0.02 m: the reference's excursion, not the 5 mm to q_d(0)
-        assert _same(row["settling_12pct"], _hand_settling(t, E, _by_group(move, 0.12)))
-        assert _same(row["settling_scenario"], _hand_settling(t, E, _by_group(move, 0.02)))
-    assert all(r["settling_12pct"] is not None and r["settling_12pct"] > 0.05 for r, *_ in got)  # a real transient
+        after = t - t[0] >= 0.3
+        peak = np.abs(E[after]).max(axis=0)
+        assert row["tracking_transient"] == 0.3
+        for tol, label in ((_by_group(move, 0.12), "12pct"), (_by_group(move, 0.02), "scenario")):
+            assert row[f"tracking_{label}"] == pytest.approx(np.max(peak / tol), rel=1e-12)
+        units = ["m"] * 3 + ["rad"] * 3
+        for j, a in enumerate(AXES):
+            assert row[f"max_abs_{a}_{units[j]}"] == peak[j]
+            assert row[f"rms_{a}_{units[j]}"] == pytest.approx(_hand_rms(t[after], E[after])[j], rel=1e-12)
+        whole = np.abs(E).max(axis=0)
+        assert np.max(whole / _by_group(move, 0.12)) > row["tracking_12pct"]  # the window left the transient out
+        iae = [np.sum((np.abs(E[:-1, j]) + np.abs(E[1:, j])) / 2 * np.diff(t)) for j in range(6)]
+        assert row["iae_translation_m_s"] == pytest.approx(sum(iae[:3]), rel=1e-12)
+        assert row["iae_rotation_rad_s"] == pytest.approx(sum(iae[3:]), rel=1e-12)
+        assert row["final_error_max_abs_m"] == np.abs(E[-1, :3]).max()
+        assert row["final_error_max_abs_rad"] == np.abs(E[-1, 3:]).max()
+        assert not any(k in row for k in ("iae_sum", "itae_sum", "final_error_max_abs"))  # nothing adds m and rad
+
+    from stewart.campaign.summary import summarize
+    for label in ("12pct", "scenario"):
+        s = summarize(tmp_path / "out", tol=label, figures=False)["per_controller"]["PD"]
+        ratios = [row[f"tracking_{label}"] for row, *_ in got]
+        assert s["succeeded"] == sum(r < 1 for r in ratios) and s["settling_median"] is None
+        assert s["tracking_ratio_median"] == pytest.approx(np.median(ratios), rel=1e-12)
+        assert s["tracking_ratio_max"] == max(ratios)
+        assert s["rms_median_m"] == pytest.approx(np.median([max(row[f"rms_{a}_m"] for a in AXES[:3]) for row, *_ in got]))
+    assert 0 < summarize(tmp_path / "out", tol="12pct", figures=False)["per_controller"]["PD"]["succeeded"] \
+        != summarize(tmp_path / "out", tol="scenario", figures=False)["per_controller"]["PD"]["succeeded"]
+    res = _sweep("--summary", str(tmp_path / "out"), "--tol", "12pct")
+    line = " ".join(res.output.split())
+    assert res.exit_code == 0 and "success = completed and within 12pct after the transient" in line
+    assert "e/tol med" in line and "t_s med" not in line  # no settling column for runs that have none
+
+
+def test_resuming_a_folder_whose_parts_have_other_columns_is_refused_untouched(tmp_path):
+    """A folder of this campaign written by a stewart whose rows had other columns (the mixed iae_sum
+    of before) would leave one dataset with two schemas: the resume is refused before anything is written."""
+    import pyarrow as pa
+
+    camp = _write(tmp_path, f'base = "{PAPER.as_posix()}"\ncontrollers = ["AC"]\n' + SHORT +
+                  '[[axis]]\npath = "task.q0.2"\nvalues = [1.2, 0.9]\n')
+    out = tmp_path / "out"
+    run_campaign(camp, out, scheduler="serial", progress=False)
+    part = sorted((out / "runs").glob("part-*.parquet"))[0]
+    table = pq.read_table(part)
+    older = table.drop_columns(["on_reference"]).append_column("iae_sum", pa.array([1.0] * table.num_rows))
+    pq.write_table(older, part)
+    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    with pytest.raises(ValidationError) as err:
+        run_campaign(camp, out, scheduler="serial", progress=False)
+    text = str(err.value)
+    assert "--out" in text and "no longer written: iae_sum" in text and "new: on_reference" in text
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
 
 
 # -- refusals ------------------------------------------------------------------------------------------

@@ -141,6 +141,38 @@ def test_run_writes_units_and_metadata_and_prints_units(tmp_path):
     assert meta["scenario"] == "paper" and meta["controller"] == "AC" and meta["status"] == "completed"
     assert meta["control_period_s"] == 5e-4 and meta["force_limit_N"] == 5e5
     assert meta["reference"]["qd"] == [0.3, 0.2, 0.6, 0.2, 0.5, 1.0] and meta["stewart_version"]
+    assert meta["tracking"] == {"transient_s": 0.0, "axes": m["tracking"]["axes"]}
+    assert meta["tracking"]["axes"]["Z"]["max_abs"] == pytest.approx(0.6) and meta["tracking"]["axes"]["Z"]["unit"] == "m"
+
+
+def test_a_run_on_a_reference_is_judged_by_its_error_after_the_transient_not_by_settling(tmp_path):
+    """A moving reference has no end pose to settle to: ``stewart run`` leaves settling out and reports the
+    worst axis's max |e| after the transient over its tolerance, recomputed here from the written table."""
+    import tomllib
+
+    import tomli_w
+    from rich.console import Console
+
+    from stewart.report.runner import RunOptions, run_scenario
+    data = tomllib.loads((ROOT / "scenarios" / "simulator.toml").read_text())
+    data["plant"]["file"] = str(ROOT / "scenarios" / "platforms" / "simulator.toml")
+    data["task"].update(duration=0.4, transient=0.1)
+    data["task"]["tolerance"] = [1e-7, 2e-7, 3e-7, 1e-6, 2e-6, 3e-6]
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(tomli_w.dumps(data))
+    console = Console(record=True, width=200)
+    summary = run_scenario(scenario, tmp_path / "out", RunOptions(fmt="parquet", controllers=("AC",)), console=console)
+    words = " ".join(console.export_text().split())
+    assert "e/tol" in words and "settled" not in words and "no end pose to settle to" in words
+    m = summary["runs"]["AC"]["metrics"]
+    assert summary["tracking"] is True and "settling" not in m
+    tab = pq.read_table(tmp_path / "out" / "AC.parquet").to_pydict()
+    t = np.asarray(tab["t"])
+    after = t - t[0] >= 0.1
+    peak = np.array([np.abs(np.asarray(tab[f"e_{a}"]))[after].max() for a in ("X", "Y", "Z", "beta", "gamma", "delta")])
+    ratio = np.max(peak / np.array(data["task"]["tolerance"]))
+    assert m["tracking"]["over_tolerance"] == pytest.approx(ratio, rel=1e-12)
+    assert m["tracking"]["within_tolerance"] is bool(ratio < 1)
 
 
 def test_a_moving_reference_measures_the_maneuver_along_its_samples():

@@ -56,7 +56,16 @@ from ..errors import StewartError, ValidationError
 from ..io.safe import path_kind
 from .execute import error_batch, metric_names, run_batch, warm_up
 from .expand import Campaign, RunSpec, expand, load_campaign, run_count
-from .store import MANIFEST, MARKER, RunStore, check_campaign_entries, marker, read_manifest, row_schema
+from .store import (
+    MANIFEST,
+    MARKER,
+    RunStore,
+    check_campaign_entries,
+    check_columns,
+    marker,
+    read_manifest,
+    row_schema,
+)
 
 __all__ = ["run_campaign", "parse_scheduler", "tls_security", "CONNECT_TIMEOUT_S", "MAX_POOL_BREAKS"]
 
@@ -355,6 +364,8 @@ def run_campaign(
     runs = _list_runs(campaign, console, progress)
     schema = row_schema(_param_types(campaign, runs), metric_names(campaign.spec.settling))
     _check_same_campaign(out, old, campaign)
+    if old is not None:
+        check_columns(out, schema)
     with ExitStack() as stack:
         # a remote scheduler must answer before anything is written; a local cluster starts only if there is work
         client = stack.enter_context(dask_client(spec, security, connect_timeout)) if spec.kind == "address" else None

@@ -1,29 +1,49 @@
 """The run function that workers execute: one (scenario, controller) in, one flat row out.
 
 A row holds the run's identity (``run_id``, ``controller``, ``type``, one column per axis path,
-``draw``, ``seed``), its outcome (``status``, ``message``) and scalar metrics flattened from
-:func:`stewart.analysis.run_metrics`:
+``draw``, ``seed``), its outcome (``status``, ``message``, ``samples``, ``on_reference``: whether
+the run tracks a ``[task.reference]``) and scalar metrics flattened from
+:func:`stewart.analysis.run_metrics`. No column mixes m and rad: each error column is one axis
+(its unit in its name) or one unit group (``_translation`` in m, ``_rotation`` in rad).
 
-==========================  ===========================================================  ======
-column                      meaning                                                      unit
-==========================  ===========================================================  ======
-``samples``, ``t_end``      rows of the run's table, time of its last row                -, s
-``settling_<label>``        overall settling time to each of the campaign's tolerances   s
-                            (``settling_2pct``, ``settling_1e-3m_1e-3rad``,
-                            ``settling_scenario``: :mod:`.spec`), each axis to its own
-                            tolerance in its own unit; null if some axis never settles
-``iae_sum``, ``itae_sum``   IAE and ITAE summed over the six axes                        SI*s, SI*s^2
-``peak_abs_tau``            max_i,k |tau_i(t_k)| (applied, after the clip)               N
-``force_limit``             the run's actuator limit                                     N
-``time_at_limit``           time with some leg at the limit                              s
-``fraction_at_limit``       that time over the run's length                              -
-``final_error_max_abs``     max_j |q_j - q_d,j| at the last row                          m, rad
-``final_phi_hat_1..3``      the estimates at the last row                                kg
-``worst_cond_J``            max cond_F(J) over the run                                   -
-``bound39_q0``              bound (39) on ||tau||_inf at q(0) with the run's gains        N
-                            (adaptive bounded family, tcac and ac; null otherwise)
-``trajectory``              path of the kept table, relative to the output folder, or null
-==========================  ===========================================================  ======
+=================================  =====================================================  ==========
+column                             meaning                                                unit
+=================================  =====================================================  ==========
+``t_end``                          time of the run's last row                             s
+``settling_<label>``               overall settling time to each of the campaign's        s
+                                   tolerances (``settling_2pct``,
+                                   ``settling_1e-3m_1e-3rad``, ``settling_scenario``:
+                                   :mod:`.spec`), each axis to its own tolerance in its
+                                   own unit; null if some axis never settles, and null
+                                   for a run on a reference (a moving q_d has no end pose
+                                   to settle to: its ``tracking_<label>`` says how it
+                                   tracked)
+``tracking_<label>``               the worst axis's max |e| after the transient over      1
+                                   that axis's tolerance (below 1: every axis stayed
+                                   inside it from ``tracking_transient`` on)
+``tracking_transient``             the window's start, the run's ``[task] transient``     s
+``rms_<axis>_<unit>``              RMS error of each axis after the transient             m or rad
+                                   (``rms_X_m`` ... ``rms_delta_rad``; a time average,
+                                   :func:`stewart.analysis.metrics.tracking_errors`)
+``max_abs_<axis>_<unit>``          max |e| of each axis after the transient               m or rad
+``iae_translation_m_s``,           IAE summed over X, Y, Z and over beta, gamma, delta    m s, rad s
+``iae_rotation_rad_s``
+``itae_translation_m_s2``,         ITAE, likewise                                         m s^2,
+``itae_rotation_rad_s2``                                                                  rad s^2
+``peak_abs_tau``                   max_i,k |tau_i(t_k)| (applied, after the clip)         N
+``force_limit``                    the run's actuator limit                               N
+``time_at_limit``                  time with some leg at the limit                        s
+``fraction_at_limit``              that time over the run's length                        -
+``final_error_max_abs_m``,         max |e| over X, Y, Z and over beta, gamma, delta at    m, rad
+``final_error_max_abs_rad``        the last row
+``final_phi_hat_1..3``             the estimates at the last row                          kg
+``worst_cond_J``                   max cond_F(J) over the run                             -
+``bound39_q0``                     bound (39) on ||tau||_inf at q(0) with the run's       N
+                                   gains (adaptive bounded family, tcac and ac; null
+                                   otherwise)
+``trajectory``                     path of the kept table, relative to the output         -
+                                   folder, or null
+=================================  =====================================================  ==========
 
 A run that raises is a row with status ``"error"``, the exception as its message and null metrics;
 so is a run whose worker process died every time it ran it (:func:`error_batch`).
@@ -43,16 +63,25 @@ from ..simulation import Scenario, build_controller, simulate
 from .expand import RunSpec
 from .spec import SettlingTolerance, tol_name
 
-__all__ = ["run_one", "run_batch", "error_batch", "warm_up", "metric_names", "tol_name", "trajectory_path",
-           "axis_tolerance"]
+__all__ = ["run_one", "run_batch", "error_batch", "warm_up", "metric_names", "axis_columns", "tol_name",
+           "trajectory_path", "axis_tolerance"]
+
+
+def axis_columns(kind: str) -> list[str]:
+    """The per-axis error columns of one ``kind`` (``"rms"`` or ``"max_abs"``), each with its unit:
+    ``rms_X_m`` ... ``rms_delta_rad``."""
+    from ..analysis.metrics import AXES, AXIS_UNITS
+    return [f"{kind}_{a}_{u}" for a, u in zip(AXES, AXIS_UNITS)]
 
 
 def metric_names(tolerances) -> list[str]:
     """The float metric columns, in order (``tolerances``: :class:`~.spec.SettlingTolerance`)."""
-    return (["t_end"] + [t.column for t in tolerances]
-            + ["iae_sum", "itae_sum", "peak_abs_tau", "force_limit", "time_at_limit", "fraction_at_limit",
-               "final_error_max_abs", "final_phi_hat_1", "final_phi_hat_2", "final_phi_hat_3",
-               "worst_cond_J", "bound39_q0"])
+    return (["t_end"] + [t.column for t in tolerances] + [t.tracking_column for t in tolerances]
+            + ["tracking_transient"] + axis_columns("rms") + axis_columns("max_abs")
+            + ["iae_translation_m_s", "iae_rotation_rad_s", "itae_translation_m_s2", "itae_rotation_rad_s2",
+               "peak_abs_tau", "force_limit", "time_at_limit", "fraction_at_limit",
+               "final_error_max_abs_m", "final_error_max_abs_rad", "final_phi_hat_1", "final_phi_hat_2",
+               "final_phi_hat_3", "worst_cond_J", "bound39_q0"])
 
 
 def trajectory_path(run_id: str) -> str:
@@ -96,6 +125,14 @@ def axis_tolerance(tol: SettlingTolerance, sc: Scenario, table: dict) -> np.ndar
     return maneuver_tolerance(sc.q0, _desired_rows(sc, table), fraction)
 
 
+def _on_reference(run: RunSpec) -> bool | None:
+    """Whether the run tracks a reference; None when its scenario is not valid (its row says why)."""
+    try:
+        return run.scenario.reference is not None
+    except Exception:
+        return None
+
+
 def _bound39(sc: Scenario, controller: str):
     from ..analysis import force_bound
     ctrl = build_controller(sc.controller(controller))
@@ -123,30 +160,42 @@ def run_one(run: RunSpec, keep: str, tolerances) -> tuple[dict[str, Any], dict |
         The run's table (:func:`stewart.simulation.table_columns`) if kept.
     """
     from ..analysis import run_metrics
-    from ..analysis.metrics import AXES, settling_times
+    from ..analysis.metrics import AXES, ROTATION, TRANSLATION, settling_times
     row: dict[str, Any] = {"run_id": run.run_id, "controller": run.controller, "type": run.controller_type}
     row.update(run.params)
     row.update(draw=run.draw, seed=run.seed)
     metrics = dict.fromkeys(metric_names(tolerances))
     table = None
     try:
-        res = simulate(run.scenario, run.controller)
+        sc = run.scenario
+        res = simulate(sc, run.controller)
         status, message, table = res.status, res.message, res.table
-        m = run_metrics(table, run.scenario.force_limit, ())
+        m = run_metrics(table, sc.force_limit, (), transient=sc.transient)
         E = np.column_stack([np.asarray(table[f"e_{a}"], dtype=float) for a in AXES])
+        peak_after = np.array([m["tracking"]["axes"][a]["max_abs"] for a in AXES], dtype=float)  # None: NaN
         for t in tolerances:  # the settling times alone, not the whole of run_metrics once per tolerance
-            metrics[t.column] = settling_times(table["t"], E, axis_tolerance(t, run.scenario, table))["overall"]
+            tol = axis_tolerance(t, sc, table)
+            metrics[t.tracking_column] = float(np.max(peak_after / tol))
+            if sc.reference is None:  # a moving reference has no end pose to settle to
+                metrics[t.column] = settling_times(table["t"], E, tol)["overall"]
+        axes = m["tracking"]["axes"]
+        metrics.update(zip(axis_columns("rms"), (axes[a]["rms"] for a in AXES)))
+        metrics.update(zip(axis_columns("max_abs"), (axes[a]["max_abs"] for a in AXES)))
+        iae, itae = (np.array([m[k][a] for a in AXES]) for k in ("iae", "itae"))
         phi = m["final_phi_hat"]
-        metrics.update(t_end=table["t"][-1], iae_sum=sum(m["iae"].values()), itae_sum=sum(m["itae"].values()),
+        metrics.update(t_end=table["t"][-1], tracking_transient=m["tracking"]["transient"],
+                       iae_translation_m_s=iae[TRANSLATION].sum(), iae_rotation_rad_s=iae[ROTATION].sum(),
+                       itae_translation_m_s2=itae[TRANSLATION].sum(), itae_rotation_rad_s2=itae[ROTATION].sum(),
                        peak_abs_tau=m["peak_abs_tau"]["overall"], force_limit=m["force_limit"],
                        time_at_limit=m["time_at_limit"]["any"], fraction_at_limit=m["fraction_at_limit_any"],
-                       final_error_max_abs=m["final_error_max_abs"], final_phi_hat_1=phi[0],
+                       final_error_max_abs_m=m["final_error_max_abs_translation_m"],
+                       final_error_max_abs_rad=m["final_error_max_abs_rotation_rad"], final_phi_hat_1=phi[0],
                        final_phi_hat_2=phi[1], final_phi_hat_3=phi[2], worst_cond_J=m.get("worst_cond_J"),
-                       bound39_q0=_bound39(run.scenario, run.controller))
+                       bound39_q0=_bound39(sc, run.controller))
         samples = int(table["t"].size)
     except Exception as err:  # a run that raises is data, not the end of the campaign
         status, message, samples, table = "error", f"{type(err).__name__}: {err}", 0, None
-    row.update(status=status, message=message, samples=samples)
+    row.update(status=status, message=message, samples=samples, on_reference=_on_reference(run))
     row.update({k: _clean(v) for k, v in metrics.items()})
     kept = table is not None and (keep == "all" or (keep == "failed" and status != "completed"))
     row["trajectory"] = trajectory_path(run.run_id) if kept else None
@@ -165,7 +214,8 @@ def error_batch(runs: list[RunSpec], tolerances, message: str) -> list[tuple[dic
     for run in runs:
         row: dict[str, Any] = {"run_id": run.run_id, "controller": run.controller, "type": run.controller_type}
         row.update(run.params)
-        row.update(draw=run.draw, seed=run.seed, status="error", message=message, samples=0, trajectory=None)
+        row.update(draw=run.draw, seed=run.seed, status="error", message=message, samples=0,
+                   on_reference=_on_reference(run), trajectory=None)
         row.update(dict.fromkeys(metric_names(tolerances)))
         out.append((row, None))
     return out

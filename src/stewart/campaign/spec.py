@@ -178,6 +178,12 @@ class SettlingTolerance:
         return f"settling_{self.label}"
 
     @property
+    def tracking_column(self) -> str:
+        """The dataset's column of the worst axis's largest error after the transient over this
+        tolerance [1] (below 1: every axis stayed inside its tolerance)."""
+        return f"tracking_{self.label}"
+
+    @property
     def value(self) -> Any:
         """As a campaign file (and ``campaign.json``) spells it, canonically."""
         if self.kind == "axes":

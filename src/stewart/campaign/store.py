@@ -44,8 +44,8 @@ from .. import __version__
 from ..errors import ValidationError
 from ..io.safe import MARKER, file_kind  # every stewart output folder holds MARKER (JSON), so it can be told from user files
 
-__all__ = ["RunStore", "read_runs", "read_manifest", "row_schema", "repair_parts", "check_part", "MANIFEST",
-           "MARKER", "marker", "CORRUPT", "JOURNAL", "check_campaign_entries"]
+__all__ = ["RunStore", "read_runs", "read_manifest", "row_schema", "check_columns", "repair_parts", "check_part",
+           "MANIFEST", "MARKER", "marker", "CORRUPT", "JOURNAL", "check_campaign_entries"]
 
 MANIFEST = "campaign.json"
 #: One JSON line per session, batch submitted and part written.
@@ -184,10 +184,29 @@ def row_schema(param_types: dict[str, pa.DataType], metrics: list[str]) -> pa.Sc
     fields = [pa.field("run_id", pa.string()), pa.field("controller", pa.string()), pa.field("type", pa.string())]
     fields += [pa.field(k, t) for k, t in param_types.items()]
     fields += [pa.field("draw", pa.int64()), pa.field("seed", pa.int64()), pa.field("status", pa.string()),
-               pa.field("message", pa.string()), pa.field("samples", pa.int64())]
+               pa.field("message", pa.string()), pa.field("samples", pa.int64()), pa.field("on_reference", pa.bool_())]
     fields += [pa.field(m, pa.float64()) for m in metrics]
     fields += [pa.field("trajectory", pa.string())]
     return pa.schema(fields)
+
+
+def check_columns(root: Path, schema: pa.Schema) -> None:
+    """Refuse to resume into ``root`` when its part files hold other columns than ``schema`` (a folder
+    written by a stewart whose rows differ): one dataset must have one schema. Nothing is written."""
+    parts = sorted((Path(root) / "runs").glob("part-*.parquet"))
+    for p in parts[:1]:
+        try:
+            old = pq.read_schema(p)
+        except (pa.ArrowException, OSError):
+            return  # an unreadable part is the resume's own error, with its --repair hint
+        if old.remove_metadata().equals(schema.remove_metadata()):
+            return
+        gone = [n for n in old.names if n not in schema.names]
+        new = [n for n in schema.names if n not in old.names]
+        diff = "; ".join(x for x in (f"no longer written: {', '.join(gone)}" if gone else "",
+                                     f"new: {', '.join(new)}" if new else "") if x) or "the same names, other types"
+        raise ValidationError("--out", str(root), f"a folder whose runs have this stewart's columns; its part files were "
+                              f"written by another version ({diff}): sweep into a new --out (the folder is left untouched)")
 
 
 def _fsync_replace(tmp: Path, final: Path) -> None:

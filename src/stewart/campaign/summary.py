@@ -1,7 +1,9 @@
 """What a campaign found: a table per controller and per axis, and figures.
 
-A run **succeeds** at a tolerance when its status is ``completed`` and its overall settling time
-to that tolerance exists (every axis ends inside ``|e| < tol``, each in its own unit). The
+A run **succeeds** at a tolerance when its status is ``completed`` and, for a set point, its overall
+settling time to that tolerance exists (every axis ends inside ``|e| < tol``, each in its own unit);
+for a run on a reference (``on_reference``), which has no end pose to settle to, when every axis's
+max |e| after the run's ``[task] transient`` stays below its tolerance (``tracking_<label> < 1``). The
 tolerance is chosen by its label, the column name after ``settling_`` (``--tol 2%`` or ``2pct``,
 ``--tol 1e-3m_1e-3rad``, ``--tol scenario``); the default is the campaign's first tolerance. A
 folder written by an older stewart, whose tolerances were single numbers, keeps its labels
@@ -12,7 +14,9 @@ Figures (``DIR/figures/``, PNG):
 * ``axis-<i>.png`` for each axis i: success rate (top) and settling time (bottom) against the
   axis, one column per controller, side by side with shared y axes. Grid axes: per value, the
   rate over every run at that value, and the median settling time with the runs as dots. Random
-  axes: the rate in quantile bins of the drawn values, and every run's settling time as a dot;
+  axes: the rate in quantile bins of the drawn values, and every run's settling time as a dot.
+  When every run tracks a reference, the bottom row is the worst axis's max |e| after the
+  transient over its tolerance instead (below 1 inside);
 * ``peak_force.png``: the distribution of peak |tau| per controller against the force limit
   (the peak over the limit when runs have different limits).
 """
@@ -119,58 +123,84 @@ def summarize(root: Path, console: Console | None = None, tol: str | None = None
     -------
     dict
         ``per_controller[name]`` with ``runs``, ``completed``, ``succeeded``, ``settling_median``
-        [s], ``peak_median`` and ``peak_max`` [N]; ``tol``: the label of the tolerance;
-        ``figures``: the paths written.
+        [s] (over the set-point runs that settled), ``tracking_ratio_median`` and ``tracking_ratio_max``
+        [1] (the runs on a reference: the worst axis's max |e| after the transient over its
+        tolerance), ``rms_median_m`` [m] and ``rms_median_rad`` [rad] (their worst axis's RMS error
+        after the transient, per unit group), ``peak_median`` and ``peak_max`` [N]; ``tol``: the
+        label of the tolerance; ``figures``: the paths written.
     """
     console = console or Console(soft_wrap=True)
     check_campaign_entries(root, "--summary")  # nothing read or written through a link out of the folder
     man, cols = load_columns(root)
     tols = parse_tolerances(man["tolerances"], str(Path(root) / "campaign.json"), legacy=True)
     chosen = pick_tolerance(tols, tol)
-    key = chosen.column
     ctrl = np.array(cols["controller"])
+    n = len(ctrl)
     status = np.array(cols["status"])
-    settle = _f(cols[key])
-    success = (status == "completed") & np.isfinite(settle)
+    # a folder of an older stewart has no on_reference column and no tracking columns: set points, as it judged them
+    on_ref = np.array([bool(v) for v in cols.get("on_reference", [False] * n)], dtype=bool)
+    settle = _f(cols[chosen.column])
+    ratio = _f(cols.get(chosen.tracking_column, [None] * n))
+    # a set point succeeds when it settles; a run on a reference when it stays inside the tolerance after the transient
+    success = (status == "completed") & np.where(on_ref, ratio < 1.0, np.isfinite(settle))
+    tracking = bool(n) and bool(on_ref.all())  # the figures and axis tables show the tracking error, not settling
+    score = ratio if tracking else np.where(on_ref, np.nan, settle)
+    rms = {g: _group_worst(cols, "rms", g) for g in ("m", "rad")}
     peak, limit = _f(cols["peak_abs_tau"]), _f(cols["force_limit"])
     names = [c for c in man["controllers"] if np.any(ctrl == c)]
 
     console.print(_tolerance_table(tols, chosen))
-    t = Table(title=f"{man['name']}: {len(ctrl)} runs of {man['runs']} (success = completed and settled to "
-              f"{chosen.label}: {escape(chosen.meaning)})")
-    for c in ("ctrl", "runs", "compl.", "success", "t_s med", "t_s p90", "peak med", "peak max", "at limit",
-              "(39) q0 med"):
+    judged = {(False, True): f"settled to {chosen.label}", (True, False): f"within {chosen.label} after the transient",
+              (True, True): f"settled to {chosen.label} (set points) or within it after the transient (references)"}
+    t = Table(title=f"{man['name']}: {n} runs of {man['runs']} (success = completed and "
+              f"{judged[(bool(on_ref.any()), bool((~on_ref).any()) or not n)]}: {escape(chosen.meaning)})")
+    columns = ["ctrl", "runs", "compl.", "success"]
+    columns += ["t_s med", "t_s p90"] if (~on_ref).any() else []
+    columns += ["e/tol med", "e/tol max", "rms med [m]", "rms med [rad]"] if on_ref.any() else []
+    columns += ["peak med", "peak max", "at limit", "(39) q0 med"]
+    for c in columns:
         t.add_column(c, justify="right", no_wrap=True)
     per = {}
     for c in names:
         m = ctrl == c
-        s = settle[m & success]
+        s = settle[m & success & ~on_ref]
+        r = ratio[m & on_ref]
         b39 = _f(np.array(cols["bound39_q0"], dtype=object)[m])
         per[c] = {"runs": int(m.sum()), "completed": int((status[m] == "completed").sum()),
                   "succeeded": int(success[m].sum()),
                   "settling_median": float(np.median(s)) if s.size else None,
+                  "tracking_ratio_median": _median(r), "tracking_ratio_max": _nanmax(r),
+                  "rms_median_m": _median(rms["m"][m & on_ref]), "rms_median_rad": _median(rms["rad"][m & on_ref]),
                   "peak_median": float(np.nanmedian(peak[m])) if np.isfinite(peak[m]).any() else None,
                   "peak_max": float(np.nanmax(peak[m])) if np.isfinite(peak[m]).any() else None}
         p = per[c]
-        t.add_row(c, str(p["runs"]), str(p["completed"]), f"{p['succeeded'] / p['runs']:.0%}",
-                  _fmt(p["settling_median"], " s"), _fmt(float(np.quantile(s, 0.9)) if s.size else None, " s"),
-                  _fmt(p["peak_median"], " N"), _fmt(p["peak_max"], " N"),
+        cells = [c, str(p["runs"]), str(p["completed"]), f"{p['succeeded'] / p['runs']:.0%}"]
+        if (~on_ref).any():
+            cells += [_fmt(p["settling_median"], " s"), _fmt(float(np.quantile(s, 0.9)) if s.size else None, " s")]
+        if on_ref.any():
+            cells += [_fmt(p["tracking_ratio_median"]), _fmt(p["tracking_ratio_max"]), _fmt(p["rms_median_m"]),
+                      _fmt(p["rms_median_rad"])]
+        cells += [_fmt(p["peak_median"], " N"), _fmt(p["peak_max"], " N"),
                   str(int(np.sum(_f(np.array(cols["time_at_limit"], dtype=object)[m]) > 0))),
-                  _fmt(float(np.nanmedian(b39)) if np.isfinite(b39).any() else None, " N"))
+                  _fmt(float(np.nanmedian(b39)) if np.isfinite(b39).any() else None, " N")]
+        t.add_row(*cells)
     console.print(t)
+    if on_ref.any():
+        console.print(f"e/tol: the worst axis's max |e| after the run's transient over its tolerance ({chosen.short}); "
+                      "rms: the worst axis's RMS error after it, X, Y, Z in m and beta, gamma, delta in rad", markup=False)
     for i, axis in enumerate(man["axes"]):
         at = Table(title=f"axis {i}: {axis['path']} ({axis['kind']})")
         at.add_column(axis["path"], justify="right")
         for c in names:
             at.add_column(f"{c} success", justify="right")
-            at.add_column(f"{c} t_s median", justify="right")
+            at.add_column(f"{c} {'e/tol' if tracking else 't_s'} median", justify="right")
         for label, _, mask in _groups(axis, cols[axis["path"]]):
             cells = []
             for c in names:
                 m = mask & (ctrl == c)
-                s = settle[m & success]
+                s = score[m & success]
                 cells += [f"{int(success[m].sum())}/{int(m.sum())}" if m.any() else "-",
-                          _fmt(float(np.median(s)) if s.size else None, " s")]
+                          _fmt(float(np.median(s)) if s.size else None, "" if tracking else " s")]
             at.add_row(label, *cells)
         console.print(at)
     written = []
@@ -183,10 +213,33 @@ def summarize(root: Path, console: Console | None = None, tol: str | None = None
                                   "stewart can write is needed for the figures (the tables above are complete)") from None
         for i, axis in enumerate(man["axes"]):
             written.append(_axis_figure(fig_dir / f"axis-{i}.png", axis, cols[axis["path"]], ctrl, names,
-                                        success, settle, chosen.short))
+                                        success, score, chosen.short, tracking))
         written.append(_peak_figure(fig_dir / "peak_force.png", ctrl, names, peak, limit))
         console.print(f"wrote {len(written)} figures in {fig_dir}")
     return {"per_controller": per, "tol": chosen.label, "figures": [str(p) for p in written]}
+
+
+def _group_worst(cols: dict, kind: str, unit: str) -> np.ndarray:
+    """Per row, the worst axis's ``kind`` error of one unit group (``"m"``: X, Y, Z; ``"rad"``: the
+    angles), NaN where a row has none (an older folder, a run that raised)."""
+    from .execute import axis_columns
+    names = [c for c in axis_columns(kind) if c.endswith(f"_{unit}")]
+    n = len(cols["run_id"])
+    stack = np.column_stack([_f(cols.get(c, [None] * n)) for c in names]) if n else np.empty((0, 3))
+    out = np.full(n, np.nan)
+    some = np.isfinite(stack).all(axis=1)
+    out[some] = stack[some].max(axis=1)
+    return out
+
+
+def _median(x: np.ndarray) -> float | None:
+    x = x[np.isfinite(x)]
+    return float(np.median(x)) if x.size else None
+
+
+def _nanmax(x: np.ndarray) -> float | None:
+    x = x[np.isfinite(x)]
+    return float(np.max(x)) if x.size else None
 
 
 def _tolerance_table(tols, chosen) -> Table:
@@ -226,7 +279,7 @@ def _axis_label(path: str) -> str:
     return f"{path} [{unit}]" if unit else path
 
 
-def _axis_figure(path, axis, values, ctrl, names, success, settle, tol) -> Path:
+def _axis_figure(path, axis, values, ctrl, names, success, settle, tol, tracking=False) -> Path:
     from matplotlib.ticker import MaxNLocator
 
     from .._internal.styles import controller_style
@@ -267,7 +320,8 @@ def _axis_figure(path, axis, values, ctrl, names, success, settle, tol) -> Path:
                 ax[1, j].plot([x], [np.median(settle[mm])], "o", color=style["color"])
         if never:
             ax[1, j].axhline(never_y, color="0.6", lw=0.6, ls=":")
-            ax[1, j].annotate(f"never settled or failed: {never}", (0.02, never_y), xycoords=("axes fraction", "data"),
+            missed = "outside the tolerance" if tracking else "never settled"
+            ax[1, j].annotate(f"{missed} or failed: {never}", (0.02, never_y), xycoords=("axes fraction", "data"),
                               xytext=(0, 4), textcoords="offset points", fontsize=7, color="0.35")
         ax[1, j].set_xlabel(_axis_label(axis["path"]))
         if not numeric:
@@ -276,7 +330,8 @@ def _axis_figure(path, axis, values, ctrl, names, success, settle, tol) -> Path:
             ax[1, j].xaxis.set_major_locator(MaxNLocator(5))  # no overlapping tick labels
             ax[1, j].tick_params(axis="x", labelrotation=20)
     ax[0, 0].set_ylabel("success rate [1]")
-    ax[1, 0].set_ylabel(f"settling time [s]\nto {tol}")
+    ax[1, 0].set_ylabel(f"worst axis's max |e| after the\ntransient / tolerance ({tol}) [1]" if tracking
+                        else f"settling time [s]\nto {tol}")
     fig.suptitle(f"{axis['path']} ({axis['kind']})")
     _save(fig, path)
     return path

@@ -56,7 +56,7 @@ def run_scenario(path: Path, out: Path, opts: RunOptions = RunOptions(), console
     of each unit group); tracking errors are taken after ``[task] transient`` seconds.
     """
     from .._internal.shipped import resolve_scenario
-    from ..analysis.metrics import maneuver_tolerance, run_metrics
+    from ..analysis.metrics import maneuver_tolerance
     from ..simulation.scenario import check_engine
     from .overrides import load_with_overrides
 
@@ -93,6 +93,7 @@ def run_scenario(path: Path, out: Path, opts: RunOptions = RunOptions(), console
             "tolerance": tolerance.tolist(),
             "tolerance_source": "[task] tolerance" if given_tol is not None else "2 % of the maneuver",
             "transient": transient,
+            "tracking": bool(sc.tracking),  # on a reference: judged by the error after the transient, not settling
             "units": {},
             "runs": {},
         },
@@ -112,7 +113,8 @@ def run_scenario(path: Path, out: Path, opts: RunOptions = RunOptions(), console
             res = simulate(sc, name)
             wall = time.perf_counter() - t0
             results.append(res)
-            write_table(res.table, tmp / f"{name}.{opts.fmt}", opts.fmt, metadata=_table_metadata(sc, res))
+            metrics = _metrics(res.table, sc, tolerance)
+            write_table(res.table, tmp / f"{name}.{opts.fmt}", opts.fmt, metadata=_table_metadata(sc, res, metrics))
             summary["units"].update({c: column_unit(c) for c in res.table})  # where a CSV's units are written
             summary["runs"][name] = {
                 "status": res.status,
@@ -120,7 +122,7 @@ def run_scenario(path: Path, out: Path, opts: RunOptions = RunOptions(), console
                 "type": res.meta["type"],
                 "rows": res.rows,
                 "wall_time_s": wall,
-                "metrics": run_metrics(res.table, sc.force_limit, axis_tolerance=tolerance, transient=transient),
+                "metrics": metrics,
             }
             summary["runs"][name].update(_saturation(res.table, sc.force_limit))
             summary["runs"][name]["warnings"] = res.meta.get("warnings", [])
@@ -139,6 +141,21 @@ def run_scenario(path: Path, out: Path, opts: RunOptions = RunOptions(), console
     _print_summary(console, summary)
     console.print(f"wrote {escape(str(out))}")
     return summary
+
+
+def _metrics(table, sc, tolerance: np.ndarray) -> dict:
+    """:func:`~stewart.analysis.metrics.run_metrics` of one run. A set point is judged by its settling
+    to ``tolerance`` (6,) [m, rad]; a run on a reference, which has no end pose to settle to, by its
+    error after ``[task] transient``: ``tracking["over_tolerance"]``, the worst axis's max |e| over its
+    tolerance [1] (None for an empty window), and ``tracking["within_tolerance"]``, below 1."""
+    from ..analysis.metrics import AXES, run_metrics
+    if not sc.tracking:
+        return run_metrics(table, sc.force_limit, axis_tolerance=tolerance, transient=sc.transient)
+    m = run_metrics(table, sc.force_limit, transient=sc.transient)
+    peak = np.array([m["tracking"]["axes"][a]["max_abs"] for a in AXES], dtype=float)
+    ratio = float(np.max(peak / tolerance))
+    m["tracking"].update(over_tolerance=None if np.isnan(ratio) else ratio, within_tolerance=bool(ratio < 1.0))
+    return m
 
 
 def _saturation(table, force_limit: float) -> dict:
@@ -173,10 +190,13 @@ def _reference(sc) -> dict:
     return sc.reference_description
 
 
-def _table_metadata(sc, res) -> dict:
+def _table_metadata(sc, res, metrics: dict) -> dict:
     """The run's facts written into a Parquet or MATLAB table: nothing that changes between two
-    runs of the same inputs (no wall time, no paths), so the files stay byte-stable."""
+    runs of the same inputs (no wall time, no paths), so the files stay byte-stable. ``tracking``
+    holds the errors after the transient: per axis ``rms`` and ``max_abs`` with its ``unit``."""
+    tr = metrics["tracking"]
     return {
+        "tracking": {"transient_s": tr["transient"], "axes": tr["axes"]},
         "scenario": sc.name,
         "controller": res.controller,
         "controller_type": res.meta.get("type"),
@@ -220,8 +240,12 @@ def _commanded(run: dict) -> str:
 
 def _print_summary(console: Console, summary: dict) -> None:
     tol = summary["tolerance"]
+    tracking = bool(summary.get("tracking"))
+    judged = (f"e/tol: the worst axis's max |e| over t >= {summary['transient']:g} s over its tolerance (below 1: "
+              "inside; a moving reference has no end pose to settle to)" if tracking
+              else "settled: |e| below the tolerance to the end")
     caption = (
-        f"settled: |e| below the tolerance to the end, per axis (X, Y, Z: {_group(tol, slice(0, 3))} m; "
+        f"{judged}, per axis (X, Y, Z: {_group(tol, slice(0, 3))} m; "
         f"beta, gamma, delta: {_group(tol, slice(3, 6))} rad; {summary['tolerance_source']}); "
         f"rms and max|e|: the worst axis of each unit group over t >= {summary['transient']:g} s"
     )
@@ -233,7 +257,7 @@ def _print_summary(console: Console, summary: dict) -> None:
     for col in (
         "run",
         "status",
-        "settled\n[s]",
+        "e/tol\n[1]" if tracking else "settled\n[s]",
         "rms e\n[m]",
         "rms e\n[rad]",
         "max|e|\n[m]",
@@ -249,7 +273,7 @@ def _print_summary(console: Console, summary: dict) -> None:
         t.add_row(
             escape(name),
             r["status"],
-            _seconds(m["settling"]["time"]["overall"]),
+            _number(tr["over_tolerance"]) if tracking else _seconds(m["settling"]["time"]["overall"]),
             *(_number(tr[k]) for k in ("rms_translation_m", "rms_rotation_rad", "max_abs_translation_m", "max_abs_rotation_rad")),
             f"{m['peak_abs_tau']['overall']:.4g}",
             _commanded(r),

@@ -390,7 +390,7 @@ def simulate(scenario: Scenario, controller: str | Any, driver: str = "auto") ->
             "engine": scenario.engine,
             "driver": "python" if kernel is None else "compiled",
             "reference": scenario.reference_description,
-            "warnings": _warnings(T[:used], COND[:used]),
+            "warnings": _warnings(T[:used], COND[:used]) + _reference_warnings(scenario, ctrl),
             **extra,
         },
         plant_packed=model_plant,
@@ -421,6 +421,15 @@ def _stroke_message(scenario: Scenario, q: np.ndarray, t: float) -> str:
 
 #: cond_F(J) above which a run gets a warning (it stops at ``singular_cond``).
 SINGULAR_WARN = 1e3
+
+
+def _reference_warnings(scenario, ctrl) -> list[str]:
+    """Warnings about what the law is fed: a table whose feedforward peak comes from its high frequencies."""
+    check = getattr(scenario.reference, "high_frequency_warning", None)
+    if check is None or getattr(ctrl, "feedforward", "none") != "reference":
+        return []
+    text = check()
+    return [] if text is None else [text]
 
 
 def _warnings(t: np.ndarray, cond: np.ndarray) -> list[str]:

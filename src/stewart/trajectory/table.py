@@ -3,11 +3,20 @@
 The file has a column ``t`` [s] and the six pose columns ``X, Y, Z, beta, gamma, delta`` (or
 ``qd_X ... qd_delta``, the columns stewart's own result tables hold, so that a run's desired pose
 can be fed back). Other columns are ignored. The file is only read, never written.
+
+A recorded table carries measurement noise, and a spline's second derivative multiplies it by
+about ``12 / h^2`` (h: the row spacing): 0.2 mm of noise at 1 kHz is kilometres per second squared
+of q_d'', which the reference feedforward then commands. ``cutoff`` [Hz] low-passes every pose
+column before the spline with a zero-phase Butterworth filter (``scipy.signal.sosfiltfilt``: the
+filter of order ``filter_order`` run forwards and backwards, so no lag and twice the order's
+roll-off). Without it, :meth:`Table.high_frequency_warning` says when the spline's q_d'' peak is set
+by the table's content above half its Nyquist frequency.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
 
@@ -22,7 +31,8 @@ from .registry import register_reference
 if TYPE_CHECKING:
     from scipy.interpolate import CubicSpline
 
-__all__ = ["MAX_TABLE_BYTES", "MIN_ROWS", "SPAN_TOLERANCE", "SUFFIXES", "Table"]
+__all__ = ["MAX_TABLE_BYTES", "MIN_ROWS", "SPAN_TOLERANCE", "SUFFIXES", "Table", "low_pass", "MAX_FILTER_ORDER",
+           "CHECK_NYQUIST_SHARE", "CHECK_RATIO"]
 
 #: Fewest rows a table may have: a not-a-knot cubic spline needs four points to be a cubic at all
 #: (scipy turns it into a parabola through three points and a line through two, whose q_d'' is a
@@ -36,10 +46,24 @@ SPAN_TOLERANCE = 1e-9
 SUFFIXES = (".csv", ".parquet")
 
 
+#: Filter orders accepted (each pass; the zero-phase filter's roll-off is twice the order).
+MAX_FILTER_ORDER = 8
+#: Rows evenly spaced to this relative tolerance of their median spacing may be filtered.
+EVEN_ROWS_RTOL = 1e-6
+#: The check's cutoff as a share of the table's Nyquist frequency, and the ratio of the raw spline's
+#: q_d'' peak over the low-passed one above which it warns (a motion sampled at 8 or more rows per
+#: period of its fastest component loses under 4 % of its q_d'' peak to the check's filter).
+CHECK_NYQUIST_SHARE, CHECK_RATIO = 0.5, 1.5
+
+
 class TableParams(ReferenceParams):
     """``[task.reference]`` keys of ``type = "table"``."""
 
     file: str = Field(min_length=1, max_length=4096)
+    cutoff: float | None = Field(None, gt=0, description="Low-pass every pose column at this frequency [Hz] before "
+                                 "the spline (zero-phase Butterworth); unset: the rows as they are.")
+    filter_order: int = Field(2, ge=1, le=MAX_FILTER_ORDER, description="The Butterworth filter's order per pass "
+                              "(forwards and backwards: twice the roll-off).")
 
 
 @register_reference
@@ -59,7 +83,13 @@ class Table(Reference):
     t : array_like, shape (m,) [s]
         Strictly increasing finite times, m >= :data:`MIN_ROWS`.
     pose : array_like, shape (m, 6) [m, rad]
-        Finite poses.
+        Finite poses, as read.
+    cutoff : float, optional [Hz]
+        Low-pass the pose columns at ``cutoff`` before the spline (module docstring); the rows must
+        then be evenly spaced (to :data:`EVEN_ROWS_RTOL`) and ``cutoff`` below their Nyquist frequency.
+        ``filtered`` holds the poses the spline passes through.
+    filter_order : int, optional
+        The Butterworth filter's order per pass, 1 to :data:`MAX_FILTER_ORDER`.
 
     :meth:`evaluate` refuses times outside ``[t[0], t[-1]]`` (beyond a rounding slack of
     :data:`SPAN_TOLERANCE`): a cubic extrapolated past the last row runs away.
@@ -71,6 +101,9 @@ class Table(Reference):
     path: str
     t: np.ndarray = field(repr=False)
     pose: np.ndarray = field(repr=False)
+    cutoff: float | None = None
+    filter_order: int = 2
+    filtered: np.ndarray = field(init=False, repr=False)
     _spline: "CubicSpline" = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -78,7 +111,13 @@ class Table(Reference):
         object.__setattr__(self, "path", str(self.path))
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "pose", pose)
-        object.__setattr__(self, "_spline", _spline(t, pose, "t", str(self.path)))
+        if self.cutoff is not None:
+            _check_filter(self.cutoff, self.filter_order, str(self.path))
+            object.__setattr__(self, "cutoff", float(self.cutoff))
+        smooth = pose if self.cutoff is None else low_pass(t, pose, self.cutoff, self.filter_order, str(self.path))
+        smooth.setflags(write=False)
+        object.__setattr__(self, "filtered", smooth)
+        object.__setattr__(self, "_spline", _spline(t, smooth, "t", str(self.path)))
 
     @classmethod
     def from_file(cls, path: str | Path) -> Table:
@@ -110,7 +149,11 @@ class Table(Reference):
             path = Path(base_dir) / path
         try:
             table = cls.from_file(path)
+            if params.cutoff is not None:
+                table = cls(table.path, table.t, table.pose, params.cutoff, params.filter_order)
         except ValidationError as err:
+            if err.field in ("cutoff", "filter_order"):
+                raise ValidationError(err.field, err.value, f"{err.allowed} ({path})") from None
             detail = f"{err.allowed} ({path})" if err.field == "path" else f"a reference table (in {err})"
             raise ValidationError("file", params.file, detail) from None
         lo, hi = table.span
@@ -126,7 +169,49 @@ class Table(Reference):
         return float(self.t[0]), float(self.t[-1])
 
     def describe(self) -> dict:
-        return {"type": self.type, "file": self.path, "rows": int(self.t.shape[0])}
+        out = {"type": self.type, "file": self.path, "rows": int(self.t.shape[0])}
+        if self.cutoff is not None:
+            out.update(cutoff_hz=self.cutoff, filter_order=self.filter_order, filter="zero-phase Butterworth")
+        return out
+
+    def high_frequency_warning(self) -> str | None:
+        """A sentence when the spline's q_d'' peak is set by the table's high-frequency content, else None.
+
+        The rows (evenly resampled by the spline at their median spacing h, when they are not evenly
+        spaced) are low-passed at :data:`CHECK_NYQUIST_SHARE` of the Nyquist frequency ``1 / (2 h)``
+        (zero phase, order 2); where an axis's peak |q_d''| over the rows and their midpoints exceeds
+        the filtered spline's by :data:`CHECK_RATIO`, the peak comes from content above that cutoff:
+        noise, or a motion the table samples too coarsely to be differentiated twice. A table
+        filtered by ``cutoff`` is not checked (its cutoff is the user's statement).
+        """
+        return self._high_frequency_text
+
+    @cached_property
+    def _high_frequency_text(self) -> str | None:  # once per table: a campaign's runs share their reference
+        if self.cutoff is not None:
+            return None
+        h = float(np.median(np.diff(self.t)))
+        m = int(round((self.t[-1] - self.t[0]) / h)) + 1
+        if m < _min_filter_rows(2):
+            return None  # too short to filter: nothing to compare with
+        grid = self.t[0] + h * np.arange(m)
+        grid[-1] = min(grid[-1], self.t[-1])
+        fc = CHECK_NYQUIST_SHARE / (2 * h)
+        raw = self._spline(np.clip(grid, self.t[0], self.t[-1]))
+        smooth = _spline(grid, low_pass(grid, raw, fc, 2, self.path), "t", self.path)
+        at = np.sort(np.concatenate([grid, (grid[:-1] + grid[1:]) / 2]))
+        peak_raw = np.abs(self._spline(np.clip(at, self.t[0], self.t[-1]), 2)).max(axis=0)
+        peak_smooth = np.abs(smooth(at, 2)).max(axis=0)
+        ratio = peak_raw / np.maximum(peak_smooth, np.finfo(float).tiny)
+        j = int(np.argmax(ratio))
+        if not ratio[j] > CHECK_RATIO:
+            return None
+        unit = "m/s^2" if j < 3 else "rad/s^2"
+        return (f"reference table {self.path}: its q_d'' peaks at {peak_raw[j]:.3g} {unit} on {AXES[j]}, but "
+                f"{peak_smooth[j]:.3g} {unit} once its content above {fc:.3g} Hz is filtered out ({ratio[j]:.3g} "
+                "times less): the feedforward's peak comes from the table's high frequencies (noise, or rows too "
+                "coarse to differentiate twice); set cutoff [Hz] in [task.reference], a little above the fastest "
+                "motion the table holds, to low-pass it with zero phase")
 
     def compute(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         lo, hi = self.span
@@ -137,6 +222,53 @@ class Table(Reference):
                                   f"({self.path})")
         tc = np.clip(t, lo, hi)
         return self._spline(tc), self._spline(tc, 1), self._spline(tc, 2)
+
+
+def _check_filter(cutoff, order, source: str) -> None:
+    """``cutoff`` a positive finite number [Hz], ``order`` an integer from 1 to :data:`MAX_FILTER_ORDER`."""
+    number = isinstance(cutoff, (int, float, np.integer, np.floating)) and not isinstance(cutoff, bool)
+    if not (number and np.isfinite(cutoff) and cutoff > 0):
+        raise ValidationError("cutoff", cutoff, "a positive finite frequency [Hz]", source)
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 1 <= order <= MAX_FILTER_ORDER:
+        raise ValidationError("filter_order", order, f"an integer from 1 to {MAX_FILTER_ORDER}", source)
+
+
+def _min_filter_rows(order: int) -> int:
+    """Fewest rows :func:`scipy.signal.sosfiltfilt` pads and filters at ``order``: more than its
+    default pad of ``3 (2 n_sections + 1 - min(#zeros, #poles of the last section))`` rows."""
+    sections = (order + 1) // 2
+    return 3 * (2 * sections + 1) + 1
+
+
+def low_pass(t: np.ndarray, pose: np.ndarray, cutoff: float, order: int, source: str) -> np.ndarray:
+    """``pose`` (m, 6) [m, rad] low-passed at ``cutoff`` [Hz] along evenly spaced times ``t`` (m,) [s]:
+    a Butterworth filter of ``order`` run forwards and backwards (zero phase), shape (m, 6).
+
+    Raises
+    ------
+    ValidationError
+        ``t`` not evenly spaced (to :data:`EVEN_ROWS_RTOL`), ``cutoff`` not below the Nyquist
+        frequency ``1 / (2 h)``, or fewer rows than the filter's padding needs.
+    """
+    from scipy.signal import butter, sosfiltfilt
+
+    steps = np.diff(t)
+    h = float(np.median(steps))
+    if not np.all(np.abs(steps - h) <= EVEN_ROWS_RTOL * h):
+        i = int(np.argmax(np.abs(steps - h) > EVEN_ROWS_RTOL * h))
+        raise ValidationError("cutoff", cutoff, f"a filter of evenly spaced rows only: data rows {i + 1} and {i + 2} are "
+                              f"{steps[i]:g} s apart against the median spacing {h:g} s (resample the table first)",
+                              source)
+    nyquist = 0.5 / h
+    if not cutoff < nyquist:
+        raise ValidationError("cutoff", cutoff, f"a frequency below the rows' Nyquist frequency {nyquist:g} Hz "
+                              f"(rows {h:g} s apart)", source)
+    need = _min_filter_rows(order)
+    if t.shape[0] < need:
+        raise ValidationError("cutoff", cutoff, f"a table of at least {need} rows to filter at order {order} (it "
+                              f"has {t.shape[0]})", source)
+    sos = butter(order, cutoff, btype="low", fs=1.0 / h, output="sos")
+    return np.ascontiguousarray(sosfiltfilt(sos, pose, axis=0))
 
 
 def _checked_rows(t, pose, names, source: str) -> tuple[np.ndarray, np.ndarray]:

@@ -207,7 +207,8 @@ def _read_open_table(fh, path: Path, wanted: tuple[str, ...]) -> dict[str, np.nd
             tab = pq.read_table(fh, columns=[c for c in wanted if c in names])
             return {c: np.asarray(tab[c].to_numpy(), dtype=float) for c in tab.column_names}
         from scipy.io import loadmat
-        data = loadmat(fh, variable_names=list(wanted))
+        # every variable, not just the wanted ones: a file cut short after them must not read as whole
+        data = loadmat(fh)
         return {c: np.asarray(data[c], dtype=float).ravel() for c in wanted if c in data}
     except Exception as err:  # noqa: BLE001 (pyarrow, scipy and the OS each raise their own kinds for a bad file)
         raise ValidationError("table", str(path), f"a result table stewart wrote, readable ({type(err).__name__}: "
