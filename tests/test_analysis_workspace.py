@@ -83,7 +83,7 @@ def test_the_command_writes_a_new_file_only(tmp_path):
     runner = CliRunner()
     res = runner.invoke(app, args)
     assert res.exit_code == 0, res.output
-    assert out.stat().st_size > 10_000 and res.output.count("reachable") == 2
+    assert out.stat().st_size > 10_000 and res.output.count(": reachable ") == 2  # one line per slice
     before = out.read_bytes()
     again = runner.invoke(app, args)
     assert again.exit_code == 2 and "--force" in again.output and out.read_bytes() == before

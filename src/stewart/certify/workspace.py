@@ -25,13 +25,15 @@ a cell, nor what a lagging or rate-limited actuator delivers.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from ..errors import ValidationError
 from ..platform import Platform
 
-__all__ = ["WorkspaceSlice", "CertifiedMap", "workspace_slice", "certified_force_map", "workspace_figure"]
+__all__ = ["WorkspaceSlice", "CertifiedMap", "PoseFacts", "workspace_slice", "pose_facts", "certified_force_map",
+           "workspace_figure"]
 
 
 @dataclass(frozen=True)
@@ -112,7 +114,6 @@ def workspace_slice(platform: Platform, z: float = 0.0, tilt=(0.0, 0.0, 0.0), x_
     ValidationError
         A bad argument, named.
     """
-    from .. import fast
     if not (isinstance(n, (int, np.integer)) and 2 <= n <= 1001):
         raise ValidationError("n", n, "an integer in [2, 1001]")
     tilt = np.asarray(tilt, dtype=float).reshape(-1)
@@ -133,6 +134,34 @@ def workspace_slice(platform: Platform, z: float = 0.0, tilt=(0.0, 0.0, 0.0), x_
     X, Y = np.meshgrid(x, y)
     Q = np.zeros((X.size, 6))
     Q[:, 0], Q[:, 1], Q[:, 2], Q[:, 3:] = X.ravel(), Y.ravel(), z, tilt
+    f = pose_facts(platform, Q, payload)
+    reachable = f.legs_ok & (f.cond < singular_cond) & (f.holding <= limit)
+    shape = X.shape
+    return WorkspaceSlice(x, y, float(z), tilt, f.cond.reshape(shape), f.det_sign.reshape(shape),
+                          f.holding.reshape(shape), f.legs_ok.reshape(shape), reachable.reshape(shape), limit,
+                          float(payload), float(singular_cond), platform.stroke)
+
+
+class PoseFacts(NamedTuple):
+    """What decides whether poses ``Q`` (n, 6) are reachable, each of shape (n,) (``tau`` (n, 6)).
+
+    ``cond`` cond_2(J) [1] (inf at a singular pose), ``det_sign`` the sign of det J, ``holding``
+    max_i |tau_i| [N] of the holding forces ``tau = J^-T G`` (inf at a singular pose), ``legs_ok``
+    every leg inside the stroke (all True without one), ``L`` the leg lengths [m] (None without a
+    stroke)."""
+
+    cond: np.ndarray
+    det_sign: np.ndarray
+    holding: np.ndarray
+    tau: np.ndarray
+    legs_ok: np.ndarray
+    L: np.ndarray | None
+
+
+def pose_facts(platform: Platform, Q: np.ndarray, payload: float = 0.0) -> PoseFacts:
+    """:class:`PoseFacts` at the poses ``Q`` (n, 6) [m, rad], with ``payload`` [kg] on the top."""
+    from .. import fast
+    Q = np.ascontiguousarray(Q, dtype=float)
     loaded = platform.with_masses(m_top=platform.top.mass + payload)
     J = fast.jacobian(platform, Q)
     G = fast.gravity(loaded, Q)
@@ -146,17 +175,14 @@ def workspace_slice(platform: Platform, z: float = 0.0, tilt=(0.0, 0.0, 0.0), x_
         cond = np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
         det = np.sign(np.linalg.det(J))
         holding = np.full(Q.shape[0], np.inf)
+        tau = np.full(Q.shape, np.inf)
         regular = np.isfinite(cond) & (cond < 1e12)
         if np.any(regular):
-            tau = np.linalg.solve(np.transpose(J[regular], (0, 2, 1)), G[regular][..., None])[..., 0]
-            holding[regular] = np.max(np.abs(tau), axis=1)
+            tau[regular] = np.linalg.solve(np.transpose(J[regular], (0, 2, 1)), G[regular][..., None])[..., 0]
+            holding[regular] = np.max(np.abs(tau[regular]), axis=1)
     legs_ok = (np.ones(Q.shape[0], bool) if L is None
                else np.all((L >= platform.stroke[0]) & (L <= platform.stroke[1]), axis=1))
-    reachable = legs_ok & (cond < singular_cond) & (holding <= limit)
-    shape = X.shape
-    return WorkspaceSlice(x, y, float(z), tilt, cond.reshape(shape), det.reshape(shape), holding.reshape(shape),
-                          legs_ok.reshape(shape), reachable.reshape(shape), limit, float(payload),
-                          float(singular_cond), platform.stroke)
+    return PoseFacts(cond, det, holding, tau, legs_ok, L)
 
 
 @dataclass(frozen=True)
@@ -268,6 +294,20 @@ def _map_layout(fig, rows: int, bars: tuple[bool, ...]):
     return axes, bar_axes
 
 
+def _fitted_norm(values: np.ndarray):
+    """A colour scale over the data's own range: logarithmic when it spans a decade or more (near a
+    singularity), linear otherwise (a well-conditioned slice, cond_2(J) from 1.7 to 3.5, is then not
+    one flat colour)."""
+    from matplotlib.colors import LogNorm, Normalize
+    finite = values[np.isfinite(values)]
+    if finite.size == 0:
+        return Normalize(vmin=1.0, vmax=10.0)
+    lo, hi = float(finite.min()), float(finite.max())
+    if hi <= lo:
+        return Normalize(vmin=lo * 0.99, vmax=hi * 1.01)
+    return LogNorm(vmin=lo, vmax=hi) if hi >= 10 * lo else Normalize(vmin=lo, vmax=hi)
+
+
 def workspace_figure(slices: list[WorkspaceSlice], path, title: str = "", fmt: str | None = None,
                      certified: list[CertifiedMap] | None = None):
     """Draw each slice as a row of three maps (cond_2(J), the holding force against the limit, the
@@ -288,8 +328,7 @@ def workspace_figure(slices: list[WorkspaceSlice], path, title: str = "", fmt: s
     for r, sl in enumerate(slices):
         ext = (sl.x[0], sl.x[-1], sl.y[0], sl.y[-1])
         cond = np.where(np.isfinite(sl.cond), sl.cond, np.nan)
-        im = axes[r, 0].imshow(cond, origin="lower", extent=ext, norm=LogNorm(vmin=1.0, vmax=max(10.0, np.nanmax(cond))),
-                               cmap="viridis", aspect="equal")
+        im = axes[r, 0].imshow(cond, origin="lower", extent=ext, norm=_fitted_norm(cond), cmap="viridis", aspect="equal")
         fig.colorbar(im, cax=bars[r][0], label="cond_2(J) [1]")
         force = np.where(np.isfinite(sl.holding), sl.holding / 1e3, np.nan)  # kN: its own scale, the limit as a line
         wide = np.nanmax(force) > 100 * np.nanmin(force)  # near a singularity: a log scale shows both ends

@@ -18,7 +18,9 @@ __all__ = ["workspace"]
 
 def workspace(
     platform: str = typer.Argument(..., help="Preset name (mathworks, liu-6-3) or a platform TOML file."),
-    out: Path = typer.Option(..., "--out", help="Figure file to write (.png or .svg; a new file)."),
+    out: Path | None = typer.Option(
+        None, "--out", help="Figure file to write (.png or .svg; a new file); without it, the excursions table alone."
+    ),
     z: list[float] | None = typer.Option(None, "--z", help="Slice height Z from home [m] (repeatable; default 0)."),
     tilt: list[str] | None = typer.Option(
         None, "--tilt", help="Slice orientation 'beta,gamma,delta' [rad] (repeatable, paired with --z in order; default 0,0,0)."
@@ -36,12 +38,20 @@ def workspace(
         None, "--controller", help="The controller (tcac, ac or tpd) of --scenario whose force bound is proven over each cell."
     ),
     cells: int = typer.Option(16, "--cells", help="Cells per axis of the certified map."),
+    start: str | None = typer.Option(
+        None, "--from", help="The pose 'X,Y,Z,beta,gamma,delta' [m, rad] the excursions are measured from (default home)."
+    ),
+    max_cond: float = typer.Option(
+        1e6, "--max-cond", help="Singularity margin: a pose counts as reachable only below this cond_2(J)."
+    ),
     force: bool = typer.Option(False, "--force", help=FORCE_FILE_HELP),
 ) -> None:
-    """Workspace and singularity maps in X-Y slices: cond_2(J), the holding force, the reachable set, and
+    """The single-axis excursions from home (or --from) within stroke, singularity margin and force limit; with
+    --out, workspace and singularity maps in X-Y slices: cond_2(J), the holding force, the reachable set, and
     (with --scenario and --controller) a proven bound of the law's force over each cell."""
     from dataclasses import replace
 
+    from ..certify.excursions import excursions
     from ..certify.workspace import workspace_figure, workspace_slice
     from ..errors import ValidationError
     from ..io import check_new_file, write_new_file
@@ -51,9 +61,19 @@ def workspace(
         plat = platform_from_spec(platform)
         if stroke is not None:
             plat = replace(plat, stroke=tuple(stroke))
-        if out.suffix.lower() not in (".png", ".svg"):
-            raise ValidationError("--out", str(out), "a .png or .svg file name")
-        check_new_file(out, force, "--out")
+        if out is not None:
+            if out.suffix.lower() not in (".png", ".svg"):
+                raise ValidationError("--out", str(out), "a .png or .svg file name")
+            check_new_file(out, force, "--out")
+        q_from = None if start is None else pose_list(start, "--from")
+        try:
+            table = excursions(plat, q_from, payload=payload, max_cond=max_cond)
+        except ValidationError as err:  # the option's name, as the user typed it
+            option = {"start": "--from", "max_cond": "--max-cond", "payload": "--payload"}.get(err.field, err.field)
+            raise ValidationError(option, err.value, err.allowed) from None
+        if out is None:
+            _print_excursions(table, q_from, plat, payload, max_cond)
+            return
         heights, tilts = list(z or [0.0]), [pose_list(t, "--tilt", 3) for t in (tilt or ["0,0,0"])]
         count = max(len(heights), len(tilts))
         heights += [heights[-1]] * (count - len(heights))
@@ -83,6 +103,7 @@ def workspace(
     import numpy as np
 
     con = out_console()
+    _print_excursions(table, q_from, plat, payload, max_cond)
     for sl in slices:
         con.print(
             f"Z = {sl.z:g} m, tilt {sl.tilt.tolist()} rad: reachable {sl.reachable_fraction:.1%}, "
@@ -98,6 +119,34 @@ def workspace(
             "claim about where a motion goes or what a lagging actuator delivers)"
         )
     con.print(f"wrote {escape(str(out))}")
+
+
+def _print_excursions(table, start, plat, payload: float, max_cond: float) -> None:
+    """The twelve excursions as a table: translations in m, rotations in deg (and rad), what stops each."""
+    import numpy as np
+    from rich.table import Table
+
+    from ..certify.excursions import AXIS_NAMES
+
+    def cell(e) -> str:  # degrees for a person; the API keeps rad
+        value = f"{e.extent:.4g} m" if e.axis < 3 else f"{np.degrees(e.extent):.4g} deg"
+        return (">= " if e.limited_by == "search limit" else "") + value
+
+    def why(e) -> str:
+        return (f"leg {e.leg} " if e.leg else "") + e.limited_by
+
+    where = "home" if start is None else "(" + ", ".join(f"{v:g}" for v in start) + ") [m, rad]"
+    stroke = f"stroke {plat.stroke[0]:g}-{plat.stroke[1]:g} m" if plat.stroke else "no stroke given"
+    t = Table(title=f"{escape(plat.name)}: single-axis excursions from {where}",
+              caption=escape(f"each axis alone, the others held; reachable: {stroke}, cond_2(J) < {max_cond:g}, "
+                             f"holding force <= {plat.force_limit:.4g} N with {payload:g} kg of payload (an estimate: "
+                             "sampled along the line, then bisected)"))
+    for c in ("axis", "-", "limited by", "+", "limited by "):
+        t.add_column(c, justify="right" if c in ("-", "+") else "left", no_wrap=True)
+    for j, (name, common) in enumerate(AXIS_NAMES):
+        neg, pos = (e for e in table if e.axis == j)
+        t.add_row(f"{name} ({common})", cell(neg), why(neg), cell(pos), why(pos))
+    out_console().print(t)
 
 
 def _certified_gains(scenario: Path | None, controller: str | None, plat):

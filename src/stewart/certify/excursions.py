@@ -1,0 +1,177 @@
+"""Single-axis excursions: how far a platform can move along each axis of q from a pose, alone.
+
+The first figures a user asks of a hexapod are its maximum heave, surge, sway and its roll, pitch
+and yaw from home. For each axis j of q = (X, Y, Z, beta, gamma, delta) and each direction, the pose
+``start + s e_j`` is moved out until it stops being reachable (as the workspace maps judge it,
+:func:`stewart.certify.workspace.pose_facts`): every leg inside its stroke, cond_2(J) below
+``max_cond`` (the singularity margin), and every holding force ``|J^-T G|_i`` within the force limit,
+with the payload. The line is sampled at :data:`STEPS` points up to the search limit; the first
+sample that fails is bisected against the last that holds, to :data:`BISECT_TOL` of the limit. A
+sample where det J has changed sign counts as failing too (singularity): the line crossed the
+singular locus, even if no sample landed in the thin region around it where cond_2(J) is large.
+
+These are estimates: a constraint that fails between two samples and holds again at the next one
+(a thin region narrower than the step) is not seen. The stroke and the holding force vary smoothly
+along the line, so the step (1/4000 of the search limit) resolves them, and the bisection's end
+names the constraint that failed there.
+
+The orientation is ``R = Ry(gamma) Rx(beta) Rz(delta)`` (q's convention, docs/model.md): beta turns
+about X (roll), gamma about Y (pitch), delta about Z (yaw), exactly so for one angle alone, which is
+what these excursions move. beta is searched up to ``pi/2 - 1e-3`` (where the Euler angles are
+singular), gamma and delta up to pi.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ValidationError
+from ..platform import Platform
+from .workspace import pose_facts
+
+__all__ = ["Excursion", "excursions", "STEPS", "BISECT_TOL", "AXIS_NAMES"]
+
+#: Samples along each half-line before the bisection.
+STEPS = 4000
+#: The bisection's tolerance, relative to the search limit.
+BISECT_TOL = 1e-9
+#: The axes of q, and the names a motion-simulator engineer uses for them.
+AXIS_NAMES = (("X", "surge"), ("Y", "sway"), ("Z", "heave"), ("beta", "roll"), ("gamma", "pitch"),
+              ("delta", "yaw"))
+
+
+@dataclass(frozen=True)
+class Excursion:
+    """How far one axis moves from the start in one direction.
+
+    Attributes
+    ----------
+    axis : int
+        0..5, the index of q.
+    direction : int
+        +1 or -1.
+    extent : float [m or rad]
+        The largest |s| with every pose ``start + direction s' e_axis``, 0 <= s' <= s, reachable
+        (an estimate: module docstring); the search limit when nothing stopped it.
+    limited_by : str
+        What failed just beyond it: ``"stroke"``, ``"force"``, ``"singularity"``, or ``"search limit"``.
+    leg : int or None
+        The leg (1..6) at its end-stop or at the force limit there (the lowest-numbered, when
+        symmetric legs reach it together), None otherwise.
+    search_limit : float [m or rad]
+    """
+
+    axis: int
+    direction: int
+    extent: float
+    limited_by: str
+    leg: int | None
+    search_limit: float
+
+    @property
+    def name(self) -> str:
+        return AXIS_NAMES[self.axis][0]
+
+    @property
+    def unit(self) -> str:
+        return "m" if self.axis < 3 else "rad"
+
+
+def _search_limits(platform: Platform) -> np.ndarray:
+    """[m, m, m, rad, rad, rad]: twice the platform's size for a translation; pi/2 - 1e-3 for beta, pi otherwise."""
+    size = float(np.max(np.linalg.norm(platform.base_points, axis=1)) + platform.home_height)
+    return np.array([2 * size] * 3 + [np.pi / 2 - 1e-3, np.pi, np.pi])
+
+
+def _failing(platform, Q, payload, limit, max_cond, side=None):
+    """Per pose (n,): None where reachable, else (reason, leg or None) of the first constraint that fails.
+    ``side``: the sign of det J at the start; a pose on the other side is past the singular locus, however
+    well conditioned the samples on either side of it are (a step can jump over the thin region where
+    cond_2(J) exceeds ``max_cond``)."""
+    f = pose_facts(platform, Q, payload)
+    out = []
+    for k in range(Q.shape[0]):
+        if side is not None and f.det_sign[k] != side:
+            out.append(("singularity", None))
+        elif not f.legs_ok[k]:
+            lo, hi = platform.stroke
+            leg = int(np.argmax((f.L[k] < lo) | (f.L[k] > hi))) + 1
+            out.append(("stroke", leg))
+        elif not f.cond[k] < max_cond:
+            out.append(("singularity", None))
+        elif not f.holding[k] <= limit:
+            out.append(("force", int(np.argmax(np.abs(f.tau[k]))) + 1))
+        else:
+            out.append(None)
+    return out
+
+
+def excursions(platform: Platform, start=None, payload: float = 0.0, max_cond: float = 1e6,
+               force_limit: float | None = None) -> list[Excursion]:
+    """The twelve single-axis excursions from ``start`` (module docstring), axis by axis, - then +.
+
+    Parameters
+    ----------
+    platform : Platform
+        Its stroke, if it has one, bounds the legs.
+    start : array_like, shape (6,), optional [m, m, m, rad, rad, rad]
+        Default home (zeros).
+    payload : float, optional [kg]
+        Added to the top's mass for the holding force; >= 0.
+    max_cond : float, optional
+        The singularity margin: cond_2(J) must stay below it; > 1.
+    force_limit : float, optional [N]
+        Default the platform's.
+
+    Raises
+    ------
+    ValidationError
+        A bad argument, named; ``start`` not itself reachable (with what fails there).
+    """
+    q0 = np.asarray([0.0] * 6 if start is None else start, dtype=float).reshape(-1)
+    if q0.shape != (6,) or not np.all(np.isfinite(q0)):
+        raise ValidationError("start", np.asarray(start).tolist(), "6 finite numbers [m, m, m, rad, rad, rad]")
+    if abs(np.cos(q0[3])) < 1e-3:
+        raise ValidationError("start", q0.tolist(), "beta away from +-pi/2 (the Euler angles' singularity)")
+    if not (np.isfinite(payload) and payload >= 0):
+        raise ValidationError("payload", payload, "a mass >= 0 [kg]")
+    if not (np.isfinite(max_cond) and max_cond > 1):
+        raise ValidationError("max_cond", max_cond, "a finite number > 1")
+    limit = platform.force_limit if force_limit is None else float(force_limit)
+    if not (np.isfinite(limit) and limit > 0):
+        raise ValidationError("force_limit", force_limit, "a force > 0 [N]")
+    at_start = _failing(platform, q0[None, :], payload, limit, max_cond)[0]
+    side = float(pose_facts(platform, q0[None, :], payload).det_sign[0])
+    if at_start is not None:
+        reason, leg = at_start
+        raise ValidationError("start", q0.tolist(), f"a reachable pose (there {reason} fails"
+                              + (f", leg {leg})" if leg else ")"))
+    limits = _search_limits(platform)
+    out = []
+    for j in range(6):
+        for d in (-1, 1):
+            # beta stays inside (-pi/2, pi/2), the Euler angles' singularity, whatever the start
+            top = limits[j] if j != 3 else limits[3] - d * q0[3]
+            s = np.linspace(0.0, top, STEPS + 1)[1:]
+            Q = np.repeat(q0[None, :], s.size, axis=0)
+            Q[:, j] += d * s
+            fails = _failing(platform, Q, payload, limit, max_cond, side)
+            first = next((k for k, x in enumerate(fails) if x is not None), None)
+            if first is None:
+                out.append(Excursion(j, d, float(top), "search limit", None, float(top)))
+                continue
+            lo, hi = (s[first - 1] if first else 0.0), s[first]
+            why = fails[first]
+            while hi - lo > BISECT_TOL * top:
+                mid = 0.5 * (lo + hi)
+                q = q0.copy()
+                q[j] += d * mid
+                x = _failing(platform, q[None, :], payload, limit, max_cond, side)[0]
+                if x is None:
+                    lo = mid
+                else:
+                    hi, why = mid, x
+            out.append(Excursion(j, d, float(lo), why[0], why[1], float(top)))
+    return out
