@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import ValidationError
 from ..platform import Platform
-from .workspace import pose_facts
+from .workspace import pose_facts, reach_limits
 
 __all__ = ["Excursion", "excursions", "STEPS", "BISECT_TOL", "AXIS_NAMES"]
 
@@ -135,13 +135,7 @@ def excursions(platform: Platform, start=None, payload: float = 0.0, max_cond: f
         raise ValidationError("start", np.asarray(start).tolist(), "6 finite numbers [m, m, m, rad, rad, rad]")
     if abs(np.cos(q0[3])) < 1e-3:
         raise ValidationError("start", q0.tolist(), "beta away from +-pi/2 (the Euler angles' singularity)")
-    if not (np.isfinite(payload) and payload >= 0):
-        raise ValidationError("payload", payload, "a mass >= 0 [kg]")
-    if not (np.isfinite(max_cond) and max_cond > 1):
-        raise ValidationError("max_cond", max_cond, "a finite number > 1")
-    limit = platform.force_limit if force_limit is None else float(force_limit)
-    if not (np.isfinite(limit) and limit > 0):
-        raise ValidationError("force_limit", force_limit, "a force > 0 [N]")
+    limit = reach_limits(platform, payload, max_cond, force_limit)
     at_start = _failing(platform, q0[None, :], payload, limit, max_cond)[0]
     side = float(pose_facts(platform, q0[None, :], payload).det_sign[0])
     if at_start is not None:

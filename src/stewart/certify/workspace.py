@@ -32,8 +32,8 @@ import numpy as np
 from ..errors import ValidationError
 from ..platform import Platform
 
-__all__ = ["WorkspaceSlice", "CertifiedMap", "PoseFacts", "workspace_slice", "pose_facts", "certified_force_map",
-           "workspace_figure"]
+__all__ = ["WorkspaceSlice", "CertifiedMap", "PoseFacts", "workspace_slice", "pose_facts", "reach_limits",
+           "certified_force_map", "workspace_figure"]
 
 
 @dataclass(frozen=True)
@@ -123,13 +123,7 @@ def workspace_slice(platform: Platform, z: float = 0.0, tilt=(0.0, 0.0, 0.0), x_
         raise ValidationError("tilt", tilt.tolist(), "beta away from +-pi/2 (the Euler-angle singularity)")
     if not (np.isfinite(z) and abs(z) < 1e3):
         raise ValidationError("z", z, "a finite height offset [m]")
-    if not (np.isfinite(payload) and payload >= 0):
-        raise ValidationError("payload", payload, "a mass >= 0 [kg]")
-    if not (np.isfinite(singular_cond) and singular_cond > 1):
-        raise ValidationError("singular_cond", singular_cond, "a finite number > 1")
-    limit = platform.force_limit if force_limit is None else float(force_limit)
-    if not (np.isfinite(limit) and limit > 0):
-        raise ValidationError("force_limit", force_limit, "a force > 0 [N]")
+    limit = reach_limits(platform, payload, singular_cond, force_limit, "singular_cond")
     x, y = _axis("x_range", x_range, n), _axis("y_range", y_range, n)
     X, Y = np.meshgrid(x, y)
     Q = np.zeros((X.size, 6))
@@ -140,6 +134,20 @@ def workspace_slice(platform: Platform, z: float = 0.0, tilt=(0.0, 0.0, 0.0), x_
     return WorkspaceSlice(x, y, float(z), tilt, f.cond.reshape(shape), f.det_sign.reshape(shape),
                           f.holding.reshape(shape), f.legs_ok.reshape(shape), reachable.reshape(shape), limit,
                           float(payload), float(singular_cond), platform.stroke)
+
+
+def reach_limits(platform: Platform, payload: float, max_cond: float, force_limit: float | None,
+                 cond_name: str = "max_cond") -> float:
+    """Check what judges a pose reachable: ``payload`` >= 0 [kg], ``max_cond`` > 1 (named ``cond_name``),
+    ``force_limit`` > 0 [N] or None; return the force limit [N] (default the platform's)."""
+    if not (np.isfinite(payload) and payload >= 0):
+        raise ValidationError("payload", payload, "a mass >= 0 [kg]")
+    if not (np.isfinite(max_cond) and max_cond > 1):
+        raise ValidationError(cond_name, max_cond, "a finite number > 1")
+    limit = platform.force_limit if force_limit is None else float(force_limit)
+    if not (np.isfinite(limit) and limit > 0):
+        raise ValidationError("force_limit", force_limit, "a force > 0 [N]")
+    return limit
 
 
 class PoseFacts(NamedTuple):
