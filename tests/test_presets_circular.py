@@ -222,3 +222,73 @@ KD = 1e5
     summary = json.loads((tmp_path / "res" / "summary.json").read_text())
     assert summary["runs"]["PD"]["status"] == "completed"
     assert (tmp_path / "res" / "PD.csv").exists()
+
+
+def test_platform_new_builds_the_motion_simulator_from_its_datasheet(tmp_path):
+    """The shipped `simulator` platform from `stewart platform new` alone: its joint circles, its 800 kg moving
+    body with its inertia, and +-0.35 m of stroke about home (the home leg length from the NumPy kinematics)."""
+    from pathlib import Path
+
+    import stewart as st
+    from stewart.platform.toml_file import platform_from_spec
+
+    out = tmp_path / "sim.toml"
+    args = ["new", "--out", str(out), "--base-radius", "1.5", "--top-radius", "1.0", "--base-half-angle", "10",
+            "--top-half-angle", "10", "--home-height", "1.3", "--force-limit", "20000", "--top-mass", "800",
+            "--top-inertia", "450", "450", "600", "--stroke-about-home", "0.35", "--name", "simulator"]
+    res = runner.invoke(platform_app, args)
+    assert res.exit_code == 0, res.output
+    built = load_platform(out)
+    L0 = st.leg_lengths(built, np.zeros(6))
+    assert built.stroke == pytest.approx((L0[0] - 0.35, L0[0] + 0.35), abs=1e-12)
+    assert built.top.mass == 800.0 and np.array_equal(built.top.inertia, np.diag([450.0, 450.0, 600.0]))
+    shipped = platform_from_spec(str(Path(__file__).resolve().parents[1] / "scenarios" / "platforms" / "simulator.toml"))
+    np.testing.assert_allclose(built.base_points, shipped.base_points, atol=1e-11)
+    np.testing.assert_allclose(built.top_points, shipped.top_points, atol=1e-11)
+    mine, theirs = platform_to_dict(built), platform_to_dict(shipped)
+    assert (mine["lower_leg"], mine["upper_leg"], mine["top"]) == (theirs["lower_leg"], theirs["upper_leg"], theirs["top"])
+    assert f"stroke {L0[0] - 0.35:.6g}-{L0[0] + 0.35:.6g} m" in res.output and "moving body 800 kg" in res.output
+
+
+def test_platform_new_scales_the_disc_to_a_mass_and_refuses_half_a_body(tmp_path):
+    out = tmp_path / "p.toml"
+    res = runner.invoke(platform_app, ["new", "--out", str(out), "--top-mass", "2000"])
+    assert res.exit_code == 0, res.output
+    disc = circular(*MW_ARGS).top
+    np.testing.assert_allclose(load_platform(out).top.inertia, disc.inertia * 2000.0 / disc.mass, rtol=1e-15)
+    for bad, option in ((["--top-inertia", "1", "2", "3"], "--top-inertia"),
+                        (["--top-mass", "800", "--top-inertia", "1", "1", "5"], "--top-inertia"),
+                        (["--top-mass", "-3"], "--top-mass"),
+                        (["--stroke-about-home", "9"], "--stroke-about-home"),
+                        (["--stroke", "2", "4", "--stroke-about-home", "0.5"], "--stroke-about-home")):
+        target = tmp_path / "new.toml"
+        res = runner.invoke(platform_app, ["new", "--out", str(target), *bad])
+        assert res.exit_code == 2 and res.output.startswith(f"error: {option}"), res.output
+        assert not target.exists()
+
+
+def test_a_platform_file_may_give_its_stroke_about_home(tmp_path):
+    import tomllib
+
+    import stewart as st
+    from stewart.platform.toml_file import platform_from_dict, save_platform
+
+    data = platform_to_dict(circular(*MW_ARGS))
+    data["stroke_about_home"] = 0.5
+    plat = platform_from_dict(data, "p.toml")
+    L0 = st.leg_lengths(plat, np.zeros(6))[0]
+    assert plat.stroke == pytest.approx((L0 - 0.5, L0 + 0.5), abs=1e-12)
+    save_platform(plat, tmp_path / "back.toml")  # written back as the [L_min, L_max] it gives
+    back = tomllib.loads((tmp_path / "back.toml").read_text())
+    assert "stroke_about_home" not in back and back["stroke"] == list(plat.stroke)
+    for change, words in (({"stroke": [2.0, 4.0]}, "unset when stroke is given"),
+                          ({"stroke_about_home": 4.0}, "below the home leg length"),
+                          ({"stroke_about_home": 0.0}, "greater than 0")):
+        with pytest.raises(ValidationError) as err:
+            platform_from_dict(data | change, "p.toml")
+        assert err.value.field == "stroke_about_home" and words in str(err.value)
+    uneven = data | {"base_points": (np.asarray(data["base_points"]) * [1.0, 1.0, 1.0]).tolist()}
+    uneven["base_points"][0][0] += 0.05  # leg 1 longer at home than the others
+    with pytest.raises(ValidationError) as err:
+        platform_from_dict(uneven, "p.toml")
+    assert err.value.field == "stroke_about_home" and "legs of one home length" in str(err.value)

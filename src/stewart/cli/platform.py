@@ -45,6 +45,18 @@ def new(
     stroke: tuple[float, float] | None = typer.Option(
         None, "--stroke", help="L_MIN L_MAX: leg-length limits in m (default: none)."
     ),
+    stroke_about_home: float | None = typer.Option(
+        None, "--stroke-about-home", help="TRAVEL: the stroke as the home leg length +- TRAVEL (m); not with --stroke."
+    ),
+    top_mass: float | None = typer.Option(
+        None, "--top-mass", help="Mass of the moving body (kg): top frame, cabin and payload (default: the steel disc's)."
+    ),
+    top_inertia: tuple[float, float, float] | None = typer.Option(
+        None,
+        "--top-inertia",
+        help="IXX IYY IZZ: its principal moments about its centre of mass, in the top frame (kg m^2); with --top-mass "
+        "(default: the disc's, scaled to --top-mass).",
+    ),
     name: str = typer.Option("circular", "--name", help="The platform's name (a safe name)."),
     density: float | None = typer.Option(
         None, "--density", help="Density of every body (kg/m^3) (default: the demo's steel, 76e3/9.81)."
@@ -62,12 +74,17 @@ def new(
     force: bool = typer.Option(False, "--force", help=FORCE_FILE_HELP),
 ) -> None:
     """Write a circular hexapod (the MathWorks construction) as a platform TOML file."""
+    from ..errors import ValidationError
     from ..io import OutputError, check_new_file
     from ..platform.presets import circular, circular_singular_error
-    from ..platform.toml_file import save_platform
+    from ..platform.toml_file import save_platform, with_stroke_about_home
 
     try:
         check_new_file(out, force, option="--out")  # a bad --out is refused before anything is computed
+        if stroke is not None and stroke_about_home is not None:
+            raise ValidationError("--stroke-about-home", stroke_about_home, f"not with --stroke {list(stroke)}: one of the two")
+        if top_inertia is not None and top_mass is None:
+            raise ValidationError("--top-inertia", list(top_inertia), "with --top-mass (the body's mass)")
         plat = circular(
             base_radius,
             top_radius,
@@ -85,6 +102,10 @@ def new(
             rod_radius=rod_radius,
             leg_fraction=leg_fraction,
         )
+        if top_mass is not None:
+            plat = _with_top(plat, top_mass, top_inertia)
+        if stroke_about_home is not None:
+            plat = with_stroke_about_home(plat, stroke_about_home, "--stroke-about-home")
         cond, limit = _home_condition(plat)
         if not cond < limit:  # a scenario's start is refused there: say so now, not at the first run
             raise circular_singular_error(
@@ -102,12 +123,32 @@ def new(
     except StewartError as err:
         fail(err)
     leg = plat.lower_leg
+    strokes = f", stroke {plat.stroke[0]:.6g}-{plat.stroke[1]:.6g} m" if plat.stroke else ""
     out_console().print(
-        f"wrote {out}: {plat.name}, home leg length {plat.home_leg_lengths[0]:.6g} m, plate {plat.top.mass:.6g} kg, "
-        f"leg bodies {leg.mass:.6g} + {plat.upper_leg.mass:.6g} kg",
+        f"wrote {out}: {plat.name}, home leg length {plat.home_leg_lengths[0]:.6g} m{strokes}, moving body "
+        f"{plat.top.mass:.6g} kg, leg bodies {leg.mass:.6g} + {plat.upper_leg.mass:.6g} kg",
         markup=False,
         highlight=False,
     )
+
+
+def _with_top(plat, mass: float, inertia):
+    """``plat`` with its moving body of ``mass`` [kg] and the principal ``inertia`` (3,) [kg m^2] about its
+    centre of mass (the frame's origin); without ``inertia``, the disc's scaled to the mass (the same shape)."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from ..errors import ValidationError
+    from ..platform import RigidBody
+
+    if not (np.isfinite(mass) and mass > 0):
+        raise ValidationError("--top-mass", mass, "a mass > 0 [kg]")
+    tensor = plat.top.inertia * (mass / plat.top.mass) if inertia is None else np.diag(np.asarray(inertia, float))
+    try:
+        return replace(plat, top=RigidBody(mass, tensor))
+    except ValidationError as err:
+        raise ValidationError("--top-inertia", None if inertia is None else list(inertia), err.allowed) from None
 
 
 def _home_condition(plat) -> tuple[float, float]:

@@ -14,7 +14,7 @@ Example file::
     home_height = 2.0
     force_limit = 5e5
     gravity = 9.81
-    stroke = [2.5, 4.0]            # optional
+    stroke = [2.5, 4.0]            # optional; or stroke_about_home = 0.75: the home leg length +- 0.75 m
     base_points = [[3.0, 0.0, 0.0], ...]   # six rows
     top_points = [[1.0, 0.0, 0.0], ...]    # six rows, platform frame, origin at its centre of mass
 
@@ -44,6 +44,7 @@ from difflib import get_close_matches
 from pathlib import Path
 from typing import Annotated, Any, get_args
 
+import numpy as np
 import tomli_w
 from pydantic import BaseModel, ConfigDict, Field
 from pydantic import ValidationError as PydanticValidationError
@@ -60,6 +61,7 @@ __all__ = [
     "platform_from_dict",
     "platform_from_spec",
     "platform_to_dict",
+    "with_stroke_about_home",
     "raise_from_pydantic",
     "read_toml",
     "check_depth",
@@ -117,6 +119,10 @@ class PlatformSchema(_Strict):
     gravity: float = Field(GRAVITY, description="Magnitude of gravity, along -z [m/s^2], >= 0.")
     stroke: Annotated[list[float], Field(min_length=2, max_length=2)] | None = Field(
         None, description="Leg-length limits [L_min, L_max] [m], 0 < L_min < L_max, holding the home leg lengths; unset: none."
+    )
+    stroke_about_home: float | None = Field(
+        None, gt=0, description="Or the stroke as the home leg length +- this travel [m] (every leg of one home length; "
+        "not with stroke); the file stewart writes back holds the [L_min, L_max] it gives."
     )
     base_points: Points = Field(description="Base joint centres b_i in the world frame [m], one row [x, y, z] per leg.")
     top_points: Points = Field(
@@ -199,7 +205,7 @@ def platform_from_dict(data: dict[str, Any], source: str | None = None) -> Platf
     except PydanticValidationError as err:
         raise_from_pydantic(err, PlatformSchema, source)
     try:
-        return Platform(
+        plat = Platform(
             base_points=spec.base_points,
             top_points=spec.top_points,
             home_height=spec.home_height,
@@ -211,8 +217,39 @@ def platform_from_dict(data: dict[str, Any], source: str | None = None) -> Platf
             gravity=spec.gravity,
             name=spec.name,
         )
+        if spec.stroke_about_home is not None:
+            if spec.stroke is not None:
+                raise ValidationError("stroke_about_home", spec.stroke_about_home,
+                                      f"unset when stroke is given ({spec.stroke}): one of the two")
+            plat = with_stroke_about_home(plat, spec.stroke_about_home)
+        return plat
     except ValidationError as err:
         raise ValidationError(err.field, err.value, err.allowed, source) from None
+
+
+#: Home leg lengths that agree to this (relative) are one length, for a stroke about home.
+SAME_LENGTH_RTOL = 1e-9
+
+
+def with_stroke_about_home(platform: Platform, travel: float, field: str = "stroke_about_home") -> Platform:
+    """``platform`` with the stroke ``(L0 - travel, L0 + travel)`` [m] about its home leg length L0.
+
+    Raises
+    ------
+    ValidationError
+        ``travel`` not a positive finite length below L0, or the legs not of one home length (each
+        would need its own stroke; give ``[L_min, L_max]``).
+    """
+    from dataclasses import replace
+
+    L0 = platform.home_leg_lengths
+    if not (np.isfinite(travel) and 0 < travel < L0.min()):
+        raise ValidationError(field, travel, f"a travel [m] > 0 and below the home leg length {L0.min():.6g} m")
+    if np.ptp(L0) > SAME_LENGTH_RTOL * L0.max():
+        raise ValidationError(field, travel, "a stroke about home for legs of one home length; these are "
+                              f"{', '.join(f'{x:.6g}' for x in L0)} m: give stroke = [L_min, L_max]")
+    mid = float(L0.mean())
+    return replace(platform, stroke=(mid - travel, mid + travel))
 
 
 def platform_to_dict(platform: Platform) -> dict[str, Any]:
