@@ -110,7 +110,7 @@ def test_the_problem_is_grouped_by_role(paper):
     assert Sensor._fields == ("noise", "SRC", "legs_mode")
     assert Actuators._fields == ("TAU_LO", "TAU_HI", "lag", "rate_limit")
     assert Disturbances._fields == ("d_start", "d_stop", "d_force", "edges")
-    assert Stops._fields == ("singular_cond", "L_min", "L_max", "stop_error")
+    assert Stops._fields == ("singular_cond", "L_min", "L_max", "stop_error", "Ldot_max")
 
 
 def test_a_bound_kernel_calls_the_overload_the_dispatcher_picks_for_the_same_types():

@@ -266,9 +266,10 @@ def test_the_sensor_lays_out_its_noise_and_stale_samples_per_row():
     assert noisy.legs_mode and not quiet.legs_mode
 
 
-def test_the_stops_take_the_stroke_or_none():
-    assert tuple(Stops(singular_cond=1e4, stop_error=0.5).for_loop((2.0, 4.0))) == (1e4, 2.0, 4.0, 0.5)
-    assert tuple(Stops().for_loop(None)) == (1e6, -np.inf, np.inf, np.inf)
+def test_the_stops_take_the_stroke_and_the_speed_limit_or_none():
+    assert tuple(Stops(singular_cond=1e4, stop_error=0.5).for_loop((2.0, 4.0))) == (1e4, 2.0, 4.0, 0.5, np.inf)
+    assert tuple(Stops().for_loop(None)) == (1e6, -np.inf, np.inf, np.inf, np.inf)
+    assert tuple(Stops().for_loop(None, 0.4)) == (1e6, -np.inf, np.inf, np.inf, 0.4)
 
 
 def test_parts_are_values_equal_field_by_field(sc):

@@ -14,7 +14,8 @@ The arguments are the named structures of :mod:`stewart._jit.loop_types`.
 Status codes (:data:`stewart._jit.sampling.STATUS_NAMES`): 0 completed, 1 singular (cond_F(J)
 above the threshold at a sample), 2 diverged (a non-finite state or force, or a rate above
 RUNAWAY_RATE), 3 stopped (max |q - q_d| above ``stop_error``), 4 fk_failed (legs-mode sensing:
-forward kinematics did not converge), 5 stroke_limit (a leg reached an end of its stroke).
+forward kinematics did not converge), 5 stroke_limit (a leg reached an end of its stroke), 6 speed_limit
+(a leg moved faster than its speed limit).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from .sampling import (
     STATUS_FK_FAILED,
     STATUS_NAMES,
     STATUS_SINGULAR,
+    STATUS_SPEED,
     STATUS_STOPPED,
     STATUS_STROKE,
     actuator_forces,
@@ -41,7 +43,8 @@ from .sampling import (
 
 __all__ = ["advance_interval", "advance_period", "run_rk4", "run_rk4_chunked", "run_rk4_periods", "CHUNK_RK4_STEPS",
            "disturbance_at", "RUNAWAY_RATE", "STATUS_NAMES", "STATUS_RUNNING", "STATUS_COMPLETED", "STATUS_SINGULAR",
-           "STATUS_DIVERGED", "STATUS_STOPPED", "STATUS_FK_FAILED", "STATUS_STROKE", "work_arrays", "stage_scratch"]
+           "STATUS_DIVERGED", "STATUS_STOPPED", "STATUS_FK_FAILED", "STATUS_STROKE", "STATUS_SPEED", "work_arrays",
+           "stage_scratch"]
 
 
 @njit(cache=True)
@@ -209,7 +212,7 @@ def run_rk4_periods(k_begin, k_end, law, model_plant, problem, rec, st):
     """
     work = work_arrays()
     scratch = np.empty((3, 6))
-    L = np.empty(6)
+    L = np.empty(12)
     n_steps = problem.n_steps
     for k in range(k_begin, min(k_end, n_steps + 1)):
         status = sample_step(k, law, problem, rec, st, scratch)
@@ -222,7 +225,8 @@ def run_rk4_periods(k_begin, k_end, law, model_plant, problem, rec, st):
             return STATUS_DIVERGED, k + 1
         status = check_state(k, st.x, model_plant, problem.stops, problem.control_period, law.state, rec, L)
         if status != STATUS_COMPLETED:
-            return status, k + (2 if status == STATUS_STROKE else 1)  # a stroke's row k + 1 is recorded
+            # a stroke's or a speed limit's row k + 1 is recorded
+            return status, k + (2 if status == STATUS_STROKE or status == STATUS_SPEED else 1)
     if k_end <= n_steps:
         return STATUS_RUNNING, k_end
     return STATUS_COMPLETED, n_steps + 1

@@ -36,8 +36,9 @@ Actuators = namedtuple("Actuators", ["TAU_LO", "TAU_HI", "lag", "rate_limit"])
 Disturbances = namedtuple("Disturbances", ["d_start", "d_stop", "d_force", "edges"])
 
 #: When a run stops: ``singular_cond`` (on cond_F(J)), ``L_min``, ``L_max`` [m] (the stroke;
-#: -inf, inf: none), ``stop_error`` [m or rad] (on max |q - q_d|; inf: off).
-Stops = namedtuple("Stops", ["singular_cond", "L_min", "L_max", "stop_error"])
+#: -inf, inf: none), ``stop_error`` [m or rad] (on max |q - q_d|; inf: off), ``Ldot_max`` [m/s]
+#: (the legs' speed limit on |J q'|; inf: none).
+Stops = namedtuple("Stops", ["singular_cond", "L_min", "L_max", "stop_error", "Ldot_max"])
 
 #: The run, fixed before it starts: ``control_period`` [s], ``n_steps`` (control periods),
 #: ``substeps`` (RK4 steps a period), ``REF`` (rows, 5, 6) the reference rows of each sample

@@ -24,12 +24,16 @@ from .packed_kinematics import _workspace
 from .packed_kinematics import pose_geometry as _pose_geometry
 
 __all__ = ["legs_along", "STATUS_COMPLETED", "STATUS_SINGULAR", "STATUS_DIVERGED", "STATUS_STOPPED", "STATUS_FK_FAILED",
-           "STATUS_STROKE", "RUNAWAY_RATE", "STATUS_NAMES", "sample_step", "runaway", "leg_lengths_into", "fk_newton",
+           "STATUS_STROKE", "STATUS_SPEED", "RECORDS_STOP_ROW", "RUNAWAY_RATE", "STATUS_NAMES", "sample_step", "runaway",
+           "leg_lengths_into", "legs_into", "fk_newton",
            "actuator_output", "actuator_forces", "actuators_carry_over", "has_actuator_dynamics", "sense",
            "sense_into", "apply_command", "check_state"]
 
-STATUS_COMPLETED, STATUS_SINGULAR, STATUS_DIVERGED, STATUS_STOPPED, STATUS_FK_FAILED, STATUS_STROKE = range(6)
-STATUS_NAMES = {0: "completed", 1: "singular", 2: "diverged", 3: "stopped", 4: "fk_failed", 5: "stroke_limit"}
+STATUS_COMPLETED, STATUS_SINGULAR, STATUS_DIVERGED, STATUS_STOPPED, STATUS_FK_FAILED, STATUS_STROKE, STATUS_SPEED = range(7)
+STATUS_NAMES = {0: "completed", 1: "singular", 2: "diverged", 3: "stopped", 4: "fk_failed", 5: "stroke_limit",
+                6: "speed_limit"}
+#: The stops whose offending state is recorded as one more row (a leg out of its stroke, or too fast).
+RECORDS_STOP_ROW = (STATUS_STROKE, STATUS_SPEED)
 
 #: Rates above this [m/s, rad/s] mean the integration has run away (no platform moves at 1 km/s):
 #: the state after such an interval is not recorded and the run ends as diverged.
@@ -55,6 +59,19 @@ def leg_lengths_into(model, q, L):
     """Leg lengths at pose q into L (6,) [m]."""
     R, E, Iw, S, a, u, _L, trig, c1, h, G, rhs, J, M, C, Y = _workspace()
     _pose_geometry(model, q, R, E, trig, a, L, u, J)
+
+
+@njit(cache=True)
+def legs_into(model, x, L):
+    """Leg lengths [m] and rates ``J(q) q'`` [m/s] at the state x (12,) into L[:6] and L[6:12]."""
+    R, E, Iw, S, a, u, lengths, trig, c1, h, G, rhs, J, M, C, Y = _workspace()
+    _pose_geometry(model, x[:6], R, E, trig, a, lengths, u, J)
+    for i in range(6):
+        L[i] = lengths[i]
+        acc = 0.0
+        for j in range(6):
+            acc += J[i, j] * x[6 + j]
+        L[6 + i] = acc
 
 
 @njit(cache=True)
@@ -269,7 +286,7 @@ def apply_command(k, tau, cond, problem, st, rec):
     into the actuators' input ``st.u`` (the limit with the faults folded in), record the force
     they deliver, and decide the status from ``cond`` and the stops."""
     TAU_LO, TAU_HI, lag, rate_limit = problem.actuators
-    singular_cond, _L_min, _L_max, stop_error = problem.stops
+    singular_cond, _L_min, _L_max, stop_error, _Ldot_max = problem.stops
     REF, x, u, F = problem.REF, st.x, st.u, st.F
     TAU_CMD, TAU = rec.TAU_CMD, rec.TAU
     dynamics = lag > 0.0 or np.isfinite(rate_limit)
@@ -302,24 +319,30 @@ def apply_command(k, tau, cond, problem, st, rec):
 @njit(cache=True, inline="always")
 def check_state(k, x, model_plant, stops, control_period, state, rec, L):
     """The one check after an interval [t_k, t_k+1], for every loop and plant: STATUS_COMPLETED,
-    STATUS_DIVERGED (the state x (12,) ran away; it is not recorded) or STATUS_STROKE (a leg
-    outside the :class:`~stewart._jit.loop_types.Stops`' [L_min, L_max]: that state is recorded
-    as row k + 1 of ``rec``, with no force and phi_hat ``state`` (3,)). L (6,) is scratch."""
+    STATUS_DIVERGED (the state x (12,) ran away; it is not recorded), STATUS_STROKE (a leg
+    outside the :class:`~stewart._jit.loop_types.Stops`' [L_min, L_max]) or STATUS_SPEED (a leg
+    faster than its ``Ldot_max``): those two states are recorded as row k + 1 of ``rec``, with no
+    force and phi_hat ``state`` (3,). L (12,) is scratch."""
     if runaway(x):
         return STATUS_DIVERGED
-    _singular_cond, L_min, L_max, _stop_error = stops
-    if np.isfinite(L_min) or np.isfinite(L_max):
-        leg_lengths_into(model_plant, x, L)
+    _singular_cond, L_min, L_max, _stop_error, Ldot_max = stops
+    if np.isfinite(L_min) or np.isfinite(L_max) or np.isfinite(Ldot_max):
+        legs_into(model_plant, x, L)
         for i in range(6):
             if L[i] < L_min or L[i] > L_max:
                 _record_stroke_violation(k + 1, control_period, x, state, rec)
                 return STATUS_STROKE
+        for i in range(6):
+            if abs(L[6 + i]) > Ldot_max:
+                _record_stroke_violation(k + 1, control_period, x, state, rec)
+                return STATUS_SPEED
     return STATUS_COMPLETED
 
 
 @njit(cache=True)
 def _record_stroke_violation(k, control_period, x, state, rec):
-    """Record the state that left the stroke as row k (no force), before the run stops."""
+    """Record the state that left the stroke (or broke the speed limit) as row k (no force), before the
+    run stops."""
     T, Q, QDOT, TAU_CMD, TAU, PHI, COND = rec
     T[k] = k * control_period
     for j in range(6):

@@ -180,6 +180,11 @@ def loop_assumptions(scenario: Scenario, tracking: bool = False) -> list[Uncover
         out.append(Uncovered("actuator.rate_limit", sc.rate_limit,
                              f"actuator.rate_limit = {sc.rate_limit:g} N/s: the delivered force's rate is limited, and "
                              "the proofs assume an ideal actuator"))
+    if sc.leg_speed_limit is not None:
+        out.append(Uncovered("actuator.leg_speed_limit", sc.leg_speed_limit,
+                             f"the legs' speed limit {sc.leg_speed_limit:g} m/s stops a run whose legs move faster, and "
+                             "the chain does not prove the legs' speeds under it: remove it to certify the loop "
+                             "without it (a run then shows its legs' speeds)"))
     if sc.engine != "analytic":
         out.append(Uncovered("plant.engine", sc.engine,
                              f"plant.engine = {sc.engine!r}: the proofs are about the analytic plant "

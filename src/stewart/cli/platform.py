@@ -48,6 +48,9 @@ def new(
     stroke_about_home: float | None = typer.Option(
         None, "--stroke-about-home", help="TRAVEL: the stroke as the home leg length +- TRAVEL (m); not with --stroke."
     ),
+    leg_speed_limit: float | None = typer.Option(
+        None, "--leg-speed-limit", help="The actuators' speed limit |L'_i| (m/s): a run whose legs move faster stops."
+    ),
     top_mass: float | None = typer.Option(
         None, "--top-mass", help="Mass of the moving body (kg): top frame, cabin and payload (default: the steel disc's)."
     ),
@@ -104,6 +107,8 @@ def new(
         )
         if top_mass is not None:
             plat = _with_top(plat, top_mass, top_inertia)
+        if leg_speed_limit is not None:
+            plat = _with_speed_limit(plat, leg_speed_limit)
         if stroke_about_home is not None:
             plat = with_stroke_about_home(plat, stroke_about_home, "--stroke-about-home")
         cond, limit = _home_condition(plat)
@@ -149,6 +154,18 @@ def _with_top(plat, mass: float, inertia):
         return replace(plat, top=RigidBody(mass, tensor))
     except ValidationError as err:
         raise ValidationError("--top-inertia", None if inertia is None else list(inertia), err.allowed) from None
+
+
+def _with_speed_limit(plat, limit: float):
+    """``plat`` with the legs' speed limit ``limit`` [m/s], named as the option."""
+    from dataclasses import replace
+
+    from ..errors import ValidationError
+
+    try:
+        return replace(plat, leg_speed_limit=limit)
+    except ValidationError as err:
+        raise ValidationError("--leg-speed-limit", limit, err.allowed) from None
 
 
 def _home_condition(plat) -> tuple[float, float]:

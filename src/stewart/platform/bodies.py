@@ -185,6 +185,9 @@ class Platform:
         Magnitude of gravity along ``-z``.
     name : str
         A label for reports and file names: a safe name (see :mod:`stewart._internal.names`).
+    leg_speed_limit : float or None [m/s]
+        Optional actuator speed limit ``|L'_i| <= leg_speed_limit``: a run whose legs move faster
+        stops (status ``speed_limit``), as one that leaves the stroke does.
     """
 
     base_points: np.ndarray
@@ -197,6 +200,7 @@ class Platform:
     stroke: tuple[float, float] | None = None
     gravity: float = GRAVITY
     name: str = "custom"
+    leg_speed_limit: float | None = None
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
@@ -222,6 +226,8 @@ class Platform:
             if np.any(lengths < stroke[0]) or np.any(lengths > stroke[1]):
                 raise ValidationError("stroke", stroke, f"limits containing the home leg lengths {lengths.tolist()}")
             set_("stroke", stroke)
+        if self.leg_speed_limit is not None:
+            set_("leg_speed_limit", _finite_scalar("leg_speed_limit", self.leg_speed_limit, positive=True))
         jac = self.home_jacobian
         sv = np.linalg.svd(jac, compute_uv=False)
         if sv[-1] <= sv[0] / HOME_COND_LIMIT:

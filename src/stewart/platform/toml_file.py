@@ -124,6 +124,10 @@ class PlatformSchema(_Strict):
         None, gt=0, description="Or the stroke as the home leg length +- this travel [m] (every leg of one home length; "
         "not with stroke); the file stewart writes back holds the [L_min, L_max] it gives."
     )
+    leg_speed_limit: float | None = Field(
+        None, gt=0, description="Actuator speed limit |L'_i| [m/s], > 0: a run whose legs move faster stops "
+        "(status speed_limit); unset: none."
+    )
     base_points: Points = Field(description="Base joint centres b_i in the world frame [m], one row [x, y, z] per leg.")
     top_points: Points = Field(
         description="Top joint centres r_i in the platform frame (origin at its centre of "
@@ -216,6 +220,7 @@ def platform_from_dict(data: dict[str, Any], source: str | None = None) -> Platf
             stroke=tuple(spec.stroke) if spec.stroke else None,
             gravity=spec.gravity,
             name=spec.name,
+            leg_speed_limit=spec.leg_speed_limit,
         )
         if spec.stroke_about_home is not None:
             if spec.stroke is not None:
@@ -274,6 +279,8 @@ def platform_to_dict(platform: Platform) -> dict[str, Any]:
     }
     if platform.stroke is not None:
         out["stroke"] = list(platform.stroke)
+    if platform.leg_speed_limit is not None:
+        out["leg_speed_limit"] = platform.leg_speed_limit
     return out
 
 

@@ -24,7 +24,15 @@ import numpy as np
 
 from .._jit.bound import Bound
 from .._jit.closed_loop import STATUS_COMPLETED, STATUS_DIVERGED
-from .._jit.sampling import STATUS_FK_FAILED, STATUS_NAMES, STATUS_STROKE, apply_command, check_state, sample_step, sense_into
+from .._jit.sampling import (
+    RECORDS_STOP_ROW,
+    STATUS_FK_FAILED,
+    STATUS_NAMES,
+    apply_command,
+    check_state,
+    sample_step,
+    sense_into,
+)
 
 __all__ = ["run_loop", "LawSampler", "PythonSampler", "is_python_controller", "STATUS_CONTROLLER_ERROR",
            "check_forces"]
@@ -157,7 +165,7 @@ def _shown(out, limit: int = 200) -> str:
 def run_loop(sampler, plant, model_plant, problem, rec, st) -> tuple[int, int]:
     """Run the loop from the loop state ``st`` (:class:`stewart._jit.loop_types.LoopState`);
     fill ``rec``. Returns (status code, rows)."""
-    L = np.empty(6)
+    L = np.empty(12)
     check = Bound(check_state)
     for k in range(problem.n_steps + 1):
         status = sampler.sample(k, problem, rec, st)
@@ -169,5 +177,5 @@ def run_loop(sampler, plant, model_plant, problem, rec, st) -> tuple[int, int]:
             return plant.finish(STATUS_DIVERGED, k + 1)
         status = check(k, st.x, model_plant, problem.stops, problem.control_period, sampler.phi_state, rec, L)
         if status != STATUS_COMPLETED:
-            return plant.finish(status, k + (2 if status == STATUS_STROKE else 1))  # a stroke's row k + 1 is recorded
+            return plant.finish(status, k + (2 if status in RECORDS_STOP_ROW else 1))  # its offending row k + 1 is recorded
     return plant.finish(STATUS_COMPLETED, problem.n_steps + 1)

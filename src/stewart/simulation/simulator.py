@@ -19,6 +19,9 @@ A run ends with a status:
   the scenario sets ``[simulation] stop_error``);
 * ``fk_failed``: leg-length sensing, whose forward kinematics did not converge;
 * ``stroke_limit``: a leg reached an end of its stroke (its end-stop); that state is the last row;
+* ``speed_limit``: a leg moved faster than the legs' speed limit (``[actuator] leg_speed_limit`` or
+  the platform's ``leg_speed_limit``), checked with the stroke after each interval; that state is the
+  last row;
 * ``controller_error``: a Python controller's ``step`` raised, or returned something other than six
   real numbers (the message names the period, t and what it gave).
 
@@ -70,7 +73,7 @@ class SimResult:
     Attributes
     ----------
     status : str
-        "completed", "singular", "diverged", "stopped", "fk_failed", "stroke_limit" or
+        "completed", "singular", "diverged", "stopped", "fk_failed", "stroke_limit", "speed_limit" or
         "controller_error".
     controller : str
     t : ndarray, shape (rows,) [s]
@@ -339,7 +342,7 @@ def simulate(scenario: Scenario, controller: str | Any, driver: str = "auto") ->
         scenario.sensor.for_loop(rows, scenario.control_period),
         scenario.actuators.for_loop(rows, scenario.control_period),
         Disturbances(*_disturbance_arrays(scenario)),
-        scenario.stops.for_loop(scenario.stroke),
+        scenario.stops.for_loop(scenario.stroke, scenario.leg_speed_limit),
     )
     st = LoopState(x0.copy(), x0[:6].copy(), np.zeros(6), np.zeros(6))
     model_ctrl, model_plant = pack(scenario.model), pack(scenario.plant)
@@ -366,8 +369,9 @@ def simulate(scenario: Scenario, controller: str | Any, driver: str = "auto") ->
         "stopped": f"stopped at t = {T[used - 1]:.6g} s: max |q - q_d| > stop_error = {scenario.stop_error:g}",
         "fk_failed": f"stopped at t = {T[used - 1]:.6g} s: forward kinematics of the measured leg lengths did not converge",
         "stroke_limit": "",
+        "speed_limit": "",
         "controller_error": getattr(sampler, "failure", ""),
-    }[status] or _stroke_message(scenario, rec.Q[used - 1], T[used - 1])
+    }[status] or _legs_message(status, scenario, rec.Q[used - 1], rec.QDOT[used - 1], T[used - 1])
     name = str(getattr(ctrl, "name", type(ctrl).__name__))
     cut = lambda A: A[:used].copy()  # noqa: E731
     return SimResult(
@@ -410,9 +414,15 @@ def _divergence_cause(rec, used: int, stats: dict) -> str:
     )
 
 
-def _stroke_message(scenario: Scenario, q: np.ndarray, t: float) -> str:
-    from ..kinematics import leg_lengths
+def _legs_message(status: str, scenario: Scenario, q: np.ndarray, qdot: np.ndarray, t: float) -> str:
+    """Which legs stopped the run at its last row (state q, qdot at t [s]): out of the stroke, or too fast."""
+    from ..kinematics import jacobian, leg_lengths
 
+    if status == "speed_limit":
+        rates = jacobian(scenario.plant, q) @ qdot
+        v = scenario.leg_speed_limit
+        legs = [f"leg {i + 1} at {rates[i]:+.4g} m/s" for i in range(6) if abs(rates[i]) > v]
+        return f"stopped at t = {t:.6g} s: {', '.join(legs)} over the legs' speed limit {v:g} m/s"
     L = leg_lengths(scenario.plant, q)
     lo, hi = scenario.stroke or (-np.inf, np.inf)  # a stroke_limit status implies a stroke
     legs = [f"leg {i + 1} at {L[i]:.4f} m" for i in range(6) if L[i] < lo or L[i] > hi]

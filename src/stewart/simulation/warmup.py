@@ -39,7 +39,7 @@ def _one_period(model):
                       Sensor(np.zeros((rows, 12)), np.zeros(rows, dtype=np.int64), False),
                       Actuators(np.full((rows, 6), -1.0), np.full((rows, 6), 1.0), 0.0, np.inf),
                       Disturbances(np.zeros(0), np.zeros(0), np.zeros((0, 6)), np.zeros(0)),
-                      Stops(1e6, -np.inf, np.inf, np.inf))
+                      Stops(1e6, -np.inf, np.inf, np.inf, np.inf))
     st = LoopState(np.zeros(12), np.zeros(6), np.zeros(6), np.zeros(6))
     return Law(KIND_BOUNDED, params, state, model), problem, rec, st
 

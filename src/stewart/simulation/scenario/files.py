@@ -129,6 +129,10 @@ class _Actuator(_Strict):
     stroke: Annotated[list[float], Field(min_length=2, max_length=2)] | None = Field(
         None, description="Leg-length end-stops [L_min, L_max] [m]; unset: the platform's stroke, if any."
     )
+    leg_speed_limit: float | None = Field(
+        None, gt=0, le=MAX_MAGNITUDE, description="Legs' speed limit |L'_i| [m/s]: faster stops the run (status "
+        "speed_limit); unset: the platform's, if any."
+    )
 
 
 class _Simulation(_Strict):

@@ -122,7 +122,8 @@ def scenario_from_dict(
     stroke_given = None if act.stroke is None else (act.stroke[0], act.stroke[1])
     actuators = _built(
         partial(
-            Actuators, f.task.force_limit or model.force_limit, act.bandwidth, act.rate_limit or np.inf, stroke_given, faults
+            Actuators, f.task.force_limit or model.force_limit, act.bandwidth, act.rate_limit or np.inf, stroke_given, faults,
+            act.leg_speed_limit,
         ),
         source,
     )

@@ -261,6 +261,8 @@ class Actuators(_Value):
         The legs' end-stops [L_min, L_max]; None: the plant's stroke.
     faults : tuple of ActuatorFault
         Legs stuck or capped, each within the limit.
+    speed_limit : float [m/s] or None
+        The legs' speed limit |L'_i|; None: the plant's, if any.
     """
 
     force_limit: float
@@ -268,6 +270,7 @@ class Actuators(_Value):
     rate_limit: float = np.inf
     stroke_limits: tuple[float, float] | None = None
     faults: tuple[ActuatorFault, ...] = ()
+    speed_limit: float | None = None
 
     def __post_init__(self):
         set_ = _setter(self)
@@ -280,6 +283,9 @@ class Actuators(_Value):
         set_("rate_limit", rate if rate == np.inf else at_most("actuator.rate_limit", rate, "; inf: none"))
         if self.stroke_limits is not None:
             set_("stroke_limits", check_stroke(self.stroke_limits))
+        if self.speed_limit is not None:
+            set_("speed_limit", at_most("actuator.leg_speed_limit", number("actuator.leg_speed_limit",
+                                                                            self.speed_limit, low=0.0)))
         if not (isinstance(self.faults, (tuple, list)) and all(isinstance(f, ActuatorFault) for f in self.faults)):
             raise ValidationError("actuator_fault", self.faults, "a tuple of ActuatorFault")
         for i, f in enumerate(self.faults):
@@ -400,10 +406,11 @@ class Stops(_Value):
         set_("singular_cond", number("simulation.singular_cond", self.singular_cond, low=1.0))
         set_("stop_error", number("simulation.stop_error", self.stop_error, low=0.0, finite=False))
 
-    def for_loop(self, stroke: tuple[float, float] | None):
+    def for_loop(self, stroke: tuple[float, float] | None, speed_limit: float | None = None):
         """The loop's :class:`stewart._jit.loop_types.Stops`, with the legs' end-stops ``stroke`` [m]
-        (None: none)."""
+        and speed limit ``speed_limit`` [m/s] (None: none)."""
         from ..._jit.loop_types import Stops as LoopStops
 
         L_min, L_max = stroke or (-np.inf, np.inf)
-        return LoopStops(float(self.singular_cond), float(L_min), float(L_max), float(self.stop_error))
+        Ldot_max = np.inf if speed_limit is None else float(speed_limit)
+        return LoopStops(float(self.singular_cond), float(L_min), float(L_max), float(self.stop_error), Ldot_max)

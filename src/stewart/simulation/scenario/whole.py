@@ -229,6 +229,12 @@ class Scenario:
         """The legs' end-stops [m]: ``[actuator] stroke``, else the plant's stroke, else None."""
         return self.actuators.stroke_limits if self.actuators.stroke_limits is not None else self.plant.stroke
 
+    @property
+    def leg_speed_limit(self) -> float | None:
+        """The legs' speed limit [m/s]: ``[actuator] leg_speed_limit``, else the plant's, else None."""
+        own = self.actuators.speed_limit
+        return own if own is not None else self.plant.leg_speed_limit
+
     def require_set_point(self, what: str) -> None:
         """Refuse a tracking scenario where ``what`` needs a set point (the theory of Theorem 1 and
         the certified envelope is regulation to a fixed q_d)."""
