@@ -28,6 +28,7 @@ from . import (
     reproduce,
     run,
     sweep,
+    tune,
     workspace,
 )
 
@@ -64,6 +65,7 @@ app.command()(run.run)
 app.command()(check.check)
 app.command()(certify.certify)
 app.command()(design.design)
+app.command()(tune.tune)
 app.command()(reproduce.reproduce)
 app.command()(workspace.workspace)
 app.command()(sweep.sweep)

@@ -147,15 +147,19 @@ def write_design_json(summary: dict, path: Path) -> None:
 
 def designed_toml(scenario: dict, source: Path, controller: str, gain_params: dict, name: str | None = None) -> dict:
     """A copy of the scenario mapping ``scenario`` (read from the file ``source``, overrides
-    applied), with ``controller``'s gains replaced by ``gain_params`` (and a relative
-    ``plant.file`` made absolute, so the new file can live anywhere)."""
+    applied), with ``controller``'s gains replaced by ``gain_params`` (keys set to None are
+    removed), and a relative ``plant.file`` or reference table ``task.reference.file`` made
+    absolute, so the new file can live anywhere."""
     data = copy.deepcopy(scenario)
     for table in data.get("controller", []):
         if table.get("name") == controller:
             table.update(gain_params)
-    plant = data.get("plant", {})
-    if isinstance(plant.get("file"), str) and not Path(plant["file"]).is_absolute():
-        plant["file"] = str((Path(source).resolve().parent / plant["file"]).resolve())
+            for key in [k for k, v in table.items() if v is None]:
+                del table[key]
+    reference = data.get("task", {}).get("reference", {})
+    for holder in (data.get("plant", {}), reference if isinstance(reference, dict) else {}):
+        if isinstance(holder.get("file"), str) and not Path(holder["file"]).is_absolute():
+            holder["file"] = str((Path(source).resolve().parent / holder["file"]).resolve())
     if name is not None:
         data["name"] = name
     return data
