@@ -621,3 +621,38 @@ def test_check_takes_a_reference_and_says_theorem1_is_not_evaluated(tmp_path):
         gains = build_controller(sc.controller(name)).bound_gains(sc.model)
         plain = force_bound_along(sc.model, q_d, gains)  # the feedback law's own bound at the reference's samples
         assert c["bounds"]["path_rowwise_max"] > float(np.max(plain.rowwise))
+
+
+def test_V0_bound_holds_for_a_start_in_motion(scenario):
+    """A start that moves, q'(0) != 0: (24) at t = 0 with e' = q'(0) - q_d'(0) is at most the bound, and the bound
+    takes q'(0) in (it differs from the bound from rest)."""
+    gains = build_controller(scenario.controller("AC")).bound_gains(scenario.model)
+    q_d, q_d1, _ = scenario.reference.evaluate(np.array([0.0]))
+    m_bar = float(np.linalg.eigvalsh(mass_matrix(scenario.plant, scenario.q0)).max()) * (1 + 1e-12)
+    start = reference_bounds(scenario.reference, 0, 0, 1)
+    for qdot0 in (q_d1[0], np.array([0.01, -0.02, 0.0, 0.01, 0.0, -0.01])):
+        V = lyapunov_24(scenario.plant, gains, scenario.q0[None], (qdot0 - q_d1[0])[None], q_d[0], gains.phi0[None],
+                        scenario.plant.phi)
+        bound = float(tracking_start_upper(gains, m_bar, scenario.q0, start, gains.phi0 - scenario.plant.phi,
+                                           qdot0).upper())
+        assert V[0] <= bound <= V[0] * 1.05, (qdot0, V[0], bound)  # m_bar ||e'||^2 / 2 for e'^T M e' / 2
+    rest = float(tracking_start_upper(gains, m_bar, scenario.q0, start, gains.phi0 - scenario.plant.phi).upper())
+    assert rest != bound
+
+
+def test_a_reference_start_at_its_own_rate_is_not_refused():
+    """Without q0 a tracking scenario starts on its reference, q'(0) = q_d'(0), which rounding makes 1e-17 for a
+    sine from its lowest point: the tracking chain takes it into V(0) rather than refuse it as a start in motion."""
+    import tomllib
+
+    from stewart.certify.envelope import loop_assumptions
+    from stewart.simulation import scenario_from_dict
+
+    root = Path(__file__).resolve().parents[1]
+    data = tomllib.loads((root / "scenarios" / "simulator.toml").read_text())
+    data["plant"]["file"] = str(root / "scenarios" / "platforms" / "simulator.toml")
+    data["task"].pop("q0")
+    sc = scenario_from_dict(data)
+    assert np.any(sc.qdot0 != 0) and np.max(np.abs(sc.qdot0)) < 1e-15
+    assert loop_assumptions(sc, tracking=True) == []
+    assert [u.field for u in loop_assumptions(sc)] == ["task.qdot0", "task.reference"]  # the set-point chain's refusal

@@ -190,7 +190,7 @@ def loop_assumptions(scenario: Scenario, tracking: bool = False) -> list[Uncover
                              f"plant.engine = {sc.engine!r}: the proofs are about the analytic plant "
                              "(stewart.dynamics); certify with engine = 'analytic', the other plant is checked by "
                              "simulation only"))
-    if np.any(sc.qdot0 != 0):
+    if np.any(sc.qdot0 != 0) and not (tracking and sc.tracking):  # along a reference V(0) takes e'(0) = q'(0) - q_d'(0)
         out.append(Uncovered("task.qdot0", np.asarray(sc.qdot0).tolist(),
                              f"task.qdot0 = {np.asarray(sc.qdot0).tolist()}: the chain bounds V(0) for a start at rest "
                              "(q'(0) = 0) only"))
@@ -483,6 +483,9 @@ class _Problem:
     #: The sensor's uniform noise amplitudes on q and q' (6,) each [m, rad], [m/s, rad/s]; zeros: exact.
     noise_q: np.ndarray = field(default_factory=lambda: np.zeros(6))
     noise_qdot: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    #: q'(0) [m/s, rad/s]: zeros for a set point (the chain covers a start at rest there); along a reference,
+    #: the start's e'(0) = q'(0) - q_d'(0) enters V(0)
+    qdot0: np.ndarray = field(default_factory=lambda: np.zeros(6))
 
     def end_plants(self) -> tuple:
         """The plants at the two ends of ``m_top_range`` (the lightest first), or ``(plant,)`` without one: a
@@ -544,7 +547,7 @@ def scenario_assumptions(scenario: Scenario, name: str, tracking: bool = False) 
     plant = min(ends, key=lambda p: p.top.mass)
     return _Problem(name, gains, scenario.q0, scenario.qd, phi_tilde0, windows, float(scenario.force_limit),
                     scenario.model, plant, scenario.stroke, float(scenario.control_period),
-                    float(scenario.duration), payload, *amplitudes), broken
+                    float(scenario.duration), payload, *amplitudes, np.asarray(scenario.qdot0, float)), broken
 
 
 def _chain(pb: _Problem, region, m_bar: float, m_low: float, xi: float, speeds, force_fn, legs_fn,

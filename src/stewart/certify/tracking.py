@@ -233,6 +233,11 @@ def path_windows(
     return sorted(done, key=lambda b: b.t0)
 
 
+def _start_rate_text(pb) -> str:
+    """How the start's e'(0) was taken, for the link's text."""
+    return "-q_d'(0)" if not np.any(pb.qdot0 != 0) else "q'(0) - q_d'(0)"
+
+
 def _abs_max(lower, upper) -> np.ndarray:
     """Floats ``>= max(|lower|, |upper|)`` entrywise (exact: a float's magnitude is a float)."""
     return np.maximum(np.abs(np.asarray(lower, float)), np.abs(np.asarray(upper, float)))
@@ -475,7 +480,7 @@ def _tracking_decay(pb, tube: TubeConstants, nums: dict, m_bar: float, xi: float
     g = pb.gains
     xi_eff = ball_upper(arb(float(xi)) + arb(float(c_M)) / (2 * arb(float(g.epsilon)))) if g.epsilon > 0 else 0.0
     rates = decay_rate(g, m_bar, xi_eff, tube.radius, nums["speed"])  # eps = 0: no rate, the link cannot close
-    V0x = ball_upper(tracking_start_upper(g, m_bar, pb.q0, start, np.zeros(3)))
+    V0x = ball_upper(tracking_start_upper(g, m_bar, pb.q0, start, np.zeros(3), pb.qdot0))
     phi_true = None if pb.m_top_range is not None else np.asarray(pb.plant.phi, float)
     # the reference's force acts at every time: the dissipation absorbs it (decay_level's `persistent`), so the
     # tube's D keeps the disturbance windows' growth only
@@ -564,10 +569,12 @@ def tracking_xi_chi(plant, gains: BoundedGains, lower, upper, error_radius, max_
         leaves.append(visit(*right))
 
 
-def tracking_start_upper(gains: BoundedGains, m_bar: float, q0, start: ReferenceBounds, phi_tilde0) -> arb:
-    """A ball whose upper end bounds V (24) at t = 0 along the reference, from rest [J].
+def tracking_start_upper(gains: BoundedGains, m_bar: float, q0, start: ReferenceBounds, phi_tilde0,
+                         qdot0=None) -> arb:
+    """A ball whose upper end bounds V (24) at t = 0 along the reference [J].
 
-    ``e(0) = q0 - q_d(0)`` and ``e'(0) = -q_d'(0)`` (``start`` bounds both, over the window [0, 0]). The potential
+    ``e(0) = q0 - q_d(0)`` and ``e'(0) = q'(0) - q_d'(0)`` (``start`` bounds q_d(0) and q_d'(0), over the window
+    [0, 0]; ``qdot0`` (6,) is q'(0), zeros by default: a start at rest, ``e'(0) = -q_d'(0)``). The potential
     and estimate terms are the set point's (:func:`~.decrease.lyapunov_start_upper`, even and increasing in each
     ``|e_i|``, at the largest ``|e_i(0)|``); the kinetic and cross terms are at most
     ``m_bar ||e'||^2 / 2 + eps m_bar ||e'|| ||Tanh(KP1 e)||`` (``||M(q0)|| <= m_bar``)."""
@@ -578,7 +585,13 @@ def tracking_start_upper(gains: BoundedGains, m_bar: float, q0, start: Reference
             for q, lo, hi in zip(q0, start.lower[0], start.upper[0])
         ]
     )
-    rate = _abs_max(start.lower[1], start.upper[1])
+    qdot0 = np.zeros(6) if qdot0 is None else np.asarray(qdot0, float)
+    rate = np.array(
+        [
+            max(ball_upper(abs(arb(float(v)) - arb(float(lo)))), ball_upper(abs(arb(float(v)) - arb(float(hi)))))
+            for v, lo, hi in zip(qdot0, start.lower[1], start.upper[1])
+        ]
+    )
     base = lyapunov_start_upper(gains, err, phi_tilde0)
     tanh = _norm_upper([ball_upper((arb(float(k)) * arb(float(x))).tanh()) for k, x in zip(gains.KP1, err)])
     speed = _norm_upper(rate)
@@ -684,7 +697,7 @@ def _tracking_chain(pb, gains, windows: list[PathWindow], w, start, speeds, forc
     f = max(ball_upper(arb(win.residual) + eps * arb(win.skew) * tanh2.sqrt()) for win in windows)
     nums["ref_residual"] = max(win.residual for win in windows)
     ref_speed = arb(float(f)) / arb(float(m_low)).sqrt()
-    V0 = tracking_start_upper(gains, m_bar, pb.q0, start, pb.phi_tilde0)
+    V0 = tracking_start_upper(gains, m_bar, pb.q0, start, pb.phi_tilde0, pb.qdot0)
     T = arb(float(pb.duration))
     growth = disturbance_growth([(a, b, s) for (a, b, _), s in zip(pb.windows, speeds)])
     V_bar = (V0.sqrt() + ref_speed * T / arb(2).sqrt() + growth) ** 2 * (1 + arb(LEVEL_MARGIN))
@@ -715,7 +728,7 @@ def _tracking_chain(pb, gains, windows: list[PathWindow], w, start, speeds, forc
         _link(
             "sublevel box inside R",
             _strict(inside),
-            f"V(0) <= {ball_upper(V0):.6g} J (e'(0) = -q_d'(0)); {how}, so V stays below "
+            f"V(0) <= {ball_upper(V0):.6g} J (e'(0) = {_start_rate_text(pb)}); {how}, so V stays below "
             f"{ball_upper(V_bar):.6g} J over [0, {pb.duration:g}] s; the tube |e_i| <= "
             f"{np.round(r, 6).tolist()}{measured} must lie strictly inside |e_i| < {np.round(w, 6).tolist()}",
         )

@@ -20,7 +20,8 @@ printed, and it is they that the checks judge.
   law's force at every operating point, ``sum_j |J^-T|_ij (|Y|_j phi_max + LP1_j + LP2_j + LD_j)``,
   stays at ``share`` of the limit; then ``KP1 = K_p / LP1``, ``KD = K_d / LD``. epsilon is kept if
   condition 1 (``eps^2 m_bar KP1_j / LP1_j <= 1``) holds with the new gains, else set to half its
-  largest value. TCAC's fractional term (alpha < 1) has no slope at 0 and is left out of the
+  largest value; a parameter the law does not adapt (``Gamma_c = 0``) starts at the plant's value
+  (``phi0``), which its estimate then keeps. TCAC's fractional term (alpha < 1) has no slope at 0 and is left out of the
   linearisation (said in the notes); its ``KP2`` is ``KP1``.
 
 The operating points are the set point q_d, or for a reference its poses at :data:`REFERENCE_POINTS`
@@ -143,6 +144,21 @@ def _heaviest(sc: Scenario):
     return sc.model.with_masses(m_top=max(float(rng[1]), sc.model.top.mass))
 
 
+def _fix_unadapted(params: dict, phi_plant: np.ndarray, notes: list) -> None:
+    """Start a parameter the law does not adapt (Gamma_c = 0) at the plant's value when the box holds it: its
+    estimate never moves, so any other start is a persistent gravity error (and the certificate refuses it)."""
+    gamma = np.asarray(params.get("Gamma", [0.0] * 3), dtype=float)
+    lo, hi = (np.asarray(params[k], dtype=float) for k in ("phi_min", "phi_max"))
+    phi0 = np.asarray(params.get("phi0") if params.get("phi0") is not None else lo, dtype=float).copy()
+    fix = (gamma == 0) & (phi0 != phi_plant) & (lo <= phi_plant) & (phi_plant <= hi)
+    if np.any(fix):
+        phi0[fix] = phi_plant[fix]
+        params["phi0"] = phi0.tolist()
+        notes.append(f"phi0 of the parameters not adapted ({', '.join(str(int(c) + 1) for c in np.flatnonzero(fix))}) "
+                     "set to the plant's masses: their estimate never moves, so another start is a persistent gravity "
+                     "error")
+
+
 def _check_inputs(sc: Scenario, controller: str, bandwidth: float, damping: float, share: float) -> ControllerSpec:
     spec = sc.controller(controller)
     if spec.type not in TUNABLE:
@@ -220,6 +236,7 @@ def tune(sc: Scenario, controller: str, bandwidth: float, damping: float = DEFAU
         if not eps <= eps_max:
             params["epsilon"] = 0.5 * eps_max
             notes.append(f"epsilon {eps:g} broke condition 1 with these gains: set to {0.5 * eps_max:.4g} 1/s")
+        _fix_unadapted(params, np.asarray(sc.plant.phi, float), notes)
         if spec.type == "ac":  # AC's own names for the position term
             params["LP"], params["KP"] = params.pop("LP1"), params.pop("KP1")
     if w * sc.control_period > SAMPLING_SHARE:
