@@ -123,13 +123,15 @@ def test_run_writes_units_and_metadata_and_prints_units(tmp_path):
     console = Console(record=True, width=200)
     summary = run_scenario(scenario, tmp_path / "out", RunOptions(fmt="parquet", controllers=("AC",)), console=console)
     printed = console.export_text()
-    for header in ("settled [s]", "rms e [m]", "rms e [rad]", "max|e| [m]", "max|e| [rad]", "peak|tau| [N]",
+    for header in ("settled [s]", "rms e [m]", "rms e [deg]", "max|e| [m]", "max|e| [deg]", "peak|tau| [N]",
                    "at limit [s]"):
         name, unit = header.split(" [")
         assert name in printed and f"[{unit}" in printed, printed  # a heading over its unit, two lines
     # the paper's maneuver: 0.6 m on Z, 1 rad on delta; 2 % of each
     words = " ".join(printed.split())  # the caption wraps at the console's width
-    assert "X, Y, Z: 0.012 m" in words and "beta, gamma, delta: 0.02 rad" in words
+    assert "X, Y, Z: 0.012 m" in words and "beta, gamma, delta: 1.15 deg" in words  # 0.02 rad, printed in degrees
+    delta_row = next(line for line in printed.splitlines() if line.strip().startswith("│") and "AC" in line)
+    assert f"{np.degrees(1.0):.3g}" in delta_row  # max|e| on delta at t = 0, 1 rad, shown as 57.3 deg
     np.testing.assert_allclose(summary["tolerance"], [0.012] * 3 + [0.02] * 3, rtol=1e-12)
     m = summary["runs"]["AC"]["metrics"]
     assert m["settling"]["tolerance"]["Z"] == pytest.approx(0.012) and m["tracking"]["transient"] == 0.0

@@ -59,7 +59,8 @@ def pose_list(text: str, what: str, count: int = 6) -> list[float]:
     Parameters
     ----------
     text : str
-        As typed, e.g. ``'0.2,0.1,0.5,0.1,0.4,0.9'`` (a pose [m, rad]) or ``'0,0,0.5'`` (a tilt [rad]).
+        As typed, e.g. ``'0.2,0.1,0.5,0.1,0.4,0.9'`` (a pose [m, rad]) or ``'0,0,0.5'`` (a tilt [rad]). An angle
+        (a pose's entries 4-6, or any of a tilt's) may be given in degrees: ``'0,0,0.1,0,5deg,0'``.
     what : str
         The option it was given to, for the error (``--box LOWER``, ``--tilt``).
     count : int
@@ -78,11 +79,14 @@ def pose_list(text: str, what: str, count: int = 6) -> list[float]:
 
     from ..errors import ValidationError
 
+    first_angle = 3 if count == 6 else 0
     try:
-        values = [float(x) for x in text.replace(",", " ").split()]
+        values = [float(np.radians(float(x[:-3]))) if x.lower().endswith("deg") and i >= first_angle else float(x)
+                  for i, x in enumerate(text.replace(",", " ").split())]
     except ValueError:
         values = []
     if len(values) != count or not all(np.isfinite(values)):
         example = "'0.2,0.1,0.5,0.1,0.4,0.9' [m, rad]" if count == 6 else "'0,0,0.5' [rad]"
-        raise ValidationError(what, text, f"{count} finite numbers, e.g. {example}")
+        angles = "entries 4-6" if count == 6 else "each"
+        raise ValidationError(what, text, f"{count} finite numbers, e.g. {example} ({angles} may be in degrees: 5deg)")
     return values

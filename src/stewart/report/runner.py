@@ -226,6 +226,11 @@ def _seconds(x) -> str:
     return "never" if _missing(x) else f"{x:.3f}"
 
 
+def _deg(x):
+    """rad to degrees for a person (None stays None)."""
+    return None if x is None else float(np.degrees(x))
+
+
 def _number(x) -> str:
     return "-" if _missing(x) else f"{x:.3g}"
 
@@ -246,8 +251,9 @@ def _print_summary(console: Console, summary: dict) -> None:
               else "settled: |e| below the tolerance to the end")
     caption = (
         f"{judged}, per axis (X, Y, Z: {_group(tol, slice(0, 3))} m; "
-        f"beta, gamma, delta: {_group(tol, slice(3, 6))} rad; {summary['tolerance_source']}); "
-        f"rms and max|e|: the worst axis of each unit group over t >= {summary['transient']:g} s"
+        f"beta, gamma, delta: {_group(list(np.degrees(tol)), slice(3, 6))} deg; {summary['tolerance_source']}); "
+        f"rms and max|e|: the worst axis of each unit group over t >= {summary['transient']:g} s, the angles in "
+        "degrees (summary.json keeps rad)"
     )
     t = Table(
         title=f"{escape(summary['scenario'])}: {summary['duration']:g} s at {summary['control_period'] * 1e3:g} ms",
@@ -259,9 +265,9 @@ def _print_summary(console: Console, summary: dict) -> None:
         "status",
         "e/tol\n[1]" if tracking else "settled\n[s]",
         "rms e\n[m]",
-        "rms e\n[rad]",
+        "rms e\n[deg]",
         "max|e|\n[m]",
-        "max|e|\n[rad]",
+        "max|e|\n[deg]",
         "peak|tau|\n[N]",
         "peak cmd\n[N]",
         "at limit\n[s]",
@@ -274,7 +280,8 @@ def _print_summary(console: Console, summary: dict) -> None:
             escape(name),
             r["status"],
             _number(tr["over_tolerance"]) if tracking else _seconds(m["settling"]["time"]["overall"]),
-            *(_number(tr[k]) for k in ("rms_translation_m", "rms_rotation_rad", "max_abs_translation_m", "max_abs_rotation_rad")),
+            _number(tr["rms_translation_m"]), _number(_deg(tr["rms_rotation_rad"])),
+            _number(tr["max_abs_translation_m"]), _number(_deg(tr["max_abs_rotation_rad"])),
             f"{m['peak_abs_tau']['overall']:.4g}",
             _commanded(r),
             f"{m['time_at_limit']['any']:.3f}",

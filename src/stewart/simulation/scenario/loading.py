@@ -67,6 +67,9 @@ def scenario_from_dict(
 
     ``path`` is the scenario file the mapping was read from (if any); with the platform file and
     the reference table the mapping names, it makes the scenario's ``input_files``."""
+    from .angles import angles_in_radians
+
+    data = angles_in_radians(data, source)  # "5 deg" where an angle is: radians before anything reads it
     try:
         f = _ScenarioFile.model_validate(data)
     except PydanticValidationError as err:
