@@ -121,6 +121,56 @@ class Linearization:
     notes: tuple[str, ...] = ()
     _plant: tuple = field(default=(), repr=False)  # (A_p, B_p) of the open loop at q
     _law: tuple = field(default=(), repr=False)  # (Dc, Cc, Ac, Bc) of the linearised controller
+    _reference: tuple = field(default=(), repr=False)  # (Dr, Br): the law's slopes in [dq_d, q_d', q_d'']
+
+    def reference_response(self, omega) -> tuple[np.ndarray, np.ndarray]:
+        """The closed loop's frequency response from the reference: pose and leg force, continuous time.
+
+        The reference ``q_d(t) = q_d + dr(t)`` enters the law through ``dr``, ``dr'`` and ``dr''`` (the last
+        with ``feedforward = "reference"`` only, whose ``M(q_d) q_d''`` is the linear part of the feedforward).
+        At ``s = j omega``: ``dq = H_q(s) dr`` and ``dtau = H_tau(s) dr``, with
+
+            x(s) = (sI - A)^-1 (B0 + B1 s + B2 s^2) dr,   B_k = [B_p Dr_k; Br_k],
+            H_q = [I 0 0] x,   H_tau = [Dc Cc] x + Dr_0 + Dr_1 s + Dr_2 s^2,
+
+        ``Dr_k`` the law's slope in the k-th derivative of the reference (``Br_k`` for its own states).
+
+        Parameters
+        ----------
+        omega : array_like, shape (n,) [rad/s]
+
+        Returns
+        -------
+        pose : ndarray, shape (n, 6, 6), complex [m/m, m/rad, rad/m, rad/rad]
+            ``pose[k, i, j]``: axis i of q per unit of axis j of q_d.
+        force : ndarray, shape (n, 6, 6), complex [N/m, N/rad]
+            ``force[k, i, j]``: leg i's force per unit of axis j of q_d.
+
+        Raises
+        ------
+        ValidationError
+            For the open loop (no controller: no reference), or ``omega`` not finite numbers >= 0.
+        """
+        if self.controller is None:
+            raise ValidationError("controller", None, "a closed loop (linearize with a controller): the open loop has "
+                                  "no reference")
+        w = np.asarray(omega, dtype=float).reshape(-1)
+        if not (np.all(np.isfinite(w)) and np.all(w >= 0)):
+            raise ValidationError("omega", np.asarray(omega).tolist(), "finite frequencies >= 0 [rad/s]")
+        A = np.asarray(self.sys.A)
+        A_p, B_p = self._plant
+        Dc, Cc, _Ac, _Bc = self._law
+        Dr, Br = self._reference
+        B = [np.vstack([B_p @ Dr[:, 6 * k:6 * k + 6], Br[:, 6 * k:6 * k + 6]]) for k in range(3)]
+        K = np.hstack([Dc, Cc])
+        n = A.shape[0]
+        pose, force = np.empty((w.size, 6, 6), complex), np.empty((w.size, 6, 6), complex)
+        for i, wi in enumerate(w):
+            s = 1j * wi
+            x = np.linalg.solve(s * np.eye(n) - A, B[0] + s * B[1] + s**2 * B[2])
+            pose[i] = x[:6]
+            force[i] = K @ x + Dr[:, :6] + s * Dr[:, 6:12] + s**2 * Dr[:, 12:]
+        return pose, force
 
     @property
     def stable(self) -> bool:
@@ -224,7 +274,7 @@ def linearize(platform: Platform, q: ArrayLike, controller: LinearPD | LegPID | 
     law, notes, name = _open_law(), ("open loop: input about the holding force J^-T G(q)",), None
     if controller is not None:
         law, notes, name = _controller_law(platform, q, tau0, controller, adaptation, fractional)
-    Dc, Cc, Ac, Bc, xc_names = law
+    Dc, Cc, Ac, Bc, xc_names, Dr, Br = law
     A = np.block([[A_p + B_p @ Dc, B_p @ Cc], [Bc, Ac]])
     n_c = Ac.shape[0]
     B = np.vstack([B_p, np.zeros((n_c, 6))])
@@ -236,37 +286,50 @@ def linearize(platform: Platform, q: ArrayLike, controller: LinearPD | LegPID | 
                      states=states, name=name or "open_loop")
     poles, shapes, wn, zeta = _modes(A)
     return Linearization(sys, _frozen(q), _frozen(tau0), poles, shapes, wn, zeta, name, notes,
-                         (A_p, B_p), (Dc, Cc, Ac, Bc))
+                         (A_p, B_p), (Dc, Cc, Ac, Bc), (Dr, Br))
 
 
-# -- the controllers' laws, as dtau = Dc [dq, dq'] + Cc x_c and x_c' = Bc [dq, dq'] + Ac x_c ----------
+# -- the controllers' laws, as dtau = Dc [dq, dq'] + Cc x_c + Dr dref and x_c' = Bc [dq, dq'] + Ac x_c + Br dref;
+# dref = [dq_d, q_d', q_d''] (18,), the reference's deviation from the set point and its rates --------------
 def _open_law():
-    return np.zeros((6, 12)), np.zeros((6, 0)), np.zeros((0, 0)), np.zeros((0, 12)), ()
+    return np.zeros((6, 12)), np.zeros((6, 0)), np.zeros((0, 0)), np.zeros((0, 12)), (), np.zeros((6, 18)), np.zeros((0, 18))
 
 
 def _controller_law(platform, q_d, tau0, ctrl, adaptation, fractional):
-    """The linearised law of ``ctrl`` about (q_d, 0) and its notes."""
+    """The linearised law of ``ctrl`` about (q_d, 0), with its reference input, and its notes."""
     if isinstance(ctrl, LinearPD):
-        def force(x, xc):  # tau = J^-T [G(q) - KP e - KD e']
+        ff = _feedforward_slope(platform, q_d, ctrl)
+
+        def force(x, xc, ref):  # tau = J^-T [G(q) + ff - KP e - KD e'], e = q - q_d(t), e' = q' - q_d'(t)
             q, qdot = x[:6], x[6:]
-            return np.linalg.solve(_jacobian(platform, q).T, _gravity(platform, q) - ctrl.KP * (q - q_d) - ctrl.KD * qdot)
+            w = _gravity(platform, q) - ctrl.KP * (q - q_d - ref[:6]) - ctrl.KD * (qdot - ref[6:12]) + ff @ ref[12:]
+            return np.linalg.solve(_jacobian(platform, q).T, w)
         return _law(force, None, q_d, np.zeros(0)), ("PD with exact gravity compensation",), ctrl.name
     if isinstance(ctrl, LegPID):
-        L_d = leg_geometry(platform, q_d).L
+        def force(x, z, ref):  # tau = Kp e_L + Ki z + Kd e_L', e_L = L(q_d(t)) - L(q), e_L' = J(q_d) q_d' - J(q) q'
+            q, qdot, r = x[:6], x[6:], q_d + ref[:6]
+            return (ctrl.Kp * (leg_geometry(platform, r).L - leg_geometry(platform, q).L) + ctrl.Ki * z
+                    + ctrl.Kd * (_jacobian(platform, r) @ ref[6:12] - _jacobian(platform, q) @ qdot))
 
-        def force(x, z):  # tau = Kp e_L + Ki z + Kd e_L', e_L = L_d - L(q), e_L' = -J q' at a set point
-            q, qdot = x[:6], x[6:]
-            return (ctrl.Kp * (L_d - leg_geometry(platform, q).L) + ctrl.Ki * z
-                    - ctrl.Kd * (_jacobian(platform, q) @ qdot))
-
-        def rate(x, z):
-            return L_d - leg_geometry(platform, x[:6]).L
-        notes = (("per-leg PID, integrators about tau0 / Ki (the set point's rate is zero, so the rate "
-                  "filter does not enter)"),)
-        return _law(force, rate, q_d, tau0 / ctrl.Ki, "z"), notes, ctrl.name
+        def rate(x, z, ref):
+            return leg_geometry(platform, q_d + ref[:6]).L - leg_geometry(platform, x[:6]).L
+        notes = [("per-leg PID, integrators about tau0 / Ki (the set point's rate is zero, so the rate "
+                  "filter does not enter)")]
+        if getattr(ctrl, "rate", "analytic") == "filtered":
+            notes.append("the reference's leg rate taken as J(q_d) q_d' (the filtered rate's lag is not in the "
+                         "reference input)")
+        return _law(force, rate, q_d, tau0 / ctrl.Ki, "z"), tuple(notes), ctrl.name
     if isinstance(ctrl, BoundedController):
         return _bounded_law(platform, q_d, ctrl, adaptation, fractional)
     raise ValidationError("controller", ctrl, "None, or a stewart.control LinearPD, LegPID or BoundedController")
+
+
+def _feedforward_slope(platform, q_d, ctrl) -> np.ndarray:
+    """d ff / d q_d'' about (q_d, 0, 0), (6, 6): M(q_d) with ``feedforward = "reference"`` (ff = M(q_d) q_d''
+    + C(q_d, q_d') q_d', whose C term is quadratic in q_d'), else zero."""
+    if getattr(ctrl, "feedforward", "none") == "reference":
+        return _mass_matrix(platform, q_d).real
+    return np.zeros((6, 6))
 
 
 def _bounded_law(platform, q_d, ctrl: BoundedController, adaptation, fractional):
@@ -289,38 +352,41 @@ def _bounded_law(platform, q_d, ctrl: BoundedController, adaptation, fractional)
     if ctrl.adaptive and not dynamic:
         notes.append("phi_hat held at the model's masses (adaptation='frozen')")
     notes.append("Tanh linearised about e = 0")
+    ff = _feedforward_slope(platform, q_d, ctrl)
 
-    def wrench(x, phi_hat):  # the bracket of (17), alpha = 1 (sig(e)^1 = e) or LP2 = 0
-        e, qdot = x[:6] - q_d, x[6:]
+    def wrench(x, phi_hat, ref):  # the bracket of (17), alpha = 1 (sig(e)^1 = e) or LP2 = 0
+        e, edot = x[:6] - q_d - ref[:6], x[6:] - ref[6:12]
         return (_gravity_regressor(platform, x[:6]) @ phi_hat - g.LP1 * np.tanh(g.KP1 * e)
-                - LP2 * np.tanh(g.KP2 * e) - g.LD * np.tanh(g.KD * qdot))
+                - LP2 * np.tanh(g.KP2 * e) - g.LD * np.tanh(g.KD * edot) + ff @ ref[12:])
 
     if not dynamic:
-        def frozen_force(x, xc):
-            return np.linalg.solve(_jacobian(platform, x[:6]).T, wrench(x, phi))
+        def frozen_force(x, xc, ref):
+            return np.linalg.solve(_jacobian(platform, x[:6]).T, wrench(x, phi, ref))
         return _law(frozen_force, None, q_d, np.zeros(0)), tuple(notes), ctrl.name
 
-    def force(x, phi_hat):
-        return np.linalg.solve(_jacobian(platform, x[:6]).T, wrench(x, phi_hat))
+    def force(x, phi_hat, ref):
+        return np.linalg.solve(_jacobian(platform, x[:6]).T, wrench(x, phi_hat, ref))
 
-    def rate(x, phi_hat):  # (20): -Gamma Y^T (q' + epsilon Tanh(KP1 e)); (21) inactive inside the box
-        e, qdot = x[:6] - q_d, x[6:]
-        return -g.Gamma * (_gravity_regressor(platform, x[:6]).T @ (qdot + g.epsilon * np.tanh(g.KP1 * e)))
+    def rate(x, phi_hat, ref):  # (20): -Gamma Y^T (e' + epsilon Tanh(KP1 e)); (21) inactive inside the box
+        e, edot = x[:6] - q_d - ref[:6], x[6:] - ref[6:12]
+        return -g.Gamma * (_gravity_regressor(platform, x[:6]).T @ (edot + g.epsilon * np.tanh(g.KP1 * e)))
     return _law(force, rate, q_d, phi, _PHI), tuple(notes), ctrl.name
 
 
 def _law(force, rate, q_d, xc0, names="z"):
-    """Complex-step Jacobians of ``force(x, xc)`` and ``rate(x, xc)`` about ``x = [q_d, 0]``."""
-    x0 = np.concatenate([q_d, np.zeros(6)])
+    """Complex-step Jacobians of ``force(x, xc, ref)`` and ``rate(x, xc, ref)`` about ``x = [q_d, 0]``, ``ref = 0``."""
+    x0, ref0 = np.concatenate([q_d, np.zeros(6)]), np.zeros(18)
     n_c = xc0.size
-    Dc = _complex_step(lambda x: force(x, xc0), x0)
-    Cc = _complex_step(lambda xc: force(x0, xc), xc0) if n_c else np.zeros((6, 0))
+    Dc = _complex_step(lambda x: force(x, xc0, ref0), x0)
+    Cc = _complex_step(lambda xc: force(x0, xc, ref0), xc0) if n_c else np.zeros((6, 0))
+    Dr = _complex_step(lambda ref: force(x0, xc0, ref), ref0)
     if rate is None:
-        return Dc, Cc, np.zeros((0, 0)), np.zeros((0, 12)), ()
-    Bc = _complex_step(lambda x: rate(x, xc0), x0)
-    Ac = _complex_step(lambda xc: rate(x0, xc), xc0)
+        return Dc, Cc, np.zeros((0, 0)), np.zeros((0, 12)), (), Dr, np.zeros((0, 18))
+    Bc = _complex_step(lambda x: rate(x, xc0, ref0), x0)
+    Ac = _complex_step(lambda xc: rate(x0, xc, ref0), xc0)
+    Br = _complex_step(lambda ref: rate(x0, xc0, ref), ref0)
     labels = tuple(names) if not isinstance(names, str) else tuple(f"{names}{i}" for i in range(1, n_c + 1))
-    return Dc, Cc, Ac, Bc, labels
+    return Dc, Cc, Ac, Bc, labels, Dr, Br
 
 
 def _complex_step(f, x0: np.ndarray) -> np.ndarray:
