@@ -44,6 +44,10 @@ def test_the_task_space_laws_land_on_the_second_order_poles_they_aim_at(name):
     assert res.ok, res.failures()
     (check,) = res.checks
     w = 2 * np.pi * 2.0
+    # the second-order loop (K_d s + K_p) / (m s^2 + K_d s + K_p), zeta = 0.7, falls 3 dB at 2.05 w_n (grid: 2.3 %)
+    zeta = 0.7
+    x = (1 + 2 * zeta**2) + np.sqrt((1 + 2 * zeta**2) ** 2 + 1)  # (w / w_n)^2 where |H|^2 = 1/2
+    np.testing.assert_allclose(check.bandwidth, 2.0 * np.sqrt(x), rtol=0.03)
     plant_poles = check.poles[np.abs(check.poles) > 1e-6]
     np.testing.assert_allclose(np.abs(plant_poles), w, rtol=0.03)
     np.testing.assert_allclose(-plant_poles.real / np.abs(plant_poles), 0.7, rtol=0.03)
@@ -106,6 +110,7 @@ def test_the_command_writes_a_scenario_that_runs_and_keeps_the_rest(tmp_path):
     res = CliRunner().invoke(app, ["tune", "simulator", "--controller", "AC", "--bandwidth", "2", "--out", str(out)])
     assert res.exit_code == 0, res.output
     assert "slowest pole" in res.output and "row-wise force bound" in res.output
+    assert "> 200 Hz" in res.output  # with the feedforward the linearised loop tracks the model at every frequency
     written = tomllib.loads(out.read_text())
     shipped = tomllib.loads((ROOT / "scenarios" / "simulator.toml").read_text())
     tcac_before = next(c for c in shipped["controller"] if c["name"] == "TCAC")

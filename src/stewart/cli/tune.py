@@ -92,6 +92,11 @@ def _print(con, result) -> None:
     checks.add_row("continuous-time loop", "stable" if all(c.stable for c in result.checks) else "UNSTABLE", "stable")
     checks.add_row("sampled-data loop (spectral radius)", f"{rho:.6f}", "< 1")
     checks.add_row(force_what, f"{top:.4g} N", f"<= {result.force_limit:.4g} N")
+    bands = np.array([c.bandwidth for c in result.checks], dtype=float)
+    found = bands[np.isfinite(bands)]
+    checks.add_row("tracking bandwidth (-3 dB), slowest axis",
+                   f"{found.min():.4g} Hz" if found.size else f"> {100 * result.bandwidth:g} Hz",
+                   "" if found.size else "(the feedforward tracks the model)")
     con.print(checks)
     worst = min(result.checks, key=lambda c: c.least_damping)
     poles = ", ".join(f"{abs(p) / (2 * np.pi):.3g} Hz (zeta {-p.real / abs(p):.2f})"

@@ -82,6 +82,9 @@ class OperatingCheck:
     force : float [N]
         The row-wise force bound (tcac, ac), or the largest holding force (pd, pid).
     poles : ndarray, complex [1/s]
+    bandwidth : ndarray, shape (6,) [Hz]
+        Per axis, the first frequency where the reference-to-pose response has fallen 3 dB
+        (:func:`stewart.report.bode.tracking_bandwidth`; NaN if not below 100 times the bandwidth asked).
     """
 
     q: np.ndarray
@@ -91,6 +94,7 @@ class OperatingCheck:
     spectral_radius: float
     force: float
     poles: np.ndarray = field(repr=False)
+    bandwidth: np.ndarray = field(default_factory=lambda: np.full(6, np.nan))
 
 
 @dataclass(frozen=True)
@@ -243,8 +247,10 @@ def tune(sc: Scenario, controller: str, bandwidth: float, damping: float = DEFAU
         notes.append(f"w T_c = {w * sc.control_period:.3g} rad: the control period is not small against the bandwidth, "
                      "so the sampled loop's poles differ from the continuous ones (its check below is what holds)")
     new = build_controller(ControllerSpec(spec.name, spec.type, params))
+    from ..report.bode import tracking_bandwidth
     checks = []
     bounded = spec.type in ("tcac", "ac")
+    freq = float(bandwidth) * np.logspace(-2, 2, 401)  # [Hz]: 2.3 % a step
     for q, Ji in zip(Q, Jinv_T):
         lin = linearize(model, q, new, adaptation="frozen", fractional="drop")
         if lin.notes:
@@ -255,8 +261,9 @@ def tune(sc: Scenario, controller: str, bandwidth: float, damping: float = DEFAU
             force = float(np.max(force_bound(model, q, new.bound_gains(model)).rowwise))
         else:
             force = float(np.max(np.abs(Ji @ gravity(model, q))))
+        band = tracking_bandwidth(freq, lin.reference_response(2 * np.pi * freq)[0])
         checks.append(OperatingCheck(np.asarray(q, float), float(np.min(np.abs(poles))),
                                      float(np.min(-poles.real / np.abs(poles))), bool(np.all(poles.real < 0)),
-                                     float(np.max(np.abs(z))), force, poles))
+                                     float(np.max(np.abs(z))), force, poles, band))
     return TuneResult(spec.name, spec.type, float(bandwidth), float(damping), params, m, tuple(checks), limit,
                       float(sc.control_period), tuple(notes))
