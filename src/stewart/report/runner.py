@@ -150,11 +150,26 @@ def _metrics(table, sc, tolerance: np.ndarray) -> dict:
     tolerance [1] (None for an empty window), and ``tracking["within_tolerance"]``, below 1."""
     from ..analysis.metrics import AXES, run_metrics
     if not sc.tracking:
-        return run_metrics(table, sc.force_limit, axis_tolerance=tolerance, transient=sc.transient)
-    m = run_metrics(table, sc.force_limit, transient=sc.transient)
+        return _with_tool_point(run_metrics(table, sc.force_limit, axis_tolerance=tolerance, transient=sc.transient),
+                                table, sc)
+    m = _with_tool_point(run_metrics(table, sc.force_limit, transient=sc.transient), table, sc)
     peak = np.array([m["tracking"]["axes"][a]["max_abs"] for a in AXES], dtype=float)
     ratio = float(np.max(peak / tolerance))
     m["tracking"].update(over_tolerance=None if np.isnan(ratio) else ratio, within_tolerance=bool(ratio < 1.0))
+    return m
+
+
+def _with_tool_point(m: dict, table, sc) -> dict:
+    """``m`` with ``tool_point``: the point's own errors after the transient (its position's, in m; the
+    orientation's are the pose's), when the scenario names one (``[task] tool_point``)."""
+    if sc.tool_point is None:
+        return m
+    from ..analysis.metrics import AXES, tracking_errors
+    from ..trajectory.tool import point_error
+    q = np.column_stack([np.asarray(table[f"q_{a}"], dtype=float) for a in AXES])
+    qd = np.column_stack([np.asarray(table[f"qd_{a}"], dtype=float) for a in AXES])
+    E = np.column_stack([point_error(q, qd, sc.tool_point), q[:, 3:] - qd[:, 3:]])
+    m["tool_point"] = {"point": sc.tool_point.tolist(), **tracking_errors(np.asarray(table["t"], float), E, sc.transient)}
     return m
 
 

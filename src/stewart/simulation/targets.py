@@ -75,18 +75,26 @@ REFERENCE_COND_SAMPLES = 200
 
 
 def task_target(task, plant: Platform, stroke, singular_cond: float, source, base_dir):
-    """(reference or None, q_d(0), q0, q'(0)) of the task, the reference checked along the run."""
+    """(reference or None, q_d(0), q0, q'(0)) of the task, the reference checked along the run. With a
+    ``task.tool_point`` the task's poses are the point's: they come back as the top's
+    (:mod:`stewart.trajectory.tool`)."""
+    from ..trajectory.tool import frame_pose
+    point = getattr(task, "tool_point", None)
+    top = (lambda pose: np.array(pose, dtype=float)) if point is None else (lambda pose: frame_pose(pose, point))
     if task.reference is None:
-        return None, np.array(task.qd), np.array(task.q0), np.zeros(6)
+        return None, top(task.qd), top(task.q0), np.zeros(6)
     from ..trajectory import reference_from_dict
     reference = reference_from_dict(task.reference, source=source, base_dir=base_dir, duration=task.duration)
+    if point is not None:
+        from ..trajectory.tool import ToolPoint
+        reference = ToolPoint(reference, point)
     n = int(round(task.duration / task.control_period))
     t = np.arange(n + 1) * task.control_period
     qd, qd_dot, _ = reference.evaluate(t)
     check_reference(plant, t, qd, stroke, singular_cond, source)
     if task.q0 is None:
         return reference, qd[0].copy(), qd[0].copy(), qd_dot[0].copy()
-    return reference, qd[0].copy(), np.array(task.q0), np.zeros(6)
+    return reference, qd[0].copy(), top(task.q0), np.zeros(6)
 
 
 def check_reference(plant: Platform, t, qd, stroke, singular_cond: float, source) -> None:

@@ -109,6 +109,10 @@ class _Task(_Strict):
     force_limit: float | None = Field(None, gt=0, description="Actuator limit [N]; unset: the platform's.")
     tolerance: Vec6 | None = Field(None, description="Settling tolerance per axis [m, rad]; unset: from the maneuver.")
     transient: float = Field(0.0, ge=0, description="Tracking metrics leave out t < transient [s]; below duration.")
+    tool_point: Annotated[list[float], Field(min_length=3, max_length=3)] | None = Field(
+        None, description="A point fixed on the top, in the top frame [m] (an eye point, a tool tip): q0, qd and the "
+        "reference are then its poses (its position, the top's orientation), and the metrics add its errors."
+    )
 
     @model_validator(mode="after")
     def _one_target(self):

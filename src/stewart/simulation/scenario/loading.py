@@ -154,11 +154,13 @@ def scenario_from_dict(
     reference, qd, q0, qdot0 = task_target(f.task, plant, stroke, stop_rules.singular_cond, source, base_dir)
     from ...trajectory.table import Table
 
-    if isinstance(reference, Table):
-        inputs.append(Path(reference.path))
+    table = getattr(reference, "inner", reference)  # a tool point's reference wraps the table
+    if isinstance(table, Table):
+        inputs.append(Path(table.path))
     tolerance = None if f.task.tolerance is None else np.array(f.task.tolerance)
     task = _built(
-        partial(Task, q0, qd, f.task.duration, f.task.control_period, reference, qdot0, tolerance, f.task.transient), source
+        partial(Task, q0, qd, f.task.duration, f.task.control_period, reference, qdot0, tolerance, f.task.transient,
+                f.task.tool_point), source
     )
     sc = Scenario(
         f.name,

@@ -88,6 +88,9 @@ class Task(_Value):
         Settling tolerance per axis; None: from the maneuver.
     transient : float [s]
         Tracking metrics leave out t < transient.
+    tool_point : ndarray, shape (3,) [m], or None
+        The point fixed on the top whose poses ``[task]`` gave (q0, qd and the reference here are already
+        the top's, :mod:`stewart.trajectory.tool`); None: the top's own reference point.
     """
 
     q0: np.ndarray
@@ -98,9 +101,13 @@ class Task(_Value):
     qdot0: np.ndarray = field(default_factory=_zeros)
     tolerance: np.ndarray | None = None
     transient: float = 0.0
+    tool_point: np.ndarray | None = None
 
     def __post_init__(self):
         set_ = _setter(self)
+        if self.tool_point is not None:
+            from ...trajectory.tool import check_point
+            set_("tool_point", check_point(self.tool_point))
         set_("duration", number("task.duration", self.duration, low=0.0))
         set_("control_period", number("task.control_period", self.control_period, low=0.0))
         for key in ("q0", "qd", "qdot0"):

@@ -114,6 +114,7 @@ class Scenario:
     reference = _Forward("task")  #: a stewart.trajectory.Reference, or None: the set point qd
     tolerance = _Forward("task")  #: (6,) [m, rad] or None
     transient = _Forward("task")  #: [s]
+    tool_point = _Forward("task")  #: (3,) [m] or None: the point the task's poses are of
     # sensor
     measure = _Forward("sensor")
     noise_q = _Forward("sensor")

@@ -1,0 +1,100 @@
+"""A tool point: poses given for a point fixed on the top (a cockpit's eye point, a tool tip), turned into the
+poses of the top's reference point that the model and the laws use.
+
+With ``r`` the point in the top frame [m] and the orientation ``R = R(theta)`` shared by both, the point is at
+``p_t = p + R r``. So a pose ``[p_t, theta]`` of the point is the top's pose ``[p_t - R r, theta]``, and along a
+motion (``omega = E(theta) theta'``, world frame; ``alpha = E theta'' + E' theta'``):
+
+    p'  = p_t'  - omega x (R r),
+    p'' = p_t'' - alpha x (R r) - omega x (omega x (R r)).
+
+:class:`ToolPoint` wraps any reference so; :func:`frame_pose` turns one pose; :func:`point_error` is the point's
+position error of a run, from its table's ``q`` and ``q_d``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from ..errors import ValidationError
+from ..kinematics.rotation import euler_rate_matrix, euler_rate_matrix_dot, rotation
+from .base import Reference
+
+__all__ = ["ToolPoint", "frame_pose", "point_error", "check_point"]
+
+
+def check_point(point, field: str = "task.tool_point") -> np.ndarray:
+    """``point`` as three finite numbers [m] in the top frame, read-only."""
+    try:
+        r = np.array(point, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValidationError(field, point, "three finite numbers [m], the point in the top frame") from None
+    if r.shape != (3,) or not np.all(np.isfinite(r)):
+        raise ValidationError(field, point, "three finite numbers [m], the point in the top frame")
+    r.setflags(write=False)
+    return r
+
+
+def frame_pose(pose, point) -> np.ndarray:
+    """The top's pose (6,) [m, rad] whose ``point`` (3,) [m] is at ``pose``'s position, with its orientation."""
+    pose = np.asarray(pose, dtype=float)
+    out = pose.copy()
+    out[:3] = pose[:3] - rotation(pose[3:]) @ np.asarray(point, dtype=float)
+    return out
+
+
+def point_error(q: np.ndarray, qd: np.ndarray, point) -> np.ndarray:
+    """The point's position error ``(p + R r) - (p_d + R_d r)`` at each row of ``q``, ``qd`` (n, 6), shape (n, 3) [m]
+    (rows that are not finite give NaN)."""
+    r = np.asarray(point, dtype=float)
+    out = np.full((q.shape[0], 3), np.nan)
+    for k in range(q.shape[0]):
+        if np.all(np.isfinite(q[k])) and np.all(np.isfinite(qd[k])):
+            out[k] = (q[k, :3] + rotation(q[k, 3:]) @ r) - (qd[k, :3] + rotation(qd[k, 3:]) @ r)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class ToolPoint(Reference):
+    """The top's reference whose ``point`` follows ``inner`` (module docstring).
+
+    Parameters
+    ----------
+    inner : Reference
+        The motion of the point: its position and the top's orientation.
+    point : array_like, shape (3,) [m]
+        The point in the top frame.
+    """
+
+    type: ClassVar[str] = "tool_point"
+
+    inner: Reference
+    point: np.ndarray
+
+    def __post_init__(self):
+        if not isinstance(self.inner, Reference):
+            raise ValidationError("inner", self.inner, "a stewart.trajectory.Reference")
+        object.__setattr__(self, "point", check_point(self.point, "point"))
+
+    def describe(self) -> dict:
+        return {"type": self.type, "point": self.point.tolist(), "reference": self.inner.describe()}
+
+    def check_sampling(self, control_period: float) -> None:
+        self.inner.check_sampling(control_period)
+
+    def compute(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        pt, pt1, pt2 = self.inner.evaluate(t)
+        q, q1, q2 = pt.copy(), pt1.copy(), pt2.copy()
+        for k in range(q.shape[0]):
+            th, th1, th2 = pt[k, 3:], pt1[k, 3:], pt2[k, 3:]
+            a = rotation(th) @ self.point
+            E = euler_rate_matrix(th)
+            w = E @ th1
+            alpha = E @ th2 + euler_rate_matrix_dot(th, th1) @ th1
+            q[k, :3] = pt[k, :3] - a
+            q1[k, :3] = pt1[k, :3] - np.cross(w, a)
+            q2[k, :3] = pt2[k, :3] - np.cross(alpha, a) - np.cross(w, np.cross(w, a))
+        return q, q1, q2
