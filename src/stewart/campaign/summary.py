@@ -160,7 +160,7 @@ def summarize(root: Path, console: Console | None = None, tol: str | None = None
     for c in columns:
         t.add_column(c, justify="right", no_wrap=True)
     track = Table(title=f"tracking after the transient, to {chosen.label}")  # its own table: both fit 110 columns
-    for c in ("ctrl", "e/tol med", "e/tol max", "rms med [m]", "rms med [rad]"):
+    for c in ("ctrl", "e/tol med", "e/tol max", "rms med [m]", "rms med [deg]"):
         track.add_column(escape(c), justify="right", no_wrap=True)
     per = {}
     for c in names:
@@ -181,7 +181,7 @@ def summarize(root: Path, console: Console | None = None, tol: str | None = None
             cells += [_fmt(p["settling_median"], " s"), _fmt(float(np.quantile(s, 0.9)) if s.size else None, " s")]
         if on_ref.any():
             track.add_row(c, _fmt(p["tracking_ratio_median"]), _fmt(p["tracking_ratio_max"]), _fmt(p["rms_median_m"]),
-                          _fmt(p["rms_median_rad"]))
+                          _fmt(None if p["rms_median_rad"] is None else float(np.degrees(p["rms_median_rad"]))))
         cells += [_fmt(p["peak_median"], " N"), _fmt(p["peak_max"], " N"),
                   str(int(np.sum(_f(np.array(cols["time_at_limit"], dtype=object)[m]) > 0))),
                   _fmt(float(np.nanmedian(b39)) if np.isfinite(b39).any() else None, " N")]
@@ -190,7 +190,8 @@ def summarize(root: Path, console: Console | None = None, tol: str | None = None
     if on_ref.any():
         console.print(track)
         console.print(f"e/tol: the worst axis's max |e| after the run's transient over its tolerance ({chosen.short}); "
-                      "rms: the worst axis's RMS error after it, X, Y, Z in m and beta, gamma, delta in rad", markup=False)
+                      "rms: the worst axis's RMS error after it, X, Y, Z in m and beta, gamma, delta in degrees "
+                      "(the dataset keeps rad)", markup=False)
     for i, axis in enumerate(man["axes"]):
         at = Table(title=f"axis {i}: {axis['path']} ({axis['kind']})")
         at.add_column(axis["path"], justify="right")
