@@ -190,8 +190,9 @@ class Table(Reference):
     def _high_frequency_text(self) -> str | None:  # once per table: a campaign's runs share their reference
         if self.cutoff is not None:
             return None
-        h = float(np.median(np.diff(self.t)))
-        m = int(round((self.t[-1] - self.t[0]) / h)) + 1
+        span = float(self.t[-1] - self.t[0])
+        h = max(float(np.median(np.diff(self.t))), span / (4 * self.t.shape[0]))  # rows bunched: no huge grid
+        m = int(round(span / h)) + 1
         if m < _min_filter_rows(2):
             return None  # too short to filter: nothing to compare with
         grid = self.t[0] + h * np.arange(m)
