@@ -62,6 +62,15 @@ class _Masses(_Strict):
         le=MAX_MAGNITUDE,
         description="Mass of each upper leg body [kg]; unset: as in the platform ([plant.actual]: as in [plant]).",
     )
+    top_inertia: Annotated[list[Annotated[list[float], Field(min_length=3, max_length=3)]],
+                           Field(min_length=3, max_length=3)] | None = Field(
+        None, description="The moving platform's inertia about its centre of mass, in the top frame [kg m^2]; unset: "
+        "as in the platform ([plant.actual]: as in [plant]), or scaled with inertia_with_mass."
+    )
+    inertia_with_mass: bool = Field(
+        False, description="Scale the moving platform's inertia with its m_top (the same shape, denser or lighter): a "
+        "payload swept by its mass moves its inertia with it. Not with top_inertia."
+    )
 
 
 class _Plant(_Masses):

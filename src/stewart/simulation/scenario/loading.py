@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
+from dataclasses import replace
 from functools import partial
 from pathlib import Path
 from typing import Any, TypeVar
@@ -60,6 +61,27 @@ def _window_stop(d: _Disturbance, i: int, source) -> float:
     return stop
 
 
+def _with_masses(platform, masses, table: str, source):
+    """``platform`` with ``masses``' m_top, m_lower, m_upper and the top's inertia (``top_inertia``, or scaled with
+    the top's mass under ``inertia_with_mass``), the errors naming ``table``'s key."""
+    from ...platform import RigidBody
+
+    out = platform.with_masses(masses.m_top, masses.m_lower, masses.m_upper)
+    if masses.top_inertia is not None and masses.inertia_with_mass:
+        raise ValidationError(f"{table}.inertia_with_mass", True, "false with top_inertia (one of the two)", source)
+    inertia = None
+    if masses.top_inertia is not None:
+        inertia = np.array(masses.top_inertia, dtype=float)
+    elif masses.inertia_with_mass:
+        inertia = platform.top.inertia * (out.top.mass / platform.top.mass)
+    if inertia is None:
+        return out
+    try:
+        return replace(out, top=RigidBody(out.top.mass, inertia))
+    except ValidationError as err:
+        raise ValidationError(f"{table}.top_inertia", inertia.tolist(), err.allowed, source) from None
+
+
 def scenario_from_dict(
     data: dict[str, Any], source: str | None = None, base_dir: Path | None = None, path: str | Path | None = None
 ) -> Scenario:
@@ -93,9 +115,8 @@ def scenario_from_dict(
     except ValidationError as err:
         field = "file" if err.field == "path" else err.field  # the file itself, as the scenario names it
         raise ValidationError(f"plant.{field}", err.value, err.allowed, source) from None
-    model = model.with_masses(f.plant.m_top, f.plant.m_lower, f.plant.m_upper)
-    actual = f.plant.actual or _Masses()
-    plant = model.with_masses(actual.m_top, actual.m_lower, actual.m_upper)
+    model = _with_masses(model, f.plant, "plant", source)
+    plant = _with_masses(model, f.plant.actual or _Masses(), "plant.actual", source)
 
     stops = [_window_stop(d, i, source) for i, d in enumerate(f.disturbance)]
     disturbances = tuple(
