@@ -71,3 +71,20 @@ def test_a_set_and_a_cli_pose_take_degrees():
     with pytest.raises(ValidationError) as err:
         pose_list("0,0,5deg,0,0,0", "--from")  # a translation in degrees
     assert err.value.field == "--from" and "may be in degrees" in str(err.value)
+
+
+def test_the_run_figure_draws_the_angles_in_degrees():
+    """The figure's rotation panels are the table's rad errors times 180 / pi, labelled in degrees."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from stewart.report.plots import _draw
+    sc = scenario_from_dict(_simulator())
+    res = simulate(sc, "AC")
+    fig = Figure(figsize=(13, 15))
+    FigureCanvasAgg(fig)
+    _draw(fig, [res], sc.force_limit, None, None, "t")
+    pitch = fig.axes[4]
+    assert pitch.get_ylabel() == "gamma (pitch) [deg]"
+    drawn = pitch.get_lines()[0].get_ydata()
+    assert np.max(np.abs(drawn)) == pytest.approx(np.degrees(np.max(np.abs(res.table["e_gamma"]))), rel=1e-12)

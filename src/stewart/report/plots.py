@@ -1,4 +1,4 @@
-"""Figures of runs: tracking errors, leg forces against the limit, and the gravity estimates.
+"""Figures of runs: tracking errors (the angles in degrees), leg forces against the limit, and the gravity estimates.
 
 Drawn for speed (it is part of every `stewart run`): matplotlib is imported on first use and only
 its Agg canvas (no pyplot, no display, no global figure registry), the margins are fixed instead of
@@ -16,9 +16,11 @@ import numpy as np
 
 from .._internal.styles import LIMIT_STYLE, controller_style
 
-__all__ = ["run_figure", "AXIS_LABELS", "MAX_POINTS"]
+__all__ = ["run_figure", "AXIS_LABELS", "RUN_AXIS_LABELS", "MAX_POINTS"]
 
 AXIS_LABELS = ("X [m]", "Y [m]", "Z [m]", "beta [rad]", "gamma [rad]", "delta [rad]")
+#: The run figure's labels: angles in degrees, as a person reads them (the tables keep rad).
+RUN_AXIS_LABELS = ("X [m]", "Y [m]", "Z [m]", "beta (roll) [deg]", "gamma (pitch) [deg]", "delta (yaw) [deg]")
 #: Points drawn per line at most: a figure 13 inches wide shows no more, and drawing fewer is what
 #: makes the figure quick (a 4 s run has 8001 samples).
 MAX_POINTS = 2000
@@ -77,6 +79,7 @@ def _draw(fig, results: Sequence, force_limit: float, phi_true, phi_bounds, titl
         style = controller_style(res.controller, res.meta.get("type") if hasattr(res, "meta") else None)
         tab = res.table
         E = np.column_stack([tab[f"e_{a}"] for a in ("X", "Y", "Z", "beta", "gamma", "delta")])
+        E[:, 3:] = np.degrees(E[:, 3:])  # drawn in degrees
         t, E, tau, phi, cond = _thin(tab["t"], E, np.column_stack([tab[f"tau_{i}"] for i in range(1, 7)]),
                                      np.column_stack([tab[f"phi_hat_{k}"] for k in range(1, 4)]), tab["cond_J"])
         for j, ax in enumerate(err_axes):
@@ -92,14 +95,14 @@ def _draw(fig, results: Sequence, force_limit: float, phi_true, phi_bounds, titl
         for k, ax in enumerate(phi_axes):
             ax.plot(t, phi[:, k], label=res.controller, **style)
     for j, ax in enumerate(err_axes):
-        ax.set_title(f"error e = q - q_d, {AXIS_LABELS[j]}")
-        ax.set_ylabel(AXIS_LABELS[j])
+        ax.set_title(f"error e = q - q_d, {RUN_AXIS_LABELS[j]}")
+        ax.set_ylabel(RUN_AXIS_LABELS[j])
     for ax in (ax_m, ax_rad):
         ax.yaxis.set_major_formatter(LogFormatter(labelOnlyBase=True))  # "1e-04", not mathtext's 10^-4
     ax_m.set_title("max |e| over X, Y, Z [m] (log)")
     ax_m.set_ylabel("[m]")
-    ax_rad.set_title("max |e| over beta, gamma, delta [rad] (log)")
-    ax_rad.set_ylabel("[rad]")
+    ax_rad.set_title("max |e| over beta, gamma, delta [deg] (log)")
+    ax_rad.set_ylabel("[deg]")
     ax_cond.set_title("cond_F(J) at the sampled pose [1]")
     for sign in (1, -1):
         ax_tau.axhline(sign * force_limit, **LIMIT_STYLE)
