@@ -207,3 +207,17 @@ def test_the_reports_tightness_section_gives_the_monte_carlos_own_numbers(simula
         assert row in text and f"= {z:.3g} |" in text
     assert "No run left its certificate." in text
     assert "Not run in this reproduction" in to_markdown(tightness_section(tightness_numbers(tmp_path / "none", 0)))
+
+
+@pytest.mark.slow
+def test_the_legs_link_states_the_range_over_the_whole_path(simulator, simulator_certificate):
+    """The link's leg-length range is over every window of the path, not the last one: it holds the leg lengths of
+    the reference at every sample (scipy's rotation, not stewart's), with the tube's room on both sides."""
+    import re
+
+    link = next(link for link in simulator_certificate.links if link.name == "legs inside their stroke")
+    lo, hi = (float(x) for x in re.search(r"proven within \[([0-9.e+-]+), ([0-9.e+-]+)\] m", link.text).groups())
+    t = np.arange(0.0, simulator.duration + 1e-9, 0.01)
+    L = _independent_leg_lengths(simulator.plant, simulator.reference.evaluate(t)[0])
+    assert lo < L.min() and L.max() < hi
+    assert hi - lo < 1.5 * (L.max() - L.min())  # the path's span plus a tube of millimetres, not a wider box

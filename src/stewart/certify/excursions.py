@@ -85,27 +85,29 @@ def _search_limits(platform: Platform) -> np.ndarray:
     return np.array([2 * size] * 3 + [np.pi / 2 - 1e-3, np.pi, np.pi])
 
 
-def _failing(platform, Q, payload, limit, max_cond, side=None):
-    """Per pose (n,): None where reachable, else (reason, leg or None) of the first constraint that fails.
-    ``side``: the sign of det J at the start; a pose on the other side is past the singular locus, however
-    well conditioned the samples on either side of it are (a step can jump over the thin region where
-    cond_2(J) exceeds ``max_cond``)."""
+#: Codes of what fails at a pose: 0 nothing, then the checks in the order they are made.
+_REACHABLE, _SIDE, _STROKE, _COND, _FORCE = range(5)
+_REASONS = {_SIDE: "singularity", _STROKE: "stroke", _COND: "singularity", _FORCE: "force"}
+
+
+def _failing(platform, Q, payload, limit, max_cond, side=None) -> tuple[np.ndarray, np.ndarray]:
+    """Per pose of ``Q`` (n, 6): the code of the first constraint that fails (``_REACHABLE`` for none) and its
+    leg (1-6; 0 for none), arrays (n,). ``side``: the sign of det J at the start; a pose on the other side is past
+    the singular locus, however well conditioned the samples on either side of it are (a step can jump over the
+    thin region where cond_2(J) exceeds ``max_cond``)."""
     f = pose_facts(platform, Q, payload)
-    out = []
-    for k in range(Q.shape[0]):
-        if side is not None and f.det_sign[k] != side:
-            out.append(("singularity", None))
-        elif not f.legs_ok[k]:
-            lo, hi = platform.stroke
-            leg = int(np.argmax((f.L[k] < lo) | (f.L[k] > hi))) + 1
-            out.append(("stroke", leg))
-        elif not f.cond[k] < max_cond:
-            out.append(("singularity", None))
-        elif not f.holding[k] <= limit:
-            out.append(("force", int(np.argmax(np.abs(f.tau[k]))) + 1))
-        else:
-            out.append(None)
-    return out
+    n = Q.shape[0]
+    code, leg = np.full(n, _REACHABLE), np.zeros(n, dtype=int)
+    force_leg = np.argmax(np.where(np.isfinite(f.tau), np.abs(f.tau), np.inf), axis=1) + 1
+    checks = [(np.zeros(n, bool) if side is None else f.det_sign != side, _SIDE, np.zeros(n, dtype=int))]
+    if f.L is not None:
+        out = (f.L < platform.stroke[0]) | (f.L > platform.stroke[1])
+        checks.append((~f.legs_ok, _STROKE, np.argmax(out, axis=1) + 1))
+    checks += [(~(f.cond < max_cond), _COND, np.zeros(n, dtype=int)), (~(f.holding <= limit), _FORCE, force_leg)]
+    for bad, c, which in reversed(checks):  # the first check that fails wins: written last
+        code = np.where(bad, c, code)
+        leg = np.where(bad, which, leg)
+    return code, leg
 
 
 def excursions(platform: Platform, start=None, payload: float = 0.0, max_cond: float = 1e6,
@@ -136,36 +138,40 @@ def excursions(platform: Platform, start=None, payload: float = 0.0, max_cond: f
     if abs(np.cos(q0[3])) < 1e-3:
         raise ValidationError("start", q0.tolist(), "beta away from +-pi/2 (the Euler angles' singularity)")
     limit = reach_limits(platform, payload, max_cond, force_limit)
-    at_start = _failing(platform, q0[None, :], payload, limit, max_cond)[0]
+    code, leg = _failing(platform, q0[None, :], payload, limit, max_cond)
     side = float(pose_facts(platform, q0[None, :], payload).det_sign[0])
-    if at_start is not None:
-        reason, leg = at_start
-        raise ValidationError("start", q0.tolist(), f"a reachable pose (there {reason} fails"
-                              + (f", leg {leg})" if leg else ")"))
+    if code[0] != _REACHABLE:
+        raise ValidationError("start", q0.tolist(), f"a reachable pose (there {_REASONS[int(code[0])]} fails"
+                              + (f", leg {int(leg[0])})" if leg[0] else ")"))
     limits = _search_limits(platform)
+    lines = [(j, d) for j in range(6) for d in (-1, 1)]
+    # beta stays inside (-pi/2, pi/2), the Euler angles' singularity, whatever the start
+    tops = np.array([limits[j] if j != 3 else limits[3] - d * q0[3] for j, d in lines])
+    units = np.zeros((len(lines), 6))
+    for n, (j, d) in enumerate(lines):
+        units[n, j] = d
+    frac = np.linspace(0.0, 1.0, STEPS + 1)[1:]
+    # every half-line's samples in one batch: (12 * STEPS, 6)
+    Q = q0 + (tops[:, None, None] * frac[None, :, None]) * units[:, None, :]
+    code, leg = (a.reshape(len(lines), STEPS) for a in _failing(platform, Q.reshape(-1, 6), payload, limit, max_cond, side))
+    bad = code != _REACHABLE
+    found = bad.any(axis=1)
+    first = np.argmax(bad, axis=1)
+    lo = np.where(found, np.where(first > 0, frac[np.maximum(first - 1, 0)], 0.0), 1.0) * tops
+    hi = np.where(found, frac[first], 1.0) * tops
+    why = code[np.arange(len(lines)), first].copy()
+    which = leg[np.arange(len(lines)), first].copy()
+    # bisect the twelve boundaries together, one batch of twelve poses a step
+    while np.any(found & (hi - lo > BISECT_TOL * tops)):
+        mid = 0.5 * (lo + hi)
+        c, lg = _failing(platform, q0 + mid[:, None] * units, payload, limit, max_cond, side)
+        failed = (c != _REACHABLE) & found
+        hi, lo = np.where(failed, mid, hi), np.where(found & ~failed, mid, lo)
+        why, which = np.where(failed, c, why), np.where(failed, lg, which)
     out = []
-    for j in range(6):
-        for d in (-1, 1):
-            # beta stays inside (-pi/2, pi/2), the Euler angles' singularity, whatever the start
-            top = limits[j] if j != 3 else limits[3] - d * q0[3]
-            s = np.linspace(0.0, top, STEPS + 1)[1:]
-            Q = np.repeat(q0[None, :], s.size, axis=0)
-            Q[:, j] += d * s
-            fails = _failing(platform, Q, payload, limit, max_cond, side)
-            first = next((k for k, x in enumerate(fails) if x is not None), None)
-            if first is None:
-                out.append(Excursion(j, d, float(top), "search limit", None, float(top)))
-                continue
-            lo, hi = (s[first - 1] if first else 0.0), s[first]
-            why = fails[first]
-            while hi - lo > BISECT_TOL * top:
-                mid = 0.5 * (lo + hi)
-                q = q0.copy()
-                q[j] += d * mid
-                x = _failing(platform, q[None, :], payload, limit, max_cond, side)[0]
-                if x is None:
-                    lo = mid
-                else:
-                    hi, why = mid, x
-            out.append(Excursion(j, d, float(lo), why[0], why[1], float(top)))
+    for n, (j, d) in enumerate(lines):
+        if not found[n]:
+            out.append(Excursion(j, d, float(tops[n]), "search limit", None, float(tops[n])))
+        else:
+            out.append(Excursion(j, d, float(lo[n]), _REASONS[int(why[n])], int(which[n]) or None, float(tops[n])))
     return out

@@ -15,7 +15,8 @@ from ..platform import Platform
 from .arb import box_balls, lower_bound, upper_abs, upper_bound
 from .inertia import mass_enclosure, spectral_radius_bound, symmetric_ball_spectrum
 
-__all__ = ["grid_leaves", "jacobian_abs_bound", "mass_partial_norms", "legs_within_stroke", "disturbance_speed"]
+__all__ = ["grid_leaves", "jacobian_abs_bound", "mass_partial_norms", "legs_within_stroke", "leg_length_bounds", "stroke_text",
+           "disturbance_speed"]
 
 #: Sub-boxes per axis of the grid (2^6 = 64 leaves).
 GRID_PER_AXIS = 2
@@ -62,7 +63,22 @@ def legs_within_stroke(platform: Platform, lower, upper, per_axis: int = GRID_PE
     stroke = platform.stroke if stroke is None else stroke
     if stroke is None:
         return True, "the platform has no stroke limits"
+    lo_all, hi_all = leg_length_bounds(platform, lower, upper, per_axis)
+    return stroke_text(lo_all, hi_all, stroke)
+
+
+def stroke_text(lo_all: float, hi_all: float, stroke: tuple[float, float]) -> tuple[bool, str]:
+    """``(proven, text)`` of leg lengths enclosed in [lo_all, hi_all] [m] against the stroke [L_min, L_max]."""
     L_min, L_max = stroke
+    ok = bool(L_min <= lo_all and hi_all <= L_max)
+    text = (f"leg lengths proven within [{lo_all:.6g}, {hi_all:.6g}] m, inside the stroke [{L_min:.6g}, {L_max:.6g}] m"
+            if ok else f"leg lengths enclosed in [{lo_all:.6g}, {hi_all:.6g}] m, not proven inside the stroke "
+            f"[{L_min:.6g}, {L_max:.6g}] m")
+    return ok, text
+
+
+def leg_length_bounds(platform: Platform, lower, upper, per_axis: int = GRID_PER_AXIS) -> tuple[float, float]:
+    """Floats ``(lo, hi)`` [m] with every leg length in [lo, hi] for every pose of the box (outward rounded)."""
     lo_all, hi_all = np.inf, -np.inf
     for lo, hi in grid_leaves(lower, upper, per_axis):
         # mean-value form: L(q) = L(c) + J(xi) (q - c), J = dL/dq enclosed over the leaf; the
@@ -74,11 +90,7 @@ def legs_within_stroke(platform: Platform, lower, upper, per_axis: int = GRID_PE
                       for i in range(6)], dtype=object)
         lo_all = min(lo_all, float(lower_bound(L).min()))
         hi_all = max(hi_all, float(upper_bound(L).max()))
-    ok = bool(L_min <= lo_all and hi_all <= L_max)
-    text = (f"leg lengths proven within [{lo_all:.6g}, {hi_all:.6g}] m, inside the stroke [{L_min:.6g}, {L_max:.6g}] m"
-            if ok else f"leg lengths enclosed in [{lo_all:.6g}, {hi_all:.6g}] m, not proven inside the stroke "
-            f"[{L_min:.6g}, {L_max:.6g}] m")
-    return ok, text
+    return lo_all, hi_all
 
 
 def _inverse_form_upper(M_box: np.ndarray, M_centre: np.ndarray, f: list) -> float:

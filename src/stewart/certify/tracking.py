@@ -94,7 +94,14 @@ from .envelope import (
 from .inertia import _bisect, _finite, _split_scores, mass_enclosure, symmetric_ball_spectrum
 from .noise import law_noise_bound, noisy_box, update_noise_bound
 from .reference import reference_bounds
-from .region import disturbance_speed, grid_leaves, legs_within_stroke, mass_partial_norms
+from .region import (
+    disturbance_speed,
+    grid_leaves,
+    leg_length_bounds,
+    legs_within_stroke,
+    mass_partial_norms,
+    stroke_text,
+)
 from .sampled import SampledLevel, TubeConstants, jacobian_partials, largest_period, regressor_partials, sampled_level
 from .structure import structure_mass_bounds
 from .ultimate import continuous_level
@@ -751,10 +758,13 @@ def _tracking_chain(pb, gains, windows: list[PathWindow], w, start, speeds, forc
     # the law reads e + n_q and e' + n_v: its terms at r + a_q and v + a_v, over the measured box
     gains_eff = effective_gains(gains, r + pb.noise_q, v + pb.noise_qdot)
     legs_ok, legs_text, certs, out = True, "", [], []
+    span = [np.inf, -np.inf]  # the leg lengths over every window's box
     for win in windows:
         lo, hi = win.region
         box = (np.maximum(win.bounds.lower[0] - r, lo), np.minimum(win.bounds.upper[0] + r, hi))
-        ok, text = legs_fn(*box)
+        ok, text, bounds = legs_fn(*box)
+        if bounds is not None:
+            span = [min(span[0], bounds[0]), max(span[1], bounds[1])]
         if not ok and legs_ok:
             legs_ok, legs_text = False, f"window [{win.bounds.t0:g}, {win.bounds.t1:g}] s: {text}"
         cert = force_fn(*noisy_box(*box, pb.noise_q), gains_eff, win.bounds)
@@ -764,7 +774,8 @@ def _tracking_chain(pb, gains, windows: list[PathWindow], w, start, speeds, forc
         _link(
             "legs inside their stroke",
             -1.0 if legs_ok else 1.0,
-            f"over the tube around the path ({len(windows)} windows): " + (legs_text or text),
+            f"over the tube around the path ({len(windows)} windows): "
+            + (legs_text or (stroke_text(*span, pb.stroke)[1] if np.isfinite(span[0]) else text)),
         )
     )
     cert = _combined(certs)
@@ -848,7 +859,11 @@ def certify_tracking(
         pb.model, [reference_bounds(reference, b.t0, b.t1, order=3) for b in path], pb.control_period,
         feedforward == "reference",
     )
-    legs = lambda lo, hi: legs_within_stroke(pb.plant, lo, hi, stroke=pb.stroke)  # noqa: E731
+    def legs(lo, hi):  # (proven, text, (lo, hi) of the leg lengths or None without a stroke)
+        if pb.stroke is None:
+            return (*legs_within_stroke(pb.plant, lo, hi, stroke=pb.stroke), None)
+        bounds = leg_length_bounds(pb.plant, lo, hi)
+        return (*stroke_text(*bounds, pb.stroke), bounds)
 
     def bound(lo, hi, g, b: ReferenceBounds):
         ff = (
