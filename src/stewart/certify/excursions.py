@@ -12,7 +12,7 @@ singular locus, even if no sample landed in the thin region around it where cond
 
 These are estimates: a constraint that fails between two samples and holds again at the next one
 (a thin region narrower than the step) is not seen. The stroke and the holding force vary smoothly
-along the line, so the step (1/4000 of the search limit) resolves them, and the bisection's end
+along the line, so the step (1/2000 of the search limit) resolves them, and the bisection's end
 names the constraint that failed there.
 
 The orientation is ``R = Ry(gamma) Rx(beta) Rz(delta)`` (q's convention, docs/model.md): beta turns
@@ -34,7 +34,7 @@ from .workspace import pose_facts, reach_limits
 __all__ = ["Excursion", "excursions", "STEPS", "BISECT_TOL", "AXIS_NAMES"]
 
 #: Samples along each half-line before the bisection.
-STEPS = 4000
+STEPS = 2000
 #: The bisection's tolerance, relative to the search limit.
 BISECT_TOL = 1e-9
 #: The axes of q, and the names a motion-simulator engineer uses for them.
