@@ -164,12 +164,10 @@ class Linearization:
         B = [np.vstack([B_p @ Dr[:, 6 * k:6 * k + 6], Br[:, 6 * k:6 * k + 6]]) for k in range(3)]
         K = np.hstack([Dc, Cc])
         n = A.shape[0]
-        pose, force = np.empty((w.size, 6, 6), complex), np.empty((w.size, 6, 6), complex)
-        for i, wi in enumerate(w):
-            s = 1j * wi
-            x = np.linalg.solve(s * np.eye(n) - A, B[0] + s * B[1] + s**2 * B[2])
-            pose[i] = x[:6]
-            force[i] = K @ x + Dr[:, :6] + s * Dr[:, 6:12] + s**2 * Dr[:, 12:]
+        s = (1j * w)[:, None, None]  # every frequency at once: one batched solve
+        x = np.linalg.solve(s * np.eye(n) - A, B[0] + s * B[1] + s**2 * B[2])  # (m, n, 6)
+        pose = x[:, :6, :]
+        force = K @ x + Dr[:, :6] + s * Dr[:, 6:12] + s**2 * Dr[:, 12:]
         return pose, force
 
     @property
