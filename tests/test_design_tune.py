@@ -153,3 +153,19 @@ def test_a_type_without_a_rule_is_refused():
     with pytest.raises(ValidationError) as err:
         tune(sc, "TCAC", 2.0)
     assert err.value.field == "--controller" and "pd, pid, tcac, ac" in str(err.value)
+
+
+def test_the_output_is_never_one_of_the_inputs_even_with_force(tmp_path):
+    """--force replaces a file tune wrote before, never the scenario it reads or that scenario's platform file."""
+    import shutil
+    scenario = tmp_path / "s.toml"
+    shutil.copy(ROOT / "scenarios" / "simulator.toml", scenario)
+    platforms = tmp_path / "platforms"
+    platforms.mkdir()
+    shutil.copy(ROOT / "scenarios" / "platforms" / "simulator.toml", platforms / "simulator.toml")
+    before = {p: p.read_bytes() for p in (scenario, platforms / "simulator.toml")}
+    for target in before:
+        res = CliRunner().invoke(app, ["tune", str(scenario), "--controller", "AC", "--bandwidth", "2", "--out",
+                                       str(target), "--force"])
+        assert res.exit_code == 2 and "no output replaces" in " ".join(res.output.split()), res.output
+    assert {p: p.read_bytes() for p in before} == before

@@ -19,6 +19,7 @@ PLATFORM = str(ROOT / "scenarios" / "platforms" / "simulator.toml")
 def _data(**actual):
     data = tomllib.loads((ROOT / "scenarios" / "simulator.toml").read_text())
     data["plant"]["file"] = PLATFORM
+    del data["plant"]["m_top_range"]  # a range's certificate holds the inertia: refused with inertia_with_mass (below)
     if actual:
         data["plant"]["actual"] = actual
     return data
@@ -62,3 +63,12 @@ def test_a_payload_sweep_moves_the_inertia_with_the_mass(tmp_path):
         np.testing.assert_allclose(run.scenario.plant.top.inertia, np.diag([450.0, 450.0, 600.0]) * m / 800.0,
                                    rtol=1e-15)
     assert sorted(r.scenario.plant.top.mass for r in runs) == [720.0, 880.0]
+
+
+def test_a_payload_range_is_refused_with_an_inertia_that_follows_the_mass():
+    """The range's certificate holds the inertia fixed: with inertia_with_mass it would not be the swept body's."""
+    data = _data(inertia_with_mass=True)
+    data["plant"]["m_top_range"] = [720.0, 880.0]
+    with pytest.raises(ValidationError) as err:
+        scenario_from_dict(data, "s.toml")
+    assert err.value.field == "plant.m_top_range" and "inertia_with_mass" in str(err.value)

@@ -69,7 +69,7 @@ from ..platform import Platform
 if TYPE_CHECKING:  # python-control costs about a second to import (scipy.signal, pyplot): on use only
     import control
 
-__all__ = ["ADAPTATION", "FRACTIONAL", "POSE_NAMES", "Linearization", "linearize"]
+__all__ = ["ADAPTATION", "FRACTIONAL", "POSE_NAMES", "Linearization", "linearize", "tracking_bandwidth"]
 
 #: Names of the pose coordinates q = [X, Y, Z, beta, gamma, delta].
 POSE_NAMES = ("x", "y", "z", "beta", "gamma", "delta")
@@ -212,6 +212,19 @@ class Linearization:
         B = np.vstack([Gam, np.zeros((n_c, 6))])
         return control.ss(A, B, self.sys.C, self.sys.D, dt=T, inputs=self.sys.input_labels,
                           outputs=self.sys.output_labels, states=self.sys.state_labels, name=self.sys.name)
+
+
+def tracking_bandwidth(freq_hz: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Per axis j (6,) [Hz]: the first frequency of ``freq_hz`` (n,) where |H_q[j, j]| (``pose`` (n, 6, 6), from
+    :meth:`Linearization.reference_response`) falls 3 dB below its value at the first frequency; NaN where it never
+    does over the band."""
+    mag = np.abs(pose[:, np.arange(6), np.arange(6)])  # (n, 6)
+    out = np.full(6, np.nan)
+    for j in range(6):
+        below = np.flatnonzero(mag[:, j] < mag[0, j] / np.sqrt(2))
+        if below.size:
+            out[j] = float(freq_hz[below[0]])
+    return out
 
 
 def linearize(platform: Platform, q: ArrayLike, controller: LinearPD | LegPID | BoundedController | None = None,

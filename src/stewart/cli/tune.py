@@ -39,8 +39,9 @@ def tune(
     try:
         if out.suffix.lower() != ".toml":
             raise ValidationError("--out", str(out), "a .toml file name (the tuned scenario)")
-        check_new_file(out, force, "--out")
+        check_new_file(out, force, "--out", inputs=[scenario])  # never over the scenario it reads, even with --force
         data, sc = load_overridden(scenario, tuple(sets or ()))
+        check_new_file(out, force, "--out", inputs=sc.input_files)  # nor over its platform file or reference table
         result = tune_gains(sc, controller, bandwidth, damping, share)
         written = designed_toml(data, scenario, controller, result.params)
         scenario_from_dict(written, source=str(out), base_dir=scenario.parent)  # it must load as written
@@ -56,7 +57,7 @@ def tune(
             f"--damping {damping:g}: starting gains from the linearisation, checked there (not a proof: `stewart "
             f"certify` proves the loop)\n")
     try:
-        write_new_file(out, (head + toml_text(written)).encode("utf-8"), force, "--out")
+        write_new_file(out, (head + toml_text(written)).encode("utf-8"), force, "--out", inputs=sc.input_files)
     except StewartError as err:
         fail(err)
     con.print(f"wrote {out}; run it with `stewart run {out} --controller {controller} --out DIR`, prove it with "

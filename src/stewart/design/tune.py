@@ -84,7 +84,7 @@ class OperatingCheck:
     poles : ndarray, complex [1/s]
     bandwidth : ndarray, shape (6,) [Hz]
         Per axis, the first frequency where the reference-to-pose response has fallen 3 dB
-        (:func:`stewart.report.bode.tracking_bandwidth`; NaN if not below 100 times the bandwidth asked).
+        (:func:`stewart.analysis.linearize.tracking_bandwidth`; NaN if not below 100 times the bandwidth asked).
     """
 
     q: np.ndarray
@@ -197,7 +197,7 @@ def tune(sc: Scenario, controller: str, bandwidth: float, damping: float = DEFAU
         An unknown controller or one of another type, or a number out of range (named as the CLI's option).
     """
     from ..analysis import force_bound
-    from ..analysis.linearize import linearize
+    from ..analysis.linearize import linearize, tracking_bandwidth
     from ..dynamics import gravity, gravity_regressor, mass_matrix
     from ..kinematics import jacobian
 
@@ -247,7 +247,6 @@ def tune(sc: Scenario, controller: str, bandwidth: float, damping: float = DEFAU
         notes.append(f"w T_c = {w * sc.control_period:.3g} rad: the control period is not small against the bandwidth, "
                      "so the sampled loop's poles differ from the continuous ones (its check below is what holds)")
     new = build_controller(ControllerSpec(spec.name, spec.type, params))
-    from ..report.bode import tracking_bandwidth
     checks = []
     bounded = spec.type in ("tcac", "ac")
     freq = float(bandwidth) * np.logspace(-2, 2, 401)  # [Hz]: 2.3 % a step

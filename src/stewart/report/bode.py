@@ -7,21 +7,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis.linearize import tracking_bandwidth  # re-exported: the figure's companion number
+
 __all__ = ["reference_bode_figure", "tracking_bandwidth"]
 
 _AXES = ("X", "Y", "Z", "beta", "gamma", "delta")
-
-
-def tracking_bandwidth(freq_hz: np.ndarray, pose: np.ndarray) -> np.ndarray:
-    """Per axis j (6,) [Hz]: the first frequency of ``freq_hz`` (n,) where |H_q[j, j]| (``pose`` (n, 6, 6)) falls
-    3 dB below its value at the first frequency; NaN where it never does over the band."""
-    mag = np.abs(pose[:, np.arange(6), np.arange(6)])  # (n, 6)
-    out = np.full(6, np.nan)
-    for j in range(6):
-        below = np.flatnonzero(mag[:, j] < mag[0, j] / np.sqrt(2))
-        if below.size:
-            out[j] = float(freq_hz[below[0]])
-    return out
 
 
 def reference_bode_figure(lin, path: Path, freq_hz=None, title: str = "") -> Path:

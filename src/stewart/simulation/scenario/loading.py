@@ -115,6 +115,12 @@ def scenario_from_dict(
     except ValidationError as err:
         field = "file" if err.field == "path" else err.field  # the file itself, as the scenario names it
         raise ValidationError(f"plant.{field}", err.value, err.allowed, source) from None
+    scaled = f.plant.inertia_with_mass or (f.plant.actual is not None and f.plant.actual.inertia_with_mass)
+    if f.plant.m_top_range is not None and scaled:
+        # a range's certificate varies the top's mass with its inertia held: it would not be the swept body's
+        raise ValidationError("plant.m_top_range", f.plant.m_top_range, "unset with inertia_with_mass: the payload "
+                              "range's certificate holds the top's inertia fixed over the range, so it would not be "
+                              "about a body whose inertia moves with its mass", source)
     model = _with_masses(model, f.plant, "plant", source)
     plant = _with_masses(model, f.plant.actual or _Masses(), "plant.actual", source)
 
