@@ -313,3 +313,20 @@ def test_a_sine_reference_is_evaluated_on_board_with_no_table(name, tmp_path):
     np.testing.assert_array_equal(out[: len(m), 9:15], result.tau_cmd)
     np.testing.assert_array_equal(out[: len(m), :3], result.phi_hat)
     assert out.shape[0] == len(m) + 1 and out[-1, 22] == 0.0  # past the run's end it holds the last sample, and runs
+
+
+def test_a_table_reference_is_its_spline_evaluated_on_board(tmp_path):
+    """`paper-planned` reads its move from a table (a row every 10 ms): its export carries the spline's breaks and
+    coefficients, not one row per period, and evaluates q_d, q_d', q_d'' on board with the C the simulator's table
+    itself is evaluated with: the run, bit for bit, and past the table's last row it holds."""
+    sc = _scenario("paper-planned", 1.5)
+    result = simulate(sc, "TCAC")
+    info = export_controller(sc, "TCAC", tmp_path)
+    assert info.reference == "a cubic spline through 701 table rows, evaluated on board" and info.reference_rows == 1
+    text = (tmp_path / "stewart_config.c").read_text()
+    assert "STEWART_REFERENCE_SPLINE" in text
+    m = measurements(sc, result)
+    out = _replay([str(_build(tmp_path))], np.vstack([m, m[-1:]]))
+    np.testing.assert_array_equal(out[: len(m), 9:15], result.tau_cmd)
+    np.testing.assert_array_equal(out[: len(m), :3], result.phi_hat)
+    assert out.shape[0] == len(m) + 1 and out[-1, 22] == 0.0

@@ -192,3 +192,24 @@ def test_table_constructor_checks_its_arrays():
     table = Table("x", np.arange(5.0), np.zeros((5, 6)))
     with pytest.raises(ValueError):
         table.t[0] = 1.0  # read-only: the spline was built from these
+
+
+@pytest.mark.parametrize("rows", [4, 5, 300])
+def test_the_c_cores_spline_is_scipys_bit_for_bit(rows):
+    """Table.compute evaluates the spline by the C core's stewart_spline_rows (what an exported controller runs
+    on board); scipy's PPoly, an independent implementation, gives the same bits at random times, at every row
+    (the interval boundaries) and at both ends, where the times are clipped."""
+    rng = np.random.default_rng(rows)
+    t = np.concatenate([[0.0], np.sort(rng.uniform(0.0, 10.0, rows - 2)), [10.0]])
+    table = Table("rows", t, rng.normal(size=(rows, 6)))
+    at = np.concatenate([rng.uniform(0.0, 10.0, 2000), t, np.nextafter(t[1:-1], -np.inf)])
+    got = table.compute(at)
+    spline = table._spline
+    for nu in range(3):
+        np.testing.assert_array_equal(got[nu], spline(at, nu))
+    slack = 1e-9 * 10.0 / 2  # within the span's rounding slack: clipped to the end row, not extrapolated
+    ends = table.compute(np.array([-slack, 10.0 + slack]))
+    for nu in range(3):
+        np.testing.assert_array_equal(ends[nu], spline(np.array([0.0, 10.0]), nu))
+    breaks, coeffs = table.c_params
+    assert breaks.flags.c_contiguous and coeffs.shape == (4, rows - 1, 6) and coeffs.flags.c_contiguous

@@ -541,3 +541,62 @@ void stewart_sine_rows(const double *p, const double *t, long n, double *qd, dou
     for (long k = 0; k < n; k++)
         stewart_sine_reference(p, t[k], qd + 6 * k, qd_dot + 6 * k, qd_ddot + 6 * k);
 }
+
+/* The last interval i in [0, n) with breaks[i] <= t, by bisection (t within [breaks[0], breaks[n]]). */
+static long spline_interval(const double *breaks, long n, double t)
+{
+    if (t >= breaks[n - 1])
+        return n - 1;
+    long lo = 0, hi = n - 1; /* breaks[lo] <= t < breaks[hi] */
+    while (hi - lo > 1) {
+        const long mid = lo + (hi - lo) / 2;
+        if (t >= breaks[mid])
+            lo = mid;
+        else
+            hi = mid;
+    }
+    return lo;
+}
+
+/* The nu-th derivative of the cubic sum_k c[3 - k] s^k at s, with the terms added from the constant up and each
+ * term c s^(k - nu) times k! / (k - nu)! (the order scipy's PPoly evaluates in). stride: the distance between the
+ * four coefficients [doubles]. */
+static double cubic_derivative(const double *c, long stride, double s, int nu)
+{
+    double res = 0.0, z = 1.0;
+    for (int k = 0; k < 4; k++) {
+        if (k < nu)
+            continue;
+        double prefactor = 1.0;
+        for (int j = k; j > k - nu; j--)
+            prefactor *= j;
+        res = res + c[(3 - k) * stride] * z * prefactor;
+        if (k < 3)
+            z *= s;
+    }
+    return res;
+}
+
+void stewart_spline_reference(const double *breaks, const double *c, long n, double t, double *qd, double *qd_dot,
+                              double *qd_ddot)
+{
+    const double lo = breaks[0], hi = breaks[n];
+    const double m = lo > t ? lo : t; /* the clip, min(max(t, lo), hi) */
+    const double tc = hi < m ? hi : m;
+    const long i = spline_interval(breaks, n, tc);
+    const double s = tc - breaks[i];
+    const long stride = 6 * n;
+    for (int a = 0; a < 6; a++) {
+        const double *ca = c + 6 * i + a;
+        qd[a] = cubic_derivative(ca, stride, s, 0);
+        qd_dot[a] = cubic_derivative(ca, stride, s, 1);
+        qd_ddot[a] = cubic_derivative(ca, stride, s, 2);
+    }
+}
+
+void stewart_spline_rows(const double *breaks, const double *c, long n, const double *t, long m, double *qd,
+                         double *qd_dot, double *qd_ddot)
+{
+    for (long k = 0; k < m; k++)
+        stewart_spline_reference(breaks, c, n, t[k], qd + 6 * k, qd_dot + 6 * k, qd_ddot + 6 * k);
+}

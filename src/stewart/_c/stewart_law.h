@@ -55,6 +55,16 @@ void stewart_sine_reference(const double *p, double t, double *qd, double *qd_do
 /* stewart_sine_reference at n times t, into (n, 6) row-major arrays. */
 void stewart_sine_rows(const double *p, const double *t, long n, double *qd, double *qd_dot, double *qd_ddot);
 
+/* A piecewise cubic reference (a table's spline) at time t, and its two derivatives (6 each). breaks: the n + 1
+ * increasing times [s]; c: the coefficients (4, n, 6) row-major, highest power first, on each interval in powers of
+ * (t - breaks[i]) (scipy.interpolate.PPoly's layout). t is clipped to [breaks[0], breaks[n]]; the interval is the
+ * last whose start is <= t, and each value is summed in scipy's order, so both give the same bits. */
+void stewart_spline_reference(const double *breaks, const double *c, long n, double t, double *qd, double *qd_dot,
+                              double *qd_ddot);
+/* stewart_spline_reference at m times t, into (m, 6) row-major arrays. */
+void stewart_spline_rows(const double *breaks, const double *c, long n, const double *t, long m, double *qd,
+                         double *qd_dot, double *qd_ddot);
+
 #ifdef __cplusplus
 }
 #endif

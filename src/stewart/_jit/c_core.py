@@ -163,6 +163,8 @@ def cdll():
         P = ctypes.POINTER(ctypes.c_double)
         lib.stewart_sine_rows.argtypes = [P, P, ctypes.c_long, P, P, P]
         lib.stewart_sine_rows.restype = None
+        lib.stewart_spline_rows.argtypes = [P, P, ctypes.c_long, P, ctypes.c_long, P, P, P]
+        lib.stewart_spline_rows.restype = None
         _CDLL.append(lib)
     return _CDLL[0]
 

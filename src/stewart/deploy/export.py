@@ -4,7 +4,8 @@ What is written is the C core the simulator itself runs (``stewart/_c``: the law
 kinematics and Jacobian, the gravity regressor, the estimate's update with its projection), the struct API
 over it (``deploy/c``: init, step, reset, status, the clip to the force limit, the stops), a replay program,
 a Makefile, and one generated file, ``stewart_config.c``: the platform, the law's gains and initial state,
-the reference sampled at every t_k (one row for a set point), the force limit and the singularity stop, as
+the reference (a sine's parameters or a table's spline, evaluated on board; else sampled at every t_k, one row for
+a set point), the force limit and the singularity stop, as
 the simulator has them when a run starts (:func:`stewart.simulation.simulator.prepare_controller`).
 
 The exported controller reads the pose and its rate as measured, or for a scenario that senses leg lengths the
@@ -63,7 +64,8 @@ def _array(name: str, values: np.ndarray, per_line: int = 6) -> str:
 def config_source(name: str, kind: int, params: np.ndarray, state0: np.ndarray, model: np.ndarray, control_period: float,
                   force_limit: float, singular_cond: float, ref: np.ndarray, monitor: np.ndarray | None = None,
                   monitor_action: str = "report", sense_legs: bool = False, q0=None, feedforward: bool = False,
-                  motion: bool = True, sine: np.ndarray | None = None, n_steps: int = 0) -> str:
+                  motion: bool = True, sine: np.ndarray | None = None, n_steps: int = 0,
+                  spline: tuple[np.ndarray, np.ndarray] | None = None) -> str:
     """``stewart_config.c``: ``stewart_exported_config`` with its arrays.
 
     Parameters
@@ -84,6 +86,9 @@ def config_source(name: str, kind: int, params: np.ndarray, state0: np.ndarray, 
     sine : ndarray, shape (30,), optional
         A sine reference evaluated on board (:attr:`stewart.trajectory.sine.Sine.c_params`) instead of ``ref``'s
         rows; ``n_steps`` is the run's last sample, where it holds.
+    spline : (ndarray, ndarray), optional
+        A table's spline evaluated on board instead (:attr:`stewart.trajectory.table.Table.c_params`): its breaks
+        (m,) [s] and coefficients (4, m - 1, 6).
     """
     from .._jit.layouts import KINDS
 
@@ -99,6 +104,11 @@ def config_source(name: str, kind: int, params: np.ndarray, state0: np.ndarray, 
     text += _array("q0", np.zeros(6) if q0 is None else np.asarray(q0, dtype=float))
     if sine is not None:
         text += "/* the sine reference: offset, amplitude, omega, phase, omega^2 */\n" + _array("sine", sine)
+    if spline is not None:
+        text += ("/* the table's cubic spline: its breaks [s], then its coefficients (4 x intervals x 6, highest power "
+                 "first) */\n" + _array("breaks", spline[0]) + _array("spline", spline[1]))
+    on_board = ("STEWART_REFERENCE_SINE", "sine") if sine is not None else (
+        ("STEWART_REFERENCE_SPLINE", "spline") if spline is not None else ("STEWART_REFERENCE_TABLE", "NULL"))
     cname = name.replace("\\", "\\\\").replace('"', '\\"')
     text += (f"\nconst stewart_config stewart_exported_config = {{\n"
              f"    \"{cname}\",\n    STEWART_KIND_{KINDS[kind]},\n    {len(params)},\n    params,\n    {len(state0)},\n"
@@ -107,8 +117,9 @@ def config_source(name: str, kind: int, params: np.ndarray, state0: np.ndarray, 
              f"    {len(ref)}L,\n    ref,\n    {'monitor' if monitor is not None else 'NULL'},\n    {action},\n"
              f"    {int(bool(sense_legs))}, /* sense_legs */\n    q0,\n    {int(bool(feedforward))}, /* feedforward */\n"
              f"    {int(bool(motion))}, /* motion */\n"
-             f"    {'STEWART_REFERENCE_SINE' if sine is not None else 'STEWART_REFERENCE_TABLE'},\n"
-             f"    {'sine' if sine is not None else 'NULL'},\n    {int(n_steps)}L, /* n_steps */\n}};\n")
+             f"    {on_board[0]},\n    {on_board[1]},\n    {int(n_steps)}L, /* n_steps */\n"
+             f"    {0 if spline is None else len(spline[0]) - 1}L, /* n_intervals */\n"
+             f"    {'breaks' if spline is not None else 'NULL'},\n}};\n")
     return text
 
 
@@ -198,10 +209,13 @@ def export_controller(scenario, controller: str, folder: Path, monitor: np.ndarr
     kind, params, state0 = prepared.kernel
     ctrl = prepared.controller
     from ..trajectory.sine import Sine
+    from ..trajectory.table import Table
 
     motion = getattr(ctrl, "rate", None) != "filtered"
     sine = scenario.reference.c_params if type(scenario.reference) is Sine and motion else None
-    ref = prepared.REF if scenario.tracking and sine is None else prepared.REF[:1]  # a sine is evaluated on board
+    spline = scenario.reference.c_params if type(scenario.reference) is Table and motion else None
+    on_board = sine is not None or spline is not None
+    ref = prepared.REF if scenario.tracking and not on_board else prepared.REF[:1]  # evaluated on board
     folder = Path(folder)
     c_core.write_sources(folder)
     for template in TEMPLATES:
@@ -210,9 +224,10 @@ def export_controller(scenario, controller: str, folder: Path, monitor: np.ndarr
                            scenario.control_period, scenario.actuators.force_limit, scenario.singular_cond, ref,
                            monitor, monitor_action, scenario.sensor.measure == "legs", scenario.q0,
                            feedforward=scenario.tracking and getattr(ctrl, "feedforward", "none") == "reference",
-                           motion=motion, sine=sine, n_steps=scenario.n_steps)
+                           motion=motion, sine=sine, n_steps=scenario.n_steps, spline=spline)
     (folder / "stewart_config.c").write_text(source)
     words = ("a sine, evaluated on board" if sine is not None else
+             f"a cubic spline through {len(spline[0])} table rows, evaluated on board" if spline is not None else
              "a set point" if not scenario.tracking else f"{len(ref)} reference rows")
     return ExportResult(folder, EXPORT_FILES, KINDS[kind], len(ref), words)
 

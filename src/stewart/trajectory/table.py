@@ -221,8 +221,29 @@ class Table(Reference):
         if outside.any():
             raise ValidationError("t", float(t[np.argmax(outside)]), f"times within the table's span [{lo:g}, {hi:g}] s "
                                   f"({self.path})")
-        tc = np.clip(t, lo, hi)
-        return self._spline(tc), self._spline(tc, 1), self._spline(tc, 2)
+        return self.evaluate_on_board(t)
+
+    @property
+    def c_params(self) -> tuple[np.ndarray, np.ndarray]:
+        """The C core's spline: its breaks (m,) [s] and its coefficients (4, m - 1, 6), highest power first,
+        both C-contiguous (:class:`scipy.interpolate.PPoly`'s layout)."""
+        return np.ascontiguousarray(self._spline.x), np.ascontiguousarray(self._spline.c)
+
+    def evaluate_on_board(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q_d, q_d', q_d'' (each (n, 6)) at the times ``t`` (n,) [s], clipped to the span, by the C core's
+        ``stewart_spline_rows``: the very function an exported controller evaluates on board, which sums each
+        cubic in scipy's order (the same bits as ``self._spline(t, nu)``)."""
+        import ctypes
+
+        from .._jit.c_core import cdll
+
+        t = np.ascontiguousarray(t, dtype=np.float64)
+        breaks, coeffs = self.c_params
+        out = [np.empty((t.shape[0], 6)) for _ in range(3)]
+        P = ctypes.POINTER(ctypes.c_double)
+        cdll().stewart_spline_rows(breaks.ctypes.data_as(P), coeffs.ctypes.data_as(P), breaks.shape[0] - 1,
+                                   t.ctypes.data_as(P), t.shape[0], *(a.ctypes.data_as(P) for a in out))
+        return out[0], out[1], out[2]
 
 
 def _check_filter(cutoff, order, source: str) -> None:

@@ -37,8 +37,10 @@ int stewart_controller_init(stewart_controller *c, const stewart_config *config)
         || config->model == NULL || config->ref == NULL
         || (config->monitor_action != STEWART_MONITOR_REPORT && config->monitor_action != STEWART_MONITOR_HOLD)
         || config->q0 == NULL
-        || (config->reference == STEWART_REFERENCE_SINE && (config->reference_params == NULL || !config->motion))
-        || (config->reference != STEWART_REFERENCE_TABLE && config->reference != STEWART_REFERENCE_SINE)) {
+        || (config->reference != STEWART_REFERENCE_TABLE && (config->reference_params == NULL || !config->motion))
+        || (config->reference == STEWART_REFERENCE_SPLINE && (config->breaks == NULL || config->n_intervals < 1))
+        || (config->reference != STEWART_REFERENCE_TABLE && config->reference != STEWART_REFERENCE_SINE
+            && config->reference != STEWART_REFERENCE_SPLINE)) {
         c->status = STEWART_BAD_CONFIG;
         return c->status;
     }
@@ -153,10 +155,14 @@ int stewart_controller_step(stewart_controller *c, const double q[6], const doub
     const stewart_config *cfg = c->config;
     if (c->holding)
         return stewart_controller_step_ref(c, c->held, q, qdot, force);
-    if (cfg->reference == STEWART_REFERENCE_SINE) { /* the sine at t_k, held at the run's end */
+    if (cfg->reference != STEWART_REFERENCE_TABLE) { /* q_d at t_k evaluated on board, held at the run's end */
         double qd[6], qd_dot[6], qd_ddot[6];
         const long k = c->k < cfg->n_steps ? c->k : cfg->n_steps;
-        stewart_sine_reference(cfg->reference_params, (double)k * cfg->control_period, qd, qd_dot, qd_ddot);
+        const double t = (double)k * cfg->control_period;
+        if (cfg->reference == STEWART_REFERENCE_SINE)
+            stewart_sine_reference(cfg->reference_params, t, qd, qd_dot, qd_ddot);
+        else
+            stewart_spline_reference(cfg->breaks, cfg->reference_params, cfg->n_intervals, t, qd, qd_dot, qd_ddot);
         return stewart_controller_step_motion(c, qd, qd_dot, qd_ddot, q, qdot, force);
     }
     const long row = c->k < cfg->n_ref ? c->k : cfg->n_ref - 1;
