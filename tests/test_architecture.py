@@ -38,7 +38,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("simulation", ("simulation",)),
     ("analysis", ("analysis", "")),  # "": the package itself, whose lazy public names reach up to linearize
     ("certify", ("certify",)),
-    ("report", ("report", "viz", "campaign", "design", "reproduce", "deploy")),
+    ("report", ("report", "viz", "campaign", "design", "reproduce", "deploy", "cueing")),
     ("cli", ("cli", "__main__")),
 ]
 RANK = {name: i for i, (name, _) in enumerate(LAYERS)}

@@ -21,6 +21,7 @@ from . import (
     animate,
     certify,
     check,
+    cue,
     design,
     export,
     list_shipped,
@@ -69,6 +70,7 @@ app.command()(certify.certify)
 app.command()(design.design)
 app.command()(tune.tune)
 app.command()(export.export)
+app.command()(cue.cue)
 app.command()(sil.sil)
 app.command()(reproduce.reproduce)
 app.command()(workspace.workspace)

@@ -84,7 +84,9 @@ def _euler_rate_matrix(theta) -> np.ndarray:
     beta, gamma, _ = theta
     cb, sb = np.cos(beta), np.sin(beta)
     cg, sg = np.cos(gamma), np.sin(gamma)
-    return np.array([[cg, 0, sg * cb], [0, 1, -sb], [-sg, 0, cg * cb]])
+    zero = 0 * cb  # of the angles' shape and type, so that (3, n) angles give (3, 3, n)
+    one = zero + 1
+    return np.array([[cg, zero, sg * cb], [zero, one, -sb], [-sg, zero, cg * cb]])
 
 
 def euler_rate_matrix_dot(theta, theta_dot) -> np.ndarray:

@@ -1,0 +1,99 @@
+"""``stewart cue``: a vehicle log cued into a platform motion by the classical washout, checked against the platform's
+limits (:mod:`stewart.cueing`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from .._internal.console import fail, out_console
+from ..errors import StewartError
+from .common import FORCE_FOLDER_HELP, OUT_FOLDER_HELP
+
+__all__ = ["cue"]
+
+_LOGS = ("car-lap", "aircraft-takeoff")
+
+
+def _log_path(vehicle: str) -> Path:
+    """An existing path wins; else a shipped log's name."""
+    path = Path(vehicle)
+    if path.exists() or vehicle not in _LOGS:
+        return path
+    from importlib.resources import files
+
+    return Path(str(files("stewart") / "cueing" / "logs" / f"{vehicle}.csv"))
+
+
+def _platform(spec: str):
+    """A preset, a platform TOML file, or a shipped scenario's platform by name (``simulator``)."""
+    import os
+
+    from .._internal.shipped import shipped_dir
+    from ..platform.presets import PRESETS
+    from ..platform.toml_file import load_platform, platform_from_spec
+
+    shipped = shipped_dir("scenario") / "platforms" / f"{spec}.toml"
+    if spec not in PRESETS and not os.path.exists(spec) and not spec.endswith(".toml") and shipped.is_file():
+        return load_platform(shipped), shipped
+    plat = platform_from_spec(spec)
+    return plat, (Path(spec) if spec not in PRESETS else None)
+
+
+def cue(
+    vehicle: str = typer.Argument(..., help="A vehicle log (.csv or .parquet: time, f_x, f_y, f_z, omega_x, omega_y, "
+                                  "omega_z) or a shipped one: car-lap, aircraft-takeoff."),
+    platform: str = typer.Option(..., "--platform", metavar="P", help="A preset (mathworks, liu-6-3), a platform TOML "
+                                 "file, or a shipped scenario's platform (simulator)."),
+    out: Path = typer.Option(..., "--out", help=OUT_FOLDER_HELP),
+    params: Path | None = typer.Option(None, "--params", help="The washout's parameters (TOML; defaults in "
+                                       "docs/cueing.md)."),
+    fmt: str = typer.Option("csv", "--format", metavar="csv|parquet", help="Table format of DIR/reference and DIR/cue."),
+    max_cond: float = typer.Option(100.0, "--max-cond", help="Singularity margin: cond_2(J) above this is a violation."),
+    governor: bool = typer.Option(True, "--governor/--no-governor", help="Where the classical motion leaves a limit, "
+                                  "scale it towards home until it does not (on by default)."),
+    force: bool = typer.Option(False, "--force", help=FORCE_FOLDER_HELP),
+) -> None:
+    """Cue a vehicle's specific force and angular rate into a platform motion (the classical washout), check it against
+    the stroke, leg speed, singularity margin and force limit, and write the reference table `stewart run` reads,
+    the signals, a summary and a figure. Exits 3 when the motion leaves a limit (the files are written)."""
+    from ..cueing import cue_log, load_washout_params, read_vehicle_log, write_cue
+    from ..errors import ValidationError
+    from ..io import atomic_output_dir
+
+    try:
+        if fmt not in ("csv", "parquet"):
+            raise ValidationError("--format", fmt, "csv or parquet")
+        if not (max_cond > 1.0):
+            raise ValidationError("--max-cond", max_cond, "a number above 1 (cond_2(J) >= 1 always)")
+        log_file = _log_path(vehicle)
+        log = read_vehicle_log(log_file)
+        washout = load_washout_params(params)
+        plat, plat_file = _platform(platform)
+        run = cue_log(log, washout, plat, max_cond, governor)
+        inputs = [log_file, *(p for p in (params, plat_file) if p is not None)]
+        with atomic_output_dir(out, force, inputs, kind="cue") as tmp:
+            files = write_cue(run, tmp, fmt, log_file, params, title=f"{log_file.name} cued on {plat.name}")
+    except StewartError as err:
+        fail(err)
+    con = out_console()
+    con.print(f"wrote {out}: {', '.join(files)}", markup=False, highlight=False)
+    summary = run.summary
+    gov = summary["governor"]
+    final = gov["check"] if gov["acted"] else summary["classical"]["check"]
+    if gov["acted"]:
+        con.print(f"the classical motion leaves a limit: governed (scale down to {gov['min_scale']:.3f}, "
+                  f"{gov['share_of_time_scaled']:.1%} of the time, {gov['rounds']} rounds of tightening)",
+                  markup=False, highlight=False)
+    lo, hi = final["leg_length_range_m"]
+    con.print(f"legs {lo:.4f} to {hi:.4f} m" + (f" (stroke {final['stroke'][0]:g} to {final['stroke'][1]:g} m)"
+              if final["stroke"] else "") + f", peak leg speed {final['peak_leg_speed_m_s']:.3g} m/s, cond_2(J) up "
+              f"to {final['peak_cond']:.3g}, force of exact tracking up to {final['peak_force_N']:.4g} N (limit "
+              f"{final['force_limit_N']:.4g} N); sampled estimates", markup=False, highlight=False)
+    bad = {k: v for k, v in final["violations"].items() if v is not None}
+    for name, v in bad.items():
+        con.print(f"leaves the {name.replace('_', ' ')} limit from t = {v['first_time']:.3f} s (worst {v['worst']:.4g} "
+                  f"{v['what']}, limit {v['limit']})", markup=False, highlight=False)
+    if bad:
+        raise typer.Exit(code=3)

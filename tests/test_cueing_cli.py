@@ -1,0 +1,61 @@
+"""`stewart cue`: the folder it writes, the table `stewart run` reads, the exit codes, and what it refuses."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from conftest import CachedCliRunner
+
+from stewart.cli import app
+from stewart.trajectory.table import Table
+
+runner = CachedCliRunner()
+
+
+def test_cue_writes_the_reference_the_signals_a_summary_and_a_figure(tmp_path):
+    out = tmp_path / "car"
+    res = runner.invoke(app, ["cue", "car-lap", "--platform", "simulator", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == [
+        "cue.csv", "cue.png", "reference.csv", "summary.json"]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["feasible"] and not summary["governor"]["acted"] and summary["platform"] == "simulator"
+    assert len(summary["log"]["sha256"]) == 64 and summary["log"]["rows"] == 6001
+    table = Table.from_file(out / "reference.csv")
+    assert table.span == (0.0, 60.0) and np.array_equal(table.pose[0], np.zeros(6))
+    assert "legs 1.37" in res.output and "sampled estimates" in res.output
+
+
+def test_outside_a_limit_without_the_governor_exits_3_with_the_files_written(tmp_path):
+    params = tmp_path / "hot.toml"
+    params.write_text("[specific_force]\nscale = [1.0, 1.0, 1.0]\nlimit = [6.0, 6.0, 4.0]\n")
+    out = tmp_path / "hot"
+    res = runner.invoke(app, ["cue", "car-lap", "--platform", "simulator", "--out", str(out), "--params", str(params),
+                              "--no-governor", "--format", "parquet"])
+    assert res.exit_code == 3, res.output
+    assert "leaves the stroke limit from t = 14.0" in res.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert not summary["feasible"] and summary["governor"] == {"acted": False, "why": "turned off"}
+    assert summary["parameters_file"]["file"] == str(params) and (out / "reference.parquet").is_file()
+
+
+def test_bad_input_exits_2_naming_it_and_writes_nothing(tmp_path):
+    params = tmp_path / "p.toml"
+    params.write_text("[tilt]\nrate_limt = 0.1\n")
+    cases = [
+        (["--params", str(params)], "tilt.rate_limt"),
+        (["--format", "mat"], "--format"),
+        (["--max-cond", "0.5"], "--max-cond"),
+    ]
+    for extra, words in cases:
+        out = tmp_path / "never"
+        res = runner.invoke(app, ["cue", "car-lap", "--platform", "simulator", "--out", str(out), *extra])
+        assert res.exit_code == 2 and words in res.output and not out.exists(), (extra, res.output)
+    res = runner.invoke(app, ["cue", str(tmp_path / "none.csv"), "--platform", "simulator", "--out", str(tmp_path / "n")])
+    assert res.exit_code == 2 and "none.csv" in res.output
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep")
+    res = runner.invoke(app, ["cue", "car-lap", "--platform", "simulator", "--out", str(mine)])
+    assert res.exit_code == 2 and (mine / "notes.txt").read_text() == "keep" and len(list(mine.iterdir())) == 1
