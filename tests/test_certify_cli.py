@@ -64,9 +64,23 @@ def test_paper_gains_are_not_certified_exit_3(tmp_path):
     (["--controller", "nope"], "controller"),
     (["--max-leaves", "0"], "--max-leaves"),
     (["--rel-gap", "-1"], "--rel-gap"),
+    (["--windows", "0"], "--windows"),
 ])
 def test_bad_input_exits_2_in_one_line(args, key):
     res = runner.invoke(app, ["certify", str(ROOT / "scenarios" / "paper.toml"), *args])
     assert res.exit_code == 2, res.output
     lines = [ln for ln in res.output.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("error:") and key in lines[0], res.output
+
+
+def test_the_windows_option_reaches_the_tracking_certificate(tmp_path):
+    """`--windows N` cuts a reference's path into at most N windows (the default is the tracking certificate's own)."""
+    import inspect
+
+    from stewart.certify.tracking import MAX_WINDOWS
+    from stewart.cli.certify import certify
+
+    assert inspect.signature(certify).parameters["windows"].default.default == MAX_WINDOWS
+    res = runner.invoke(app, ["certify", "simulator", "--controller", "AC", "--windows", "3", "--set", "task.duration=0.3",
+                              "--set", "task.transient=0.1", "--max-leaves", "32", "--mass-leaves", "8"])
+    assert res.exit_code in (0, 3) and "over 3 window(s) of [0, 0.3] s" in res.output, res.output

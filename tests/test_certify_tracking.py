@@ -656,3 +656,29 @@ def test_a_reference_start_at_its_own_rate_is_not_refused():
     assert np.any(sc.qdot0 != 0) and np.max(np.abs(sc.qdot0)) < 1e-15
     assert loop_assumptions(sc, tracking=True) == []
     assert [u.field for u in loop_assumptions(sc)] == ["task.qdot0", "task.reference"]  # the set-point chain's refusal
+
+
+@pytest.mark.slow  # about two seconds: out of the quick subset
+def test_the_bias_parts_mean_value_bound_holds_and_is_tighter_than_a_difference_of_boxes(monkeypatch):
+    """With the feedforward of a model that is the plant, ``h(q_d, q_d') - h(q, q_d')`` is bounded by the mean value
+    theorem, ``sum_k w_k sup |dh/dq_k|``, instead of a difference of the boxes of h over the window and the region:
+    sampled poses and times stay under the bound, and the bound is below the one without it."""
+    import pickle
+
+    import stewart.certify.tracking as tracking
+
+    fast = _scenario(amplitude=0.05, omega=3.0)  # 0.15 m/s, 0.15 rad/s: bias forces that matter
+    model, plant, ref = fast.model, fast.plant, fast.reference
+    assert pickle.dumps(model) == pickle.dumps(plant)  # the branch where the inertial and bias parts nearly cancel
+    b = reference_bounds(ref, 0.2, 0.25, order=2)
+    region = (b.lower[0] - 0.002, b.upper[0] + 0.002)
+    bound = residual_norm(model, plant, region, b, True)
+    times = np.linspace(0.2, 0.25, 40)
+    q_d, q_d1, q_d2 = ref.evaluate(times)
+    worst = 0.0
+    for q, k in zip(_poses(*region, 40, 3), range(40)):
+        delta = feedforward(model, q_d[k], q_d1[k], q_d2[k]) - mass_matrix(plant, q) @ q_d2[k] - bias_forces(plant, q, q_d1[k])
+        worst = max(worst, float(np.linalg.norm(delta)))
+    monkeypatch.setattr(tracking, "_bias_slope", lambda *args: None)
+    boxes = residual_norm(model, plant, region, b, True)
+    assert 0 < worst <= bound < boxes, (worst, bound, boxes)

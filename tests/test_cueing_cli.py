@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 from conftest import CachedCliRunner
 
 from stewart.cli import app
@@ -59,3 +60,40 @@ def test_bad_input_exits_2_naming_it_and_writes_nothing(tmp_path):
     (mine / "notes.txt").write_text("keep")
     res = runner.invoke(app, ["cue", "car-lap", "--platform", "simulator", "--out", str(mine)])
     assert res.exit_code == 2 and (mine / "notes.txt").read_text() == "keep" and len(list(mine.iterdir())) == 1
+
+
+@pytest.mark.slow  # a 10 s run and a certificate: about 11 s
+def test_with_a_scenario_the_cue_is_a_scenario_that_runs_and_that_certify_reads(tmp_path):
+    """`--scenario simulator`: DIR/scenario.toml has the simulator's plant and controllers with the cue as its task,
+    from home at rest. It runs: the AC tracks the cued lap within a millimetre. And certify reads it: over its first
+    2 s the continuous-time loop's tube is proven (the sampled-data loop at 1 ms is not, as for the shipped
+    `simulator`)."""
+    import tomllib
+
+    from stewart.certify.tracking import certify_tracking
+    from stewart.report.overrides import load_with_overrides
+    from stewart.simulation import simulate
+
+    out = tmp_path / "car"
+    res = runner.invoke(app, ["cue", "car-lap", "--scenario", "simulator", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    data = tomllib.loads((out / "scenario.toml").read_text())
+    assert data["name"] == "simulator-car-lap" and data["task"]["reference"] == {"type": "table", "file": "reference.csv"}
+    assert data["task"]["q0"] == [0.0] * 6 and data["task"]["duration"] == 60.0 and "disturbance" not in data
+    sc = load_with_overrides(out / "scenario.toml", ("task.duration=10.0",))
+    run = simulate(sc, "AC")
+    assert run.status == "completed" and np.abs(run.q - run.qd).max() < 1e-3
+    # the check's leg forces of exact tracking (inverse dynamics) are what the simulated loop commands, to 0.3 %
+    from stewart.cueing import check_motion
+    from stewart.cueing.scenario import scenario_platform
+
+    check = check_motion(scenario_platform(sc), sc.reference, [0.0, 0.0, 0.8])
+    rows = check.t <= 10.0
+    k = np.rint(check.t[rows] / sc.control_period).astype(int)
+    scale = np.abs(run.tau).max()
+    assert np.abs(run.tau[k] - check.tau[rows]).max() < 0.003 * scale
+    env = certify_tracking(load_with_overrides(out / "scenario.toml", ("task.duration=2.0",)), "AC")
+    assert env.continuous_certified and not env.certified
+    res = runner.invoke(app, ["cue", "car-lap", "--scenario", "simulator", "--platform", "simulator", "--out",
+                              str(tmp_path / "both")])
+    assert res.exit_code == 2 and "exactly one of --platform and --scenario" in res.output

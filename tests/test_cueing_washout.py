@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from stewart.cueing import VehicleLog, WashoutParams, classical_washout, delivered, washout_params_from_dict
-from stewart.cueing.washout import _run, rate_limited, rotation_system, rotations, tilt_system, translation_system
+from stewart.cueing.washout import _run, rate_limited, rotation_system, tilt_system, translation_system
 from stewart.errors import ValidationError
+from stewart.kinematics.rotation import rotations
 
 T = np.arange(0.0, 8.0, 0.01)
 

@@ -280,7 +280,9 @@ def residual_norm(model, plant, region, bounds: ReferenceBounds, feedforward: bo
     inertial parts nearly cancel and that box loses it: ``(M(q_d) - M(q)) q_d''`` is then bounded by the mean-value
     theorem along the segment from q to q_d(t) (inside the region, a box), ``|(M(q_d) - M(q)) q_d''|_i <= sum_k w_k
     sum_j max |dM_ij/dq_k| |q_d''_j|`` with ``w_k >= |q_k - q_d,k|`` for every q of the region and q_d of the
-    window, and only the Coriolis parts are taken as a difference of boxes; the smaller of the two bounds holds."""
+    window. The bias parts ``h(q_d, q_d') - h(q, q_d')`` (``h = C v``) are bounded the same way, ``sum_k w_k sup
+    |dh_i/dq_k|`` with the partials enclosed over the region and the window's box of q_d' (:func:`_bias_slope`),
+    or, where that enclosure is not finite, as a difference of boxes; the smallest of the bounds holds."""
     vel, acc = (bounds.lower[1], bounds.upper[1]), (bounds.lower[2], bounds.upper[2])
     ff = enclose_feedforward(model, bounds.lower[0], bounds.upper[0], *vel, *acc) if feedforward else np.zeros((2, 6))
     # the region is cut into the grid the mass partials use (their leaf enclosures are shared): one leaf
@@ -297,6 +299,8 @@ def residual_norm(model, plant, region, bounds: ReferenceBounds, feedforward: bo
             sum((arb(float(w[k])) * arb(float(dM[k, i, j])) * arb(float(a[j])) for k in range(6) for j in range(6)), arb(0))
             for i in range(6)
         ]
+        # the segment from q to q_d lies in the region (a box holding the window's box of q_d)
+        slope = _bias_slope(plant, *region, *vel, w)
     worst = 0.0
     for lo, hi in leaves:
         inertial = enclose_feedforward(plant, lo, hi, *vel, *acc)
@@ -305,7 +309,10 @@ def residual_norm(model, plant, region, bounds: ReferenceBounds, feedforward: bo
         leaf = ball_upper(_norm_upper(_difference_ends(ff, inertial)))
         if same:
             bias = enclose_feedforward(plant, lo, hi, *vel, *still)
-            ends = [ball_upper(m + arb(float(b))) for m, b in zip(inertia, _difference_ends(bias_ff, bias))]
+            coriolis = _difference_ends(bias_ff, bias)
+            if slope is not None:
+                coriolis = np.minimum(coriolis, slope)
+            ends = [ball_upper(m + arb(float(b))) for m, b in zip(inertia, coriolis)]
             leaf = min(leaf, ball_upper(_norm_upper(ends)))
         worst = max(worst, leaf)
     return worst

@@ -41,6 +41,10 @@ def certify(
     mass_leaves: int = typer.Option(
         60, "--mass-leaves", help="Sub-boxes at most for M's eigenvalue bounds, per region (envelope only)."
     ),
+    windows: int = typer.Option(
+        64, "--windows", help="Along a reference: the most windows of time the path is cut into (more: tighter "
+        "constants over a long or fast path, at a cost in proportion)."
+    ),
     as_json: bool = typer.Option(
         False, "--json", help="Print the certificates as JSON (a number that is not finite, or not computed, is null)."
     ),
@@ -66,7 +70,7 @@ def certify(
     try:
         if not 0 < rel_gap <= 10:
             raise ValidationError("--rel-gap", rel_gap, "a number in (0, 10]")
-        for key, value in (("--max-leaves", max_leaves), ("--mass-leaves", mass_leaves)):
+        for key, value in (("--max-leaves", max_leaves), ("--mass-leaves", mass_leaves), ("--windows", windows)):
             if not 1 <= value <= 1_000_000:
                 raise ValidationError(key, value, "a whole number from 1 to 1000000")
         sc = load_with_overrides(scenario, sets or ())
@@ -88,7 +92,8 @@ def certify(
             )
         if box is None:
             envelopes = [
-                certify_scenario(sc, name, rel_gap=rel_gap, max_leaves=max_leaves, mass_leaves=mass_leaves) for name in names
+                certify_scenario(sc, name, rel_gap=rel_gap, max_leaves=max_leaves, mass_leaves=mass_leaves,
+                                 max_windows=windows) for name in names
             ]
         else:
             lower, upper = scenario_box(sc, pose_list(box[0], "--box LOWER"), pose_list(box[1], "--box UPPER"))

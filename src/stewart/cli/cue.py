@@ -41,11 +41,27 @@ def _platform(spec: str):
     return plat, (Path(spec) if spec not in PRESETS else None)
 
 
+def _write_scenario(folder: Path, out: Path, base: dict, base_path: Path, log_file: Path, duration: float,
+                    reference: str) -> str:
+    import tomli_w
+
+    from ..cueing.scenario import cued_scenario_dict
+
+    data = cued_scenario_dict(base, base_path, out, log_file.name, duration, reference)
+    text = (f"# written by `stewart cue` from the scenario {base_path.name} and the vehicle log {log_file.name}: its\n"
+            "# plant, controllers and sensor, with the cued motion (reference.*) as the task, from home at rest\n")
+    (folder / "scenario.toml").write_text(text + tomli_w.dumps(data))
+    return "scenario.toml"
+
+
 def cue(
     vehicle: str = typer.Argument(..., help="A vehicle log (.csv or .parquet: time, f_x, f_y, f_z, omega_x, omega_y, "
                                   "omega_z) or a shipped one: car-lap, aircraft-takeoff."),
-    platform: str = typer.Option(..., "--platform", metavar="P", help="A preset (mathworks, liu-6-3), a platform TOML "
-                                 "file, or a shipped scenario's platform (simulator)."),
+    platform: str | None = typer.Option(None, "--platform", metavar="P", help="A preset (mathworks, liu-6-3), a "
+                                        "platform TOML file, or a shipped scenario's platform (simulator)."),
+    scenario: str | None = typer.Option(None, "--scenario", metavar="S", help="Instead of --platform: a scenario whose "
+                                        "plant, controllers and sensor run the cue; DIR/scenario.toml is written, which "
+                                        "`stewart run` and `stewart certify` read."),
     out: Path = typer.Option(..., "--out", help=OUT_FOLDER_HELP),
     params: Path | None = typer.Option(None, "--params", help="The washout's parameters (TOML; defaults in "
                                        "docs/cueing.md)."),
@@ -67,14 +83,25 @@ def cue(
             raise ValidationError("--format", fmt, "csv or parquet")
         if not (max_cond > 1.0):
             raise ValidationError("--max-cond", max_cond, "a number above 1 (cond_2(J) >= 1 always)")
+        if (platform is None) == (scenario is None):
+            raise ValidationError("--platform", platform, "exactly one of --platform and --scenario")
         log_file = _log_path(vehicle)
         log = read_vehicle_log(log_file)
         washout = load_washout_params(params)
-        plat, plat_file = _platform(platform)
+        if scenario is not None:
+            from ..cueing.scenario import load_base, scenario_platform
+
+            base_path, base, sc = load_base(scenario)
+            plat, inputs = scenario_platform(sc), [base_path, *sc.input_files]
+        else:
+            plat, plat_file = _platform(platform)
+            inputs = [] if plat_file is None else [plat_file]
         run = cue_log(log, washout, plat, max_cond, governor)
-        inputs = [log_file, *(p for p in (params, plat_file) if p is not None)]
+        inputs += [log_file, *([params] if params is not None else [])]
         with atomic_output_dir(out, force, inputs, kind="cue") as tmp:
             files = write_cue(run, tmp, fmt, log_file, params, title=f"{log_file.name} cued on {plat.name}")
+            if scenario is not None:
+                files.append(_write_scenario(tmp, out, base, base_path, log_file, log.duration, files[0]))
     except StewartError as err:
         fail(err)
     con = out_console()

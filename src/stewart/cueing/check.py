@@ -58,20 +58,19 @@ class MotionCheck:
 
 def delivered(q, qd, qdd, eye_point, gravity: float) -> tuple[np.ndarray, np.ndarray]:
     """The specific force (n, 3) [m/s^2] and angular rate (n, 3) [rad/s] at the eye point, in the platform's frame,
-    of the motion q, q', q'' (each (n, 6)): ``R^T (a_eye + (0, 0, g))`` and ``R^T E theta'``, with ``a_eye = X'' +
-    alpha x r + omega x (omega x r)``, ``r = R eye_point``, ``omega = E theta'``, ``alpha = E theta'' + E' theta'``."""
-    from ..kinematics.rotation import _euler_rate_matrix_dot
-    from .washout import euler_rate_matrices, rotations
+    of the motion q, q', q'' (each (n, 6)): ``R^T (a_eye + (0, 0, g))`` and ``R^T E theta'``, with the eye point's
+    acceleration ``a_eye = X'' + alpha x r + omega x (omega x r)``, ``r = R eye_point``
+    (:func:`stewart.trajectory.tool.point_terms`)."""
+    from ..kinematics.rotation import euler_rate_matrices, rotations
+    from ..trajectory.tool import point_terms
 
-    theta, theta_d, theta_dd = q[:, 3:], qd[:, 3:], qdd[:, 3:]
-    R, E = rotations(theta), euler_rate_matrices(theta)
-    E_dot = np.moveaxis(_euler_rate_matrix_dot(theta.T, theta_d.T), -1, 0)
-    omega = np.einsum("nij,nj->ni", E, theta_d)
-    alpha = np.einsum("nij,nj->ni", E, theta_dd) + np.einsum("nij,nj->ni", E_dot, theta_d)
-    r = np.einsum("nij,j->ni", R, np.asarray(eye_point, dtype=float))
-    a_eye = qdd[:, :3] + np.cross(alpha, r) + np.cross(omega, np.cross(omega, r))
+    theta, theta_d = q[:, 3:], qd[:, 3:]
+    R = rotations(theta)
+    _, _, a_point = point_terms(theta, theta_d, qdd[:, 3:], eye_point)
+    a_eye = qdd[:, :3] + a_point
     a_eye[:, 2] += gravity
     f = np.einsum("nji,nj->ni", R, a_eye)
+    omega = np.einsum("nij,nj->ni", euler_rate_matrices(theta), theta_d)
     return f, np.einsum("nji,nj->ni", R, omega)
 
 

@@ -41,10 +41,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ValidationError
+from ..kinematics.rotation import euler_rate_matrices, rotations
 from .params import WashoutParams
 from .vehicle_log import STANDARD_GRAVITY, VehicleLog
 
-__all__ = ["Cue", "classical_washout", "rotations", "euler_rate_matrices", "translation_system", "rotation_system",
+__all__ = ["Cue", "classical_washout", "translation_system", "rotation_system",
            "tilt_system", "rate_limited", "tilt_share"]
 
 
@@ -82,20 +83,6 @@ class Cue:
     tilt: np.ndarray = field(repr=False)
     rate_limited: np.ndarray = field(repr=False)
     eye_point: np.ndarray = field(repr=False)
-
-
-def rotations(theta: np.ndarray) -> np.ndarray:
-    """R(theta) = Ry(gamma) Rx(beta) Rz(delta) at each row of ``theta`` (n, 3) [rad]: shape (n, 3, 3)."""
-    from ..kinematics.rotation import _rotation
-
-    return np.moveaxis(_rotation(np.asarray(theta, dtype=float).T), -1, 0)
-
-
-def euler_rate_matrices(theta: np.ndarray) -> np.ndarray:
-    """E(theta), Euler rates to world-frame angular velocity, at each row of ``theta`` (n, 3): shape (n, 3, 3)."""
-    from ..kinematics.rotation import _euler_rate_matrix
-
-    return np.moveaxis(_euler_rate_matrix(np.asarray(theta, dtype=float).T), -1, 0)
 
 
 def _block(systems: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]):

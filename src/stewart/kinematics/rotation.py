@@ -12,7 +12,8 @@ from numpy.typing import ArrayLike
 
 from .arguments import finite_array
 
-__all__ = ["rotation", "euler_rate_matrix", "euler_rate_matrix_dot", "EULER_SINGULAR_COS"]
+__all__ = ["rotation", "euler_rate_matrix", "euler_rate_matrix_dot", "EULER_SINGULAR_COS", "rotations",
+           "euler_rate_matrices", "euler_rate_matrix_dots"]
 
 #: ``|cos(beta)| = |det E|`` at or below which E, and the mass matrix with it, counts as singular:
 #: M's smallest eigenvalue scales as cos(beta)^2, so below 1e-6 it sinks towards the rounding of
@@ -118,3 +119,20 @@ def _euler_rate_matrix_dot(theta, theta_dot) -> np.ndarray:
         [zero, zero, -cb * bd],
         [-cg * gd, zero, -sb * cg * bd - cb * sg * gd],
     ])
+
+
+def rotations(theta) -> np.ndarray:
+    """:func:`rotation` at each row of ``theta`` (n, 3) [rad]: shape (n, 3, 3). No checks (finite angles are the
+    caller's)."""
+    return np.moveaxis(_rotation(np.asarray(theta, dtype=float).T), -1, 0)
+
+
+def euler_rate_matrices(theta) -> np.ndarray:
+    """:func:`euler_rate_matrix` at each row of ``theta`` (n, 3) [rad]: shape (n, 3, 3). No checks."""
+    return np.moveaxis(_euler_rate_matrix(np.asarray(theta, dtype=float).T), -1, 0)
+
+
+def euler_rate_matrix_dots(theta, theta_dot) -> np.ndarray:
+    """:func:`euler_rate_matrix_dot` at each row of ``theta``, ``theta_dot`` (n, 3): shape (n, 3, 3). No checks."""
+    return np.moveaxis(_euler_rate_matrix_dot(np.asarray(theta, dtype=float).T, np.asarray(theta_dot, dtype=float).T),
+                       -1, 0)

@@ -20,10 +20,10 @@ from typing import ClassVar
 import numpy as np
 
 from ..errors import ValidationError
-from ..kinematics.rotation import euler_rate_matrix, euler_rate_matrix_dot, rotation
+from ..kinematics.rotation import euler_rate_matrices, euler_rate_matrix_dots, rotation, rotations
 from .base import Reference
 
-__all__ = ["ToolPoint", "frame_pose", "point_error", "check_point"]
+__all__ = ["ToolPoint", "frame_pose", "point_error", "check_point", "point_terms"]
 
 
 def check_point(point, field: str = "task.tool_point") -> np.ndarray:
@@ -57,6 +57,19 @@ def point_error(q: np.ndarray, qd: np.ndarray, point) -> np.ndarray:
     return out
 
 
+def point_terms(theta, theta_dot, theta_ddot, point) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The terms a point ``r`` (3,) [m] fixed on the top adds to the reference point's motion, at each row of the
+    orientation ``theta`` and its rates (n, 3): ``a = R r``, ``omega x a`` and ``alpha x a + omega x (omega x a)``
+    (module docstring), each (n, 3) [m, m/s, m/s^2]. The point's position, velocity and acceleration are the
+    reference point's plus these."""
+    R, E = rotations(theta), euler_rate_matrices(theta)
+    a = np.einsum("nij,j->ni", R, np.asarray(point, dtype=float))
+    w = np.einsum("nij,nj->ni", E, theta_dot)
+    alpha = np.einsum("nij,nj->ni", E, theta_ddot) + np.einsum("nij,nj->ni", euler_rate_matrix_dots(theta, theta_dot),
+                                                               theta_dot)
+    return a, np.cross(w, a), np.cross(alpha, a) + np.cross(w, np.cross(w, a))
+
+
 @dataclass(frozen=True, eq=False)
 class ToolPoint(Reference):
     """The top's reference whose ``point`` follows ``inner`` (module docstring).
@@ -87,14 +100,9 @@ class ToolPoint(Reference):
 
     def compute(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         pt, pt1, pt2 = self.inner.evaluate(t)
+        a, a1, a2 = point_terms(pt[:, 3:], pt1[:, 3:], pt2[:, 3:], self.point)
         q, q1, q2 = pt.copy(), pt1.copy(), pt2.copy()
-        for k in range(q.shape[0]):
-            th, th1, th2 = pt[k, 3:], pt1[k, 3:], pt2[k, 3:]
-            a = rotation(th) @ self.point
-            E = euler_rate_matrix(th)
-            w = E @ th1
-            alpha = E @ th2 + euler_rate_matrix_dot(th, th1) @ th1
-            q[k, :3] = pt[k, :3] - a
-            q1[k, :3] = pt1[k, :3] - np.cross(w, a)
-            q2[k, :3] = pt2[k, :3] - np.cross(alpha, a) - np.cross(w, np.cross(w, a))
+        q[:, :3] -= a
+        q1[:, :3] -= a1
+        q2[:, :3] -= a2
         return q, q1, q2
