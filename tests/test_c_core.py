@@ -28,7 +28,10 @@ def test_the_layout_header_is_the_python_layouts():
     assert [d[f"STEWART_REF_{n}"] for n in ("QD", "QD_DOT", "FF", "LD", "LD_DOT")] == list(range(5))
     assert d["STEWART_REF_SIZE"] == 30
     assert d["STEWART_FK_TOL"] == layouts.FK_TOL and d["STEWART_FK_MAX_ITER"] == layouts.FK_MAX_ITER
-    used = set(re.findall(r"\bSTEWART_[A-Z0-9_]+\b", (c_core.C_DIR / "stewart_law.c").read_text()))
+    assert d["STEWART_DEMO_SIZE"] == 10 and d["STEWART_DEMO_ANGLE"] == layouts.layout_offsets(layouts.DEMO_LAYOUT)["angle"]
+    used = set()
+    for name in c_core.SOURCES:
+        used |= set(re.findall(r"\bSTEWART_[A-Z0-9_]+\b", (c_core.C_DIR / name).read_text()))
     assert used - {"STEWART_LAW_H"} <= set(d)  # every constant the C reads is defined from Python
 
 

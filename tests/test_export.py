@@ -151,9 +151,10 @@ def test_a_noisy_runs_measurements_are_the_true_state_plus_the_sensors_noise():
     assert not np.array_equal(clean, m)
 
 
-def test_past_the_reference_table_the_step_holds_its_last_row(tmp_path):
-    """A tracking export carries one reference row per sample; a controller that runs on holds the last: the
-    same numbers as a table with that row written out twice more."""
+def test_past_the_run_the_on_board_reference_holds_as_a_table_of_rows_does(tmp_path):
+    """The demo's motion evaluated on board, and the same run's reference as one row per sample (the form any other
+    reference is exported in): a controller that runs on past the end holds the last sample in both, the same
+    numbers as a table with that row written out twice more."""
     from stewart._jit.packed_model import pack
     from stewart.deploy import config_source
     from stewart.simulation.simulator import prepare_controller
@@ -162,7 +163,7 @@ def test_past_the_reference_table_the_step_holds_its_last_row(tmp_path):
     result = simulate(sc, "TCAC-ff")
     (tmp_path / "held").mkdir()
     info = export_controller(sc, "TCAC-ff", tmp_path / "held")
-    assert info.reference_rows == sc.n_steps + 1
+    assert info.reference == "the MathWorks demo's motion, evaluated on board" and info.reference_rows == 1
     m = measurements(sc, result)
     m = np.vstack([m, m[-1:] + 1e-4, m[-1:] + 2e-4])
     held = _replay([str(_build(tmp_path / "held"))], m)
@@ -313,6 +314,32 @@ def test_a_sine_reference_is_evaluated_on_board_with_no_table(name, tmp_path):
     np.testing.assert_array_equal(out[: len(m), 9:15], result.tau_cmd)
     np.testing.assert_array_equal(out[: len(m), :3], result.phi_hat)
     assert out.shape[0] == len(m) + 1 and out[-1, 22] == 0.0  # past the run's end it holds the last sample, and runs
+
+
+@pytest.mark.parametrize("tool_point", [None, [0.05, -0.1, 0.4]])
+@pytest.mark.parametrize("name", ["TCAC-ff", "AC"])
+def test_the_demo_motion_and_a_tool_points_are_evaluated_on_board(name, tool_point, tmp_path):
+    """The MathWorks demo's motion (its Euler conversion and smooth start), and the same motion given for a tool
+    point: the export carries the motion's ten parameters (and the point), not one row per period, and the C the
+    simulator itself evaluates them with gives the run, bit for bit."""
+    data = tomllib.loads((SHIPPED / "demo.toml").read_text())
+    data["task"].update(duration=1.5, transient=0.5)
+    if tool_point is not None:
+        data["task"]["tool_point"] = tool_point
+    sc = scenario_from_dict(data, source="demo.toml", base_dir=SHIPPED)
+    result = simulate(sc, name)
+    assert result.status == "completed"
+    info = export_controller(sc, name, tmp_path)
+    point = "" if tool_point is None else f" of the tool point {tool_point} m"
+    assert info.reference == f"the MathWorks demo's motion{point}, evaluated on board" and info.reference_rows == 1
+    text = (tmp_path / "stewart_config.c").read_text()
+    assert "STEWART_REFERENCE_DEMO" in text and len(text) < 10_000
+    assert ("tool_point[3]" in text) == (tool_point is not None)
+    m = measurements(sc, result)
+    out = _replay([str(_build(tmp_path))], m)
+    np.testing.assert_array_equal(out[:, 9:15], result.tau_cmd)
+    np.testing.assert_array_equal(out[:, :3], result.phi_hat)
+    np.testing.assert_array_equal(out[:, 21], result.cond_J)
 
 
 def test_a_table_reference_is_its_spline_evaluated_on_board(tmp_path):

@@ -133,7 +133,8 @@ def test_the_installed_package_is_the_one_imported_and_holds_every_shipped_file(
             assert (site / "stewart" / folder / name).read_bytes() == (PACKAGE / folder / name).read_bytes()
     assert "certified.design.json" in {p.name for p in (site / "stewart" / "scenarios").iterdir()}
     # the C core the loop builds at first use, and the export's sources
-    for name in ("_c/stewart_law.c", "_c/stewart_law.h", "deploy/c/stewart_controller.c", "deploy/c/stewart_controller.h",
+    for name in ("_c/stewart_law.c", "_c/stewart_reference.c", "_c/stewart_law.h",
+                 "deploy/c/stewart_controller.c", "deploy/c/stewart_controller.h",
                  "deploy/c/stewart_replay.c", "deploy/c/Makefile", "cueing/logs/car-lap.csv",
                  "cueing/logs/aircraft-takeoff.csv"):
         assert (site / "stewart" / name).read_bytes() == (PACKAGE / name).read_bytes(), name

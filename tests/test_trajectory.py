@@ -273,3 +273,14 @@ def test_demo_refuses_bad_parameters(kwargs, field):
 def test_demo_describes_itself():
     assert Demo(ramp=0.5).describe() == {"type": "demo", "centred": True, "ramp": 0.5}
     assert Demo(centred=False).describe() == {"type": "demo", "centred": False, "home_height": 2.0}
+
+
+@pytest.mark.parametrize("ref", [Demo(), Demo(centred=False), Demo(ramp=0.3), Demo(centred=False, home_height=2.5)],
+                         ids=["centred", "literal", "short-ramp", "literal-higher-home"])
+def test_the_demo_in_c_is_its_numpy_form_to_rounding(ref):
+    """The simulator and an exported controller evaluate the demo with the C core; its NumPy form (the Euler
+    conversion solved with numpy.linalg) is the oracle: equal to a few units in the last place."""
+    t = np.linspace(0.0, 10.0, 2001)
+    for got, want in zip(ref.evaluate(t), ref.numpy_motion(t)):
+        np.testing.assert_allclose(got, want, rtol=0, atol=4 * np.finfo(float).eps * np.max(np.abs(want)))
+    assert not np.array_equal(ref.evaluate(t)[2], np.zeros((t.size, 6)))

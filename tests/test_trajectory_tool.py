@@ -10,7 +10,7 @@ import pytest
 from stewart.errors import ValidationError
 from stewart.kinematics.rotation import rotation
 from stewart.simulation import scenario_from_dict, simulate
-from stewart.trajectory import Sine
+from stewart.trajectory import Demo, Sine
 from stewart.trajectory.tool import ToolPoint, frame_pose, point_error
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -117,3 +117,15 @@ def test_a_campaign_row_carries_the_tool_points_errors(tmp_path):
             kind, axis = col[len("tool_"):].rsplit("_", 2)[0], col.split("_")[-2]
             assert row[col] == pytest.approx(truth[axis][kind], rel=1e-12), col
         assert row["tool_max_abs_Z_m"] != row["max_abs_Z_m"]  # the eye's error is not the top's
+
+
+@pytest.mark.parametrize("inner", [MOTION, Demo(ramp=0.4)], ids=["sine", "demo"])
+def test_the_tool_point_in_c_is_its_numpy_form_to_rounding(inner):
+    """The C core turns the point's motion into the top's (as an exported controller does on board); the NumPy
+    form through point_terms is the oracle."""
+    ref = ToolPoint(inner, EYE)
+    t = np.linspace(0.0, 4.0, 801)
+    got, want = ref.evaluate(t), ref.numpy_motion(t)
+    for g, w in zip(got, want):
+        np.testing.assert_allclose(g, w, rtol=0, atol=8 * np.finfo(float).eps * np.max(np.abs(w)))
+    assert np.max(np.abs(got[2][:, :3] - inner.evaluate(t)[2][:, :3])) > 1e-3  # the point's terms are there

@@ -21,13 +21,11 @@
 #include "stewart_layout.h"
 #include "stewart_law.h"
 
-/* The pose's geometry: R, E (3x3), a, u (6x3), L (6), J (6x6), row-major (stewart.kinematics.legs). */
-static void pose_geometry(const double *model, const double *q, double R[3][3], double E[3][3], double a[6][3],
-                          double L[6], double u[6][3], double J[6][6])
+void stewart_rotation(const double *theta, double R[3][3], double E[3][3])
 {
-    const double cb = cos(q[3]), sb = sin(q[3]);
-    const double cg = cos(q[4]), sg = sin(q[4]);
-    const double cd = cos(q[5]), sd = sin(q[5]);
+    const double cb = cos(theta[0]), sb = sin(theta[0]);
+    const double cg = cos(theta[1]), sg = sin(theta[1]);
+    const double cd = cos(theta[2]), sd = sin(theta[2]);
     /* R = Ry(gamma) Rx(beta) Rz(delta), (A7)-(A15), multiplied out */
     R[0][0] = cg * cd + sg * sb * sd;
     R[0][1] = sg * sb * cd - cg * sd;
@@ -42,6 +40,26 @@ static void pose_geometry(const double *model, const double *q, double R[3][3], 
     E[0][0] = cg;  E[0][1] = 0.0; E[0][2] = sg * cb;
     E[1][0] = 0.0; E[1][1] = 1.0; E[1][2] = -sb;
     E[2][0] = -sg; E[2][1] = 0.0; E[2][2] = cg * cb;
+}
+
+/* E' theta' from the cosines and sines of beta and gamma and theta' = (beta', gamma', delta') */
+static void rate_dot(double cb, double sb, double cg, double sg, double bd, double gd, double dd, double out[3])
+{
+    out[0] = -sg * gd * bd + (-sb * sg * bd + cb * cg * gd) * dd;
+    out[1] = -cb * bd * dd;
+    out[2] = -cg * gd * bd + (-sb * cg * bd - cb * sg * gd) * dd;
+}
+
+void stewart_euler_rate_dot(const double *theta, const double *theta_dot, double out[3])
+{
+    rate_dot(cos(theta[0]), sin(theta[0]), cos(theta[1]), sin(theta[1]), theta_dot[0], theta_dot[1], theta_dot[2], out);
+}
+
+/* The pose's geometry: R, E (3x3), a, u (6x3), L (6), J (6x6), row-major (stewart.kinematics.legs). */
+static void pose_geometry(const double *model, const double *q, double R[3][3], double E[3][3], double a[6][3],
+                          double L[6], double u[6][3], double J[6][6])
+{
+    stewart_rotation(q + 3, R, E);
     const double px = q[0], py = q[1], pz = q[2] + model[STEWART_HOME_HEIGHT];
     for (int i = 0; i < 6; i++) {
         const double rx = model[STEWART_TOP + 3 * i], ry = model[STEWART_TOP + 3 * i + 1];
@@ -411,9 +429,9 @@ static void bias_forces(const double *model, const double *qdot, const double E[
     const double wy = E[1][0] * bd + E[1][1] * gd + E[1][2] * dd;
     const double wz = E[2][0] * bd + E[2][1] * gd + E[2][2] * dd;
     const double cb = trig[0], sb = trig[1], cg = trig[2], sg = trig[3];
-    const double ax0 = -sg * gd * bd + (-sb * sg * bd + cb * cg * gd) * dd; /* alpha0 = Edot theta' */
-    const double ay0 = -cb * bd * dd;
-    const double az0 = -cg * gd * bd + (-sb * cg * bd - cb * sg * gd) * dd;
+    double alpha0[3]; /* alpha0 = Edot theta' */
+    rate_dot(cb, sb, cg, sg, bd, gd, dd, alpha0);
+    const double ax0 = alpha0[0], ay0 = alpha0[1], az0 = alpha0[2];
     double fx_sum = 0.0, fy_sum = 0.0, fz_sum = 0.0, tx = 0.0, ty = 0.0, tz = 0.0;
     double c[3], e[3], g[3], m[3];
     for (int i = 0; i < 6; i++) {
@@ -523,80 +541,4 @@ void stewart_reference_row(const double *model, int feedforward, const double *q
     }
     if (feedforward)
         stewart_feedforward(model, qd, qd_dot, qd_ddot, row_ff);
-}
-
-void stewart_sine_reference(const double *p, double t, double *qd, double *qd_dot, double *qd_ddot)
-{
-    for (int i = 0; i < 6; i++) { /* q_d = offset + amplitude sin(omega t + phase) */
-        const double arg = p[12 + i] * t + p[18 + i];
-        const double s = sin(arg), c = cos(arg);
-        qd[i] = p[i] + p[6 + i] * s;
-        qd_dot[i] = p[6 + i] * p[12 + i] * c;
-        qd_ddot[i] = -p[6 + i] * p[24 + i] * s;
-    }
-}
-
-void stewart_sine_rows(const double *p, const double *t, long n, double *qd, double *qd_dot, double *qd_ddot)
-{
-    for (long k = 0; k < n; k++)
-        stewart_sine_reference(p, t[k], qd + 6 * k, qd_dot + 6 * k, qd_ddot + 6 * k);
-}
-
-/* The last interval i in [0, n) with breaks[i] <= t, by bisection (t within [breaks[0], breaks[n]]). */
-static long spline_interval(const double *breaks, long n, double t)
-{
-    if (t >= breaks[n - 1])
-        return n - 1;
-    long lo = 0, hi = n - 1; /* breaks[lo] <= t < breaks[hi] */
-    while (hi - lo > 1) {
-        const long mid = lo + (hi - lo) / 2;
-        if (t >= breaks[mid])
-            lo = mid;
-        else
-            hi = mid;
-    }
-    return lo;
-}
-
-/* The nu-th derivative of the cubic sum_k c[3 - k] s^k at s, with the terms added from the constant up and each
- * term c s^(k - nu) times k! / (k - nu)! (the order scipy's PPoly evaluates in). stride: the distance between the
- * four coefficients [doubles]. */
-static double cubic_derivative(const double *c, long stride, double s, int nu)
-{
-    double res = 0.0, z = 1.0;
-    for (int k = 0; k < 4; k++) {
-        if (k < nu)
-            continue;
-        double prefactor = 1.0;
-        for (int j = k; j > k - nu; j--)
-            prefactor *= j;
-        res = res + c[(3 - k) * stride] * z * prefactor;
-        if (k < 3)
-            z *= s;
-    }
-    return res;
-}
-
-void stewart_spline_reference(const double *breaks, const double *c, long n, double t, double *qd, double *qd_dot,
-                              double *qd_ddot)
-{
-    const double lo = breaks[0], hi = breaks[n];
-    const double m = lo > t ? lo : t; /* the clip, min(max(t, lo), hi) */
-    const double tc = hi < m ? hi : m;
-    const long i = spline_interval(breaks, n, tc);
-    const double s = tc - breaks[i];
-    const long stride = 6 * n;
-    for (int a = 0; a < 6; a++) {
-        const double *ca = c + 6 * i + a;
-        qd[a] = cubic_derivative(ca, stride, s, 0);
-        qd_dot[a] = cubic_derivative(ca, stride, s, 1);
-        qd_ddot[a] = cubic_derivative(ca, stride, s, 2);
-    }
-}
-
-void stewart_spline_rows(const double *breaks, const double *c, long n, const double *t, long m, double *qd,
-                         double *qd_dot, double *qd_ddot)
-{
-    for (long k = 0; k < m; k++)
-        stewart_spline_reference(breaks, c, n, t[k], qd + 6 * k, qd_dot + 6 * k, qd_ddot + 6 * k);
 }

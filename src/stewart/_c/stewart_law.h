@@ -27,6 +27,12 @@ extern "C" {
 double stewart_law_step(int kind, const double *params, double *state, const double *model, const double *q,
                         const double *qdot, const double *ref, double control_period, double *tau);
 
+/* R(theta) = Ry(gamma) Rx(beta) Rz(delta) and E(theta) (omega = E theta') for theta = (beta, gamma, delta) [rad]. */
+void stewart_rotation(const double *theta, double R[3][3], double E[3][3]);
+
+/* E'(theta, theta') theta' (3) [rad/s^2]: the part of the angular acceleration E theta'' + E' theta' without theta''. */
+void stewart_euler_rate_dot(const double *theta, const double *theta_dot, double out[3]);
+
 /* J^-1 of a 6x6 J by Gauss-Jordan elimination with partial pivoting into out; 0 if J is singular to working
  * precision or not finite (out is then not written), else 1. */
 int stewart_inverse6(const double J[6][6], double out[6][6]);
@@ -49,6 +55,8 @@ void stewart_feedforward(const double *model, const double *qd, const double *qd
 void stewart_reference_row(const double *model, int feedforward, const double *qd, const double *qd_dot,
                            const double *qd_ddot, double *ref);
 
+/* The reference motions (stewart_reference.c). */
+
 /* The sine reference q_d(t) = offset + amplitude sin(omega t + phase), per axis, and its two derivatives (6 each);
  * p = offset, amplitude, omega, phase, omega^2 (6 each; omega^2 is 0 on an axis whose amplitude is 0). */
 void stewart_sine_reference(const double *p, double t, double *qd, double *qd_dot, double *qd_ddot);
@@ -64,6 +72,20 @@ void stewart_spline_reference(const double *breaks, const double *c, long n, dou
 /* stewart_spline_reference at m times t, into (m, 6) row-major arrays. */
 void stewart_spline_rows(const double *breaks, const double *c, long n, const double *t, long m, double *qd,
                          double *qd_dot, double *qd_ddot);
+
+/* The MathWorks demo's motion (stewart.trajectory.demo) at time t, in stewart's angles, and its two derivatives (6 each).
+ * p: STEWART_DEMO_SIZE numbers at the offsets STEWART_DEMO_OMEGA ... STEWART_DEMO_ANGLE of stewart_layout.h:
+ * omega [rad/s], centred (1 or 0), the ramp's rise time [s], the lift added to Z [m], the amplitudes of X, Y, Z [m]
+ * and of roll, pitch, yaw [rad]. */
+void stewart_demo_reference(const double *p, double t, double *qd, double *qd_dot, double *qd_ddot);
+/* stewart_demo_reference at n times t, into (n, 6) row-major arrays. */
+void stewart_demo_rows(const double *p, const double *t, long n, double *qd, double *qd_dot, double *qd_ddot);
+
+/* A tool point: qd, qd_dot, qd_ddot (6 each) hold the motion of the point `point` (3) [m, top frame] with the top's
+ * orientation, and become, in place, the motion of the top's reference point (stewart.trajectory.tool). */
+void stewart_tool_point(const double *point, double *qd, double *qd_dot, double *qd_ddot);
+/* stewart_tool_point on n rows of (n, 6) row-major arrays. */
+void stewart_tool_point_rows(const double *point, long n, double *qd, double *qd_dot, double *qd_ddot);
 
 #ifdef __cplusplus
 }

@@ -23,15 +23,17 @@ import sysconfig
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from . import layouts
 from . import packed_model as pm
 
 __all__ = ["C_DIR", "SOURCES", "CFLAGS", "layout_header", "library_path", "load", "cdll", "write_sources", "compiler",
-           "CCoreBuildError"]
+           "call_rows", "CCoreBuildError"]
 
 #: The C sources, in the package.
 C_DIR = Path(__file__).resolve().parents[1] / "_c"
-SOURCES = ("stewart_law.c", "stewart_law.h")
+SOURCES = ("stewart_law.c", "stewart_reference.c", "stewart_law.h")
 #: Contraction into fused multiply-adds off, and no fast-math: the same IEEE operations in the same order as the
 #: numba plant kernels (which numba compiles without either), so the two agree bit for bit on one machine, and an
 #: exported build on another machine (an ARM board, whose compilers contract by default) rounds as this one does.
@@ -66,7 +68,9 @@ def layout_header() -> str:
     lines += [f"#define STEWART_REF_{name.upper().replace('L_D', 'LD')} {i}" for i, name in enumerate(layouts.REF_ROWS)]
     lines += [f"#define STEWART_REF_SIZE {6 * len(layouts.REF_ROWS)}", "", "/* leg-length sensing's forward kinematics */",
               f"#define STEWART_FK_TOL {layouts.FK_TOL!r}", f"#define STEWART_FK_MAX_ITER {layouts.FK_MAX_ITER}", "",
-              "#endif", ""]
+              "/* the MathWorks demo's motion */"]
+    lines += [f"#define STEWART_DEMO_{field.upper()} {at}" for field, at in layouts.layout_offsets(layouts.DEMO_LAYOUT).items()]
+    lines += [f"#define STEWART_DEMO_SIZE {sum(size for _, size in layouts.DEMO_LAYOUT)}", "", "#endif", ""]
     return "\n".join(lines)
 
 
@@ -118,7 +122,8 @@ def _build(target: Path, cc: list[str]) -> None:
     with tempfile.TemporaryDirectory(prefix="stewart-c-") as tmp:
         write_sources(Path(tmp))
         built = Path(tmp) / target.name
-        cmd = [*cc, *CFLAGS, "-fPIC", "-shared", "-o", str(built), str(Path(tmp) / "stewart_law.c"), "-lm"]
+        cmd = [*cc, *CFLAGS, "-fPIC", "-shared", "-o", str(built),
+               *(str(Path(tmp) / name) for name in SOURCES if name.endswith(".c")), "-lm"]
         run = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
         if run.returncode != 0:
             raise CCoreBuildError(f"building stewart's C laws failed ({' '.join(cmd)}):\n{run.stderr.strip()}")
@@ -165,8 +170,30 @@ def cdll():
         lib.stewart_sine_rows.restype = None
         lib.stewart_spline_rows.argtypes = [P, P, ctypes.c_long, P, ctypes.c_long, P, P, P]
         lib.stewart_spline_rows.restype = None
+        lib.stewart_demo_rows.argtypes = [P, P, ctypes.c_long, P, P, P]
+        lib.stewart_demo_rows.restype = None
+        lib.stewart_tool_point_rows.argtypes = [P, ctypes.c_long, P, P, P]
+        lib.stewart_tool_point_rows.restype = None
         _CDLL.append(lib)
     return _CDLL[0]
+
+
+def call_rows(name: str, rows: int, *args, out=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The C core's reference function ``name`` over ``rows`` rows: ``name(*args, qd, qd_dot, qd_ddot)``, each of
+    the three (rows, 6) [m, rad; /s; /s^2]. An array in ``args`` is passed as a pointer to its float64 values, an
+    int as a C long. ``out``: the three arrays to write in place (C-contiguous float64), else new ones."""
+    import ctypes
+
+    P = ctypes.POINTER(ctypes.c_double)
+    if out is None:
+        out = tuple(np.empty((rows, 6)) for _ in range(3))
+    keep = [np.ascontiguousarray(a, dtype=np.float64) if isinstance(a, np.ndarray) else a for a in args]
+    passed = [a.ctypes.data_as(P) if isinstance(a, np.ndarray) else a for a in keep]
+    for a in out:
+        if a.shape != (rows, 6) or a.dtype != np.float64 or not a.flags.c_contiguous:
+            raise ValueError(f"{name}: out arrays of shape ({rows}, 6), float64, C-contiguous")
+    getattr(cdll(), name)(*passed, *(a.ctypes.data_as(P) for a in out))
+    return out[0], out[1], out[2]
 
 
 def load() -> Path:

@@ -24,7 +24,7 @@ import numpy as np
 
 __all__ = ["KIND_BOUNDED", "KIND_PID", "KIND_LINEAR_PD", "KINDS", "BOUNDED_LAYOUT", "PID_LAYOUT", "PD_LAYOUT", "LAYOUTS",
            "STATE_SIZES", "layout_offsets", "pack_params", "REF_ROWS", "REF_QD", "REF_QD_DOT", "REF_FF", "REF_LD",
-           "REF_LD_DOT", "FK_TOL", "FK_MAX_ITER"]
+           "REF_LD_DOT", "FK_TOL", "FK_MAX_ITER", "DEMO_LAYOUT"]
 
 KIND_BOUNDED, KIND_PID, KIND_LINEAR_PD = 0, 1, 2
 
@@ -43,6 +43,10 @@ REF_QD, REF_QD_DOT, REF_FF, REF_LD, REF_LD_DOT = range(len(REF_ROWS))
 #: Leg-length sensing's forward kinematics (the C core's ``stewart_forward_kinematics``): converged when
 #: max |L(q) - L_measured| <= FK_TOL [m], within FK_MAX_ITER damped Newton steps.
 FK_TOL, FK_MAX_ITER = 1e-11, 50
+
+#: The MathWorks demo's motion in the C core (``stewart_demo_reference``): its frequency [rad/s], centred (1.0 or
+#: 0.0), the ramp's rise time [s], the lift added to Z [m], the amplitudes of X, Y, Z [m] and of roll, pitch, yaw [rad].
+DEMO_LAYOUT = (("omega", 1), ("centred", 1), ("ramp", 1), ("lift", 1), ("position", 3), ("angle", 3))
 
 #: Each kind's name in C (``STEWART_KIND_<name>``), its layout and its state's length.
 KINDS = {KIND_BOUNDED: "BOUNDED", KIND_PID: "PID", KIND_LINEAR_PD: "LINEAR_PD"}

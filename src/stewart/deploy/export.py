@@ -24,14 +24,14 @@ import numpy as np
 
 from ..errors import ValidationError
 
-__all__ = ["ExportResult", "export_controller", "config_source", "measurements", "monitor_from_certificate", "EXPORT_FILES",
-           "TEMPLATES"]
+__all__ = ["ExportResult", "OnBoardReference", "on_board_reference", "export_controller", "config_source", "measurements",
+           "monitor_from_certificate", "EXPORT_FILES", "TEMPLATES"]
 
 #: The struct API, the replay program and the Makefile, copied as they are.
 TEMPLATES = ("stewart_controller.h", "stewart_controller.c", "stewart_replay.c", "Makefile")
 _TEMPLATE_DIR = Path(__file__).resolve().parent / "c"
 #: Every file an export writes.
-EXPORT_FILES = ("stewart_law.c", "stewart_law.h", "stewart_layout.h", *TEMPLATES, "stewart_config.c")
+EXPORT_FILES = ("stewart_law.c", "stewart_reference.c", "stewart_law.h", "stewart_layout.h", *TEMPLATES, "stewart_config.c")
 
 
 @dataclass(frozen=True)
@@ -61,11 +61,65 @@ def _array(name: str, values: np.ndarray, per_line: int = 6) -> str:
     return f"static const double {name}[{len(flat)}] = {{\n    " + ",\n    ".join(lines) + "\n};\n"
 
 
+@dataclass(frozen=True)
+class OnBoardReference:
+    """A reference an exported controller evaluates on board from its definition.
+
+    Attributes
+    ----------
+    kind : {"sine", "spline", "demo"}
+        ``STEWART_REFERENCE_<KIND>`` of ``stewart_controller.h``.
+    params : ndarray
+        The C core's parameters: a sine's (30,), a spline's coefficients (4, intervals, 6), the demo's (10,).
+    breaks : ndarray or None
+        A spline's breaks (intervals + 1,) [s].
+    point : ndarray or None
+        A tool point (3,) [m]: the reference is the motion of that point, turned on board into the top's.
+    words : str
+        What it is, for the user.
+    """
+
+    kind: str
+    params: np.ndarray
+    breaks: np.ndarray | None = None
+    point: np.ndarray | None = None
+    words: str = ""
+
+
+def on_board_reference(reference) -> OnBoardReference | None:
+    """The on-board form of ``reference``: a sine, a table's spline or the MathWorks demo's motion, each also as a
+    tool point's; None for any other (its rows are then sampled for the run)."""
+    from ..trajectory.demo import Demo
+    from ..trajectory.sine import Sine
+    from ..trajectory.table import Table
+    from ..trajectory.tool import ToolPoint
+
+    point = None
+    if type(reference) is ToolPoint:
+        point, reference = reference.point, reference.inner
+    if type(reference) is Sine:
+        kind, params, breaks, words = "sine", reference.c_params, None, "a sine"
+    elif type(reference) is Table:
+        breaks, params = reference.c_params
+        kind, words = "spline", f"a cubic spline through {len(breaks)} table rows"
+    elif type(reference) is Demo:
+        kind, params, breaks, words = "demo", reference.c_params, None, "the MathWorks demo's motion"
+    else:
+        return None
+    if point is not None:
+        words += f" of the tool point {np.asarray(point).tolist()} m"
+    return OnBoardReference(kind, params, breaks, point, words)
+
+
+def _named(array: str, present: bool) -> str:
+    """A pointer field of ``stewart_config``: the array's name, or NULL."""
+    return array if present else "NULL"
+
+
 def config_source(name: str, kind: int, params: np.ndarray, state0: np.ndarray, model: np.ndarray, control_period: float,
                   force_limit: float, singular_cond: float, ref: np.ndarray, monitor: np.ndarray | None = None,
                   monitor_action: str = "report", sense_legs: bool = False, q0=None, feedforward: bool = False,
-                  motion: bool = True, sine: np.ndarray | None = None, n_steps: int = 0,
-                  spline: tuple[np.ndarray, np.ndarray] | None = None) -> str:
+                  motion: bool = True, n_steps: int = 0, on_board: OnBoardReference | None = None) -> str:
     """``stewart_config.c``: ``stewart_exported_config`` with its arrays.
 
     Parameters
@@ -83,12 +137,10 @@ def config_source(name: str, kind: int, params: np.ndarray, state0: np.ndarray, 
         The law adds the feedforward wrench (``stewart_controller_step_motion`` computes it on board).
     motion : bool
         ``stewart_controller_step_motion`` builds the rows the law reads (False: the leg PID with filtered rates).
-    sine : ndarray, shape (30,), optional
-        A sine reference evaluated on board (:attr:`stewart.trajectory.sine.Sine.c_params`) instead of ``ref``'s
-        rows; ``n_steps`` is the run's last sample, where it holds.
-    spline : (ndarray, ndarray), optional
-        A table's spline evaluated on board instead (:attr:`stewart.trajectory.table.Table.c_params`): its breaks
-        (m,) [s] and coefficients (4, m - 1, 6).
+    n_steps : int
+        The run's last sample, where a reference evaluated on board holds.
+    on_board : OnBoardReference, optional
+        The reference evaluated on board (:func:`on_board_reference`) instead of ``ref``'s rows.
     """
     from .._jit.layouts import KINDS
 
@@ -102,13 +154,15 @@ def config_source(name: str, kind: int, params: np.ndarray, state0: np.ndarray, 
                  + _array("monitor", np.asarray(monitor, dtype=float)))
     action = {"report": "STEWART_MONITOR_REPORT", "hold": "STEWART_MONITOR_HOLD"}[monitor_action]
     text += _array("q0", np.zeros(6) if q0 is None else np.asarray(q0, dtype=float))
-    if sine is not None:
-        text += "/* the sine reference: offset, amplitude, omega, phase, omega^2 */\n" + _array("sine", sine)
-    if spline is not None:
-        text += ("/* the table's cubic spline: its breaks [s], then its coefficients (4 x intervals x 6, highest power "
-                 "first) */\n" + _array("breaks", spline[0]) + _array("spline", spline[1]))
-    on_board = ("STEWART_REFERENCE_SINE", "sine") if sine is not None else (
-        ("STEWART_REFERENCE_SPLINE", "spline") if spline is not None else ("STEWART_REFERENCE_TABLE", "NULL"))
+    if on_board is not None:
+        text += f"/* the reference evaluated on board: {on_board.words} */\n" + _array("reference_params", on_board.params)
+        if on_board.breaks is not None:
+            text += "/* the spline's breaks [s] */\n" + _array("breaks", on_board.breaks)
+        if on_board.point is not None:
+            text += "/* the tool point in the top frame [m]: the reference is its motion */\n" + _array("tool_point",
+                                                                                                     on_board.point)
+    kind_name = "TABLE" if on_board is None else on_board.kind.upper()
+    n_intervals = 0 if on_board is None or on_board.breaks is None else len(on_board.breaks) - 1
     cname = name.replace("\\", "\\\\").replace('"', '\\"')
     text += (f"\nconst stewart_config stewart_exported_config = {{\n"
              f"    \"{cname}\",\n    STEWART_KIND_{KINDS[kind]},\n    {len(params)},\n    params,\n    {len(state0)},\n"
@@ -117,9 +171,10 @@ def config_source(name: str, kind: int, params: np.ndarray, state0: np.ndarray, 
              f"    {len(ref)}L,\n    ref,\n    {'monitor' if monitor is not None else 'NULL'},\n    {action},\n"
              f"    {int(bool(sense_legs))}, /* sense_legs */\n    q0,\n    {int(bool(feedforward))}, /* feedforward */\n"
              f"    {int(bool(motion))}, /* motion */\n"
-             f"    {on_board[0]},\n    {on_board[1]},\n    {int(n_steps)}L, /* n_steps */\n"
-             f"    {0 if spline is None else len(spline[0]) - 1}L, /* n_intervals */\n"
-             f"    {'breaks' if spline is not None else 'NULL'},\n}};\n")
+             f"    STEWART_REFERENCE_{kind_name},\n    {_named('reference_params', on_board is not None)},\n"
+             f"    {int(n_steps)}L, /* n_steps */\n    {n_intervals}L, /* n_intervals */\n"
+             f"    {_named('breaks', n_intervals > 0)},\n"
+             f"    {_named('tool_point', on_board is not None and on_board.point is not None)},\n}};\n")
     return text
 
 
@@ -208,14 +263,9 @@ def export_controller(scenario, controller: str, folder: Path, monitor: np.ndarr
     _refuse_uncovered(scenario, prepared, controller)
     kind, params, state0 = prepared.kernel
     ctrl = prepared.controller
-    from ..trajectory.sine import Sine
-    from ..trajectory.table import Table
-
     motion = getattr(ctrl, "rate", None) != "filtered"
-    sine = scenario.reference.c_params if type(scenario.reference) is Sine and motion else None
-    spline = scenario.reference.c_params if type(scenario.reference) is Table and motion else None
-    on_board = sine is not None or spline is not None
-    ref = prepared.REF if scenario.tracking and not on_board else prepared.REF[:1]  # evaluated on board
+    on_board = on_board_reference(scenario.reference) if scenario.tracking and motion else None
+    ref = prepared.REF if scenario.tracking and on_board is None else prepared.REF[:1]  # else evaluated on board
     folder = Path(folder)
     c_core.write_sources(folder)
     for template in TEMPLATES:
@@ -224,10 +274,9 @@ def export_controller(scenario, controller: str, folder: Path, monitor: np.ndarr
                            scenario.control_period, scenario.actuators.force_limit, scenario.singular_cond, ref,
                            monitor, monitor_action, scenario.sensor.measure == "legs", scenario.q0,
                            feedforward=scenario.tracking and getattr(ctrl, "feedforward", "none") == "reference",
-                           motion=motion, sine=sine, n_steps=scenario.n_steps, spline=spline)
+                           motion=motion, n_steps=scenario.n_steps, on_board=on_board)
     (folder / "stewart_config.c").write_text(source)
-    words = ("a sine, evaluated on board" if sine is not None else
-             f"a cubic spline through {len(spline[0])} table rows, evaluated on board" if spline is not None else
+    words = (f"{on_board.words}, evaluated on board" if on_board is not None else
              "a set point" if not scenario.tracking else f"{len(ref)} reference rows")
     return ExportResult(folder, EXPORT_FILES, KINDS[kind], len(ref), words)
 

@@ -98,7 +98,28 @@ class Demo(Reference):
             return {"type": self.type, "centred": True, "ramp": self.ramp}
         return {"type": self.type, "centred": False, "home_height": self.home_height}
 
+    @property
+    def c_params(self) -> np.ndarray:
+        """The C core's parameters of this motion (:data:`stewart._jit.layouts.DEMO_LAYOUT`): omega, centred,
+        the ramp's rise time, the lift added to Z (the literal demo's motion centre above home, else 0), the
+        position and angle amplitudes; shape (10,)."""
+        from .._jit.layouts import DEMO_LAYOUT, pack_params
+
+        lift = 0.0 if self.centred else DEMO_HEIGHT - self.home_height
+        return pack_params(DEMO_LAYOUT, omega=DEMO_OMEGA, centred=float(self.centred), ramp=self.ramp, lift=lift,
+                           position=_POSITION_AMPLITUDE, angle=_ANGLE_AMPLITUDE)
+
     def compute(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The C core's ``stewart_demo_rows``: the very function an exported controller evaluates on board
+        (:meth:`numpy_motion` is its oracle)."""
+        from .._jit.c_core import call_rows
+
+        t = np.ascontiguousarray(t, dtype=np.float64)
+        return call_rows("stewart_demo_rows", t.shape[0], self.c_params, t, t.shape[0])
+
+    def numpy_motion(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q_d, q_d', q_d'' (each (n, 6)) at ``t`` (n,) [s] in NumPy, through the Euler conversion of
+        :func:`~stewart.trajectory.euler.demo_to_stewart_angles`: the C core's oracle (equal to rounding)."""
         w = DEMO_OMEGA
         s, c = np.sin(w * t)[:, None], np.cos(w * t)[:, None]
         # position: sines, except Y, a cosine

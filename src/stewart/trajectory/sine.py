@@ -80,13 +80,7 @@ class Sine(Reference):
 
     def compute(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The C core's ``stewart_sine_rows``: the very function an exported controller evaluates on board."""
-        import ctypes
-
-        from .._jit.c_core import cdll
+        from .._jit.c_core import call_rows
 
         t = np.ascontiguousarray(t, dtype=np.float64)
-        out = [np.empty((t.shape[0], 6)) for _ in range(3)]
-        P = ctypes.POINTER(ctypes.c_double)
-        params = self.c_params
-        cdll().stewart_sine_rows(params.ctypes.data_as(P), t.ctypes.data_as(P), t.shape[0], *(a.ctypes.data_as(P) for a in out))
-        return out[0], out[1], out[2]
+        return call_rows("stewart_sine_rows", t.shape[0], self.c_params, t, t.shape[0])

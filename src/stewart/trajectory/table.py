@@ -233,17 +233,11 @@ class Table(Reference):
         """q_d, q_d', q_d'' (each (n, 6)) at the times ``t`` (n,) [s], clipped to the span, by the C core's
         ``stewart_spline_rows``: the very function an exported controller evaluates on board, which sums each
         cubic in scipy's order (the same bits as ``self._spline(t, nu)``)."""
-        import ctypes
-
-        from .._jit.c_core import cdll
+        from .._jit.c_core import call_rows
 
         t = np.ascontiguousarray(t, dtype=np.float64)
         breaks, coeffs = self.c_params
-        out = [np.empty((t.shape[0], 6)) for _ in range(3)]
-        P = ctypes.POINTER(ctypes.c_double)
-        cdll().stewart_spline_rows(breaks.ctypes.data_as(P), coeffs.ctypes.data_as(P), breaks.shape[0] - 1,
-                                   t.ctypes.data_as(P), t.shape[0], *(a.ctypes.data_as(P) for a in out))
-        return out[0], out[1], out[2]
+        return call_rows("stewart_spline_rows", t.shape[0], breaks, coeffs, breaks.shape[0] - 1, t, t.shape[0])
 
 
 def _check_filter(cutoff, order, source: str) -> None:

@@ -99,6 +99,15 @@ class ToolPoint(Reference):
         self.inner.check_sampling(control_period)
 
     def compute(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The inner motion turned by the C core's ``stewart_tool_point_rows``, the function an exported controller
+        runs on board (:meth:`numpy_motion` is its oracle)."""
+        from .._jit.c_core import call_rows
+
+        out = tuple(np.array(a, dtype=np.float64, order="C") for a in self.inner.evaluate(t))
+        return call_rows("stewart_tool_point_rows", out[0].shape[0], self.point, out[0].shape[0], out=out)
+
+    def numpy_motion(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The same in NumPy through :func:`point_terms`: the C core's oracle (equal to rounding)."""
         pt, pt1, pt2 = self.inner.evaluate(t)
         a, a1, a2 = point_terms(pt[:, 3:], pt1[:, 3:], pt2[:, 3:], self.point)
         q, q1, q2 = pt.copy(), pt1.copy(), pt2.copy()

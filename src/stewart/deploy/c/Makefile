@@ -5,7 +5,7 @@ CC ?= cc
 AR ?= ar
 CFLAGS ?= -O2 -Wall -Wextra
 STEWART_CFLAGS = -std=c99 -ffp-contract=off -fno-fast-math -fPIC
-OBJECTS = stewart_law.o stewart_controller.o stewart_config.o
+OBJECTS = stewart_law.o stewart_reference.o stewart_controller.o stewart_config.o
 
 all: libstewart_controller.a stewart_replay
 

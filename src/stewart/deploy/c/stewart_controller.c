@@ -40,7 +40,8 @@ int stewart_controller_init(stewart_controller *c, const stewart_config *config)
         || (config->reference != STEWART_REFERENCE_TABLE && (config->reference_params == NULL || !config->motion))
         || (config->reference == STEWART_REFERENCE_SPLINE && (config->breaks == NULL || config->n_intervals < 1))
         || (config->reference != STEWART_REFERENCE_TABLE && config->reference != STEWART_REFERENCE_SINE
-            && config->reference != STEWART_REFERENCE_SPLINE)) {
+            && config->reference != STEWART_REFERENCE_SPLINE && config->reference != STEWART_REFERENCE_DEMO)
+        || (config->tool_point != NULL && config->reference == STEWART_REFERENCE_TABLE)) {
         c->status = STEWART_BAD_CONFIG;
         return c->status;
     }
@@ -161,8 +162,12 @@ int stewart_controller_step(stewart_controller *c, const double q[6], const doub
         const double t = (double)k * cfg->control_period;
         if (cfg->reference == STEWART_REFERENCE_SINE)
             stewart_sine_reference(cfg->reference_params, t, qd, qd_dot, qd_ddot);
-        else
+        else if (cfg->reference == STEWART_REFERENCE_SPLINE)
             stewart_spline_reference(cfg->breaks, cfg->reference_params, cfg->n_intervals, t, qd, qd_dot, qd_ddot);
+        else
+            stewart_demo_reference(cfg->reference_params, t, qd, qd_dot, qd_ddot);
+        if (cfg->tool_point != NULL) /* the point's motion, turned into the top's */
+            stewart_tool_point(cfg->tool_point, qd, qd_dot, qd_ddot);
         return stewart_controller_step_motion(c, qd, qd_dot, qd_ddot, q, qdot, force);
     }
     const long row = c->k < cfg->n_ref ? c->k : cfg->n_ref - 1;

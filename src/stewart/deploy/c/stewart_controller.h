@@ -51,16 +51,20 @@ typedef struct {
     int feedforward;           /* 1: the law adds the feedforward wrench M(q_d) q_d'' + C(q_d, q_d') q_d' */
     int motion;                /* 1: stewart_controller_step_motion builds the rows the law reads on board (0: the
                                 * leg PID with filtered rates, whose filter needs the reference's history) */
-    int reference;             /* STEWART_REFERENCE_TABLE: the rows `ref`; STEWART_REFERENCE_SINE or _SPLINE: q_d(t_k)
-                                * evaluated on board */
+    int reference;             /* STEWART_REFERENCE_TABLE: the rows `ref`; STEWART_REFERENCE_SINE, _SPLINE or _DEMO:
+                                * q_d(t_k) evaluated on board */
     const double *reference_params; /* the sine's offset, amplitude, omega, phase, omega^2 (6 each); the spline's
-                                     * coefficients (4 x n_intervals x 6, highest power first); or NULL */
+                                     * coefficients (4 x n_intervals x 6, highest power first); the demo's
+                                     * STEWART_DEMO_SIZE parameters (stewart_law.h); or NULL */
     long n_steps;              /* the run's last sample: an on-board reference holds its value there, as a table does */
     long n_intervals;          /* the spline's intervals (0 for another reference) */
     const double *breaks;      /* the spline's n_intervals + 1 increasing times [s], or NULL */
+    const double *tool_point;  /* NULL, or the point (3) [m, top frame] whose motion the on-board reference gives:
+                                * it is turned into the top's reference point's (stewart_tool_point) */
 } stewart_config;
 
-enum { STEWART_REFERENCE_TABLE = 0, STEWART_REFERENCE_SINE = 1, STEWART_REFERENCE_SPLINE = 2 };
+enum { STEWART_REFERENCE_TABLE = 0, STEWART_REFERENCE_SINE = 1, STEWART_REFERENCE_SPLINE = 2,
+       STEWART_REFERENCE_DEMO = 3 };
 
 #define STEWART_MONITOR_SIZE 20
 enum { STEWART_MONITOR_REPORT = 0, STEWART_MONITOR_HOLD = 1 };
