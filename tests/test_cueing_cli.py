@@ -41,6 +41,33 @@ def test_outside_a_limit_without_the_governor_exits_3_with_the_files_written(tmp
     assert summary["parameters_file"]["file"] == str(params) and (out / "reference.parquet").is_file()
 
 
+def test_the_mpc_method_writes_its_optimisations_and_both_perceived_scores(tmp_path):
+    """`--method mpc` on a short log of a braking manoeuvre: every update solved, the motion inside the limits, and
+    the summary's perceived scores against the vehicle's cue for the MPC; the classical run's the same keys."""
+    t = np.arange(0.0, 12.0, 0.01)
+    fx = np.where((t > 2) & (t < 6), -4.0, 0.0)
+    log = tmp_path / "brake.csv"
+    np.savetxt(log, np.column_stack([t, fx, np.zeros_like(t), np.full_like(t, 9.80665), np.zeros((len(t), 2)),
+                                     0.05 * np.sin(t)]), delimiter=",", header="time,f_x,f_y,f_z,omega_x,omega_y,omega_z",
+               comments="")
+    scores = {}
+    for method in ("mpc", "classical"):
+        out = tmp_path / method
+        res = runner.invoke(app, ["cue", str(log), "--platform", "simulator", "--out", str(out), "--method", method])
+        assert res.exit_code == 0, res.output
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["method"] == method and summary["feasible"]
+        perceived = summary[method]["perceived"]
+        assert set(perceived["specific_force"]) == set("xyz") and "perceived specific force" in res.output
+        scores[method] = perceived["specific_force"]["x"]
+    opt = json.loads((tmp_path / "mpc" / "summary.json").read_text())["mpc"]["optimisation"]
+    assert opt["updates"] == 120 and opt["unsolved"] == 0 and opt["horizon_steps"] == 15
+    assert "MPC: 120 updates at 10 Hz" in runner.invoke(
+        app, ["cue", str(log), "--platform", "simulator", "--out", str(tmp_path / "again"), "--method", "mpc"]).output
+    for s in scores.values():
+        assert s["rmse"] > 0 and -1 <= s["correlation"] <= 1
+
+
 def test_bad_input_exits_2_naming_it_and_writes_nothing(tmp_path):
     params = tmp_path / "p.toml"
     params.write_text("[tilt]\nrate_limt = 0.1\n")
@@ -48,6 +75,7 @@ def test_bad_input_exits_2_naming_it_and_writes_nothing(tmp_path):
         (["--params", str(params)], "tilt.rate_limt"),
         (["--format", "mat"], "--format"),
         (["--max-cond", "0.5"], "--max-cond"),
+        (["--method", "lqr"], "--method"),
     ]
     for extra, words in cases:
         out = tmp_path / "never"

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from stewart.cueing import VehicleLog, WashoutParams, classical_washout, delivered, washout_params_from_dict
-from stewart.cueing.washout import _run, rate_limited, rotation_system, tilt_system, translation_system
+from stewart.cueing.washout import rate_limited, rotation_system, run_channels, tilt_system, translation_system
 from stewart.errors import ValidationError
 from stewart.kinematics.rotation import rotations
 
@@ -18,12 +18,12 @@ def test_order_2_translation_step_and_ramp_are_the_closed_forms():
     """x = a / (s + w)^2 at zeta = 1: a step a0 gives a0 / w^2 (1 - e^-wt (1 + wt)), a ramp c t gives
     c (t / w^2 - 2 / w^3 + e^-wt (t / w^2 + 2 / w^3)); the velocity and acceleration outputs are their derivatives."""
     w, a0, c = 2.0, 1.5, 0.7
-    y = _run([translation_system(2, w, 1.0, 1.0)], np.full((len(T), 1), a0), T)
+    y = run_channels([translation_system(2, w, 1.0, 1.0)], np.full((len(T), 1), a0), T)
     e = np.exp(-w * T)
     np.testing.assert_allclose(y[:, 0], a0 / w**2 * (1 - e * (1 + w * T)), atol=1e-12)
     np.testing.assert_allclose(y[:, 1], a0 * T * e, atol=1e-12)
     np.testing.assert_allclose(y[:, 2], a0 * e * (1 - w * T), atol=1e-12)
-    y = _run([translation_system(2, w, 1.0, 1.0)], (c * T)[:, None], T)
+    y = run_channels([translation_system(2, w, 1.0, 1.0)], (c * T)[:, None], T)
     np.testing.assert_allclose(y[:, 0], c * (T / w**2 - 2 / w**3 + e * (T / w**2 + 2 / w**3)), atol=1e-12)
 
 
@@ -32,7 +32,7 @@ def test_order_3_translation_step_comes_back_to_rest():
     no standing offset, unlike order 2."""
     w, b, a0 = 2.5, 0.5, 2.0
     t = np.arange(0.0, 40.0, 0.01)
-    y = _run([translation_system(3, w, 1.0, b)], np.full((len(t), 1), a0), t)
+    y = run_channels([translation_system(3, w, 1.0, b)], np.full((len(t), 1), a0), t)
     A, C = 1 / (w - b) ** 2, 1 / (b - w)
     np.testing.assert_allclose(y[:, 0], a0 * (A * (np.exp(-b * t) - np.exp(-w * t)) + C * t * np.exp(-w * t)),
                                atol=1e-12)
@@ -41,12 +41,12 @@ def test_order_3_translation_step_comes_back_to_rest():
 
 def test_rotation_and_tilt_filters_are_the_closed_forms():
     w, r0 = 1.3, 0.2
-    y = _run([rotation_system(1, w, 1.0)], np.full((len(T), 1), r0), T)  # angle = r0 / w (1 - e^-wt), rate r0 e^-wt
+    y = run_channels([rotation_system(1, w, 1.0)], np.full((len(T), 1), r0), T)  # angle = r0 / w (1 - e^-wt), rate r0 e^-wt
     np.testing.assert_allclose(y[:, 0], r0 / w * (1 - np.exp(-w * T)), atol=1e-12)
     np.testing.assert_allclose(y[:, 1], r0 * np.exp(-w * T), atol=1e-12)
-    y = _run([rotation_system(2, w, 1.0)], np.full((len(T), 1), r0), T)  # angle = r0 s / (s + w)^2 / s = r0 t e^-wt
+    y = run_channels([rotation_system(2, w, 1.0)], np.full((len(T), 1), r0), T)  # angle = r0 s / (s + w)^2 / s = r0 t e^-wt
     np.testing.assert_allclose(y[:, 0], r0 * T * np.exp(-w * T), atol=1e-12)
-    y = _run([tilt_system(w, 1.0)], np.ones((len(T), 1)), T)  # 1 - e^-wt (1 + wt)
+    y = run_channels([tilt_system(w, 1.0)], np.ones((len(T), 1)), T)  # 1 - e^-wt (1 + wt)
     np.testing.assert_allclose(y[:, 0], 1 - np.exp(-w * T) * (1 + w * T), atol=1e-12)
 
 

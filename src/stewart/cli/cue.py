@@ -1,5 +1,5 @@
-"""``stewart cue``: a vehicle log cued into a platform motion by the classical washout, checked against the platform's
-limits (:mod:`stewart.cueing`)."""
+"""``stewart cue``: a vehicle log cued into a platform motion by the classical washout or the MPC, checked against the
+platform's limits (:mod:`stewart.cueing`)."""
 
 from __future__ import annotations
 
@@ -65,13 +65,16 @@ def cue(
     out: Path = typer.Option(..., "--out", help=OUT_FOLDER_HELP),
     params: Path | None = typer.Option(None, "--params", help="The washout's parameters (TOML; defaults in "
                                        "docs/cueing.md)."),
+    method: str = typer.Option("classical", "--method", metavar="classical|mpc", help="The classical washout, or "
+                               "model-predictive cueing with the legs' stroke and speed as constraints ([mpc] in "
+                               "--params)."),
     fmt: str = typer.Option("csv", "--format", metavar="csv|parquet", help="Table format of DIR/reference and DIR/cue."),
     max_cond: float = typer.Option(100.0, "--max-cond", help="Singularity margin: cond_2(J) above this is a violation."),
-    governor: bool = typer.Option(True, "--governor/--no-governor", help="Where the classical motion leaves a limit, "
+    governor: bool = typer.Option(True, "--governor/--no-governor", help="Where the cued motion leaves a limit, "
                                   "scale it towards home until it does not (on by default)."),
     force: bool = typer.Option(False, "--force", help=FORCE_FOLDER_HELP),
 ) -> None:
-    """Cue a vehicle's specific force and angular rate into a platform motion (the classical washout), check it against
+    """Cue a vehicle's specific force and angular rate into a platform motion (the classical washout or the MPC), check it against
     the stroke, leg speed, singularity margin and force limit, and write the reference table `stewart run` reads,
     the signals, a summary and a figure. Exits 3 when the motion leaves a limit (the files are written)."""
     from ..cueing import cue_log, load_washout_params, read_vehicle_log, write_cue
@@ -79,6 +82,8 @@ def cue(
     from ..io import atomic_output_dir
 
     try:
+        if method not in ("classical", "mpc"):
+            raise ValidationError("--method", method, "classical or mpc")
         if fmt not in ("csv", "parquet"):
             raise ValidationError("--format", fmt, "csv or parquet")
         if not (max_cond > 1.0):
@@ -96,7 +101,7 @@ def cue(
         else:
             plat, plat_file = _platform(platform)
             inputs = [] if plat_file is None else [plat_file]
-        run = cue_log(log, washout, plat, max_cond, governor)
+        run = cue_log(log, washout, plat, max_cond, governor, method)
         inputs += [log_file, *([params] if params is not None else [])]
         with atomic_output_dir(out, force, inputs, kind="cue") as tmp:
             files = write_cue(run, tmp, fmt, log_file, params, title=f"{log_file.name} cued on {plat.name}")
@@ -108,9 +113,20 @@ def cue(
     con.print(f"wrote {out}: {', '.join(files)}", markup=False, highlight=False)
     summary = run.summary
     gov = summary["governor"]
-    final = gov["check"] if gov["acted"] else summary["classical"]["check"]
+    final = gov["check"] if gov["acted"] else summary[method]["check"]
+    if method == "mpc":
+        opt = summary["mpc"]["optimisation"]
+        con.print(f"MPC: {opt['updates']} updates at {1 / opt['update_period_s']:g} Hz over {opt['horizon_steps']} steps, "
+                  f"median solve {opt['solve_time_median_s'] * 1e3:.3g} ms (worst {opt['solve_time_max_s'] * 1e3:.3g} ms), "
+                  f"{opt['unsolved']} unsolved", markup=False, highlight=False)
+    perceived = (gov if gov["acted"] else summary[method])["perceived"]["specific_force"]
+    con.print("perceived specific force against the vehicle's: correlation " + ", ".join(
+        f"{a} {v['correlation']:.3f}" if v["correlation"] is not None else f"{a} -" for a, v in perceived.items())
+        + "; RMSE " + ", ".join(f"{a} {v['rmse']:.3g}" for a, v in perceived.items()) + " m/s^2",
+        markup=False, highlight=False)
     if gov["acted"]:
-        con.print(f"the classical motion leaves a limit: governed (scale down to {gov['min_scale']:.3f}, "
+        which = "classical" if method == "classical" else "MPC"
+        con.print(f"the {which} motion leaves a limit: governed (scale down to {gov['min_scale']:.3f}, "
                   f"{gov['share_of_time_scaled']:.1%} of the time, {gov['rounds']} rounds of tightening)",
                   markup=False, highlight=False)
     lo, hi = final["leg_length_range_m"]

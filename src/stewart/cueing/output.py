@@ -13,8 +13,8 @@ from .params import WashoutParams
 from .vehicle_log import VehicleLog
 from .washout import Cue, classical_washout
 
-__all__ = ["CueRun", "cue_log", "write_cue", "cue_metrics", "REFERENCE_FILE", "SIGNALS_FILE", "SUMMARY_FILE",
-           "FIGURE_FILE"]
+__all__ = ["CueRun", "cue_log", "write_cue", "cue_metrics", "perceived_scores", "METHODS", "REFERENCE_FILE",
+           "SIGNALS_FILE", "SUMMARY_FILE", "FIGURE_FILE"]
 
 REFERENCE_FILE, SIGNALS_FILE, SUMMARY_FILE, FIGURE_FILE = "reference", "cue", "summary.json", "cue.png"
 _POSE = ("X", "Y", "Z", "beta", "gamma", "delta")
@@ -67,18 +67,51 @@ def _check_summary(check: MotionCheck, platform, max_cond: float) -> dict:
             "sampled_at": "the log's rows and midway between them (estimates of exact tracking)"}
 
 
+def perceived_scores(log: VehicleLog, check: MotionCheck, cue: Cue, params: WashoutParams, gravity: float) -> dict:
+    """The perceived cue of the checked motion against the vehicle's own (the log's specific force and angular
+    rate, unscaled), both through the vestibular model (:mod:`stewart.cueing.vestibular`), at the log's rows: per
+    axis, the RMSE and the correlation."""
+    from .vehicle_log import STANDARD_GRAVITY
+    from .vestibular import perceive, perception_scores
+
+    t = log.t - log.t[0]
+    rows = np.searchsorted(check.t, cue.t)
+    vehicle = perceive(t, log.f - np.array([0.0, 0.0, STANDARD_GRAVITY]), log.omega, params.vestibular)
+    platform = perceive(t, check.f_delivered[rows] - np.array([0.0, 0.0, gravity]), check.omega_delivered[rows],
+                        params.vestibular)
+    return {"specific_force": perception_scores(platform[0], vehicle[0]),
+            "angular_rate": perception_scores(platform[1], vehicle[1]),
+            "against": "the vehicle's perceived cue (its log, unscaled), both through the vestibular model",
+            "units": "m/s^2 for the specific force, rad/s for the angular rate"}
+
+
+METHODS = ("classical", "mpc")
+
+
 def cue_log(log: VehicleLog, params: WashoutParams, platform, max_cond: float = DEFAULT_MAX_COND,
-            governor: bool = True) -> CueRun:
-    """Cue ``log`` on ``platform`` with the classical washout, build its reference table and check it; where it
-    leaves a limit and ``governor`` is on, govern it (:mod:`stewart.cueing.governor`) and check again."""
+            governor: bool = True, method: str = "classical") -> CueRun:
+    """Cue ``log`` on ``platform`` with the classical washout or the MPC (``method``), build its reference table and
+    check it; where it leaves a limit and ``governor`` is on, govern it (:mod:`stewart.cueing.governor`) and check
+    again. The summary holds the check, the cue's delivered-against-demanded metrics and the perceived scores, for
+    the motion as cued (under ``method``'s name) and as governed."""
+    from ..errors import ValidationError
     from ..trajectory.table import Table
     from .governor import govern
 
-    cue = classical_washout(log, params, platform.gravity)
+    if method not in METHODS:
+        raise ValidationError("--method", method, "classical or mpc")
+    stats = None
+    if method == "classical":
+        cue = classical_washout(log, params, platform.gravity)
+    else:
+        from .mpc import mpc_cueing
+
+        cue, stats = mpc_cueing(log, params, platform)
     table = Table(f"{log.source} (cued)", cue.t, cue.q)
     check = check_motion(platform, table, cue.eye_point, max_cond)
     summary = {
-        "algorithm": "classical washout",
+        "algorithm": "classical washout" if method == "classical" else "model-predictive cueing (OSQP)",
+        "method": method,
         "log": {"file": log.source, "rows": int(log.t.shape[0]), "duration_s": log.duration, "step_s": log.step,
                 "t0_s": float(log.t[0])},
         "platform": platform.name,
@@ -86,11 +119,14 @@ def cue_log(log: VehicleLog, params: WashoutParams, platform, max_cond: float = 
         "limited_share": {"specific_force": dict(zip("xyz", cue.limited.mean(axis=0).tolist())),
                           "tilt_rate_or_acceleration": dict(zip(("roll", "pitch"),
                                                                 cue.rate_limited.mean(axis=0).tolist()))},
-        "classical": {"check": _check_summary(check, platform, max_cond), "metrics": cue_metrics(cue, check)},
+        method: {"check": _check_summary(check, platform, max_cond), "metrics": cue_metrics(cue, check),
+                 "perceived": perceived_scores(log, check, cue, params, platform.gravity)},
     }
+    if stats is not None:
+        summary["mpc"]["optimisation"] = stats.to_dict()
     q, kappa = cue.q, np.ones(len(cue.t))
     if check.feasible or not governor:
-        summary["governor"] = {"acted": False, "why": "the classical motion is inside every limit" if check.feasible
+        summary["governor"] = {"acted": False, "why": "the cued motion is inside every limit" if check.feasible
                                else "turned off"}
     else:
         gov = govern(platform, cue.t, cue.q, cue.eye_point, params.governor, max_cond)
@@ -102,7 +138,8 @@ def cue_log(log: VehicleLog, params: WashoutParams, platform, max_cond: float = 
             "cut": {name: {"max": float(removed[:, j].max()), "rms": float(np.sqrt(np.mean(removed[:, j] ** 2)))}
                     for j, name in enumerate(_POSE)},
             "units": "m for X, Y, Z; rad for beta, gamma, delta",
-            "check": _check_summary(check, platform, max_cond), "metrics": cue_metrics(cue, check)}
+            "check": _check_summary(check, platform, max_cond), "metrics": cue_metrics(cue, check),
+            "perceived": perceived_scores(log, check, cue, params, platform.gravity)}
     summary["feasible"] = check.feasible
     return CueRun(cue, platform, q, kappa, table, check, summary)
 

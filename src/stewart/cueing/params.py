@@ -1,4 +1,5 @@
-"""The classical washout's parameters: a TOML file's sections, their defaults and units.
+"""The cueing's parameters (the classical washout's, the governor's, the perception model's and the MPC's): a TOML
+file's sections, their defaults and units.
 
 Every key is optional; a file may set only what it changes. Three-vectors are per axis (x, y, z of the
 vehicle's body frame; for rates, roll, pitch and yaw). Angles and rates are in rad and rad/s.
@@ -33,6 +34,25 @@ vehicle's body frame; for rates, roll, pitch and yaw). Angles and rates are in r
     width = 0.5                 # [s]: how fast the scale may change (stewart.cueing.governor)
     stroke_margin = 0.005       # [m]: stroke kept free at each end
     max_rounds = 20
+
+    [vestibular]                # the perception model the comparison and the MPC use (stewart.cueing.vestibular)
+    otolith_tau = [13.2, 5.33, 0.66] # [s]: tau_a, tau_L, tau_S of (tau_a s + 1) / ((tau_L s + 1) (tau_S s + 1))
+    canal_tau = [5.73, 80.0]    # [s]: tau_L, tau_a of tau_L tau_a s^2 / ((tau_L s + 1) (tau_a s + 1))
+
+    [mpc]                       # model-predictive cueing (stewart cue --method mpc; stewart.cueing.mpc)
+    update_rate = 10.0          # [Hz]: one optimisation per period, its first input held over it
+    horizon = 1.5               # [s]: the prediction horizon
+    perceived_force = [1.0, 1.0, 1.0]  # weights on the perceived specific force's error, per axis [(m/s^2)^-2]
+    perceived_rate = [10.0, 10.0, 10.0] # on the perceived angular rate's error [(rad/s)^-2]
+    position = [20.0, 20.0, 20.0] # on the eye point's displacement from home [m^-2]: the washout
+    velocity = [2.0, 2.0, 2.0]  # on its velocity [(m/s)^-2]
+    angle = [0.2, 0.2, 5.0]     # on roll, pitch, yaw [rad^-2]: small on roll and pitch, which tilt
+    angular_rate = [1.0, 1.0, 1.0] # on the Euler rates [(rad/s)^-2]
+    acceleration = [0.001, 0.001, 0.001] # on the eye point's acceleration, the input [(m/s^2)^-2]
+    angular_acceleration = [0.01, 0.01, 0.01] # on the angular acceleration, the input [(rad/s^2)^-2]
+    acceleration_limit = [5.0, 5.0, 5.0] # [m/s^2]: |input| bounds
+    angular_acceleration_limit = [2.0, 2.0, 2.0] # [rad/s^2]
+    stroke_margin = 0.01        # [m]: the linearised leg constraints keep this much stroke free at each end
 """
 
 from __future__ import annotations
@@ -89,14 +109,43 @@ class Governor(_Strict):
     max_rounds: int = Field(20, ge=0, le=200, description="Rounds of tightening where a limit is still left.")
 
 
+class Vestibular(_Strict):
+    otolith_tau: Annotated[list[Positive], Field(min_length=3, max_length=3)] = Field(
+        [13.2, 5.33, 0.66], description="[s] tau_a, tau_L, tau_S of the otolith model (Young and Meiry 1968).")
+    canal_tau: Annotated[list[Positive], Field(min_length=2, max_length=2)] = Field(
+        [5.73, 80.0], description="[s] tau_L (the cupula) and tau_a (the adaptation) of the canal model.")
+
+
+class Mpc(_Strict):
+    update_rate: Positive = Field(10.0, description="[Hz] optimisations per second.")
+    horizon: Positive = Field(1.5, description="[s] the prediction horizon (at least one update period).")
+    perceived_force: NonNegativeVector = Field([1.0, 1.0, 1.0], description="Weights on the perceived specific "
+                                               "force's error [(m/s^2)^-2].")
+    perceived_rate: NonNegativeVector = Field([10.0, 10.0, 10.0], description="Weights on the perceived angular "
+                                              "rate's error [(rad/s)^-2].")
+    position: NonNegativeVector = Field([20.0, 20.0, 20.0], description="[m^-2] on the eye point's displacement.")
+    velocity: NonNegativeVector = Field([2.0, 2.0, 2.0], description="[(m/s)^-2] on its velocity.")
+    angle: NonNegativeVector = Field([0.2, 0.2, 5.0], description="[rad^-2] on roll, pitch, yaw.")
+    angular_rate: NonNegativeVector = Field([1.0, 1.0, 1.0], description="[(rad/s)^-2] on the Euler rates.")
+    acceleration: PositiveVector = Field([0.001, 0.001, 0.001], description="[(m/s^2)^-2] on the input acceleration.")
+    angular_acceleration: PositiveVector = Field([0.01, 0.01, 0.01], description="[(rad/s^2)^-2] on the input "
+                                                 "angular acceleration.")
+    acceleration_limit: PositiveVector = Field([5.0, 5.0, 5.0], description="[m/s^2] bounds of the input acceleration.")
+    angular_acceleration_limit: PositiveVector = Field([2.0, 2.0, 2.0], description="[rad/s^2] bounds of the input "
+                                                       "angular acceleration.")
+    stroke_margin: NonNegative = Field(0.01, description="[m] stroke the linearised leg constraints keep free.")
+
+
 class WashoutParams(_Strict):
-    """The classical washout's parameters (the module docstring has the file and the defaults)."""
+    """The cueing's parameters (the module docstring has the file and the defaults)."""
 
     specific_force: SpecificForce = SpecificForce()
     translation: Translation = Translation()
     tilt: Tilt = Tilt()
     rotation: Rotation = Rotation()
     governor: Governor = Governor()
+    vestibular: Vestibular = Vestibular()
+    mpc: Mpc = Mpc()
     eye_point: Vector = Field([0.0, 0.0, 0.8], description="[m] the eye in the platform frame.")
 
 

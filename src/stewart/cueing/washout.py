@@ -45,7 +45,7 @@ from ..kinematics.rotation import euler_rate_matrices, rotations
 from .params import WashoutParams
 from .vehicle_log import STANDARD_GRAVITY, VehicleLog
 
-__all__ = ["Cue", "classical_washout", "translation_system", "rotation_system",
+__all__ = ["Cue", "classical_washout", "translation_system", "rotation_system", "run_channels", "scaled_demand",
            "tilt_system", "rate_limited", "tilt_share"]
 
 
@@ -128,7 +128,7 @@ def tilt_system(omega_n: float, zeta: float):
     return np.array([[0.0, 1.0], [-w2, -c]]), np.array([[0.0], [w2]]), np.array([[1.0, 0.0]]), np.array([[0.0]])
 
 
-def _run(systems, u: np.ndarray, t: np.ndarray) -> np.ndarray:
+def run_channels(systems, u: np.ndarray, t: np.ndarray) -> np.ndarray:
     """The block system's outputs (n, outputs) for inputs ``u`` (n, channels), from rest, exact for u linear
     between the samples."""
     from scipy.signal import lsim
@@ -174,6 +174,16 @@ def tilt_share(tilt: np.ndarray, gravity: float) -> np.ndarray:
     return np.einsum("nji,j->ni", R, g_vec) - g_vec
 
 
+def scaled_demand(log: VehicleLog, params: WashoutParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Step 1 (module docstring): the scaled, capped deviation of the specific force from rest ``f_s`` (n, 3)
+    [m/s^2], where the cap acted (n, 3) of bool, and the scaled angular rate (n, 3) [rad/s]."""
+    limit = np.array(params.specific_force.limit)
+    deviation = np.array(params.specific_force.scale) * (log.f - np.array([0.0, 0.0, STANDARD_GRAVITY]))
+    limited = np.abs(deviation) > limit
+    f_s = np.clip(deviation, -limit, limit)  # the algorithm's cap: reported in `limited`
+    return f_s, limited, np.array(params.rotation.scale) * log.omega
+
+
 def classical_washout(log: VehicleLog, params: WashoutParams, gravity: float) -> Cue:
     """The platform motion of the classical washout (module docstring) for ``log``, on a platform under
     ``gravity`` [m/s^2].
@@ -191,14 +201,11 @@ def classical_washout(log: VehicleLog, params: WashoutParams, gravity: float) ->
                               f"(g = {gravity:g} m/s^2): the tilt must be able to make the low-passed force")
     t = log.t - log.t[0]
     h = log.step
-    deviation = np.array(sf.scale) * (log.f - np.array([0.0, 0.0, STANDARD_GRAVITY]))
-    limited = np.abs(deviation) > limit
-    f_s = np.clip(deviation, -limit, limit)  # the algorithm's cap: reported in `limited`
+    f_s, limited, omega_s = scaled_demand(log, params)
     g_vec = np.array([0.0, 0.0, gravity])
     f_dem = g_vec + f_s
-    omega_s = np.array(ro.scale) * log.omega
     # 2. tilt coordination: low-pass, the angles that make it from gravity, rate-limited
-    f_lp = _run([tilt_system(tl.omega_n, tl.zeta)] * 2, f_s[:, :2], t)
+    f_lp = run_channels([tilt_system(tl.omega_n, tl.zeta)] * 2, f_s[:, :2], t)
     gamma_t = -np.arcsin(f_lp[:, 0] / gravity)
     beta_t = np.arcsin(f_lp[:, 1] / (gravity * np.cos(gamma_t)))
     tilt, rate_acted = rate_limited(np.column_stack([beta_t, gamma_t]), tl.rate_limit, tl.acceleration_limit, h)
@@ -207,12 +214,12 @@ def classical_washout(log: VehicleLog, params: WashoutParams, gravity: float) ->
     # 3. rotation: Euler rates at the tilt's angles, high-passed
     world = np.einsum("nij,nj->ni", R_tilt, omega_s)
     rates = np.linalg.solve(euler_rate_matrices(tilt3), world[..., None])[..., 0]
-    rot = _run([rotation_system(ro.order, w, z) for w, z in zip(ro.omega_n, ro.zeta)], rates, t)
+    rot = run_channels([rotation_system(ro.order, w, z) for w, z in zip(ro.omega_n, ro.zeta)], rates, t)
     theta = tilt3 + rot[:, 0::2]
     # 4. translation of the eye point
     R = rotations(theta)
     a = np.einsum("nij,nj->ni", R, f_dem) - g_vec
-    trans = _run([translation_system(tr.order, w, z, b) for w, z, b in zip(tr.omega_n, tr.zeta, tr.omega_b)], a, t)
+    trans = run_channels([translation_system(tr.order, w, z, b) for w, z, b in zip(tr.omega_n, tr.zeta, tr.omega_b)], a, t)
     p_eye = trans[:, 0::3]
     # 5. the pose of the platform's reference point
     eye = np.array(params.eye_point)
