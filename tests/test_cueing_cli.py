@@ -108,6 +108,7 @@ def test_with_a_scenario_the_cue_is_a_scenario_that_runs_and_that_certify_reads(
     data = tomllib.loads((out / "scenario.toml").read_text())
     assert data["name"] == "simulator-car-lap" and data["task"]["reference"] == {"type": "table", "file": "reference.csv"}
     assert data["task"]["q0"] == [0.0] * 6 and data["task"]["duration"] == 60.0 and "disturbance" not in data
+    assert json.loads((out / "summary.json").read_text())["files"]["scenario"] == "scenario.toml"
     sc = load_with_overrides(out / "scenario.toml", ("task.duration=10.0",))
     run = simulate(sc, "AC")
     assert run.status == "completed" and np.abs(run.q - run.qd).max() < 1e-3

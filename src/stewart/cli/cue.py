@@ -78,6 +78,7 @@ def cue(
     the stroke, leg speed, singularity margin and force limit, and write the reference table `stewart run` reads,
     the signals, a summary and a figure. Exits 3 when the motion leaves a limit (the files are written)."""
     from ..cueing import cue_log, load_washout_params, read_vehicle_log, write_cue
+    from ..cueing.output import REFERENCE_FILE
     from ..errors import ValidationError
     from ..io import atomic_output_dir
 
@@ -104,9 +105,13 @@ def cue(
         run = cue_log(log, washout, plat, max_cond, governor, method)
         inputs += [log_file, *([params] if params is not None else [])]
         with atomic_output_dir(out, force, inputs, kind="cue") as tmp:
-            files = write_cue(run, tmp, fmt, log_file, params, title=f"{log_file.name} cued on {plat.name}")
-            if scenario is not None:
-                files.append(_write_scenario(tmp, out, base, base_path, log_file, log.duration, files[0]))
+            extra = {}
+            if scenario is not None:  # written first, so that the summary lists it
+                reference = f"{REFERENCE_FILE}.{fmt}"
+                extra["scenario"] = _write_scenario(tmp, out, base, base_path, log_file, log.duration, reference)
+            files = write_cue(run, tmp, fmt, log_file, params, title=f"{log_file.name} cued on {plat.name}",
+                              extra_files=extra)
+            files += list(extra.values())
     except StewartError as err:
         fail(err)
     con = out_console()

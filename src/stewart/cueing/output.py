@@ -145,9 +145,10 @@ def cue_log(log: VehicleLog, params: WashoutParams, platform, max_cond: float = 
 
 
 def write_cue(run: CueRun, folder: Path, fmt: str, log_file: Path | None = None, params_file: Path | None = None,
-              title: str = "") -> list[str]:
+              title: str = "", extra_files: dict | None = None) -> list[str]:
     """Write the run into the (new, empty) ``folder``: ``reference.<fmt>`` (t and the pose, which ``stewart run`` reads
-    as ``[task.reference] type = "table"``), ``cue.<fmt>`` (every signal), ``summary.json`` and ``cue.png``."""
+    as ``[task.reference] type = "table"``), ``cue.<fmt>`` (every signal), ``summary.json`` and ``cue.png``.
+    ``extra_files``: more files of the folder (role -> name) for the summary to list."""
     from ..io import write_summary, write_table
     from .figure import cue_figure
 
@@ -179,7 +180,7 @@ def write_cue(run: CueRun, folder: Path, fmt: str, log_file: Path | None = None,
             else:
                 summary[key] = {"file": str(path), "sha256": digest}
     summary["files"] = {"reference": f"{REFERENCE_FILE}{ext}", "signals": f"{SIGNALS_FILE}{ext}",
-                        "figure": FIGURE_FILE}
+                        "figure": FIGURE_FILE, **(extra_files or {})}
     write_summary(summary, folder / SUMMARY_FILE)
     cue_figure(cue, check, run.platform, folder / FIGURE_FILE, title, run.kappa, f_tilt)
     return [f"{REFERENCE_FILE}{ext}", f"{SIGNALS_FILE}{ext}", SUMMARY_FILE, FIGURE_FILE]
