@@ -9,7 +9,9 @@ included). The compiled-loop figure is the C law as the simulator calls it (numb
 the NumPy figure is the reference law's Python ``step`` (:mod:`stewart.control`), per call. Below each case,
 the same timing around a busy wait as long as the step's median: its tail (the 99.99th percentile, the worst,
 the count over 10 us) is the machine's alone (the scheduler, a virtual CPU's preemption), and a step's tail
-that matches it is the machine's too.
+that matches it is the machine's too. `demo/TCAC-ff` evaluates the demo's motion and its feedforward (the mass
+matrix and the bias forces) on board at every step; `demo/TCAC-ff rows` is the same controller exported with
+``--sampled-reference``, which reads them from precomputed rows.
 
     .venv/bin/python benchmarks/bench_export.py [--calls N] [--fifo]
 """
@@ -31,7 +33,10 @@ from stewart.simulation import load_scenario, simulate
 #: median, 99.99th percentile, worst [us] and the count over 10 us
 Tail = tuple[float, float, float, int]
 SCENARIOS = Path(__file__).parents[1] / "src" / "stewart" / "scenarios"
-CASES = (("paper", "TCAC"), ("paper", "AC"), ("demo", "TCAC-ff"), ("demo", "PID"))
+#: (scenario, controller, the reference as sampled rows): the demo's motion and its feedforward are evaluated on
+#: board at every step, unless exported with --sampled-reference
+CASES = (("paper", "TCAC", False), ("paper", "AC", False), ("demo", "TCAC-ff", False), ("demo", "TCAC-ff", True),
+         ("demo", "PID", False))
 
 HARNESS = r"""
 #define _POSIX_C_SOURCE 199309L
@@ -159,23 +164,24 @@ def main() -> None:
     ap.add_argument("--calls", type=int, default=1_000_000)
     ap.add_argument("--fifo", action="store_true", help="run the C harness as a real-time task (chrt -f 50; needs the right)")
     args = ap.parse_args()
-    print(f"{'case':<14} {'C median':>9} {'p99.99':>7} {'worst':>7} {'>10us':>6} {'loop law':>9} {'NumPy law':>10}  "
+    print(f"{'case':<19} {'C median':>9} {'p99.99':>7} {'worst':>7} {'>10us':>6} {'loop law':>9} {'NumPy law':>10}  "
           "[us per step]  goal: median < 2, worst < 10")
-    for scenario, name in CASES:
+    for scenario, name, sampled in CASES:
         sc = load_scenario(SCENARIOS / f"{scenario}.toml")
         result = simulate(sc, name)
         inputs = measurements(sc, result)
         folder = Path(tempfile.mkdtemp(prefix="stewart-bench-export-"))
         try:
-            export_controller(sc, name, folder)
+            export_controller(sc, name, folder, sampled_reference=sampled)
             (median, p9999, worst, over), empty = _c_step(folder, inputs, args.calls, args.fifo)
         finally:
             shutil.rmtree(folder, ignore_errors=True)
         loop, numpy_law = _loop_law(sc, name, inputs), _numpy_law(sc, name, inputs)
         verdict = "meets" if median < 2 and worst < 10 else "misses"
-        print(f"{scenario + '/' + name:<14} {median:9.3f} {p9999:7.3f} {worst:7.2f} {over:6d} {loop:9.3f} {numpy_law:10.1f}  "
+        case = f"{scenario}/{name}" + (" rows" if sampled else "")
+        print(f"{case:<19} {median:9.3f} {p9999:7.3f} {worst:7.2f} {over:6d} {loop:9.3f} {numpy_law:10.1f}  "
               f"{verdict}")
-        print(f"{'  (busy wait)':<14} {empty[0]:9.3f} {empty[1]:7.3f} {empty[2]:7.2f} {empty[3]:6d}   the same timing around "
+        print(f"{'  (busy wait)':<19} {empty[0]:9.3f} {empty[1]:7.3f} {empty[2]:7.2f} {empty[3]:6d}   the same timing around "
               "a wait of the median: the machine's own tail")
 
 

@@ -50,11 +50,12 @@ def test_the_mpc_method_writes_its_optimisations_and_both_perceived_scores(tmp_p
     np.savetxt(log, np.column_stack([t, fx, np.zeros_like(t), np.full_like(t, 9.80665), np.zeros((len(t), 2)),
                                      0.05 * np.sin(t)]), delimiter=",", header="time,f_x,f_y,f_z,omega_x,omega_y,omega_z",
                comments="")
-    scores = {}
+    scores, printed = {}, {}
     for method in ("mpc", "classical"):
         out = tmp_path / method
         res = runner.invoke(app, ["cue", str(log), "--platform", "simulator", "--out", str(out), "--method", method])
         assert res.exit_code == 0, res.output
+        printed[method] = res.output
         summary = json.loads((out / "summary.json").read_text())
         assert summary["method"] == method and summary["feasible"]
         perceived = summary[method]["perceived"]
@@ -62,8 +63,7 @@ def test_the_mpc_method_writes_its_optimisations_and_both_perceived_scores(tmp_p
         scores[method] = perceived["specific_force"]["x"]
     opt = json.loads((tmp_path / "mpc" / "summary.json").read_text())["mpc"]["optimisation"]
     assert opt["updates"] == 120 and opt["unsolved"] == 0 and opt["horizon_steps"] == 15
-    assert "MPC: 120 updates at 10 Hz" in runner.invoke(
-        app, ["cue", str(log), "--platform", "simulator", "--out", str(tmp_path / "again"), "--method", "mpc"]).output
+    assert "MPC: 120 updates at 10 Hz" in printed["mpc"] and "MPC:" not in printed["classical"]
     for s in scores.values():
         assert s["rmse"] > 0 and -1 <= s["correlation"] <= 1
 
@@ -90,12 +90,12 @@ def test_bad_input_exits_2_naming_it_and_writes_nothing(tmp_path):
     assert res.exit_code == 2 and (mine / "notes.txt").read_text() == "keep" and len(list(mine.iterdir())) == 1
 
 
-@pytest.mark.slow  # a 10 s run and a certificate: about 11 s
+@pytest.mark.slow  # a 10 s run and a certificate: about 8 s
 def test_with_a_scenario_the_cue_is_a_scenario_that_runs_and_that_certify_reads(tmp_path):
     """`--scenario simulator`: DIR/scenario.toml has the simulator's plant and controllers with the cue as its task,
     from home at rest. It runs: the AC tracks the cued lap within a millimetre. And certify reads it: over its first
-    2 s the continuous-time loop's tube is proven (the sampled-data loop at 1 ms is not, as for the shipped
-    `simulator`)."""
+    2 s (8 windows of a quarter second) the continuous-time loop's tube is proven (the sampled-data loop at 1 ms is
+    not, as for the shipped `simulator`)."""
     import tomllib
 
     from stewart.certify.tracking import certify_tracking
@@ -121,7 +121,7 @@ def test_with_a_scenario_the_cue_is_a_scenario_that_runs_and_that_certify_reads(
     k = np.rint(check.t[rows] / sc.control_period).astype(int)
     scale = np.abs(run.tau).max()
     assert np.abs(run.tau[k] - check.tau[rows]).max() < 0.003 * scale
-    env = certify_tracking(load_with_overrides(out / "scenario.toml", ("task.duration=2.0",)), "AC")
+    env = certify_tracking(load_with_overrides(out / "scenario.toml", ("task.duration=2.0",)), "AC", max_windows=8)
     assert env.continuous_certified and not env.certified
     res = runner.invoke(app, ["cue", "car-lap", "--scenario", "simulator", "--platform", "simulator", "--out",
                               str(tmp_path / "both")])

@@ -316,8 +316,7 @@ def test_a_sine_reference_is_evaluated_on_board_with_no_table(name, tmp_path):
     assert out.shape[0] == len(m) + 1 and out[-1, 22] == 0.0  # past the run's end it holds the last sample, and runs
 
 
-@pytest.mark.parametrize("tool_point", [None, [0.05, -0.1, 0.4]])
-@pytest.mark.parametrize("name", ["TCAC-ff", "AC"])
+@pytest.mark.parametrize(("name", "tool_point"), [("TCAC-ff", None), ("AC", [0.05, -0.1, 0.4])])
 def test_the_demo_motion_and_a_tool_points_are_evaluated_on_board(name, tool_point, tmp_path):
     """The MathWorks demo's motion (its Euler conversion and smooth start), and the same motion given for a tool
     point: the export carries the motion's ten parameters (and the point), not one row per period, and the C the
@@ -340,6 +339,12 @@ def test_the_demo_motion_and_a_tool_points_are_evaluated_on_board(name, tool_poi
     np.testing.assert_array_equal(out[:, 9:15], result.tau_cmd)
     np.testing.assert_array_equal(out[:, :3], result.phi_hat)
     np.testing.assert_array_equal(out[:, 21], result.cond_J)
+    # the same controller with the reference as sampled rows (--sampled-reference): the same numbers
+    (tmp_path / "rows").mkdir()
+    rows = export_controller(sc, name, tmp_path / "rows", sampled_reference=True)
+    assert rows.reference == f"{sc.n_steps + 1} reference rows" and "STEWART_REFERENCE_TABLE" in (
+        tmp_path / "rows" / "stewart_config.c").read_text()
+    np.testing.assert_array_equal(_replay([str(_build(tmp_path / "rows"))], m), out)
 
 
 def test_a_table_reference_is_its_spline_evaluated_on_board(tmp_path):

@@ -40,6 +40,7 @@ may differ from the exact values by rounding (about 1e-16 relative to the values
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import deque
 from collections.abc import Callable
@@ -294,12 +295,26 @@ def _table_bounds(ref: Table, t0: float, t1: float, order: int) -> tuple[np.ndar
             continue
         # s = t - x_i, rounded outward: the range over a slightly larger s-interval still bounds it
         s_lo, s_hi = math.nextafter(u - float(x[i]), -math.inf), math.nextafter(v - float(x[i]), math.inf)
-        for j in range(6):
-            coeffs = [arb(float(c[3 - k, i, j])) for k in range(4)]
-            for n in range(order + 1):
-                r_lo, r_hi = polynomial_range(coeffs, s_lo, s_hi)
-                lower[n, j], upper[n, j] = min(lower[n, j], r_lo), max(upper[n, j], r_hi)
-                coeffs = _derivative(coeffs)
+        lo_i, hi_i = _piece_bounds(np.ascontiguousarray(c[:, i, :]).tobytes(), s_lo, s_hi)
+        lower, upper = np.minimum(lower, lo_i[: order + 1]), np.maximum(upper, hi_i[: order + 1])
+    return lower, upper
+
+
+@functools.lru_cache(maxsize=8192)
+def _piece_bounds(coefficients: bytes, s_lo: float, s_hi: float) -> tuple[np.ndarray, np.ndarray]:
+    """The proven ranges (4, 6) of one cubic piece and its first three derivatives over s in [s_lo, s_hi], the
+    piece given by its coefficients' bytes ((4, 6) float64, highest power first). A pure function of its
+    arguments, so it is kept: a path's windows meet the same pieces again (every level of the split, then the
+    hold's third derivative)."""
+    c = np.frombuffer(coefficients, dtype=np.float64).reshape(4, 6)
+    lower, upper = np.empty((4, 6)), np.empty((4, 6))
+    for j in range(6):
+        coeffs = [arb(float(c[3 - k, j])) for k in range(4)]
+        for n in range(4):
+            lower[n, j], upper[n, j] = polynomial_range(coeffs, s_lo, s_hi)
+            coeffs = _derivative(coeffs)
+    lower.setflags(write=False)
+    upper.setflags(write=False)
     return lower, upper
 
 

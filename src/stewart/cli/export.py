@@ -22,6 +22,9 @@ def export(
                                             "certify --save) whose invariants the library carries as a runtime monitor."),
     monitor_action: str = typer.Option("report", "--monitor-action", metavar="report|hold",
                                        help="When a step leaves the certified set: report it, or also hold the reference."),
+    sampled_reference: bool = typer.Option(False, "--sampled-reference", help="Carry the reference as sampled for the "
+                                           "run (one row per control period, with its feedforward precomputed) even "
+                                           "where it could be evaluated on board: a faster step, a larger library."),
     sets: list[str] | None = sets_option(),
 ) -> None:
     """Write the controller as a self-contained C99 library: the law the simulator runs, its platform, gains and
@@ -41,7 +44,8 @@ def export(
             monitor = monitor_from_certificate(read_certificate(certificate), sc, controller, scenario, tuple(sets or ()))
         inputs = (scenario, *sc.input_files, *([certificate] if certificate is not None else []))
         with atomic_output_dir(out, force, inputs, kind="export") as tmp:
-            result = export_controller(sc, controller, tmp, monitor, monitor_action)
+            result = export_controller(sc, controller, tmp, monitor, monitor_action,
+                                       sampled_reference=sampled_reference)
     except StewartError as err:
         fail(err)
     rows = result.reference

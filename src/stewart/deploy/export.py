@@ -236,7 +236,7 @@ def monitor_from_certificate(certificate, scenario, controller: str, scenario_fi
 
 
 def export_controller(scenario, controller: str, folder: Path, monitor: np.ndarray | None = None,
-                      monitor_action: str = "report") -> ExportResult:
+                      monitor_action: str = "report", sampled_reference: bool = False) -> ExportResult:
     """Write ``controller`` of ``scenario`` as a C99 library into the existing, empty ``folder``.
 
     Parameters
@@ -245,6 +245,11 @@ def export_controller(scenario, controller: str, folder: Path, monitor: np.ndarr
         The certificate's invariants to carry as a runtime monitor (:func:`monitor_from_certificate`).
     monitor_action : {"report", "hold"}
         What the monitor does when a step leaves them: report (``monitor_flags``), or also hold the reference.
+    sampled_reference : bool
+        Carry the reference as one row per control period (with its feedforward and the legs' reference
+        precomputed) even where :func:`on_board_reference` could evaluate it on board: the step reads a row instead
+        of evaluating the motion and the feedforward (about 0.7 us less on this machine), for a library that grows
+        with the run.
 
     Raises
     ------
@@ -264,7 +269,8 @@ def export_controller(scenario, controller: str, folder: Path, monitor: np.ndarr
     kind, params, state0 = prepared.kernel
     ctrl = prepared.controller
     motion = getattr(ctrl, "rate", None) != "filtered"
-    on_board = on_board_reference(scenario.reference) if scenario.tracking and motion else None
+    on_board = (on_board_reference(scenario.reference) if scenario.tracking and motion and not sampled_reference
+                else None)
     ref = prepared.REF if scenario.tracking and on_board is None else prepared.REF[:1]  # else evaluated on board
     folder = Path(folder)
     c_core.write_sources(folder)
