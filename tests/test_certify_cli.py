@@ -65,6 +65,7 @@ def test_paper_gains_are_not_certified_exit_3(tmp_path):
     (["--max-leaves", "0"], "--max-leaves"),
     (["--rel-gap", "-1"], "--rel-gap"),
     (["--windows", "0"], "--windows"),
+    (["--workers", "0"], "--workers"),
 ])
 def test_bad_input_exits_2_in_one_line(args, key):
     res = runner.invoke(app, ["certify", str(ROOT / "scenarios" / "paper.toml"), *args])
@@ -84,3 +85,25 @@ def test_the_windows_option_reaches_the_tracking_certificate(tmp_path):
     res = runner.invoke(app, ["certify", "simulator", "--controller", "AC", "--windows", "3", "--set", "task.duration=0.3",
                               "--set", "task.transient=0.1", "--max-leaves", "32", "--mass-leaves", "8"])
     assert res.exit_code in (0, 3) and "over 3 window(s) of [0, 0.3] s" in res.output, res.output
+
+
+def test_the_windows_constants_proven_in_two_processes_give_the_same_certificate(tmp_path):
+    """`--workers 2` proves the windows' constants in two forked processes: the certificate saved is the same
+    document as in one process, but for the time it took."""
+    import json
+
+    docs = []
+    for n in ("1", "2"):
+        target = tmp_path / f"w{n}.json"
+        res = runner.invoke(app, ["certify", "simulator", "--controller", "AC", "--windows", "4", "--set",
+                                  "task.duration=0.4", "--set", "task.transient=0.1", "--max-leaves", "32",
+                                  "--mass-leaves", "8", "--workers", n, "--save", str(target)])
+        assert res.exit_code in (0, 3) and "over 4 window(s) of [0, 0.4] s" in res.output, res.output
+        docs.append(json.loads(target.read_text()))
+
+    def timeless(x):
+        if isinstance(x, dict):
+            return {k: timeless(v) for k, v in x.items() if "elapsed" not in k and k not in ("seconds", "created")}
+        return [timeless(v) for v in x] if isinstance(x, list) else x
+
+    assert timeless(docs[0]) == timeless(docs[1])

@@ -459,7 +459,8 @@ def test_the_certificate_of_the_certified_scenario_holds_the_envelopes_numbers(t
     target = tmp_path / "certified.json"
     res = runner.invoke(app, ["certify", str(CERTIFIED), "--controller", "TCAC", "--save", str(target)])
     assert res.exit_code == (0 if e.certified else 3), res.output
-    assert calls == [("TCAC", {"rel_gap": 0.05, "max_leaves": 512, "mass_leaves": 60, "max_windows": 64})]  # the defaults
+    assert calls == [("TCAC", {"rel_gap": 0.05, "max_leaves": 512, "mass_leaves": 60, "max_windows": 64,
+                                "workers": 1})]  # the defaults
     doc = _strict_json(target.read_text())
     back = record.read_certificate(target)
     assert back.model_dump(mode="json", by_alias=True) == doc

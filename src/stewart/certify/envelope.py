@@ -674,7 +674,7 @@ def _initial_halfwidth(pb: _Problem) -> np.ndarray:
 
 def certify_scenario(scenario: Scenario, controller: str, max_iterations: int = 6, rel_gap: float = 0.05,
                      max_leaves: int = 512, mass_leaves: int = 60, xi_leaves: int = 60,
-                     theorem: bool = True, max_windows: int | None = None) -> Envelope:
+                     theorem: bool = True, max_windows: int | None = None, workers: int = 1) -> Envelope:
     """The certified envelope of ``controller`` on ``scenario`` (module docstring).
 
     Parameters
@@ -694,6 +694,8 @@ def certify_scenario(scenario: Scenario, controller: str, max_iterations: int = 
         Along a reference: the most windows of time the path is cut into (default
         :data:`stewart.certify.tracking.MAX_WINDOWS`); more windows give tighter constants over a long or fast
         path, at a cost in proportion.
+    workers : int
+        Along a reference: processes that prove the windows' constants (the same envelope for any number).
 
     Returns
     -------
@@ -707,14 +709,16 @@ def certify_scenario(scenario: Scenario, controller: str, max_iterations: int = 
     """
     t0 = time.perf_counter()
     for key, value in (("max_iterations", max_iterations), ("max_leaves", max_leaves), ("mass_leaves", mass_leaves),
-                       ("xi_leaves", xi_leaves), ("max_windows", 1 if max_windows is None else max_windows)):
+                       ("xi_leaves", xi_leaves), ("max_windows", 1 if max_windows is None else max_windows),
+                       ("workers", workers)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
             raise ValidationError(key, value, "an integer >= 1", _SOURCE)
     if isinstance(scenario, Scenario) and scenario.tracking:  # along a reference: the tube of :mod:`.tracking`
         from .tracking import MAX_WINDOWS, certify_tracking
         return certify_tracking(scenario, controller, max_iterations=max_iterations, rel_gap=rel_gap,
                                 max_leaves=max_leaves, mass_leaves=mass_leaves, xi_leaves=xi_leaves,
-                                max_windows=MAX_WINDOWS if max_windows is None else int(max_windows))
+                                max_windows=MAX_WINDOWS if max_windows is None else int(max_windows),
+                                workers=workers)
     pb, broken = scenario_assumptions(scenario, controller)
     if broken:
         link = _link("assumptions", UNBOUNDED_VIOLATION, "; ".join(broken))

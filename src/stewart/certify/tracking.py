@@ -43,6 +43,7 @@ is raised to the better level and proven again, as for a set point.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import pickle
 import time
@@ -824,6 +825,7 @@ def certify_tracking(
     mass_leaves: int = 60,
     xi_leaves: int = 60,
     max_windows: int = MAX_WINDOWS,
+    workers: int = 1,
 ) -> Envelope:
     """The certified tube of ``controller`` along ``scenario``'s reference (module docstring).
 
@@ -836,6 +838,9 @@ def certify_tracking(
     max_iterations, rel_gap, max_leaves, mass_leaves, xi_leaves : as :func:`~.envelope.certify_scenario`
     max_windows : int
         Most windows of time the path is cut into (:func:`path_windows`).
+    workers : int
+        Processes that prove the windows' constants (each window's are independent of the others'); 1: this
+        process. The envelope is the same whatever the number (each window is the same pure computation).
 
     Returns
     -------
@@ -889,9 +894,46 @@ def certify_tracking(
         )
         return force_bound(pb.model, lo, hi, g, rel_gap=rel_gap, max_leaves=max_leaves, feedforward=ff)
 
+    with _window_pool(workers, len(path)) as pool:
+        return _certify_path(scenario, pb, gains, feedforward, path, start, w, hold, bound, legs, pool,
+                             max_iterations, mass_leaves, xi_leaves, t_start)
+
+
+@contextlib.contextmanager
+def _window_pool(workers: int, windows: int):
+    """A pool of worker processes for the windows' constants (forked: they start with this process's compiled
+    kernels), or None for this process alone (one worker, one window, or no fork on this system)."""
+    import multiprocessing
+
+    from .._internal.executor import ProcessPool
+
+    n = min(int(workers), windows)
+    if n < 2 or "fork" not in multiprocessing.get_all_start_methods():
+        yield None
+        return
+    with ProcessPool(n, start="fork") as pool:
+        yield pool
+
+
+def _path_constants(pool, jobs: list[tuple]) -> list[PathWindow]:
+    """:func:`_window_constants` of each job, in order, in ``pool``'s processes or in this one."""
+    if pool is None:
+        return [_window_constants(*job) for job in jobs]
+    from .._internal.executor import raise_if_died
+
+    out: list = [None] * len(jobs)
+    for i, value in pool.run(_window_constants, jobs, window=len(jobs)):
+        out[i] = raise_if_died(value, f"the constants of window {i}")
+    return out
+
+
+def _certify_path(scenario, pb, gains, feedforward, path, start, w, hold, bound, legs, pool,
+                  max_iterations, mass_leaves, xi_leaves, t_start) -> Envelope:
+    """The fixed point of :func:`certify_tracking` over the windows ``path``, their constants proven in ``pool``."""
     level, sampled, decay, closed = None, None, None, None  # the tube's level; the sampled-data links; the last tube
     for it in range(1, int(max_iterations) + 1):
-        windows = [_window_constants(pb, gains, b, w, feedforward == "reference", mass_leaves, xi_leaves) for b in path]
+        jobs = [(pb, gains, b, w, feedforward == "reference", mass_leaves, xi_leaves) for b in path]
+        windows = _path_constants(pool, jobs)
         m_low = min(win.m_low for win in windows)
         speeds = [
             max(

@@ -45,6 +45,10 @@ def certify(
         64, "--windows", help="Along a reference: the most windows of time the path is cut into (more: tighter "
         "constants over a long or fast path, at a cost in proportion)."
     ),
+    workers: int = typer.Option(
+        1, "--workers", help="Along a reference: processes that prove the windows' constants (the same certificate "
+        "for any number; 1: in this process)."
+    ),
     as_json: bool = typer.Option(
         False, "--json", help="Print the certificates as JSON (a number that is not finite, or not computed, is null)."
     ),
@@ -73,6 +77,10 @@ def certify(
         for key, value in (("--max-leaves", max_leaves), ("--mass-leaves", mass_leaves), ("--windows", windows)):
             if not 1 <= value <= 1_000_000:
                 raise ValidationError(key, value, "a whole number from 1 to 1000000")
+        from .._internal.executor import MAX_WORKERS
+
+        if not 1 <= workers <= MAX_WORKERS:
+            raise ValidationError("--workers", workers, f"a whole number from 1 to {MAX_WORKERS}")
         sc = load_with_overrides(scenario, sets or ())
         if save is not None:  # refused before any proof: a bad target costs nothing and writes nothing
             from ..io.safe import check_new_file
@@ -93,7 +101,7 @@ def certify(
         if box is None:
             envelopes = [
                 certify_scenario(sc, name, rel_gap=rel_gap, max_leaves=max_leaves, mass_leaves=mass_leaves,
-                                 max_windows=windows) for name in names
+                                 max_windows=windows, workers=workers) for name in names
             ]
         else:
             lower, upper = scenario_box(sc, pose_list(box[0], "--box LOWER"), pose_list(box[1], "--box UPPER"))
