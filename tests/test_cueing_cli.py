@@ -21,7 +21,9 @@ def test_cue_writes_the_reference_the_signals_a_summary_and_a_figure(tmp_path):
     assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == [
         "cue.csv", "cue.png", "reference.csv", "summary.json"]
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["feasible"] and not summary["governor"]["acted"] and summary["platform"] == "simulator"
+    # inside the stroke, but within its 5 mm margin near 20 s: governed by about a percent there
+    assert summary["feasible"] and summary["governor"]["acted"] and summary["platform"] == "simulator"
+    assert summary["governor"]["min_scale"] > 0.98
     assert len(summary["log"]["sha256"]) == 64 and summary["log"]["rows"] == 6001
     table = Table.from_file(out / "reference.csv")
     assert table.span == (0.0, 60.0) and np.array_equal(table.pose[0], np.zeros(6))

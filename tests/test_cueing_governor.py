@@ -53,7 +53,8 @@ def test_a_log_that_would_leave_the_stroke_is_brought_back_inside(hot_car):
     assert not classical["feasible"] and classical["violations"]["stroke"] is not None
     gov = run.summary["governor"]
     assert gov["acted"] and gov["feasible"] and run.check.feasible and run.summary["feasible"]
-    assert run.check.L.min() >= PLATFORM.stroke[0] and run.check.L.max() <= PLATFORM.stroke[1]
+    margin = WashoutParams().governor.stroke_margin
+    assert run.check.L.min() >= PLATFORM.stroke[0] + margin and run.check.L.max() <= PLATFORM.stroke[1] - margin
     np.testing.assert_allclose(run.q, run.kappa[:, None] * run.cue.q)
     # untouched until the first corner, where the classical motion is far inside the stroke
     early = run.cue.t < 10.0
@@ -62,7 +63,21 @@ def test_a_log_that_would_leave_the_stroke_is_brought_back_inside(hot_car):
 
 
 def test_a_motion_inside_every_limit_is_left_alone():
-    log = read_vehicle_log(LOGS / "car-lap.csv")
+    log = read_vehicle_log(LOGS / "aircraft-takeoff.csv")
     run = cue_log(log, WashoutParams(), PLATFORM)
     assert run.summary["classical"]["check"]["feasible"] and not run.summary["governor"]["acted"]
     assert np.array_equal(run.q, run.cue.q) and np.all(run.kappa == 1.0)
+
+
+def test_a_motion_that_grazes_the_stroke_is_held_its_margin_away():
+    """The car lap's classical motion stays inside the stroke but comes within 0.3 mm of its upper end, inside the
+    5 mm the check keeps free for the tracking error: the governor scales it by about a percent there, and without
+    the margin the motion is left alone."""
+    log = read_vehicle_log(LOGS / "car-lap.csv")
+    run = cue_log(log, WashoutParams(), PLATFORM)
+    stroke = run.summary["classical"]["check"]["violations"]["stroke"]
+    assert stroke is not None and 0 < stroke["worst"] < 0.005 and "margin" in stroke["what"]
+    assert 0.98 < run.kappa.min() < 1.0 and run.summary["feasible"]
+    assert PLATFORM.stroke[1] - 0.005 - 1e-4 < run.check.L.max() <= PLATFORM.stroke[1] - 0.005
+    bare = cue_log(log, washout_params_from_dict({"governor": {"stroke_margin": 0.0}}), PLATFORM)
+    assert not bare.summary["governor"]["acted"] and PLATFORM.stroke[1] - 1e-3 < bare.check.L.max() < PLATFORM.stroke[1]

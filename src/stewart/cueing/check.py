@@ -4,7 +4,9 @@ The motion is taken as the controller will be given it: the reference table writ
 as :class:`stewart.trajectory.table.Table` (its cubic spline gives q_d, q_d', q_d''). At every row of the log and
 midway between rows it computes, for a platform that tracks it exactly:
 
-- the leg lengths L(q_d) against the stroke, and the leg rates J(q_d) q_d' against the leg speed limit;
+- the leg lengths L(q_d) against the stroke less a margin at each end (room for the tracking error: a reference
+  that grazes an end-stop leaves the closed loop nothing), and the leg rates J(q_d) q_d' against the leg speed
+  limit;
 - cond_2(J(q_d)) against a singularity margin;
 - the leg forces of the inverse dynamics, J^T tau = M q_d'' + C q_d' + G, against the force limit;
 - the specific force and angular rate the driver receives at the eye point (what was delivered).
@@ -80,9 +82,11 @@ def _first(where: np.ndarray, t: np.ndarray, worst: float, limit, what: str) -> 
     return {"first_time": float(t[np.argmax(where)]), "worst": float(worst), "limit": limit, "what": what}
 
 
-def check_motion(platform, table, eye_point, max_cond: float = DEFAULT_MAX_COND) -> MotionCheck:
+def check_motion(platform, table, eye_point, max_cond: float = DEFAULT_MAX_COND,
+                 stroke_margin: float = 0.0) -> MotionCheck:
     """Check the motion of ``table`` (a :class:`~stewart.trajectory.table.Table`) on ``platform`` at its rows and
-    midway between them (module docstring)."""
+    midway between them (module docstring), the legs within the stroke shrunk by ``stroke_margin`` [m] at each
+    end."""
     from .. import fast
     from .._jit.packed_model import pack
     from .._jit.sampling import legs_along
@@ -102,10 +106,11 @@ def check_motion(platform, table, eye_point, max_cond: float = DEFAULT_MAX_COND)
     f, omega = delivered(q, qd, qdd, eye_point, platform.gravity)
     violations = {"stroke": None, "leg_speed": None, "singularity": None, "force": None}
     if platform.stroke is not None:
-        lo, hi = platform.stroke
+        lo, hi = platform.stroke[0] + stroke_margin, platform.stroke[1] - stroke_margin
         out = (L < lo) | (L > hi)
         worst = max(float(lo - L.min()), float(L.max() - hi))
-        violations["stroke"] = _first(out.any(axis=1), t, worst, [lo, hi], "m beyond the stroke")
+        what = "m beyond the stroke" + (f" less its margin of {stroke_margin:g} m" if stroke_margin else "")
+        violations["stroke"] = _first(out.any(axis=1), t, worst, [lo, hi], what)
     if platform.leg_speed_limit is not None:
         speed = np.abs(L_dot).max(axis=1)
         violations["leg_speed"] = _first(speed > platform.leg_speed_limit, t, speed.max(), platform.leg_speed_limit,

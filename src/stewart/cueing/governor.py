@@ -111,8 +111,8 @@ def govern(platform, t: np.ndarray, q: np.ndarray, eye_point, governor, max_cond
         kappa = smooth_below(kappa_max, half) if (kappa_max < 1).any() else np.ones_like(kappa_max)
         qg = kappa[:, None] * q
         table = Table("governed cue", t, qg)
-        check = check_motion(platform, table, eye_point, max_cond)
-        bad = _violating(check, platform, max_cond)
+        check = check_motion(platform, table, eye_point, max_cond, governor.stroke_margin)
+        bad = _violating(check, platform, max_cond, governor.stroke_margin)
         if not bad.any() or rounds >= governor.max_rounds:
             break
         rounds += 1
@@ -125,11 +125,12 @@ def govern(platform, t: np.ndarray, q: np.ndarray, eye_point, governor, max_cond
     return Governed(kappa, qg, table, check, rounds, not bad.any())
 
 
-def _violating(check, platform, max_cond: float) -> np.ndarray:
-    """The check's samples (its times) that leave any limit."""
+def _violating(check, platform, max_cond: float, stroke_margin: float) -> np.ndarray:
+    """The check's samples (its times) that leave any limit (the stroke less ``stroke_margin`` at each end)."""
     bad = ~(check.cond <= max_cond) | ~(np.abs(check.tau).max(axis=1) <= platform.force_limit)
     if platform.stroke is not None:
-        bad |= ((check.L < platform.stroke[0]) | (check.L > platform.stroke[1])).any(axis=1)
+        lo, hi = platform.stroke[0] + stroke_margin, platform.stroke[1] - stroke_margin
+        bad |= ((check.L < lo) | (check.L > hi)).any(axis=1)
     if platform.leg_speed_limit is not None:
         bad |= np.abs(check.L_dot).max(axis=1) > platform.leg_speed_limit
     return bad

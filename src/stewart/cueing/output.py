@@ -108,7 +108,7 @@ def cue_log(log: VehicleLog, params: WashoutParams, platform, max_cond: float = 
 
         cue, stats = mpc_cueing(log, params, platform)
     table = Table(f"{log.source} (cued)", cue.t, cue.q)
-    check = check_motion(platform, table, cue.eye_point, max_cond)
+    check = check_motion(platform, table, cue.eye_point, max_cond, params.governor.stroke_margin)
     summary = {
         "algorithm": "classical washout" if method == "classical" else "model-predictive cueing (OSQP)",
         "method": method,

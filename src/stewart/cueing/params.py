@@ -32,7 +32,7 @@ vehicle's body frame; for rates, roll, pitch and yaw). Angles and rates are in r
 
     [governor]                  # where the motion would leave a limit: the smallest scaling towards home
     width = 0.5                 # [s]: how fast the scale may change (stewart.cueing.governor)
-    stroke_margin = 0.005       # [m]: stroke kept free at each end
+    stroke_margin = 0.005       # [m]: stroke the check and the governor keep free at each end
     max_rounds = 20
 
     [vestibular]                # the perception model the comparison and the MPC use (stewart.cueing.vestibular)
@@ -104,8 +104,8 @@ class Rotation(_Strict):
 
 class Governor(_Strict):
     width: Positive = Field(0.5, description="[s] how fast the governor's scale may change: its smoothing half-width.")
-    stroke_margin: NonNegative = Field(0.005, description="[m] the stroke kept free at each end (room for the "
-                                       "tracking error).")
+    stroke_margin: NonNegative = Field(0.005, description="[m] the stroke the check and the governor keep free at "
+                                       "each end (room for the tracking error).")
     max_rounds: int = Field(20, ge=0, le=200, description="Rounds of tightening where a limit is still left.")
 
 
