@@ -75,8 +75,8 @@ class MpcStats:
 
 def prediction_model(params: WashoutParams, gravity: float, step: float):
     """The continuous model (A, B) (24 x 24, 24 x 6), its exact discretisation (Ad, Bd) for inputs held over
-    ``step`` [s], the perceived cues' output matrix Cy, Dy_w (6 x 24: force then rate; the canal's direct term
-    on theta') (module docstring)."""
+    ``step`` [s], and the perceived cues' output matrix Cy (6 x 24: the specific force, then the angular rate, whose
+    canal's direct term reads theta' from the state) (module docstring)."""
     from scipy.linalg import expm
 
     vp = params.vestibular
