@@ -107,3 +107,12 @@ def test_the_windows_constants_proven_in_two_processes_give_the_same_certificate
         return [timeless(v) for v in x] if isinstance(x, list) else x
 
     assert timeless(docs[0]) == timeless(docs[1])
+
+
+def test_a_start_no_tube_holds_is_a_verdict_not_an_error():
+    """An adaptation gain so small that V(0)'s phi~^T Gamma^-1 phi~ / 2 fills an unbounded sublevel set: along a
+    reference the certificate says so and exits 3 (it used to stop on an internal bound's complaint, exit 2)."""
+    res = runner.invoke(app, ["certify", "simulator", "--controller", "AC", "--set", "controller.AC.Gamma=[1e-6, 0.0, 0.0]",
+                              "--set", "task.duration=0.5", "--set", "task.transient=0.1"])
+    assert res.exit_code == 3, res.output
+    assert "sublevel box inside R fails at the start" in res.output and "its sublevel set is not bounded" in res.output

@@ -874,6 +874,15 @@ def certify_tracking(
     pb = replace(pb, qd=0.5 * (start.lower[0] + start.upper[0]))  # q_d(0): the first guess and the report's q_d
     gains = pb.gains
     w = _initial_halfwidth(pb) * (1 + FIRST_GROWTH)
+    if not np.all(np.isfinite(w)):  # V(0) alone fills a sublevel set the bounded terms do not bound
+        V0 = float(ball_upper(lyapunov_start_upper(gains, pb.q0 - pb.qd, pb.phi_tilde0)))
+        nan = (np.full(6, np.nan), np.full(6, np.nan))
+        text = (f"V(0) is about {V0:.6g} J at rest (the start's error, and the estimate's phi~^T Gamma^-1 phi~ / 2 with "
+                f"|phi~| up to {np.round(np.abs(pb.phi_tilde0), 6).tolist()} and Gamma = "
+                f"{np.asarray(gains.Gamma, float).tolist()}): its sublevel set is not bounded (the bounded terms "
+                "saturate below it), so no tube holds it")
+        return _envelope(pb, nan, [_link("sublevel box inside R", UNBOUNDED_VIOLATION, text)], {**empty, "V0": V0},
+                         (np.nan, np.nan, np.nan), 0, time.perf_counter() - t_start)
     path = path_windows(reference, pb.duration, w, int(max_windows))
     # the hold's terms read q_d''' too: the same windows, bounded to order 3
     hold = reference_hold(

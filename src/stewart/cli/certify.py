@@ -209,8 +209,10 @@ def _print_envelopes(out, sc, envelopes) -> None:
     target = f"q_d(t) the {kind} reference" if sc.tracking else f"q_d = {_numbers(sc.qd)}"
     out.print(f"[bold]{escape(sc.name)}[/]: {target}, q0 = {_numbers(sc.q0)} \\[m, rad]; limit {sc.force_limit:.6g} N")
     for e in envelopes:
-        if e.iterations == 0:  # refused by the assumptions link: no region, nothing proven
-            out.print(f"[bold]{escape(e.controller)}[/]: nothing proven (the scenario breaks the chain's assumptions)")
+        if e.iterations == 0:  # refused before any region: by the assumptions, or a start no tube holds
+            why = ("the scenario breaks the chain's assumptions" if e.links and e.links[0].name == "assumptions"
+                   else f"{e.links[0].name} fails at the start" if e.links else "no link")
+            out.print(f"[bold]{escape(e.controller)}[/]: nothing proven ({escape(why)})")
         else:
             # a constant is printed as proven only when it was (a failed proof is inf, one not tried NaN)
             mass = (
