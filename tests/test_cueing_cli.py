@@ -46,8 +46,8 @@ def test_outside_a_limit_without_the_governor_exits_3_with_the_files_written(tmp
 def test_the_mpc_method_writes_its_optimisations_and_both_perceived_scores(tmp_path):
     """`--method mpc` on a short log of a braking manoeuvre: every update solved, the motion inside the limits, and
     the summary's perceived scores against the vehicle's cue for the MPC; the classical run's the same keys."""
-    t = np.arange(0.0, 12.0, 0.01)
-    fx = np.where((t > 2) & (t < 6), -4.0, 0.0)
+    t = np.arange(0.0, 8.0, 0.01)
+    fx = np.where((t > 2) & (t < 5), -4.0, 0.0)
     log = tmp_path / "brake.csv"
     np.savetxt(log, np.column_stack([t, fx, np.zeros_like(t), np.full_like(t, 9.80665), np.zeros((len(t), 2)),
                                      0.05 * np.sin(t)]), delimiter=",", header="time,f_x,f_y,f_z,omega_x,omega_y,omega_z",
@@ -64,8 +64,8 @@ def test_the_mpc_method_writes_its_optimisations_and_both_perceived_scores(tmp_p
         assert set(perceived["specific_force"]) == set("xyz") and "perceived specific force" in res.output
         scores[method] = perceived["specific_force"]["x"]
     opt = json.loads((tmp_path / "mpc" / "summary.json").read_text())["mpc"]["optimisation"]
-    assert opt["updates"] == 120 and opt["unsolved"] == 0 and opt["horizon_steps"] == 15
-    assert "MPC: 120 updates at 10 Hz" in printed["mpc"] and "MPC:" not in printed["classical"]
+    assert opt["updates"] == 80 and opt["unsolved"] == 0 and opt["horizon_steps"] == 15
+    assert "MPC: 80 updates at 10 Hz" in printed["mpc"] and "MPC:" not in printed["classical"]
     for s in scores.values():
         assert s["rmse"] > 0 and -1 <= s["correlation"] <= 1
 

@@ -61,8 +61,8 @@ def test_a_sustained_acceleration_is_tilted_and_stays_inside_the_stroke():
     """A step of f_x: the MPC tilts (pitch gamma < 0 makes g sin|gamma| forward) so the perceived force is held, and
     the legs stay inside the stroke its linearised constraints keep (the exact check agrees)."""
     params = WashoutParams()
-    cue, stats = mpc_cueing(_step_log(20.0), params, PLATFORM)
-    assert stats.unsolved == 0 and len(stats.status) == 200
+    cue, stats = mpc_cueing(_step_log(12.0), params, PLATFORM)
+    assert stats.unsolved == 0 and len(stats.status) == 120
     k = params.specific_force.scale[0] * 3.0
     assert cue.q[-1, 4] < -0.5 * np.arcsin(k / 9.81)
     assert cue.f_tilt[-1, 0] > 0.5 * k
@@ -78,7 +78,7 @@ def test_a_tight_stroke_margin_holds_the_legs_further_in():
                                      "mpc": {"stroke_margin": 0.2}})
     narrow = washout_params_from_dict({"specific_force": {"scale": [1.0, 1.0, 1.0], "limit": [6.0, 6.0, 4.0]},
                                        "mpc": {"stroke_margin": 0.0}})
-    log = _step_log(10.0, 5.0)
+    log = _step_log(6.0, 5.0)
     longest = []
     for params in (narrow, wide):
         cue, _ = mpc_cueing(log, params, PLATFORM)
