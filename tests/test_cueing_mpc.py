@@ -32,6 +32,20 @@ def test_the_prediction_model_is_scipys_zero_order_hold_discretisation():
     np.testing.assert_allclose(Cy @ x, [9.81 * 0.02, 9.81 * 0.01, 0.0, 0.0, 0.0, 0.0], atol=1e-9)
 
 
+def test_the_stacked_prediction_is_the_model_stepped_one_period_at_a_time():
+    """x_k = Phi_k x0 + Gamma_k U, the condensed form the optimisation uses, against x_(k+1) = Ad x_k + Bd u_k."""
+    from stewart.cueing.mpc import _stacked
+
+    _, _, Ad, Bd, _ = prediction_model(WashoutParams(), 9.81, 0.1)
+    rng = np.random.default_rng(8)
+    x0, U = rng.normal(size=24), rng.normal(size=6 * 7)
+    Phi, Gam = _stacked(Ad, Bd, 7)
+    x = x0
+    for k in range(7):
+        x = Ad @ x + Bd @ U[6 * k:6 * k + 6]
+        np.testing.assert_allclose(Phi[k] @ x0 + Gam[k] @ U, x, rtol=1e-12, atol=1e-12)
+
+
 def test_the_placements_jacobian_and_rate_map_are_its_finite_differences():
     rng = np.random.default_rng(3)
     eye = np.array([0.1, -0.2, 0.8])

@@ -109,8 +109,8 @@ def cue(
             if scenario is not None:  # written first, so that the summary lists it
                 reference = f"{REFERENCE_FILE}.{fmt}"
                 extra["scenario"] = _write_scenario(tmp, out, base, base_path, log_file, log.duration, reference)
-            files = write_cue(run, tmp, fmt, log_file, params, title=f"{log_file.name} cued on {plat.name}",
-                              extra_files=extra)
+            title = f"{log_file.name} cued on {plat.name}" + (" by MPC" if method == "mpc" else "")
+            files = write_cue(run, tmp, fmt, log_file, params, title=title, extra_files=extra)
             files += list(extra.values())
     except StewartError as err:
         fail(err)
