@@ -121,7 +121,8 @@ def table1_gains(**overrides):
 #: instead of one waiting for the other's last long file. Measured with ``--durations=0``; the order
 #: only changes how the files are shared, never what runs.
 HEAVY_FIRST = (  # by their measured time (make test, --durations=0), longest first
-    "test_reproduce.py", "test_kill_matrix.py", "test_signals_more.py", "test_packaging.py", "test_design_cli.py",
+    "test_reproduce.py", "test_cueing_certified.py", "test_kill_matrix.py", "test_signals_more.py", "test_packaging.py",
+    "test_design_cli.py",
     "test_certify_envelope.py", "test_certify_sampled.py", "test_campaign.py", "test_campaign_reliability.py",
     "test_animate.py", "test_reliability.py", "test_certify_bound.py", "test_dask_cluster.py", "test_design.py",
     "test_plugin_entry_point.py", "test_certify_tracking.py", "test_hostile_environment.py", "test_analysis_advice.py",

@@ -133,3 +133,27 @@ def test_bounded_gains_type_is_checked():
     region = object.__new__(DesignRegion)  # the type check comes before any use of the region
     with pytest.raises(st.errors.ValidationError, match="gains"):
         DesignRegion.envelope(region, {"LP1": 1.0})
+
+
+def test_the_sampled_data_fixed_point_steps_by_the_secant_and_stops_where_no_level_is_within_reach():
+    """``raised_level`` on link levels f(V_c) of known shape: for f = 0.5 + 0.5 V_c (fixed point 1) the secant
+    through two iterations lands on the fixed point (plus 5 %), where f is below the level, so the next iteration
+    closes; a first step takes the link's level plus 5 %; a steep secant is capped at SAMPLED_JUMP times the link;
+    a ratio f / V_c that does not fall, a link that is not finite, or an overshoot of 1 or more with V_s far above
+    the tube all stop the iteration."""
+    from stewart.certify.envelope import REGION_GROWTH, SAMPLED_JUMP, raised_level
+
+    def f(level):
+        return 0.5 + 0.5 * level
+
+    first = raised_level([(0.1, f(0.1))])
+    assert first == pytest.approx(f(0.1) * (1 + REGION_GROWTH))
+    second = raised_level([(0.1, f(0.1)), (first, f(first))])
+    assert second == pytest.approx(1.0 * (1 + REGION_GROWTH)) and f(second) < second
+    steep = [(1.0, 10.0), (2.0, 10.99)]  # slope 0.99: its fixed point, about 1000, is capped
+    assert raised_level(steep) == pytest.approx(SAMPLED_JUMP * 10.99 * (1 + REGION_GROWTH))
+    assert raised_level([(1.0, 10.0), (10.0, 100.0)]) is None  # the ratio stays at 10
+    assert raised_level([(1.0, float("inf"))]) is None
+    assert raised_level([(1.0, 2.0)], overshoot=1.2, sum_level=50.0) is None
+    assert raised_level([(1.0, 2.0)], overshoot=1.2, sum_level=3.0) == pytest.approx(2.0 * (1 + REGION_GROWTH))
+    assert raised_level([(1.0, 2.0)], overshoot=0.5, sum_level=50.0) == pytest.approx(2.0 * (1 + REGION_GROWTH))

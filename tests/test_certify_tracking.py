@@ -659,6 +659,32 @@ def test_a_reference_start_at_its_own_rate_is_not_refused():
 
 
 @pytest.mark.slow  # about two seconds: out of the quick subset
+def test_the_residual_bound_at_the_same_time_holds_in_the_tube_and_beats_the_windows_box():
+    """Given the tube ``|q(t) - q_d(t)| <= w`` the mean-value forms take w itself, not the distance from the region
+    to the window's box of q_d: poses ``q_d(t) + e`` with ``|e| <= w`` (the tube's corners among them) stay under that
+    bound, which is well below the bound for any pose of the region on a window where q_d moves by more than w."""
+    fast = _scenario(amplitude=0.05, omega=3.0)
+    model, plant, ref = fast.model, fast.plant, fast.reference
+    b = reference_bounds(ref, 0.2, 0.4, order=2)  # q_d moves by about 2 cm, ten times the tube
+    w = np.full(6, 0.002)
+    region = (b.lower[0] - w, b.upper[0] + w)
+    same = residual_norm(model, plant, region, b, True, halfwidth=w)
+    anywhere = residual_norm(model, plant, region, b, True)
+    rng = np.random.default_rng(7)
+    times = rng.uniform(0.2, 0.4, 300)
+    q_d, q_d1, q_d2 = ref.evaluate(times)
+    e = rng.uniform(-w, w, size=(300, 6))
+    e[:100] = np.sign(e[:100]) * w  # corners of the tube
+    worst = 0.0
+    for k in range(300):
+        q = q_d[k] + e[k]
+        delta = feedforward(model, q_d[k], q_d1[k], q_d2[k]) - mass_matrix(plant, q) @ q_d2[k] - bias_forces(plant, q, q_d1[k])
+        worst = max(worst, float(np.linalg.norm(delta)))
+    assert 0 < worst <= same < 40 * worst, (worst, same)
+    assert same < anywhere / 3, (same, anywhere)
+
+
+@pytest.mark.slow  # about two seconds: out of the quick subset
 def test_the_bias_parts_mean_value_bound_holds_and_is_tighter_than_a_difference_of_boxes(monkeypatch):
     """With the feedforward of a model that is the plant, ``h(q_d, q_d') - h(q, q_d')`` is bounded by the mean value
     theorem, ``sum_k w_k sup |dh/dq_k|``, instead of a difference of the boxes of h over the window and the region:

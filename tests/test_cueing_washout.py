@@ -64,6 +64,33 @@ def test_the_tilts_rate_and_acceleration_limits_hold_and_it_reaches_its_target()
     assert np.all(y[:899, 0] <= 0.3 + 1e-12) and acted[101:110, 0].all()
 
 
+def test_the_tilts_smoothing_keeps_its_limits_and_bounds_its_jerk():
+    """``tilt.smoothing = w``: the limited tilt passes w^2 / (s + w)^2, whose impulse response is positive with unit
+    area, so the rate and the angular acceleration keep their limits, and the jerk is at most 2 w / e times the
+    acceleration limit (the response's total variation; here with the sampling's slack w h), where the limits alone
+    let it reach acceleration_limit / h or more. The steady tilt is the unsmoothed one."""
+    t = np.arange(0.0, 30.0, 0.01)
+    f = np.tile([0.0, 0.0, 9.80665], (len(t), 1))
+    f[(t >= 1.0) & (t < 12.0), 0] = 2.0
+    f[t >= 6.0, 1] = -1.5
+    base = WashoutParams()
+    tl = base.tilt
+    w = 5.0
+    smooth = base.model_copy(update={"tilt": tl.model_copy(update={"smoothing": w})})
+    raw, soft = (classical_washout(_log(t, f), p, 9.81).tilt for p in (base, smooth))
+    h = 0.01
+
+    def derivatives(y):
+        return [np.abs(np.diff(y, n, axis=0)).max() / h**n for n in (1, 2, 3)]
+
+    rate, acc, jerk = derivatives(soft)
+    assert rate <= tl.rate_limit * (1 + 1e-9) and acc <= tl.acceleration_limit * (1 + w * h)
+    assert jerk <= 2 * w / np.e * tl.acceleration_limit * (1 + w * h)
+    raw_jerk = derivatives(raw)[2]
+    assert raw_jerk >= tl.acceleration_limit / h * (1 - 1e-9) > 10 * jerk
+    np.testing.assert_allclose(soft[-1], raw[-1], atol=1e-9)
+
+
 def _log(t, f=None, omega=None):
     f0 = np.tile([0.0, 0.0, 9.80665], (len(t), 1)) if f is None else f
     return VehicleLog("test", t, f0, np.zeros((len(t), 3)) if omega is None else omega)

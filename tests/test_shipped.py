@@ -30,6 +30,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "stewart"
 #: Each shipped file and the first clause of its opening comment, as the files say it.
 EXPECTED = {
     ("scenario", "certified"): "Gains designed under the continuous-time certificate for both controllers",
+    ("scenario", "cueing"): "A motion simulator for cueing whose tracking can be certified for the loop that runs",
     ("scenario", "demo"): "The MathWorks `mech_stewart_control` demo's motion as a tracking task for the paper's "
                           "controllers",
     ("scenario", "demo-literal"): "The MathWorks `mech_stewart_control` demo as its own files define it, on its own "
@@ -46,7 +47,7 @@ EXPECTED = {
 def test_the_list_is_every_toml_of_the_package_folders_with_its_description():
     items = shipped()
     assert {(s.kind, s.name): s.description for s in items} == EXPECTED
-    assert [s.kind for s in items] == ["scenario"] * 7 + ["campaign"] * 2  # scenarios first, each kind by name
+    assert [s.kind for s in items] == ["scenario"] * 8 + ["campaign"] * 2  # scenarios first, each kind by name
     for s in items:
         assert s.path == PACKAGE / f"{s.kind}s" / f"{s.name}.toml" and s.path.is_file()
     assert [s.name for s in shipped("campaign")] == ["gains", "payload"]
@@ -102,7 +103,7 @@ def test_anything_else_names_the_argument_the_value_and_the_names(tmp_path, monk
         resolve(value, "scenario", "SCENARIO")
     assert err.value.field == "SCENARIO" and err.value.value == value
     message = str(err.value)
-    assert "certified, demo, demo-literal, paper, paper-literal, paper-planned, simulator" in message
+    assert "certified, cueing, demo, demo-literal, paper, paper-literal, paper-planned, simulator" in message
     assert "stewart list" in message
     assert (f"did you mean {hint!r}?" in message) if hint else "did you mean" not in message
     with pytest.raises(ValidationError, match="gains, payload.*did you mean 'payload'"):
@@ -145,7 +146,7 @@ def test_no_output_replaces_the_shipped_folder_given_by_name(tmp_path, monkeypat
 def test_stewart_list_prints_every_name_with_its_description():
     res = runner.invoke(app, ["list"], env={"COLUMNS": "200"})
     assert res.exit_code == 0, res.output
-    assert "scenarios (7)" in res.output and "campaigns (2)" in res.output
+    assert "scenarios (8)" in res.output and "campaigns (2)" in res.output
     for (_, name), text in EXPECTED.items():
         assert any(line.split(None, 1) == [name, text] for line in res.output.splitlines()), name
     res = runner.invoke(app, ["list", "--paths"], env={"COLUMNS": "400"})

@@ -33,6 +33,7 @@ and re-evaluates the chain for a new gain set in milliseconds, for the search of
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field, replace
 
@@ -67,7 +68,8 @@ from .structure import payload_mass_constants
 
 __all__ = ["Link", "Envelope", "certify_scenario", "scenario_assumptions", "loop_assumptions", "Uncovered", "sampled_loop_note",
            "sampled_scope_note", "covered_loop", "COVERED_LOOP", "CONTINUOUS_LOOP", "LEVEL_MARGIN", "REGION_GROWTH",
-           "SAMPLED_GIVE_UP", "SAMPLED_LINK", "DECAY_LINK", "COVERED_LOOP_ALWAYS", "covered_loop_always",
+           "SAMPLED_GIVE_UP", "SAMPLED_JUMP", "raised_level", "SAMPLED_LINK", "DECAY_LINK", "COVERED_LOOP_ALWAYS",
+           "covered_loop_always",
            "decay_scope_note"]
 
 _SOURCE = "certify_scenario"
@@ -87,9 +89,13 @@ UNBOUNDED_VIOLATION = 1e6
 SAMPLED_LINK = "sampled-data tube over [0, duration]"
 #: The name of the decay link (:mod:`.decay`): the sampled-data loop's tube for every t >= 0.
 DECAY_LINK = "sampled-data tube for every t >= 0"
-#: When the sampled-data level exceeds the tube's level by this factor, the chain stops widening the tube:
-#: every bound it rests on grows with the tube.
-SAMPLED_GIVE_UP = 4.0
+#: The fixed point of the sampled-data links stops raising the tube's level when the ratio of the link's level
+#: to the tube's did not fall below this fraction of the previous iteration's: the bounds the link rests on grow
+#: about as fast as the tube, so no level closes within the iterations.
+SAMPLED_GIVE_UP = 0.95
+#: A step of the sampled-data fixed point raises the level at most this many times the link's own level (the
+#: secant's estimate of the fixed point is a guess; the next iteration proves or refutes it).
+SAMPLED_JUMP = 4.0
 #: The loop every certificate of :func:`certify_scenario` is about (docs/certify.md, "What the certificate
 #: covers"); :func:`covered_loop` adds the scenario's period and duration.
 COVERED_LOOP = ("the sampled-data closed loop the simulator runs: the law (17) read at every control period T_c from "
@@ -672,6 +678,52 @@ def _initial_halfwidth(pb: _Problem) -> np.ndarray:
     return np.maximum(sublevel_radius(pb.gains, m["m_bar"], V_bar), 1e-6)
 
 
+def raised_level(history: list[tuple[float, float]], overshoot: float = math.nan, sum_level: float = math.nan
+                 ) -> float | None:
+    """The next tube level of the sampled-data fixed point, or None to stop.
+
+    Parameters
+    ----------
+    history : list of (level, link_level)
+        Each iteration so far whose continuous-time chain held: the tube's level ``V_c`` [J] and the better
+        sampled-data link's level on that tube [J], oldest first; the last one did not close.
+
+    overshoot : float
+        The decay link's :attr:`~.decay.DecayLevel.overshoot` on the last tube (NaN: not computed).
+    sum_level : float
+        The last tube's level of the link over [0, duration], ``V_s`` [J] (NaN: not computed).
+
+    Returns
+    -------
+    float or None
+        The link's level, or the secant's estimate of the level where the two meet (the link's level as an
+        affine function of the tube's, through the last two iterations) when that is larger, capped at
+        :data:`SAMPLED_JUMP` times the link's level, plus :data:`REGION_GROWTH`; None when the link's level is
+        not finite, or when its ratio to the tube's level did not fall to :data:`SAMPLED_GIVE_UP` of the
+        previous ratio (the bounds grow about as fast as the tube: no fixed point within reach), or when the decay
+        link's update overshoot is 1 or more (its tube-wide bound closes on no tube) and ``V_s`` exceeds the tube's
+        level :data:`SAMPLED_JUMP` times (a sum over the run that the wider tubes only raise).
+
+    Notes
+    -----
+    Every level tried is proven or refuted by the next iteration's own chain, so the rule only decides how
+    fast the iteration moves, never what is certified. From a continuous-time tube that is far smaller than
+    the hold's error (a loop that tracks almost exactly), the first step is a jump of any size.
+    """
+    level, link = history[-1]
+    if not math.isfinite(link) or link <= 0 or (overshoot >= 1.0 and not sum_level <= SAMPLED_JUMP * level):
+        return None
+    target = link
+    if len(history) >= 2:
+        level0, link0 = history[-2]
+        if link / level > SAMPLED_GIVE_UP * (link0 / level0):
+            return None
+        slope = (link - link0) / (level - level0) if level != level0 else math.nan
+        if 0.0 <= slope < 1.0:
+            target = min(max(link, (link - slope * level) / (1.0 - slope)), SAMPLED_JUMP * link)
+    return target * (1 + REGION_GROWTH)
+
+
 def certify_scenario(scenario: Scenario, controller: str, max_iterations: int = 6, rel_gap: float = 0.05,
                      max_leaves: int = 512, mass_leaves: int = 60, xi_leaves: int = 60,
                      theorem: bool = True, max_windows: int | None = None, workers: int = 1) -> Envelope:
@@ -731,6 +783,7 @@ def certify_scenario(scenario: Scenario, controller: str, max_iterations: int = 
     bound = lambda lo, hi, g: force_bound(pb.model, lo, hi, g, rel_gap=rel_gap, max_leaves=max_leaves)  # noqa: E731
     level, sampled, closed = None, None, None  # the tube's level; the sampled link; the last tube whose chain held
     decay, kept = None, None  # the decay link (:mod:`.decay`) on the last tube; that tube's chain
+    history: list[tuple[float, float]] = []  # (the tube's level, the sampled-data link's) where the chain held
     for it in range(1, int(max_iterations) + 1):
         region = (pb.qd - w, pb.qd + w)
         mass = _proven_mass(pb.plant, region, int(mass_leaves), pb.m_top_range)
@@ -750,18 +803,22 @@ def certify_scenario(scenario: Scenario, controller: str, max_iterations: int = 
             closed = (tube, nums["V0"], decay_of, noise)
             links.append(_sampled_links(sampled, decay))
             kept = (region, links, nums, mass, xi, xi_proof)  # the last tube whose continuous-time chain held
-            lowest = min(sampled.level, decay.level)  # the better link's level
-            if links[-1].holds or lowest > SAMPLED_GIVE_UP * sampled.candidate or it == max_iterations:
+            history.append((sampled.candidate, min(sampled.level, decay.level)))  # the better link's level
+            raised = (None if links[-1].holds or it == max_iterations
+                      else raised_level(history, decay.overshoot, sampled.level))
+            if raised is None:
                 break
             # a larger tube: its own constants, and a region that holds its box
-            level = lowest * (1 + REGION_GROWTH)
+            level = raised
             r = sublevel_radius(pb.gains, mass.m_bar, arb(level))
             w = np.maximum(w, (r + pb.noise_q) * (1 + REGION_GROWTH)) if np.all(np.isfinite(r)) else r
             if not np.all(np.isfinite(w)):
                 break
             continue
         inside = next((link for link in links if link.name == "sublevel box inside R"), None)
-        if inside is None or inside.holds or it == max_iterations:
+        # a tube raised for the sampled-data links (level) that fails a continuous-time link ends the search: the
+        # last tube whose chain held is the certificate's, and a wider region only loosens every constant
+        if inside is None or inside.holds or level is not None or it == max_iterations:
             break
         w = np.maximum(w, nums["radius"] + pb.noise_q) * (1 + REGION_GROWTH)  # the measured box too
         if not np.all(np.isfinite(w)):

@@ -77,7 +77,6 @@ from .envelope import (
     FIRST_GROWTH,
     LEVEL_MARGIN,
     REGION_GROWTH,
-    SAMPLED_GIVE_UP,
     SAMPLED_LINK,
     UNBOUNDED_VIOLATION,
     Envelope,
@@ -90,6 +89,7 @@ from .envelope import (
     _proven_mass,
     _sampled_link,
     _strict,
+    raised_level,
     scenario_assumptions,
 )
 from .inertia import _bisect, _finite, _split_scores, mass_enclosure, symmetric_ball_spectrum
@@ -271,7 +271,7 @@ def coriolis_norm(partial_norms: np.ndarray, velocity: np.ndarray) -> tuple[floa
     return ball_upper(c_M), ball_upper(2 * _norm_upper(n) * _norm_upper(v))
 
 
-def residual_norm(model, plant, region, bounds: ReferenceBounds, feedforward: bool) -> float:
+def residual_norm(model, plant, region, bounds: ReferenceBounds, feedforward: bool, halfwidth=None) -> float:
     """A float ``>= ||ff - M(q) q_d'' - C(q, q_d') q_d'||_2`` for every q of ``region`` (the plant's M and C) and every
     q_d, q_d', q_d'' of ``bounds`` (ff the model's, zero without feedforward) [N, N m mixed].
 
@@ -283,7 +283,12 @@ def residual_norm(model, plant, region, bounds: ReferenceBounds, feedforward: bo
     sum_j max |dM_ij/dq_k| |q_d''_j|`` with ``w_k >= |q_k - q_d,k|`` for every q of the region and q_d of the
     window. The bias parts ``h(q_d, q_d') - h(q, q_d')`` (``h = C v``) are bounded the same way, ``sum_k w_k sup
     |dh_i/dq_k|`` with the partials enclosed over the region and the window's box of q_d' (:func:`_bias_slope`),
-    or, where that enclosure is not finite, as a difference of boxes; the smallest of the bounds holds."""
+    or, where that enclosure is not finite, as a difference of boxes; the smallest of the bounds holds.
+
+    ``halfwidth`` (6,), when given, is a bound of the error at the same time, ``|q(t) - q_d(t)| <= halfwidth``
+    (the tube the chain proves, inside the region): the mean-value forms then take ``w = halfwidth``, since M, h
+    and the acceleration are read at the same t. Without it, ``w`` is the distance from any q of the region to any
+    q_d of the window's box, which holds for every pair."""
     vel, acc = (bounds.lower[1], bounds.upper[1]), (bounds.lower[2], bounds.upper[2])
     ff = enclose_feedforward(model, bounds.lower[0], bounds.upper[0], *vel, *acc) if feedforward else np.zeros((2, 6))
     # the region is cut into the grid the mass partials use (their leaf enclosures are shared): one leaf
@@ -294,7 +299,11 @@ def residual_norm(model, plant, region, bounds: ReferenceBounds, feedforward: bo
         still = (np.zeros(6), np.zeros(6))
         bias_ff = enclose_feedforward(model, bounds.lower[0], bounds.upper[0], *vel, *still)
         dM = np.max([upper_abs(mass_enclosure(plant, lo, hi)[2]) for lo, hi in leaves], axis=0)  # (6, 6, 6)
-        w = np.nextafter(np.maximum(bounds.upper[0] - region[0], region[1] - bounds.lower[0]), math.inf)
+        w = np.nextafter(
+            np.maximum(bounds.upper[0] - region[0], region[1] - bounds.lower[0]) if halfwidth is None
+            else np.asarray(halfwidth, float),
+            math.inf,
+        )
         a = _abs_max(*acc)
         inertia = [
             sum((arb(float(w[k])) * arb(float(dM[k, i, j])) * arb(float(a[j])) for k in range(6) for j in range(6)), arb(0))
@@ -630,11 +639,12 @@ def _window_constants(
     )  # nan: not computed
     n = mass_partial_norms(pb.plant, *region, WINDOW_GRID)  # dM/dq does not depend on the top's mass
     mdot, skew = coriolis_norm(n, _abs_max(bounds.lower[1], bounds.upper[1]))
-    residual = _payload_residual(pb, region, bounds, feedforward)
+    # the chain proves |q(t) - q_d(t)| <= w at every t of the window (its link "sublevel box inside R")
+    residual = _payload_residual(pb, region, bounds, feedforward, w)
     return PathWindow(bounds, region, float(mass.m_low), float(mass.m_bar), float(xi), skew, mdot, residual)
 
 
-def _payload_residual(pb, region, bounds: ReferenceBounds, feedforward: bool) -> float:
+def _payload_residual(pb, region, bounds: ReferenceBounds, feedforward: bool, halfwidth=None) -> float:
     """:func:`residual_norm` for every top mass of ``pb.m_top_range`` (the plant's own masses without one).
 
     For a top whose centre of mass is the frame's origin and no payload, ``M(q; m) = M(q; m_ref) + (m - m_ref)
@@ -648,13 +658,13 @@ def _payload_residual(pb, region, bounds: ReferenceBounds, feedforward: bool) ->
     delta at each q: ``||delta(m)||`` is convex in m, at most its larger value at the range's two ends, which are
     bounded each."""
     if pb.m_top_range is None:
-        return residual_norm(pb.model, pb.plant, region, bounds, feedforward)
+        return residual_norm(pb.model, pb.plant, region, bounds, feedforward, halfwidth)
     low, high = pb.m_top_range
     if pb.plant.payload is not None or np.any(pb.plant.body.com != 0):
-        return max(residual_norm(pb.model, pb.plant.with_masses(m_top=m), region, bounds, feedforward)
+        return max(residual_norm(pb.model, pb.plant.with_masses(m_top=m), region, bounds, feedforward, halfwidth)
                    for m in sorted({float(low), float(high)}))
     m_ref = min(max(float(pb.model.body.mass), low), high)
-    base = residual_norm(pb.model, pb.plant.with_masses(m_top=m_ref), region, bounds, feedforward)
+    base = residual_norm(pb.model, pb.plant.with_masses(m_top=m_ref), region, bounds, feedforward, halfwidth)
     spread = max(ball_upper(arb(float(m_ref)) - arb(float(low))), ball_upper(arb(float(high)) - arb(float(m_ref))))
     acc = _norm_upper(_abs_max(bounds.lower[2][:3], bounds.upper[2][:3]))
     return ball_upper(arb(float(base)) + arb(float(spread)) * acc)
@@ -892,7 +902,11 @@ def certify_tracking(
     def legs(lo, hi):  # (proven, text, (lo, hi) of the leg lengths or None without a stroke)
         if pb.stroke is None:
             return (*legs_within_stroke(pb.plant, lo, hi, stroke=pb.stroke), None)
-        bounds = leg_length_bounds(pb.plant, lo, hi)
+        # one leaf first (a mean-value form over the whole box): enough wherever the stroke has room, and a 64th of
+        # the grid's cost; the grid where it is not
+        bounds = leg_length_bounds(pb.plant, lo, hi, 1)
+        if not stroke_text(*bounds, pb.stroke)[0]:
+            bounds = leg_length_bounds(pb.plant, lo, hi)
         return (*stroke_text(*bounds, pb.stroke), bounds)
 
     def bound(lo, hi, g, b: ReferenceBounds):
@@ -940,6 +954,8 @@ def _certify_path(scenario, pb, gains, feedforward, path, start, w, hold, bound,
                   max_iterations, mass_leaves, xi_leaves, t_start) -> Envelope:
     """The fixed point of :func:`certify_tracking` over the windows ``path``, their constants proven in ``pool``."""
     level, sampled, decay, closed = None, None, None, None  # the tube's level; the sampled-data links; the last tube
+    kept = None  # the last iteration whose continuous-time chain held: its links, numbers and windows
+    history: list[tuple[float, float]] = []  # (the tube's level, the sampled-data link's) where the chain held
     for it in range(1, int(max_iterations) + 1):
         jobs = [(pb, gains, b, w, feedforward == "reference", mass_leaves, xi_leaves) for b in path]
         windows = _path_constants(pool, jobs)
@@ -966,22 +982,31 @@ def _certify_path(scenario, pb, gains, feedforward, path, start, w, hold, bound,
             decay = decay_of(pb.control_period)
             closed = (tube, nums["V0"], decay_of, noise)
             links.append(_tracking_sampled_link(sampled, decay))
-            lowest = min(sampled.level, decay.level)
-            if links[-1].holds or lowest > SAMPLED_GIVE_UP * sampled.candidate or it == max_iterations:
+            kept = (links, nums, windows, sampled, decay)
+            history.append((sampled.candidate, min(sampled.level, decay.level)))  # the better link's level
+            raised = (None if links[-1].holds or it == max_iterations
+                      else raised_level(history, decay.overshoot, sampled.level))
+            if raised is None:
                 break
             # a larger tube: its own constants, and regions that hold its box
-            level = lowest * (1 + REGION_GROWTH)
+            level = raised
             r = sublevel_radius(gains, m_bar, arb(level))
             w = np.maximum(w, (r + pb.noise_q) * (1 + REGION_GROWTH)) if np.all(np.isfinite(r)) else r
             if not np.all(np.isfinite(w)):
                 break
             continue
         inside = next((link for link in links if link.name == "sublevel box inside R"), None)
-        if inside is None or inside.holds or it == max_iterations:
+        # a tube raised for the sampled-data links (level) that fails a continuous-time link ends the search: the
+        # last tube whose chain held is the certificate's, and a wider region only loosens every constant
+        if inside is None or inside.holds or level is not None or it == max_iterations:
             break
         w = np.maximum(w, nums["radius"] + pb.noise_q) * (1 + WIDEN)  # the measured box too
         if not np.all(np.isfinite(w)):
             break
+    if kept is not None and not _continuous_holds(links):
+        # a larger tube (raised for the sampled-data links) failed a continuous-time link: the certificate is the
+        # last tube whose continuous-time chain held, with its failing sampled-data link
+        links, nums, windows, sampled, decay = kept
     period = (math.nan, math.nan)
     if closed is not None:
         period = largest_period(gains, closed[0], closed[1], pb.duration, pb.control_period,

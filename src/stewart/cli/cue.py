@@ -14,16 +14,28 @@ from .common import FORCE_FOLDER_HELP, OUT_FOLDER_HELP
 __all__ = ["cue"]
 
 _LOGS = ("car-lap", "aircraft-takeoff")
+#: The shipped washout parameters (``--params NAME``): the files of ``stewart/cueing/params``.
+_PARAMS = ("gentle",)
 
 
-def _log_path(vehicle: str) -> Path:
-    """An existing path wins; else a shipped log's name."""
-    path = Path(vehicle)
-    if path.exists() or vehicle not in _LOGS:
+def _shipped_or_path(spec: str, names: tuple, folder: str, suffix: str) -> Path:
+    """An existing path wins; else the shipped file ``stewart/cueing/FOLDER/NAME.SUFFIX`` of a name in ``names``."""
+    path = Path(spec)
+    if path.exists() or spec not in names:
         return path
     from importlib.resources import files
 
-    return Path(str(files("stewart") / "cueing" / "logs" / f"{vehicle}.csv"))
+    return Path(str(files("stewart") / "cueing" / folder / f"{spec}.{suffix}"))
+
+
+def _log_path(vehicle: str) -> Path:
+    """A vehicle log's path, or a shipped log's name."""
+    return _shipped_or_path(vehicle, _LOGS, "logs", "csv")
+
+
+def _params_path(spec: str | None) -> Path | None:
+    """A parameter file's path, or a shipped set's name (``gentle``)."""
+    return None if spec is None else _shipped_or_path(spec, _PARAMS, "params", "toml")
 
 
 def _platform(spec: str):
@@ -63,8 +75,9 @@ def cue(
                                         "plant, controllers and sensor run the cue; DIR/scenario.toml is written, which "
                                         "`stewart run` and `stewart certify` read."),
     out: Path = typer.Option(..., "--out", help=OUT_FOLDER_HELP),
-    params: Path | None = typer.Option(None, "--params", help="The washout's parameters (TOML; defaults in "
-                                       "docs/cueing.md)."),
+    params: str | None = typer.Option(None, "--params", metavar="FILE", help="The washout's parameters (TOML; defaults "
+                                      "in docs/cueing.md), or a shipped set by name: gentle (smaller, smoother cues "
+                                      "that the `cueing` scenario certifies)."),
     method: str = typer.Option("classical", "--method", metavar="classical|mpc", help="The classical washout, or "
                                "model-predictive cueing with the legs' stroke and speed as constraints ([mpc] in "
                                "--params)."),
@@ -93,6 +106,7 @@ def cue(
             raise ValidationError("--platform", platform, "exactly one of --platform and --scenario")
         log_file = _log_path(vehicle)
         log = read_vehicle_log(log_file)
+        params = _params_path(params)
         washout = load_washout_params(params)
         if scenario is not None:
             from ..cueing.scenario import load_base, scenario_platform

@@ -23,6 +23,7 @@ vehicle's body frame; for rates, roll, pitch and yaw). Angles and rates are in r
     zeta = 1.0                  # its damping, at least 1 (so the low-pass never overshoots its input)
     rate_limit = 0.0524         # [rad/s]: the tilt's rate, below the rotation a driver perceives (3 deg/s)
     acceleration_limit = 0.1745 # [rad/s^2]: the tilt's angular acceleration (10 deg/s^2)
+    smoothing = 0.0             # [rad/s]: a critically damped low-pass after the limits (0: none)
 
     [rotation]                  # the vehicle's angular rate, high-passed to platform rotation
     scale = [0.5, 0.5, 0.5]
@@ -93,6 +94,8 @@ class Tilt(_Strict):
     zeta: float = Field(1.0, ge=1.0, description="The low-pass's damping (>= 1: its output stays within its input's bounds).")
     rate_limit: Positive = Field(0.0524, description="[rad/s] the tilt's largest rate.")
     acceleration_limit: Positive = Field(0.1745, description="[rad/s^2] the tilt's largest angular acceleration.")
+    smoothing: NonNegative = Field(0.0, description="[rad/s] the break of a critically damped second-order low-pass "
+                                   "after the limits (0: none): it bounds the tilt's angular jerk.")
 
 
 class Rotation(_Strict):

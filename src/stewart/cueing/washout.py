@@ -14,7 +14,11 @@ linearly between the rows, :func:`scipy.signal.lsim` with ``interp=True``):
    most at ``rate_limit`` (rad/s, each axis, per sample). With zeta_t >= 1 the low-pass never leaves its input's
    bounds, so the target exists whenever ``limit_x^2 + limit_y^2 < g^2`` (checked). Its angular acceleration is
    limited too (``acceleration_limit``, :func:`rate_limited`): a rate limit alone makes the rate jump, an
-   impulse of angular acceleration that the legs would have to push.
+   impulse of angular acceleration that the legs would have to push. With ``smoothing = w_s > 0`` the limited tilt
+   then passes ``w_s^2 / (s + w_s)^2``: its impulse response is positive with unit area, so the tilt's rate and
+   angular acceleration stay within their limits, and its angular jerk is at most ``2 w_s / e`` times the
+   acceleration limit (the integral of the response's |derivative|) where the limits alone let the angular
+   acceleration jump by up to ``2 acceleration_limit`` in one sample.
 3. **Rotation.** The angular rate, as Euler rates of the platform's convention at the tilt's angles
    (``theta' = E(theta)^-1 R(theta) omega_s``), is high-passed: ``s / (s + omega_r)`` (order 1) or
    ``s^2 / (s^2 + 2 zeta_r omega_r s + omega_r^2)`` (order 2), and integrated. The platform's angles are that
@@ -209,6 +213,8 @@ def classical_washout(log: VehicleLog, params: WashoutParams, gravity: float) ->
     gamma_t = -np.arcsin(f_lp[:, 0] / gravity)
     beta_t = np.arcsin(f_lp[:, 1] / (gravity * np.cos(gamma_t)))
     tilt, rate_acted = rate_limited(np.column_stack([beta_t, gamma_t]), tl.rate_limit, tl.acceleration_limit, h)
+    if tl.smoothing > 0:  # from the limited tilt's first row, which the low-pass holds at rest
+        tilt = tilt[0] + run_channels([tilt_system(tl.smoothing, 1.0)] * 2, tilt - tilt[0], t)
     tilt3 = np.column_stack([tilt, np.zeros(len(t))])
     R_tilt = rotations(tilt3)
     # 3. rotation: Euler rates at the tilt's angles, high-passed
