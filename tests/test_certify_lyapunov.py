@@ -79,6 +79,25 @@ def test_v0_upper_bounds_lyapunov_24_at_rest(plant):
     assert V <= up <= V * (1 + 5e-3)  # the upper Riemann sum of the LP2 integral: 256 steps
 
 
+def test_v0_upper_bound_of_a_start_on_the_target_is_an_exact_nonnegative_ball():
+    """A start on its target up to rounding (4e-17 m off, as a sine's q_d(0) in floats), the estimate exact: V(0) =
+    sum LP1/KP1 ln cosh(KP1 x) is about 1e-28 J, and ln cosh's ball there straddles zero, so its square root, which
+    every level of the chain takes, is not a number. The bound is an exact ball at or above V(0) (the series u^2/2
+    of ln cosh, exact here far below a rounding), and its square root is finite."""
+    from dataclasses import replace
+
+    from flint import arb
+
+    g = replace(GAINS, LP2=np.zeros(6))  # the ln cosh terms alone
+    dq0 = np.array([0.0, 0.0, 4.16e-17, 0.0, 2.78e-17, 0.0])
+    u = np.asarray(g.KP1, float) * dq0
+    V = float(np.sum(np.asarray(g.LP1, float) / np.asarray(g.KP1, float) * u**2 / 2))
+    straddling = (arb(float(u[2])).cosh().log())
+    assert straddling.lower() < 0 < straddling.upper() and not straddling.sqrt().is_finite()
+    bound = lyapunov_start_upper(g, dq0, np.zeros(3))
+    assert bound.rad() == 0 and V <= float(bound.mid()) < 1e-15 and bound.sqrt().is_finite()
+
+
 def test_condition1_margin_closed_form():
     m_bar = 1700.0
     c = condition1_margin(GAINS, m_bar)

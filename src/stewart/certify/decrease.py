@@ -71,7 +71,9 @@ def lyapunov_start_upper(gains: BoundedGains, dq0, phi_tilde0, steps: int = INTE
     for gam, pt in zip(g.Gamma, np.asarray(phi_tilde0, dtype=float)):
         if gam > 0:
             out += arb(float(pt)) ** 2 / (2 * arb(float(gam)))
-    return out
+    # V >= 0, so the upper end is >= 0: kept as an exact ball, since near a start on the target ln cosh's ball
+    # straddles zero and a square root of it would be indeterminate
+    return arb(ball_upper(out))
 
 
 def disturbance_growth(windows) -> arb:

@@ -620,7 +620,7 @@ def tracking_start_upper(gains: BoundedGains, m_bar: float, q0, start: Reference
     tanh = _norm_upper([ball_upper((arb(float(k)) * arb(float(x))).tanh()) for k, x in zip(gains.KP1, err)])
     speed = _norm_upper(rate)
     mb = arb(float(m_bar))
-    return base + mb * speed**2 / 2 + arb(float(gains.epsilon)) * mb * speed * tanh
+    return arb(ball_upper(base + mb * speed**2 / 2 + arb(float(gains.epsilon)) * mb * speed * tanh))  # V >= 0
 
 
 def _window_constants(
