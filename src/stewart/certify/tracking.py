@@ -444,12 +444,13 @@ def _path_partials(pb, windows) -> tuple:
     plant's, the worst window). Between two samples the pose moves inside the windows' regions, so the mean-value
     theorem along that motion (not along a segment) holds with these bounds."""
     parts = []
+    same = pickle.dumps(pb.model) == pickle.dumps(pb.plant)  # a model that is the plant: its bounds once
     for win in windows:
         lo, hi = win.region
         Jm, DJm = jacobian_partials(pb.model, lo, hi)
-        Jp, DJp = jacobian_partials(pb.plant, lo, hi)
+        Jp, DJp = (Jm, DJm) if same else jacobian_partials(pb.plant, lo, hi)
         Ym, DYm = regressor_partials(pb.model, lo, hi)
-        Yp, DYp = regressor_partials(pb.plant, lo, hi)
+        Yp, DYp = (Ym, DYm) if same else regressor_partials(pb.plant, lo, hi)
         n = mass_partial_norms(pb.plant, lo, hi, 1)
         parts.append((np.maximum(Jm, Jp), np.maximum(DJm, DJp), np.maximum(Ym, Yp), np.maximum(DYm, DYp), n))
     return tuple(np.max([p[k] for p in parts], axis=0) for k in range(5))
