@@ -228,3 +228,20 @@ def test_legs_within_stroke_against_sampled_lengths(plant):
     assert legs_within_stroke(wide, QD - W, QD + W)[0]
     assert not legs_within_stroke(narrow, QD - W, QD + W)[0]  # a sampled pose is outside: never proven
     assert legs_within_stroke(plant, QD - W, QD + W) == (True, "the platform has no stroke limits")
+
+
+def test_leg_length_bounds_of_one_leaf_and_of_the_grid_both_hold_the_sampled_lengths(plant):
+    """The tracking chain proves the stroke with one mean-value leaf first and the grid only where that fails:
+    both enclosures hold every sampled leg length (the box's corners among them), the grid's lies inside the
+    single leaf's, and the single leaf's excess over the sampled range stays of the order of the box's curvature."""
+    from stewart.certify.region import leg_length_bounds
+
+    rng = np.random.default_rng(11)
+    poses = QD + rng.uniform(-W, W, (400, 6))
+    poses[:64] = QD + W * np.array([[(k >> i & 1) * 2 - 1 for i in range(6)] for k in range(64)])
+    L = np.array([st.leg_lengths(plant, q) for q in poses])
+    one, grid = leg_length_bounds(plant, QD - W, QD + W, 1), leg_length_bounds(plant, QD - W, QD + W)
+    for lo, hi in (one, grid):
+        assert lo <= L.min() and L.max() <= hi
+    assert one[0] <= grid[0] and grid[1] <= one[1]
+    assert one[1] - L.max() < 0.1 * (L.max() - L.min()) and L.min() - one[0] < 0.1 * (L.max() - L.min())

@@ -75,6 +75,7 @@ def test_bad_input_exits_2_naming_it_and_writes_nothing(tmp_path):
     params.write_text("[tilt]\nrate_limt = 0.1\n")
     cases = [
         (["--params", str(params)], "tilt.rate_limt"),
+        (["--params", "gentel"], "--params = 'gentel': an existing TOML file, or a shipped set: gentle"),
         (["--format", "mat"], "--format"),
         (["--max-cond", "0.5"], "--max-cond"),
         (["--method", "lqr"], "--method"),

@@ -35,7 +35,14 @@ def _log_path(vehicle: str) -> Path:
 
 def _params_path(spec: str | None) -> Path | None:
     """A parameter file's path, or a shipped set's name (``gentle``)."""
-    return None if spec is None else _shipped_or_path(spec, _PARAMS, "params", "toml")
+    if spec is None:
+        return None
+    path = _shipped_or_path(spec, _PARAMS, "params", "toml")
+    if not path.is_file():
+        from ..errors import ValidationError
+
+        raise ValidationError("--params", spec, f"an existing TOML file, or a shipped set: {', '.join(_PARAMS)}")
+    return path
 
 
 def _platform(spec: str):
